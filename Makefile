@@ -1,0 +1,21 @@
+# lincam: `make demo` sets up and renders the demo; `make test` sets up and runs the tests.
+.PHONY: setup demo test test-slow lint bench clean
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	.venv/bin/lincam demo
+
+test: setup
+	.venv/bin/ruff check cameras renderer scenes tests benchmarks
+	.venv/bin/python -m pytest -q
+
+test-slow: setup
+	.venv/bin/python -m pytest -q -m slow
+
+bench: setup
+	.venv/bin/python benchmarks/bench_projection.py
+
+clean:
+	rm -rf outputs/demo .pytest_cache

@@ -1,0 +1,150 @@
+"""Camera files: the canonical JSON form (TOML accepted on input), read and written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .admissible import classify
+from .camera import CAMERA_TYPES, LinearCamera
+from .errors import CameraError, CameraFileError, NotAdmissibleError
+
+__all__ = ["camera_from_dict", "load_camera", "save_camera", "write_text_atomic"]
+
+_GENERAL = {"orthographic": "pinhole", "pushbroom": "two-slit"}
+_KEYS = {"type", "width", "height", "map", "retina", "name", "comment"}
+_TYPED = {"centre", "target", "up", "fov", "fov_axis", "slits", "direction", "distance"}
+
+
+def _get(d: dict, key: str, where: str = "camera file") -> Any:
+    if key not in d:
+        raise CameraFileError(f"{where}: missing key {key!r} (a camera file has type, width, height, map, retina)")
+    return d[key]
+
+
+def camera_from_dict(d: dict[str, Any]) -> LinearCamera:
+    """Build a camera from a camera-file dict.
+
+    The canonical form has ``width``, ``height``, ``map`` (4x4) and ``retina`` (``origin``, ``ex``,
+    ``ey``); ``type`` is optional and must agree with the classification of ``map``. Typed forms are
+    accepted without ``map``: ``{"type": "pinhole", "centre", "target", "up", "fov"}`` and
+    ``{"type": "two-slit", "slits": [{"point", "direction"}, {...}], "retina"}``.
+
+    Raises
+    ------
+    CameraFileError
+        Missing key, wrong shape, unknown key, or a ``type`` that disagrees with ``map``.
+    """
+    if not isinstance(d, dict):
+        raise CameraFileError(f"camera file: expected a JSON object, got {type(d).__name__}")
+    unknown = set(d) - _KEYS - _TYPED
+    if unknown:
+        raise CameraFileError(f"camera file: unknown key(s) {sorted(unknown)}; valid keys are "
+                              f"{sorted(_KEYS | _TYPED)}")
+    typ = d.get("type")
+    if typ is not None and typ not in CAMERA_TYPES:
+        raise CameraFileError(f"camera file: `type` must be one of {', '.join(CAMERA_TYPES)}, got {typ!r}")
+    width, height = _get(d, "width"), _get(d, "height")
+    try:
+        if "map" not in d:
+            cam = _typed(d, typ, width, height)
+        else:
+            retina = _get(d, "retina")
+            if not isinstance(retina, dict):
+                raise CameraFileError(f"camera file: `retina` must be an object with origin, ex, ey; got "
+                                      f"{type(retina).__name__}")
+            o = _get(retina, "origin", "camera file `retina`")
+            ex = _get(retina, "ex", "camera file `retina`")
+            ey = _get(retina, "ey", "camera file `retina`")
+            A = np.asarray(d["map"], dtype=float) if _is_numeric(d["map"]) else None
+            if A is None or A.shape != (4, 4):
+                raise CameraFileError(f"camera file: `map` must be a 4x4 array of numbers, got "
+                                      f"{np.shape(d['map']) if A is not None else repr(d['map'])[:60]}")
+            cam = LinearCamera(A, o, ex, ey, width, height)
+    except CameraFileError:
+        raise
+    except NotAdmissibleError as e:
+        raise CameraFileError(f"camera file: {e}") from None
+    except CameraError as e:
+        raise CameraFileError(f"camera file: {e}") from None
+    if typ is not None and typ not in (cam.type, cam.kind) and _GENERAL.get(typ, typ) != cam.kind:
+        raise CameraFileError(f"camera file: `type` is {typ!r} but `map` is a {cam.type} map "
+                              f"({classify(cam.map).locus.describe()})")
+    if typ is not None and typ in _GENERAL and typ != cam.type:
+        raise CameraFileError(f"camera file: `type` is {typ!r} but `map` is a {cam.type} map")
+    return cam
+
+
+def _is_numeric(x: Any) -> bool:
+    try:
+        np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:
+    from . import constructors as c
+
+    if typ == "pinhole" and "centre" in d:
+        if "retina" in d:
+            return c.pinhole(d["centre"], retina=d["retina"], width=width, height=height)
+        return c.pinhole(d["centre"], target=_get(d, "target"), up=d.get("up", (0, 1, 0)), fov=_get(d, "fov"),
+                         fov_axis=d.get("fov_axis", "x"), width=width, height=height)
+    if typ == "orthographic" and "direction" in d:
+        return c.orthographic(d["direction"], retina=_get(d, "retina"), width=width, height=height)
+    if typ == "two-slit" and "slits" in d:
+        slits = d["slits"]
+        if not isinstance(slits, list) or len(slits) != 2:
+            raise CameraFileError("camera file: `slits` must be a list of two {point, direction} objects")
+        return c.two_slit(slits[0], slits[1], retina=_get(d, "retina"), width=width, height=height)
+    raise CameraFileError("camera file: missing key 'map' (typed forms without a map: pinhole with centre, "
+                          "orthographic with direction, two-slit with slits)")
+
+
+def load_camera(path: str | os.PathLike) -> LinearCamera:
+    """Read a camera file: JSON, or TOML when the name ends in ``.toml``."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise CameraFileError(f"camera file {str(p)!r}: cannot read it ({e.strerror})") from None
+    try:
+        if p.suffix.lower() == ".toml":
+            import tomllib
+
+            d = tomllib.loads(text)
+        else:
+            d = json.loads(text)
+    except (ValueError, json.JSONDecodeError) as e:
+        raise CameraFileError(f"camera file {str(p)!r}: not valid {'TOML' if p.suffix == '.toml' else 'JSON'}: "
+                              f"{e}") from None
+    try:
+        return camera_from_dict(d)
+    except CameraFileError as e:
+        raise CameraFileError(f"{p}: {e}") from None
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write a text file through a temporary file in the same folder and a rename."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_camera(camera: LinearCamera, path: str | os.PathLike) -> None:
+    """Write the canonical camera file (JSON) atomically."""
+    write_text_atomic(path, json.dumps(camera.to_dict(), indent=2) + "\n")

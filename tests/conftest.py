@@ -1,0 +1,86 @@
+"""Shared fixtures: one `make_camera(kind, **overrides)` factory for every camera kind."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import cameras
+
+KINDS = ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
+
+
+def random_rigid(rng: np.random.Generator) -> np.ndarray:
+    """A random rotation and translation (4x4)."""
+    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] *= -1
+    T = np.eye(4)
+    T[:3, :3] = q
+    T[:3, 3] = rng.uniform(-3, 3, 3)
+    return T
+
+
+def make_camera(kind: str, seed: int | None = 0, *, width: int = 64, height: int = 48, world: bool = True,
+                **overrides) -> cameras.LinearCamera:
+    """A camera of the given kind looking along +z at a scene in z in [2, 10], jittered by ``seed``.
+
+    ``seed=None`` gives the nominal camera; ``world=True`` also moves it by a random rigid transform.
+    Keyword overrides replace constructor arguments.
+    """
+    rng = np.random.default_rng(seed)
+
+    def j(scale: float, n: int = 3) -> np.ndarray:
+        return np.zeros(n) if seed is None else rng.uniform(-scale, scale, n)
+
+    retina = cameras.look_at_retina(j(0.1), np.array([0, 0, 1.0]) + j(0.1), [0, 1, 0], 2.0, width, height)
+    if kind == "pinhole":
+        args = dict(centre=np.array([0, 0, -1.5]) + j(0.2), retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.pinhole(args.pop("centre"), **args)
+    elif kind == "orthographic":
+        args = dict(direction=np.array([0.1, 0.05, 1]) + j(0.1), retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.orthographic(args.pop("direction"), **args)
+    elif kind == "two-slit":
+        args = dict(slit1=(np.array([0, 0, -1.0]) + j(0.1), np.array([0, 1, 0.0]) + j(0.1)),
+                    slit2=(np.array([0, 0, -2.0]) + j(0.1), np.array([1, 0, 0.0]) + j(0.1)),
+                    retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.two_slit(args.pop("slit1"), args.pop("slit2"), **args)
+    elif kind == "pushbroom":
+        args = dict(slit=(np.array([0, 0, -1.0]) + j(0.1), np.array([1, 0, 0.0]) + j(0.1)),
+                    plane_normal=np.array([1, 0, 0.0]) + j(0.1), retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.pushbroom(args.pop("slit"), **args)
+    elif kind == "pencil":
+        args = dict(axis=(np.array([0, 0, -1.0]) + j(0.1), np.array([1, 0, 0.0]) + j(0.1)),
+                    plane_direction=np.array([0, 0, 1.0]) + j(0.1), twist=0.3 + j(0.1, 1)[0],
+                    retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.pencil(args.pop("axis"), **args)
+    elif kind == "oblique":
+        args = dict(point=j(0.2), axis=np.array([0, 0, 1.0]) + j(0.1), twist=0.25 + j(0.1, 1)[0],
+                    retina=retina, width=width, height=height)
+        args.update(overrides)
+        cam = cameras.oblique(args.pop("point"), args.pop("axis"), **args)
+    else:
+        raise ValueError(f"unknown kind {kind!r}")
+    if world and seed is not None:
+        cam = cam.transformed(random_rigid(rng))
+    return cam
+
+
+def scene_points(cam: cameras.LinearCamera, n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Random pixels inside the image and points on their rays at distances 1..8 from the retina."""
+    rng = np.random.default_rng(seed)
+    px = rng.uniform([0, 0], [cam.width, cam.height], (n, 2))
+    o, d = cam.rays(px)
+    t = rng.uniform(1, 8, (n, 1))
+    return px, o + t * d
+
+
+@pytest.fixture(params=KINDS)
+def kind(request) -> str:
+    return request.param
