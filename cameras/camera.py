@@ -12,7 +12,7 @@ from ._validate import as_float_array, as_positive_int, as_vector
 from .admissible import DEFAULT_RTOL, Classification, classify
 from .errors import CameraError, NotAdmissibleError
 from .lines import homogeneous, join, meet_plane
-from .projection import inverse_projection_matrix, projection_quadrics
+from .projection import inverse_projection_matrix
 
 __all__ = ["LinearCamera", "CAMERA_TYPES"]
 
@@ -93,14 +93,16 @@ class LinearCamera:
             # the lines through C: x v C. Effective map C w^T with w . C != 0 and w constant on the retina
             w = np.array([0.0, 0, 0, 1]) if abs(C[3]) > 0 else np.append(self._n, 1.0 - self._n @ self._o)
             self._A_eff = np.outer(C, w)
-            P = self._L @ ((self._R @ C) * np.eye(4) - np.outer(C, self._R))  # u = P X  (linear)
-            self._P = P
-            self._Qcat = None
+            # u = L ((C.R) X - (X.R) C): linear, a 3x4 camera matrix (also right on the map's eigen-plane)
+            self._W = (self._L @ ((self._R @ C) * np.eye(4) - np.outer(C, self._R))).T  # (4, 3)
         else:
             self._A_eff = A
-            self._P = None
-            Q = projection_quadrics(A, self._R, self._Y, self._L)
-            self._Qcat = np.concatenate([Q[k].T for k in range(3)], axis=1)  # (4, 12): T[:, 4k+i] = (Q_k X)_i
+            # u = (R.AX) L X - (R.X) L A X (Eq. 1-2): one (4, 8) product, then 6 multiply-adds per point
+            self._W = np.concatenate([self._L.T, (self._L @ A).T, (A.T @ self._R)[:, None], self._R[:, None]],
+                                     axis=1)
+        self._Wt = np.ascontiguousarray(self._W.T)
+        self._Wt3 = np.ascontiguousarray(self._Wt[:, :3])
+        self._wt_bias = np.ascontiguousarray(self._Wt[:, 3:4])
 
     # ------------------------------------------------------------------ validation
     def _check_retina(self) -> None:
@@ -244,24 +246,31 @@ class LinearCamera:
             out[s:s + _CHUNK] = self._project_block(flat[s:s + _CHUNK], homogeneous_out=True)
         return out.reshape(lead + (3,))
 
-    def _project_block(self, xc: np.ndarray, homogeneous_out: bool = False) -> np.ndarray:
-        affine = xc.shape[1] == 3
-        if self._P is not None:
-            P = self._P
-            u = xc @ P[:, :3].T + P[:, 3] if affine else xc @ P.T
+    def _project_block(self, xc: np.ndarray, homogeneous_out: bool = False,
+                       out: np.ndarray | None = None) -> np.ndarray:
+        if xc.shape[1] == 3:
+            G = self._Wt3 @ xc.T  # (3 or 8, c)
+            G += self._wt_bias
         else:
-            Qc = self._Qcat
-            if affine:
-                T = xc @ Qc[:3] + Qc[3]
-                T3 = T.reshape(-1, 3, 4)
-                u = np.einsum("nki,ni->nk", T3[:, :, :3], xc) + T3[:, :, 3]
-            else:
-                T3 = (xc @ Qc).reshape(-1, 3, 4)
-                u = np.einsum("nki,ni->nk", T3, xc)
+            G = self._Wt @ xc.T
+        if G.shape[0] == 3:
+            u0, u1, u2 = G[0], G[1], G[2]
+        else:
+            a, b = G[6], G[7]
+            u0 = a * G[0]
+            u0 -= b * G[3]
+            u1 = a * G[1]
+            u1 -= b * G[4]
+            u2 = a * G[2]
+            u2 -= b * G[5]
         if homogeneous_out:
-            return u
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return u[:, :2] / u[:, 2:3]
+            return np.stack([u0, u1, u2], axis=1)
+        if out is None:
+            out = np.empty((xc.shape[0], 2))
+        inv = np.reciprocal(u2)
+        np.multiply(u0, inv, out=out[:, 0])
+        np.multiply(u1, inv, out=out[:, 1])
+        return out
 
     def project(self, points: ArrayLike) -> np.ndarray:
         """Continuous pixel coordinates ``(px, py)`` of scene points (direct projection, Eq. 1-2).
@@ -290,8 +299,9 @@ class LinearCamera:
         lead = X.shape[:-1]
         flat = X.reshape(-1, X.shape[-1])
         out = np.empty((flat.shape[0], 2))
-        for s in range(0, flat.shape[0], _CHUNK):
-            out[s:s + _CHUNK] = self._project_block(flat[s:s + _CHUNK])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for s in range(0, flat.shape[0], _CHUNK):
+                self._project_block(flat[s:s + _CHUNK], out=out[s:s + _CHUNK])
         return out.reshape(lead + (2,))
 
     def visible(self, points: ArrayLike) -> np.ndarray:
@@ -327,21 +337,39 @@ class LinearCamera:
         origins : (N, 3) ndarray
         directions : (N, 3) ndarray
         """
-        y = self.retina_points(pixels)
-        lead = y.shape[:-1]
-        y = y.reshape(-1, 3)
+        p = np.asarray(pixels, dtype=np.float64)
+        if p.shape[-1] != 2:
+            raise CameraError(f"`pixels`: expected shape (N, 2), got shape {p.shape}")
+        lead = p.shape[:-1]
+        p = p.reshape(-1, 2)
+        n = p.shape[0]
+        E = np.stack([self._ex, self._ey], axis=1)  # (3, 2)
         A = self._A_eff
-        dirs = np.empty_like(y)
-        for s in range(0, y.shape[0], _CHUNK):
-            yc = y[s:s + _CHUNK]
-            z = yc @ A[:3, :3].T + A[:3, 3]
-            zw = yc @ A[3, :3] + A[3, 3]
-            d = z - zw[:, None] * yc
-            sgn = np.where(d @ self._n < 0, -1.0, 1.0)
-            norm = np.sqrt(np.einsum("ij,ij->i", d, d))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                dirs[s:s + _CHUNK] = d * (sgn / norm)[:, None]
-        return y.reshape(lead + (3,)), dirs.reshape(lead + (3,))
+        A3, a3, aw, aww = A[:3, :3], A[:3, 3:4], A[3, :3], A[3, 3]
+        o = self._o[:, None]
+        nrm = self._n
+        # d = (A y)_xyz - (A y)_w y, computed in transposed (3, c) blocks (long inner loops)
+        origins = np.empty((n, 3))
+        dirs = np.empty((n, 3))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for s in range(0, n, _CHUNK):
+                yT = E @ p[s:s + _CHUNK].T
+                yT += o
+                dT = A3 @ yT
+                dT += a3
+                zw = aw @ yT
+                zw += aww
+                zw = zw * yT
+                dT -= zw
+                len2 = dT[0] * dT[0]
+                len2 += dT[1] * dT[1]
+                len2 += dT[2] * dT[2]
+                scale = np.copysign(1.0, nrm @ dT)
+                scale /= np.sqrt(len2)
+                dT *= scale
+                origins[s:s + _CHUNK] = yT.T
+                dirs[s:s + _CHUNK] = dT.T
+        return origins.reshape(lead + (3,)), dirs.reshape(lead + (3,))
 
     def plucker(self, pixels: ArrayLike) -> np.ndarray:
         """Plücker coordinates ``y v Ay`` of the lines of continuous pixel coordinates, (N, 2) -> (N, 6)."""
