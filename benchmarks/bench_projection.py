@@ -47,9 +47,9 @@ def main() -> None:
         base, p4, p3, r = [], [], [], []
         for _ in range(args.repeats):  # interleaved
             base.append(best(lambda: X4 @ M, 1))
-            p4.append(best(lambda: cam.project(X4), 1))
-            p3.append(best(lambda: cam.project(X3), 1))
-            r.append(best(lambda: cam.rays(px), 1))
+            p4.append(best(lambda c=cam: c.project(X4), 1))
+            p3.append(best(lambda c=cam: c.project(X3), 1))
+            r.append(best(lambda c=cam: c.rays(px), 1))
         b = min(base)
         print(f"{kind:14s} {b:9.3f} {min(p4) / b:12.2f}x {min(p3) / b:12.2f}x {min(r) / b:7.2f}x")
 

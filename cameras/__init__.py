@@ -1,15 +1,46 @@
 """lincam's geometry core: linear cameras in pure NumPy (no Mitsuba import here)."""
 
-from .admissible import (AmbiguityLocus, Classification, ClassificationND, MinimalPolynomial, classify,
-                         classify_nd, minimal_polynomial)
+from .admissible import (
+                         AmbiguityLocus,
+                         Classification,
+                         ClassificationND,
+                         MinimalPolynomial,
+                         classify,
+                         classify_nd,
+                         minimal_polynomial,
+)
 from .camera import CAMERA_TYPES, LinearCamera
 from .camfile import camera_from_dict, load_camera, save_camera
 from .congruence import LinearCongruence, glc_congruence, glc_rays
-from .constructors import (from_glc, from_lines, from_map, from_perspective, look_at_retina, oblique,
-                           orthographic, pencil, pinhole, pushbroom, two_slit, x_fov)
+from .constructors import (
+                         from_glc,
+                         from_lines,
+                         from_map,
+                         from_perspective,
+                         look_at_retina,
+                         oblique,
+                         orthographic,
+                         pencil,
+                         pinhole,
+                         pushbroom,
+                         two_slit,
+                         x_fov,
+)
 from .errors import CameraError, CameraFileError, NotAdmissibleError
-from .lines import (homogeneous, is_line, join, line_distance, line_from_point_direction, line_map, meet_plane,
-                    meets, plucker_quadric, point_on_line, reciprocal_product, star)
+from .lines import (
+                         homogeneous,
+                         is_line,
+                         join,
+                         line_distance,
+                         line_from_point_direction,
+                         line_map,
+                         meet_plane,
+                         meets,
+                         plucker_quadric,
+                         point_on_line,
+                         reciprocal_product,
+                         star,
+)
 from .projection import direct_projection, inverse_projection, inverse_projection_matrix, lift
 from .standard import standard_lift, standard_lines, standard_map, standard_project
 

@@ -73,8 +73,11 @@ class AmbiguityLocus:
         """The homogeneous point of a point locus (w = 1 when finite), else None."""
         if self.kind != "point":
             return None
-        p = self.components[0][0]
-        return p / p[3] if abs(p[3]) > 1e-12 * np.linalg.norm(p) else p / np.linalg.norm(p)
+        p = np.array(self.components[0][0], dtype=np.float64)
+        if abs(p[3]) > 1e-12 * np.linalg.norm(p):
+            return p / p[3]
+        p[3] = 0.0
+        return p / np.linalg.norm(p)
 
     def describe(self) -> str:
         """Human-readable description, e.g. for ``lincam classify``."""

@@ -66,7 +66,7 @@ def standard_lines(kind: str, M: ArrayLike | None = None) -> np.ndarray:
     P = _E if M is None else np.asarray(M, dtype=np.float64)
     p = [P[:, i] for i in range(4)]
 
-    def j(a, b):
+    def j(a: int, b: int) -> np.ndarray:
         return join(p[a], p[b])
 
     if kind == "pinhole":
