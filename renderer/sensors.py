@@ -1,0 +1,702 @@
+"""Mitsuba 3 sensor plugins for linear cameras: `linear` and typed adapters over `cameras.LinearCamera`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+import cameras
+from cameras import CameraError, LinearCamera
+
+__all__ = [
+    "LinearSensor",
+    "TwoSlitSensor",
+    "PushbroomSensor",
+    "PencilSensor",
+    "ObliqueSensor",
+    "PinholeSensor",
+    "OrthographicSensor",
+    "PLUGINS",
+    "plugin_class",
+    "register",
+    "sensor_dict",
+]
+
+
+class PropertyError(ValueError):
+    """A sensor property is missing, malformed or inconsistent (the message names it)."""
+
+
+def _prop(props: mi.Properties, name: str, default: Any = None) -> Any:
+    return props.get(name, default) if name in props else default
+
+
+def _vec3(props: mi.Properties, name: str, default: Any = None) -> np.ndarray | None:
+    if name not in props:
+        if default is None:
+            return None
+        return np.asarray(default, dtype=np.float64)
+    v = props.get(name)
+    try:
+        arr = np.array([float(v[i]) for i in range(3)], dtype=np.float64)
+    except (TypeError, IndexError, ValueError):
+        raise PropertyError(f"property `{name}`: expected a point or vector of 3 numbers, got {v!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise PropertyError(f"property `{name}`: expected finite numbers, got {arr.tolist()}")
+    return arr
+
+
+def _float(props: mi.Properties, name: str, default: float | None) -> float | None:
+    if name not in props:
+        return default
+    v = props.get(name)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise PropertyError(f"property `{name}`: expected a number, got {v!r}") from None
+
+
+def parse_map(text: Any) -> np.ndarray:
+    """Parse the ``map`` property: 16 numbers (row-major), separated by spaces and/or commas."""
+    if not isinstance(text, str):
+        raise PropertyError(f"property `map`: expected a string of 16 numbers, got {type(text).__name__}")
+    parts = text.replace(",", " ").split()
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise PropertyError(f"property `map`: expected 16 numbers, got {text!r}") from None
+    if len(vals) != 16:
+        raise PropertyError(f"property `map`: expected 16 numbers (a row-major 4x4), got {len(vals)}")
+    return np.array(vals, dtype=np.float64).reshape(4, 4)
+
+
+def format_map(A: np.ndarray) -> str:
+    """The ``map`` property text of a 4x4 matrix (row-major, full precision)."""
+    return " ".join(repr(float(x)) for x in np.asarray(A, dtype=np.float64).ravel())
+
+
+def _fl(v: Any) -> list[float]:
+    return [float(x) for x in np.asarray(v, dtype=np.float64).ravel()]
+
+
+def _mat(A: np.ndarray) -> mi.Matrix4f:
+    return mi.Matrix4f([_fl(row) for row in np.asarray(A, dtype=np.float64)])
+
+
+def _np(v: Any) -> np.ndarray:
+    return np.array(dr.detach(v), dtype=np.float64).ravel()
+
+
+class LinearSensor:
+    """Linear camera sensor (``linear``): the rays of an admissible map through a retina frame.
+
+    Each pixel's ray is ``y v Ay`` for the retina point ``y = o + px ex + py ey`` (Batog, Goaoc and Ponce,
+    Eq. 3), directed away from the retina on the side of ``ex x ey``. The pixel coordinates are those
+    of the full film (crop windows select a part of it), so ``cameras.LinearCamera.project`` gives the
+    film position of any scene point.
+
+    .. list-table::
+       :header-rows: 1
+
+       * - Parameter
+         - Type
+         - Description
+         - Flags
+       * - map
+         - string
+         - Admissible 4x4 map, 16 numbers row-major, local (camera) coordinates, w last. Required.
+         - exposed (``Matrix4f``)
+       * - retina_origin
+         - point
+         - Local position of the film's top-left corner. Required.
+         - exposed, differentiable
+       * - retina_ex, retina_ey
+         - vector
+         - Local step of one pixel along a row / down a column, for the film's full size. Required.
+         - exposed, differentiable
+       * - near_clip
+         - float
+         - Ray start, as a distance along the ray from the retina (default: 0).
+         - exposed
+       * - far_clip
+         - float
+         - Ray end, distance along the ray from the retina (default: infinite).
+         - exposed
+       * - to_world
+         - transform
+         - Placed on top of the camera's local frame (default: identity).
+         - exposed
+       * - film, sampler
+         - objects
+         - As for every Mitsuba sensor.
+         -
+
+    Light tracing (``ptracer``) works: :meth:`sample_direction` projects the reference point with the
+    closed-form direct projection and returns the exact importance ``|det J_perp|`` (SPEC-math section 9).
+
+    Examples
+    --------
+    .. code-block:: python
+
+        import mitsuba as mi, renderer
+        mi.set_variant("llvm_ad_rgb"); renderer.register()
+        sensor = mi.load_dict({
+            "type": "linear",
+            "map": "0 0 0 0  0 0 0 0  0 0 1 0  0 0 0 1",   # slits: x = y = 0 ... see cameras.two_slit
+            "retina_origin": [-1, 0.75, 0], "retina_ex": [2 / 64, 0, 0], "retina_ey": [0, -1.5 / 48, 0],
+            "film": {"type": "hdrfilm", "width": 64, "height": 48},
+        })
+    """
+
+    #: The keys of :func:`mitsuba.traverse` (tested to equal the documented table).
+    PARAMETERS = ("map", "retina_origin", "retina_ex", "retina_ey", "near_clip", "far_clip", "to_world")
+
+    def __init__(self, props: mi.Properties) -> None:
+        mi.Sensor.__init__(self, props)
+        self.m_needs_sample_3 = False
+        size = self.film().size()
+        self._width, self._height = int(size[0]), int(size[1])
+        try:
+            cam = self._camera_from_props(props)
+        except CameraError as e:
+            raise PropertyError(f"{self.PLUGIN_NAME}: {e}") from None
+        near = _float(props, "near_clip", 0.0)
+        far = _float(props, "far_clip", math.inf)
+        if not (near >= 0 and math.isfinite(near)):
+            raise PropertyError(f"property `near_clip`: expected a finite number >= 0, got {near!r}")
+        if not far > near:
+            raise PropertyError(f"property `far_clip`: expected a number > near_clip ({near}), got {far!r}")
+        self.m_near_clip = mi.Float(near)
+        self.m_far_clip = mi.Float(far if math.isfinite(far) else 3.4e38)
+        self._set_camera(cam, reset_frame=True)
+
+    PLUGIN_NAME = "linear"
+
+    # ------------------------------------------------------------------ construction
+    def _camera_from_props(self, props: mi.Properties) -> LinearCamera:
+        for name in ("map", "retina_origin", "retina_ex", "retina_ey"):
+            if name not in props:
+                raise PropertyError(f"linear: missing required property `{name}`")
+        A = parse_map(props.get("map"))
+        return LinearCamera(A, _vec3(props, "retina_origin"), _vec3(props, "retina_ex"),
+                            _vec3(props, "retina_ey"), self._width, self._height)
+
+    @property
+    def camera(self) -> LinearCamera:
+        """The camera in local coordinates (apply ``to_world`` for the world)."""
+        return self._camera
+
+    def world_camera(self) -> LinearCamera:
+        """The camera in world coordinates (``to_world`` applied)."""
+        T = np.array(self.m_to_world.matrix, dtype=np.float64).reshape(4, 4)
+        if np.allclose(T, np.eye(4)):
+            return self._camera
+        return self._camera.transformed(T)
+
+    def _set_camera(self, cam: LinearCamera, reset_frame: bool) -> None:
+        self._camera = cam
+        if reset_frame:
+            self.m_o = mi.Point3f(*_fl(cam.retina_origin))
+            self.m_ex = mi.Vector3f(*_fl(cam.ex))
+            self.m_ey = mi.Vector3f(*_fl(cam.ey))
+            self.m_map = _mat(cam.map)
+        self._update()
+
+    def _update(self) -> None:
+        """Refresh the derived, non-differentiable arrays from ``self._camera`` (kept opaque)."""
+        cam = self._camera
+        A = cam.effective_map
+        self.m_A = _mat(A)
+        R = cam.retina_plane
+        L = np.array(cam._L)  # left inverse of the retina basis (3x4)
+        Lg = np.vstack([L, np.zeros(4)])
+        Lh = np.vstack([L @ A, np.zeros(4)])
+        if cam.kind == "pinhole":
+            C = cam.centre
+            Lg = np.vstack([L @ ((R @ C) * np.eye(4) - np.outer(C, R)), np.zeros(4)])
+            Lh = np.zeros((4, 4))
+            ar, r = np.array([0.0, 0, 0, 1]), np.zeros(4)
+        else:
+            ar, r = A.T @ R, R
+        self.m_Lg = _mat(Lg)
+        self.m_Lh = _mat(Lh)
+        self.m_ar = mi.Vector4f(*_fl(ar))
+        self.m_r = mi.Vector4f(*_fl(r))
+        self.m_n = mi.Vector3f(*_fl(cam.normal))
+        crop_size = self.film().crop_size()
+        crop_offset = self.film().crop_offset()
+        self.m_crop_size = mi.Vector2f(float(crop_size[0]), float(crop_size[1]))
+        self.m_crop_offset = mi.Vector2f(float(crop_offset[0]), float(crop_offset[1]))
+        dr.make_opaque(self.m_o, self.m_ex, self.m_ey, self.m_A, self.m_Lg, self.m_Lh, self.m_ar, self.m_r,
+                       self.m_n, self.m_near_clip, self.m_far_clip, self.m_crop_size, self.m_crop_offset,
+                       self.m_map)
+
+    # ------------------------------------------------------------------ rays
+    def _local_ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
+        y = self.m_o + self.m_ex * px + self.m_ey * py
+        A = self.m_A
+        zx = A[0, 0] * y.x + A[0, 1] * y.y + A[0, 2] * y.z + A[0, 3]
+        zy = A[1, 0] * y.x + A[1, 1] * y.y + A[1, 2] * y.z + A[1, 3]
+        zz = A[2, 0] * y.x + A[2, 1] * y.y + A[2, 2] * y.z + A[2, 3]
+        zw = A[3, 0] * y.x + A[3, 1] * y.y + A[3, 2] * y.z + A[3, 3]
+        d = mi.Vector3f(zx - zw * y.x, zy - zw * y.y, zz - zw * y.z)
+        side = dr.dot(d, self.m_n)
+        d = dr.normalize(d) * dr.select(side < 0, -1.0, 1.0)
+        return y, d
+
+    def _film_pixel(self, sample2: mi.Point2f) -> tuple[mi.Float, mi.Float]:
+        return (self.m_crop_offset.x + sample2.x * self.m_crop_size.x,
+                self.m_crop_offset.y + sample2.y * self.m_crop_size.y)
+
+    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f,
+                                sample3: mi.Point2f, active: mi.Bool = True) -> tuple[mi.RayDifferential3f,
+                                                                                     mi.Spectrum]:
+        """A ray for film position ``sample2`` (crop-relative [0, 1]^2) and its one-pixel differentials."""
+        wavelengths, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
+        px, py = self._film_pixel(sample2)
+        T = self.m_to_world
+        y, d = self._local_ray(px, py)
+        yx, dx = self._local_ray(px + 1.0, py)
+        yy, dy = self._local_ray(px, py + 1.0)
+        near = self.m_near_clip
+        ray = mi.RayDifferential3f(T @ (y + d * near), dr.normalize(T @ d), time, wavelengths)
+        ray.maxt = self.m_far_clip - near
+        ray.o_x = T @ (yx + dx * near)
+        ray.o_y = T @ (yy + dy * near)
+        ray.d_x = dr.normalize(T @ dx)
+        ray.d_y = dr.normalize(T @ dy)
+        ray.has_differentials = True
+        return ray, weight
+
+    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
+                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
+        """A ray for film position ``sample2`` (crop-relative [0, 1]^2)."""
+        wavelengths, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
+        px, py = self._film_pixel(sample2)
+        T = self.m_to_world
+        y, d = self._local_ray(px, py)
+        ray = mi.Ray3f(T @ (y + d * self.m_near_clip), dr.normalize(T @ d), time, wavelengths)
+        ray.maxt = self.m_far_clip - self.m_near_clip
+        return ray, weight
+
+    # ------------------------------------------------------------------ light tracing
+    def _project_local(self, x: mi.Point3f) -> tuple[mi.Float, mi.Float, mi.Float, mi.Vector3f, mi.Vector3f]:
+        """Film pixel (px, py), u2, and the gradients of px and py w.r.t. the local point."""
+        X = mi.Vector4f(x.x, x.y, x.z, 1.0)
+        Lg, Lh, ar, r = self.m_Lg, self.m_Lh, self.m_ar, self.m_r
+        g = [Lg[k, 0] * X.x + Lg[k, 1] * X.y + Lg[k, 2] * X.z + Lg[k, 3] for k in range(3)]
+        h = [Lh[k, 0] * X.x + Lh[k, 1] * X.y + Lh[k, 2] * X.z + Lh[k, 3] for k in range(3)]
+        a = dr.dot(ar, X)
+        b = dr.dot(r, X)
+        u = [a * g[k] - b * h[k] for k in range(3)]
+        ar3 = mi.Vector3f(ar.x, ar.y, ar.z)
+        r3 = mi.Vector3f(r.x, r.y, r.z)
+        du = [a * mi.Vector3f(Lg[k, 0], Lg[k, 1], Lg[k, 2]) + g[k] * ar3
+              - b * mi.Vector3f(Lh[k, 0], Lh[k, 1], Lh[k, 2]) - h[k] * r3 for k in range(3)]
+        inv = dr.rcp(u[2])
+        px = u[0] * inv
+        py = u[1] * inv
+        gpx = (du[0] - px * du[2]) * inv
+        gpy = (du[1] - py * du[2]) * inv
+        return px, py, u[2], gpx, gpy
+
+    def sample_direction(self, it: mi.Interaction3f, sample: mi.Point2f,
+                         active: mi.Bool = True) -> tuple[mi.DirectionSample3f, mi.Spectrum]:
+        """Connect a scene point to the sensor: its unique ray, film position and importance.
+
+        ``ds.uv`` is the crop-relative film position of ``pi_d(x)``; ``ds.p`` the retina point, ``ds.d``
+        from the point towards it. The weight is ``|det J_perp(x)| / (crop_w crop_h)``: the Jacobian of the
+        film position restricted to the plane through ``x`` normal to the ray (SPEC-math section 9).
+        Zero behind the retina, before ``near_clip``, beyond ``far_clip`` or outside the crop window.
+        """
+        T = self.m_to_world
+        Tinv = T.inverse()
+        x = Tinv @ it.p
+        px, py, _, gpx, gpy = self._project_local(x)
+        y = self.m_o + self.m_ex * px + self.m_ey * py
+        ds = mi.DirectionSample3f()
+        ds.p = T @ y
+        v = ds.p - it.p
+        dist = dr.norm(v)
+        ds.d = v * dr.rcp(dist)
+        ds.dist = dist
+        ds.n = dr.normalize(T @ mi.Normal3f(self.m_n))
+        ds.time = it.time
+        ds.delta = True
+        ds.uv = mi.Point2f(px - self.m_crop_offset.x, py - self.m_crop_offset.y)
+        local_dist = dr.norm(y - x)
+        ok = active & (dr.dot(x - self.m_o, self.m_n) > 0)
+        ok &= (local_dist >= self.m_near_clip) & (local_dist <= self.m_far_clip)
+        ok &= (ds.uv.x >= 0) & (ds.uv.x <= self.m_crop_size.x) & (ds.uv.y >= 0) & (ds.uv.y <= self.m_crop_size.y)
+        ok &= dr.isfinite(px) & dr.isfinite(py)
+        # world-space gradients (normals transform with the inverse transpose)
+        gx = T @ mi.Normal3f(gpx)
+        gy = T @ mi.Normal3f(gpy)
+        t1, t2 = mi.coordinate_system(-ds.d)
+        det = dr.dot(gx, t1) * dr.dot(gy, t2) - dr.dot(gx, t2) * dr.dot(gy, t1)
+        weight = dr.abs(det) / (self.m_crop_size.x * self.m_crop_size.y)
+        ds.pdf = dr.select(ok, 1.0, 0.0)
+        return ds, mi.Spectrum(dr.select(ok, weight, 0.0))
+
+    def pdf_direction(self, it: mi.Interaction3f, ds: mi.DirectionSample3f, active: mi.Bool = True) -> mi.Float:
+        """Zero: the sensor is a delta in position and direction for each scene point."""
+        return mi.Float(0.0)
+
+    def eval(self, si: mi.SurfaceInteraction3f, active: mi.Bool = True) -> mi.Spectrum:
+        """Zero: a linear camera cannot be hit by a ray (its importance is a delta distribution)."""
+        return mi.Spectrum(0.0)
+
+    def bbox(self) -> mi.ScalarBoundingBox3f:
+        """Bounding box of the retina rectangle (world)."""
+        cam = self.world_camera()
+        bb = mi.ScalarBoundingBox3f()
+        for px, py in ((0, 0), (cam.width, 0), (0, cam.height), (cam.width, cam.height)):
+            bb.expand(mi.ScalarPoint3f(*cam.retina_points(np.array([[px, py]], dtype=float))[0]))
+        return bb
+
+    # ------------------------------------------------------------------ parameters
+    def traverse(self, callback: mi.TraversalCallback) -> None:
+        """Expose the documented parameters (``PARAMETERS``)."""
+        mi.Sensor.traverse(self, callback)
+        callback.put("map", self.m_map, mi.ParamFlags.NonDifferentiable)
+        callback.put("retina_origin", self.m_o, mi.ParamFlags.Differentiable)
+        callback.put("retina_ex", self.m_ex, mi.ParamFlags.Differentiable)
+        callback.put("retina_ey", self.m_ey, mi.ParamFlags.Differentiable)
+        callback.put("near_clip", self.m_near_clip, mi.ParamFlags.NonDifferentiable)
+        callback.put("far_clip", self.m_far_clip, mi.ParamFlags.NonDifferentiable)
+        callback.put("to_world", self.m_to_world, mi.ParamFlags.NonDifferentiable)
+
+    def parameters_changed(self, keys: list[str]) -> None:
+        """Re-validate the camera and refresh the derived arrays; the kernel is reused (opaque values)."""
+        mi.Sensor.parameters_changed(self, keys)
+        A = np.array(dr.detach(self.m_map), dtype=np.float64).reshape(4, 4)
+        try:
+            cam = LinearCamera(A, _np(self.m_o), _np(self.m_ex), _np(self.m_ey), self._width, self._height)
+        except CameraError as e:
+            raise PropertyError(f"{self.PLUGIN_NAME}: parameters {sorted(keys)} give an invalid camera: {e}") \
+                from None
+        self._set_camera(cam, reset_frame=False)
+
+    def to_string(self) -> str:
+        cam = self._camera
+        return (f"{type(self).__name__}[\n  type = {cam.type},\n  map = {format_map(cam.map)},\n"
+                f"  retina_origin = {cam.retina_origin.tolist()},\n  retina_ex = {cam.ex.tolist()},\n"
+                f"  retina_ey = {cam.ey.tolist()},\n  near_clip = {float(dr.ravel(self.m_near_clip)[0])},\n"
+                f"  far_clip = {float(dr.ravel(self.m_far_clip)[0])},\n"
+                f"  to_world = {np.array(self.m_to_world.matrix).reshape(4, 4).tolist()},\n"
+                f"  film = {self.film()},\n  sampler = {self.sampler()}\n]")
+
+
+def _retina_local(width: int, height: int, retina_width: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Retina in the local plane z = 0, centred, looking along +z; image left = +x, top = +y (Mitsuba)."""
+    if not (retina_width > 0 and math.isfinite(retina_width)):
+        raise PropertyError(f"property `retina_width`: expected a positive number, got {retina_width!r}")
+    s = retina_width / width
+    ex = np.array([-s, 0.0, 0.0])
+    ey = np.array([0.0, -s, 0.0])
+    o = -0.5 * width * ex - 0.5 * height * ey
+    return o, ex, ey
+
+
+class _TypedSensor(LinearSensor):
+    """Typed sensors: geometric parameters in the local frame (retina z = 0, looking along +z)."""
+
+    GEOMETRY: tuple[str, ...] = ()
+
+    def _camera_from_props(self, props: mi.Properties) -> LinearCamera:
+        self._geom = self._read_geometry(props)
+        return self._build()
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _build(self) -> LinearCamera:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def traverse(self, callback: mi.TraversalCallback) -> None:
+        """The generic parameters plus the typed geometry (``GEOMETRY``)."""
+        LinearSensor.traverse(self, callback)
+        for name in self.GEOMETRY:
+            callback.put(name, getattr(self, f"m_{name}"), mi.ParamFlags.NonDifferentiable)
+
+    def _store_geometry(self) -> None:
+        for name, value in self._geom.items():
+            if np.ndim(value) == 0:
+                setattr(self, f"m_{name}", mi.Float(float(value)))
+            else:
+                setattr(self, f"m_{name}", mi.Vector3f(*_fl(np.asarray(value, dtype=float))))
+
+    def _set_camera(self, cam: LinearCamera, reset_frame: bool) -> None:
+        if reset_frame:
+            self._store_geometry()
+        LinearSensor._set_camera(self, cam, reset_frame)
+
+    def parameters_changed(self, keys: list[str]) -> None:
+        """Geometry keys rebuild the camera from the typed parameters; others act as for ``linear``."""
+        if any(k in self.GEOMETRY for k in keys):
+            for name in self.GEOMETRY:
+                v = _np(getattr(self, f"m_{name}"))
+                self._geom[name] = float(v[0]) if np.ndim(self._geom[name]) == 0 else v
+            try:
+                cam = self._build()
+            except CameraError as e:
+                raise PropertyError(f"{self.PLUGIN_NAME}: parameters {sorted(keys)} give an invalid camera: "
+                                    f"{e}") from None
+            mi.Sensor.parameters_changed(self, keys)
+            self._set_camera(cam, reset_frame=True)
+            return
+        LinearSensor.parameters_changed(self, keys)
+
+    def _retina(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _retina_local(self._width, self._height, self._geom["retina_width"])
+
+
+_TYPED_DOC = """
+    The retina is the local plane z = 0, ``retina_width`` wide and centred on the origin; rays leave it
+    along +z (image left = +x, top = +y, as for Mitsuba's ``perspective``). Place it with ``to_world``.
+    Every parameter below is exposed to :func:`mitsuba.traverse` (non-differentiable; changing one
+    rebuilds the camera without recompiling), as are those of ``linear`` (``map``, ``retina_*``, ...).
+"""
+
+
+class TwoSlitSensor(_TypedSensor):
+    """Two-slit (crossed-slits) sensor ``two_slit``: every ray meets both slits (``cameras.two_slit``).
+
+    ============== ====== ==================================================================
+    Parameter      Type   Description
+    ============== ====== ==================================================================
+    slit1_point    point  A point of the first slit (default: (0, 0, -1))
+    slit1_dir      vector Direction of the first slit (default: (0, 1, 0), vertical)
+    slit2_point    point  A point of the second slit (default: (0, 0, -2))
+    slit2_dir      vector Direction of the second slit (default: (1, 0, 0), horizontal)
+    retina_width   float  Retina width in local units (default: 2)
+    near_clip,     float  As for ``linear``
+    far_clip
+    ============== ====== ==================================================================
+
+    Example: ``mi.load_dict({"type": "two_slit", "slit1_point": [0, 0, -1], "slit2_point": [0, 0, -3]})``.
+    """
+
+    PLUGIN_NAME = "two_slit"
+    GEOMETRY = ("slit1_point", "slit1_dir", "slit2_point", "slit2_dir", "retina_width")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        return {"slit1_point": _vec3(props, "slit1_point", (0, 0, -1.0)),
+                "slit1_dir": _vec3(props, "slit1_dir", (0, 1.0, 0)),
+                "slit2_point": _vec3(props, "slit2_point", (0, 0, -2.0)),
+                "slit2_dir": _vec3(props, "slit2_dir", (1.0, 0, 0)),
+                "retina_width": _float(props, "retina_width", 2.0)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.two_slit((g["slit1_point"], g["slit1_dir"]), (g["slit2_point"], g["slit2_dir"]),
+                                retina=self._retina(), width=self._width, height=self._height)
+
+
+class PushbroomSensor(_TypedSensor):
+    """Pushbroom sensor ``pushbroom``: rays meet the slit and are parallel to planes (``cameras.pushbroom``).
+
+    ============== ====== ==================================================================
+    Parameter      Type   Description
+    ============== ====== ==================================================================
+    slit_point     point  A point of the slit, the sensor's path (default: (0, 0, -1))
+    slit_dir       vector Slit direction (default: (1, 0, 0): orthographic along x)
+    plane_normal   vector Normal of the ray planes (default: the slit direction)
+    retina_width   float  Retina width in local units (default: 2)
+    ============== ====== ==================================================================
+    """
+
+    PLUGIN_NAME = "pushbroom"
+    GEOMETRY = ("slit_point", "slit_dir", "plane_normal", "retina_width")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        d = _vec3(props, "slit_dir", (1.0, 0, 0))
+        return {"slit_point": _vec3(props, "slit_point", (0, 0, -1.0)), "slit_dir": d,
+                "plane_normal": _vec3(props, "plane_normal", d), "retina_width": _float(props, "retina_width", 2.0)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.pushbroom((g["slit_point"], g["slit_dir"]), plane_normal=g["plane_normal"],
+                                 retina=self._retina(), width=self._width, height=self._height)
+
+
+class PencilSensor(_TypedSensor):
+    """Pencil sensor ``pencil``: rays meet the axis in planes turning along it (``cameras.pencil``).
+
+    =============== ====== =================================================================
+    Parameter       Type   Description
+    =============== ====== =================================================================
+    axis_point      point  A point of the axis (default: (0, 0, -1))
+    axis_dir        vector Axis direction (default: (1, 0, 0))
+    plane_direction vector Direction in the ray plane through ``axis_point`` (default: (0, 0, 1))
+    twist           float  Turn rate of the ray planes along the axis, 1/unit (default: 0.5)
+    retina_width    float  Retina width in local units (default: 2)
+    =============== ====== =================================================================
+    """
+
+    PLUGIN_NAME = "pencil"
+    GEOMETRY = ("axis_point", "axis_dir", "plane_direction", "twist", "retina_width")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        return {"axis_point": _vec3(props, "axis_point", (0, 0, -1.0)),
+                "axis_dir": _vec3(props, "axis_dir", (1.0, 0, 0)),
+                "plane_direction": _vec3(props, "plane_direction", (0, 0, 1.0)),
+                "twist": _float(props, "twist", 0.5), "retina_width": _float(props, "retina_width", 2.0)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.pencil((g["axis_point"], g["axis_dir"]), plane_direction=g["plane_direction"],
+                              twist=g["twist"], retina=self._retina(), width=self._width, height=self._height)
+
+
+class ObliqueSensor(_TypedSensor):
+    """Oblique sensor ``oblique``: no two rays meet; a linear twist about an axis (``cameras.oblique``).
+
+    ============== ====== ==================================================================
+    Parameter      Type   Description
+    ============== ====== ==================================================================
+    axis_point     point  A point of the twist axis (default: (0, 0, 0))
+    axis_dir       vector Axis direction (default: (0, 0, 1), the viewing direction)
+    twist          float  Twist rate (default: 0.3)
+    retina_width   float  Retina width in local units (default: 2)
+    ============== ====== ==================================================================
+    """
+
+    PLUGIN_NAME = "oblique"
+    GEOMETRY = ("axis_point", "axis_dir", "twist", "retina_width")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        return {"axis_point": _vec3(props, "axis_point", (0, 0, 0.0)),
+                "axis_dir": _vec3(props, "axis_dir", (0, 0, 1.0)),
+                "twist": _float(props, "twist", 0.3), "retina_width": _float(props, "retina_width", 2.0)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.oblique(g["axis_point"], g["axis_dir"], twist=g["twist"], retina=self._retina(),
+                               width=self._width, height=self._height)
+
+
+class PinholeSensor(_TypedSensor):
+    """Pinhole sensor ``linear_pinhole``: Mitsuba's ``perspective`` rebuilt as a linear camera.
+
+    ============== ====== ==================================================================
+    Parameter      Type   Description
+    ============== ====== ==================================================================
+    fov            float  Field of view in degrees (default: 40)
+    fov_axis       string x, y, diagonal, smaller or larger (default: x)
+    retina_distance float Centre-to-retina distance (default: 0.01, Mitsuba's near clip)
+    ============== ====== ==================================================================
+
+    The centre is the local origin; the retina lies at z = ``retina_distance``. Same rays, same
+    random numbers and so the same image as ``perspective`` with the same ``to_world`` and ``fov``.
+    """
+
+    PLUGIN_NAME = "linear_pinhole"
+    GEOMETRY = ("fov", "retina_distance")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        self._fov_axis = str(_prop(props, "fov_axis", "x"))
+        return {"fov": _float(props, "fov", 40.0), "retina_distance": _float(props, "retina_distance", 0.01)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.from_perspective(np.eye(4), g["fov"], self._width, self._height, fov_axis=self._fov_axis,
+                                        near_clip=g["retina_distance"])
+
+
+class OrthographicSensor(_TypedSensor):
+    """Orthographic sensor ``linear_orthographic``: parallel rays (``cameras.orthographic``).
+
+    ============== ====== ==================================================================
+    Parameter      Type   Description
+    ============== ====== ==================================================================
+    direction      vector Ray direction (default: (0, 0, 1)); oblique projections allowed
+    retina_width   float  Retina width in local units (default: 2)
+    ============== ====== ==================================================================
+    """
+
+    PLUGIN_NAME = "linear_orthographic"
+    GEOMETRY = ("direction", "retina_width")
+
+    def _read_geometry(self, props: mi.Properties) -> dict[str, Any]:
+        return {"direction": _vec3(props, "direction", (0, 0, 1.0)), "retina_width": _float(props, "retina_width",
+                                                                                               2.0)}
+
+    def _build(self) -> LinearCamera:
+        g = self._geom
+        return cameras.orthographic(g["direction"], retina=self._retina(), width=self._width, height=self._height)
+
+
+for _cls in (TwoSlitSensor, PushbroomSensor, PencilSensor, ObliqueSensor, PinholeSensor, OrthographicSensor):
+    _cls.__doc__ = (_cls.__doc__ or "") + _TYPED_DOC
+
+#: Plugin name -> class, registered by :func:`register`.
+PLUGINS = {c.PLUGIN_NAME: c for c in (LinearSensor, TwoSlitSensor, PushbroomSensor, PencilSensor, ObliqueSensor,
+                                      PinholeSensor, OrthographicSensor)}
+
+
+def sensor_dict(camera: LinearCamera, *, spp: int = 16, seed: int = 0, film: dict | None = None,
+                sampler: str = "independent", near_clip: float = 0.0, far_clip: float | None = None,
+                crop: tuple[int, int, int, int] | None = None, pixel_format: str = "rgb",
+                rfilter: dict | None = None) -> dict[str, Any]:
+    """A ``mi.load_dict`` dict of the ``linear`` sensor for a (world-coordinate) camera.
+
+    ``crop`` is ``(offset_x, offset_y, width, height)`` in pixels of the full film.
+    """
+    f = {"type": "hdrfilm", "width": camera.width, "height": camera.height, "pixel_format": pixel_format,
+         "component_format": "float32"}
+    if rfilter is not None:
+        f["rfilter"] = rfilter
+    if crop is not None:
+        f.update(crop_offset_x=int(crop[0]), crop_offset_y=int(crop[1]), crop_width=int(crop[2]),
+                 crop_height=int(crop[3]))
+    if film:
+        f.update(film)
+    d = {"type": "linear", "map": format_map(camera.map), "retina_origin": camera.retina_origin.tolist(),
+         "retina_ex": camera.ex.tolist(), "retina_ey": camera.ey.tolist(), "near_clip": float(near_clip),
+         "film": f, "sampler": {"type": sampler, "sample_count": int(spp), "seed": int(seed)}}
+    if far_clip is not None:
+        d["far_clip"] = float(far_clip)
+    return d
+
+
+_classes: dict[tuple[str, str], type] = {}
+
+
+def plugin_class(name: str) -> type:
+    """The concrete ``mi.Sensor`` subclass of plugin ``name`` for the active variant.
+
+    The classes above are plain mixins (nanobind allows a single base): each variant has its own
+    ``mi.Sensor``, so the concrete class is assembled per variant from the mixins' methods (and cached).
+    The mixins therefore call their bases explicitly (``mi.Sensor.traverse(self, ...)``), never ``super()``.
+    """
+    key = (mi.variant(), name)
+    if key not in _classes:
+        base = PLUGINS[name]
+        ns: dict[str, Any] = {}
+        for klass in reversed(base.__mro__[:-1]):  # mixins, most basic first; `object` left out
+            ns.update({k: v for k, v in vars(klass).items() if k not in ("__dict__", "__weakref__")})
+        ns["__doc__"] = base.__doc__
+        _classes[key] = type(base.__name__, (mi.Sensor,), ns)
+    return _classes[key]
+
+
+def register(variant: str | None = None) -> None:
+    """Register every plugin for the active Mitsuba variant (registration is per variant)."""
+    if (variant or mi.variant()) is None:
+        return
+    for name in PLUGINS:
+        mi.register_sensor(name, plugin_class(name))
+
+
+def _on_variant_change(old: str | None, new: str | None) -> None:
+    if new is not None:
+        register(new)
+
+
+mi.detail.add_variant_callback(_on_variant_change)
+register()
