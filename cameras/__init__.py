@@ -13,10 +13,12 @@ from .camera import CAMERA_TYPES, LinearCamera
 from .camfile import camera_from_dict, load_camera, save_camera
 from .congruence import LinearCongruence, glc_congruence, glc_rays
 from .constructors import (
+                         VIEW_KINDS,
                          from_glc,
                          from_lines,
                          from_map,
                          from_perspective,
+                         look_at,
                          look_at_retina,
                          oblique,
                          orthographic,
@@ -46,7 +48,8 @@ from .standard import standard_lift, standard_lines, standard_map, standard_proj
 
 __all__ = [
     "AmbiguityLocus", "CAMERA_TYPES", "CameraError", "CameraFileError", "Classification", "ClassificationND",
-    "LinearCamera", "LinearCongruence", "MinimalPolynomial", "NotAdmissibleError", "camera_from_dict",
+    "LinearCamera", "LinearCongruence", "VIEW_KINDS", "look_at", "MinimalPolynomial", "NotAdmissibleError",
+    "camera_from_dict",
     "classify", "classify_nd", "direct_projection", "from_glc", "from_lines", "from_map", "from_perspective",
     "glc_congruence", "glc_rays", "homogeneous", "inverse_projection", "inverse_projection_matrix", "is_line",
     "join", "lift", "line_distance", "line_from_point_direction", "line_map", "load_camera", "look_at_retina",

@@ -26,6 +26,8 @@ __all__ = [
     "from_lines",
     "from_glc",
     "from_map",
+    "look_at",
+    "VIEW_KINDS",
 ]
 
 def _frame(direction: np.ndarray, up: np.ndarray, name: str = "up") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -406,3 +408,92 @@ def from_glc(rays: ArrayLike, *, retina: Any, width: int, height: int,
     o, ex, ey = _retina(retina)
     return LinearCamera(cong.to_map(), o, ex, ey, width, height)
 
+
+
+#: Camera types :func:`look_at` builds.
+VIEW_KINDS = ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
+
+
+def look_at(kind: str, eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0, 1, 0), *, fov: float = 40.0,
+            width: int, height: int, extent: float | None = None, slit_ratio: float = 2.5,
+            twist: float | None = None) -> LinearCamera:
+    """A camera of any kind placed like a photographer's: retina centred at ``eye``, facing ``target``.
+
+    The local frame has x to the image right, y down the image and z towards ``target``; the retina is
+    the plane through ``eye`` normal to z, with square pixels.
+
+    * ``pinhole``: centre one unit behind the retina, horizontal field of view ``fov``.
+    * ``orthographic``: rays along z; the retina is ``extent`` wide (default: what the pinhole sees of the
+      plane through ``target``).
+    * ``two-slit``: a vertical slit one unit behind the retina (horizontal field of view ``fov``) and a
+      horizontal slit ``slit_ratio`` units behind it (a narrower vertical field): crossed slits.
+    * ``pushbroom``: a horizontal slit behind the retina, rays in planes normal to it: orthographic
+      across ``extent`` horizontally, perspective vertically (vertical field of view ``fov * H / W``).
+    * ``pencil``: rays meet a horizontal axis behind the retina (horizontal field of view ``fov``); the ray
+      planes turn along it (``twist``, default ``3 / extent``), which shears the image.
+    * ``oblique``: a twist of rate ``twist`` (default ``0.5 / extent``) about the viewing axis.
+
+    Parameters
+    ----------
+    kind : {'pinhole', 'orthographic', 'two-slit', 'pushbroom', 'pencil', 'oblique'}
+    eye, target, up : (3,) array_like
+    fov : float
+        Degrees.
+    width, height : int
+    extent : float, optional
+        Retina width in world units for the non-central kinds.
+
+    Examples
+    --------
+    >>> cam = look_at("two-slit", [0, 0, 4], [0, 0, 0], width=64, height=48)
+    >>> cam.type
+    'two-slit'
+    """
+    if kind not in VIEW_KINDS:
+        raise CameraError(f"`kind`: expected one of {', '.join(VIEW_KINDS)}, got {kind!r}")
+    e = as_vector("eye", eye)
+    t = as_vector("target", target)
+    u = as_vector("up", up, nonzero=True)
+    width = as_positive_int("width", width)
+    height = as_positive_int("height", height)
+    if np.linalg.norm(t - e) == 0:
+        raise CameraError(f"`target`: expected a point different from `eye` {e.tolist()}, got {t.tolist()}")
+    if not np.isfinite(fov) or not 0 < fov < 180:
+        raise CameraError(f"`fov`: expected degrees in (0, 180), got {fov!r}")
+    r, down, f = _frame(t - e, u)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = r, down, f, e
+    tan = np.tan(np.radians(fov) / 2)
+    if extent is None:
+        extent = 2 * tan * np.linalg.norm(t - e)
+    if not np.isfinite(extent) or extent <= 0:
+        raise CameraError(f"`extent`: expected a positive width in world units, got {extent!r}")
+    if kind in ("pinhole", "two-slit"):
+        extent_local = 2 * tan  # one unit behind the retina gives the field of view
+    else:
+        extent_local = extent
+    s = extent_local / width
+    ex, ey = np.array([s, 0, 0.0]), np.array([0, s, 0.0])
+    o = -0.5 * width * ex - 0.5 * height * ey
+    ret = (o, ex, ey)
+    kw = dict(retina=ret, width=width, height=height)
+    if kind == "pinhole":
+        cam = pinhole([0, 0, -1.0], **kw)
+    elif kind == "orthographic":
+        cam = orthographic([0, 0, 1.0], **kw)
+    elif kind == "two-slit":
+        if not np.isfinite(slit_ratio) or slit_ratio <= 0 or slit_ratio == 1:
+            raise CameraError(f"`slit_ratio`: expected a positive number other than 1, got {slit_ratio!r}")
+        cam = two_slit(([0, 0, -1.0], [0, 1.0, 0]), ([0, 0, -float(slit_ratio)], [1.0, 0, 0]), **kw)
+    elif kind == "pushbroom":
+        vtan = np.tan(np.radians(fov * height / width) / 2)
+        depth = 0.5 * height * s / vtan
+        cam = pushbroom(([0, 0, -depth], [1.0, 0, 0]), **kw)
+    elif kind == "pencil":
+        k = 3.0 / extent if twist is None else twist
+        depth = 0.5 * extent / tan  # the axis sits where the pinhole of the same field of view would
+        cam = pencil(([0, 0, -depth], [1.0, 0, 0]), plane_direction=[0, 0, 1.0], twist=k, **kw)
+    else:
+        k = 0.5 / extent if twist is None else twist
+        cam = oblique([0, 0, 0.0], [0, 0, 1.0], twist=k, **kw)
+    return cam.transformed(T)

@@ -1,0 +1,150 @@
+"""Standard scenes, built procedurally as Mitsuba dicts (no downloads): Cornell box, checker room, markers, street."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+__all__ = ["Scene", "SCENES", "get", "names"]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A standard scene: a builder of its ``mi.load_dict`` dict (no sensor) and a default viewpoint.
+
+    ``points`` are the known 3D centres of the markers scene (None elsewhere).
+    """
+
+    name: str
+    description: str
+    build: Callable[[], dict[str, Any]]
+    eye: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    fov: float = 40.0
+    points: np.ndarray | None = None
+    marker_radius: float = 0.0
+    view: dict[str, Any] = field(default_factory=dict)
+
+
+def _T():  # noqa: ANN202 - a Mitsuba type; the import is deferred so `scenes` imports without a variant
+    import mitsuba as mi
+
+    return mi.ScalarTransform4f
+
+
+def _diffuse(rgb: tuple[float, float, float] | dict) -> dict[str, Any]:
+    if isinstance(rgb, dict):
+        return {"type": "diffuse", "reflectance": rgb}
+    return {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(rgb)}}
+
+
+def _checker(c0: tuple, c1: tuple, scale: tuple[float, float]) -> dict[str, Any]:
+    return {"type": "checkerboard", "color0": {"type": "rgb", "value": list(c0)},
+            "color1": {"type": "rgb", "value": list(c1)}, "to_uv": _T().scale([scale[0], scale[1], 1.0])}
+
+
+def _rect(to_world: Any, bsdf: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "rectangle", "to_world": to_world, "bsdf": bsdf}
+
+
+def cornell_box() -> dict[str, Any]:
+    """Mitsuba's Cornell box (``mi.cornell_box()``) without its sensor."""
+    import mitsuba as mi
+
+    d = dict(mi.cornell_box())
+    d.pop("sensor", None)
+    return d
+
+
+def checker_room() -> dict[str, Any]:
+    """A corridor 2 x 2 units wide, from z = 2 to z = -10, checkered on every side, lit along its length."""
+    T = _T()
+    d: dict[str, Any] = {"type": "scene", "integrator": {"type": "path", "max_depth": 4}}
+    d["floor"] = _rect(T.translate([0, -1, -4]).rotate([1, 0, 0], -90).scale([1, 6, 1]),
+                       _diffuse(_checker((0.85, 0.85, 0.8), (0.1, 0.1, 0.12), (4, 24))))
+    d["ceiling"] = _rect(T.translate([0, 1, -4]).rotate([1, 0, 0], 90).scale([1, 6, 1]),
+                         _diffuse(_checker((0.7, 0.75, 0.85), (0.2, 0.2, 0.3), (4, 24))))
+    d["left"] = _rect(T.translate([-1, 0, -4]).rotate([0, 1, 0], 90).scale([6, 1, 1]),
+                      _diffuse(_checker((0.8, 0.25, 0.2), (0.95, 0.9, 0.85), (24, 4))))
+    d["right"] = _rect(T.translate([1, 0, -4]).rotate([0, 1, 0], -90).scale([6, 1, 1]),
+                       _diffuse(_checker((0.2, 0.4, 0.8), (0.95, 0.9, 0.85), (24, 4))))
+    d["back"] = _rect(T.translate([0, 0, -10]).scale([1, 1, 1]),
+                      _diffuse(_checker((0.2, 0.7, 0.3), (0.95, 0.95, 0.9), (4, 4))))
+    for i, z in enumerate((0.0, -3.5, -7.0)):
+        d[f"light{i}"] = {"type": "rectangle", "to_world": T.translate([0, 0.999, z]).rotate([1, 0, 0], 90)
+                          .scale([0.25, 0.6, 1]), "bsdf": _diffuse((0.0, 0.0, 0.0)),
+                          "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [6.0] * 3}}}
+    d["ambient"] = {"type": "constant", "radiance": {"type": "rgb", "value": [0.15] * 3}}
+    return d
+
+
+#: The markers' centres: a 5 x 4 grid in x, y at three depths (z = -1, 0, 1), jittered by up to 0.05.
+MARKER_POINTS = np.array([[x, y, z] for z in (-1.0, 0.0, 1.0) for y in (-0.9, -0.3, 0.3, 0.9)
+                          for x in (-1.2, -0.6, 0.0, 0.6, 1.2)]) + 0.05 * np.random.default_rng(3).uniform(-1, 1, (60, 3))
+MARKER_RADIUS = 0.03
+
+
+def markers() -> dict[str, Any]:
+    """Small emissive spheres at :data:`MARKER_POINTS` (radius :data:`MARKER_RADIUS`) on black."""
+    d: dict[str, Any] = {"type": "scene", "integrator": {"type": "path", "max_depth": 2}}
+    black = _diffuse((0.0, 0.0, 0.0))
+    for i, p in enumerate(MARKER_POINTS):
+        d[f"marker{i:02d}"] = {"type": "sphere", "center": p.tolist(), "radius": MARKER_RADIUS, "bsdf": black,
+                               "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [4.0, 4.0, 4.0]}}}
+    return d
+
+
+def street() -> dict[str, Any]:
+    """A 40-unit street facade along x at z = -4 with windows and doors, a pavement, sky and sun."""
+    T = _T()
+    d: dict[str, Any] = {"type": "scene", "integrator": {"type": "path", "max_depth": 3}}
+    d["facade"] = _rect(T.translate([0, 2, -4]).scale([20, 3, 1]),
+                        _diffuse(_checker((0.75, 0.55, 0.4), (0.7, 0.5, 0.37), (80, 24))))
+    d["ground"] = _rect(T.translate([0, -1, 0]).rotate([1, 0, 0], -90).scale([20, 6, 1]),
+                        _diffuse(_checker((0.45, 0.45, 0.45), (0.38, 0.38, 0.4), (40, 12))))
+    rng = np.random.default_rng(7)
+    palette = [(0.15, 0.25, 0.45), (0.1, 0.35, 0.3), (0.45, 0.15, 0.15), (0.35, 0.3, 0.1)]
+    k = 0
+    for b, x0 in enumerate(np.arange(-19.0, 19.5, 2.5)):
+        col = palette[b % len(palette)]
+        shade = (0.55 + 0.35 * rng.random(), 0.5 + 0.3 * rng.random(), 0.45 + 0.3 * rng.random())
+        d[f"house{b:02d}"] = _rect(T.translate([x0 + 1.25, 2, -3.99]).scale([1.2, 3, 1]), _diffuse(shade))
+        for fl, y in enumerate((0.9, 2.4, 3.9)):
+            for wx in (x0 + 0.7, x0 + 1.8):
+                if fl == 0 and wx == x0 + 0.7:
+                    d[f"door{k:03d}"] = _rect(T.translate([wx, -0.2, -3.98]).scale([0.3, 0.8, 1]), _diffuse(col))
+                else:
+                    d[f"win{k:03d}"] = _rect(T.translate([wx, y, -3.98]).scale([0.28, 0.4, 1]),
+                                             _diffuse((0.08, 0.1, 0.14)))
+                k += 1
+    d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": [0.55, 0.65, 0.85]}}
+    d["sun"] = {"type": "directional", "direction": [-0.4, -0.8, -0.45],
+                "irradiance": {"type": "rgb", "value": [2.5, 2.3, 2.0]}}
+    return d
+
+
+SCENES: dict[str, Scene] = {
+    "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077),
+    "checker-room": Scene("checker-room", "checkered corridor: straight lines show multiperspective bending",
+                          checker_room, (0, 0, 1.9), (0, 0, -4), fov=60, view={"extent": 1.9}),
+    "markers": Scene("markers", "emissive markers at known 3D points", markers, (0, 0, 5.0), (0, 0, 0), fov=40,
+                     points=MARKER_POINTS, marker_radius=MARKER_RADIUS, view={"extent": 3.4}),
+    "street": Scene("street", "a long street facade for panoramas", street, (0, 1.2, 5.0), (0, 1.2, -4), fov=50,
+                    view={"extent": 8.0}),
+}
+
+
+def names() -> list[str]:
+    """The standard scene names."""
+    return list(SCENES)
+
+
+def get(name: str) -> Scene:
+    """The standard scene ``name``; raises KeyError listing the valid names."""
+    try:
+        return SCENES[name]
+    except KeyError:
+        raise KeyError(f"unknown scene {name!r}; standard scenes: {', '.join(SCENES)}") from None

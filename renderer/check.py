@@ -1,0 +1,71 @@
+"""Proof that images are right: each pixel-centre ray's hit point, projected back, lands on that pixel centre."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cameras import LinearCamera
+
+__all__ = ["CheckResult", "check_scene", "cast_pixel_centres", "DEFAULT_TOLERANCE"]
+
+#: Default pass threshold on the largest reprojection error, in pixels (float32 rendering).
+DEFAULT_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Reprojection errors (pixels) over the pixels whose centre ray hit the scene."""
+
+    max: float
+    median: float
+    p99: float
+    hits: int
+    pixels: int
+    tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        return self.hits > 0 and self.max <= self.tolerance
+
+    def row(self) -> str:
+        return (f"max {self.max:.2e} px  median {self.median:.2e}  p99 {self.p99:.2e}  "
+                f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}")
+
+
+def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cast the sensor's ray through every pixel centre with Mitsuba; returns (centres, hit points, valid).
+
+    The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``.
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    sensor = scene.sensors()[0]
+    film = sensor.film()
+    W, H = (int(v) for v in film.size())
+    off = np.array([int(v) for v in film.crop_offset()], dtype=float)
+    size = np.array([int(v) for v in film.crop_size()], dtype=float)
+    jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
+    centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
+    s2 = (centres - off) / size
+    sample2 = mi.Point2f(mi.Float(s2[:, 0].astype(np.float32)), mi.Float(s2[:, 1].astype(np.float32)))
+    ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
+    si = scene.ray_intersect(ray)
+    valid = np.array(si.is_valid(), dtype=bool)
+    p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T if mi.variant().startswith(("llvm", "cuda")) \
+        else np.array(si.p, dtype=np.float64).reshape(-1, 3)
+    del W, H
+    return centres, p, valid
+
+
+def check_scene(scene: object, camera: LinearCamera, tolerance: float = DEFAULT_TOLERANCE) -> CheckResult:
+    """Max / median / 99th percentile of ``|project(hit) - pixel centre|`` over all pixels that hit."""
+    centres, p, valid = cast_pixel_centres(scene, camera)
+    if not np.any(valid):
+        return CheckResult(float("nan"), float("nan"), float("nan"), 0, len(centres), tolerance)
+    err = np.linalg.norm(camera.project(p[valid]) - centres[valid], axis=1)
+    err = np.where(np.isfinite(err), err, np.inf)
+    return CheckResult(float(err.max()), float(np.median(err)), float(np.percentile(err, 99)), int(valid.sum()),
+                       len(centres), tolerance)

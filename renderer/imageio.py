@@ -1,0 +1,138 @@
+"""Image I/O with OpenImageIO: float EXR with named channels and metadata, sRGB PNG; atomic writes."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ImageIOError
+
+__all__ = ["write_exr", "read_exr", "write_png", "to_srgb8", "atomic_path"]
+
+
+class atomic_path:  # noqa: N801 - used as a context manager like open()
+    """Context manager yielding a temporary path beside ``path`` (same suffix); renamed into place on success."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+
+    def __enter__(self) -> Path:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=self.path.suffix, dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+        return self.tmp
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        elif self.tmp.exists():
+            self.tmp.unlink()
+
+
+def _oiio():  # noqa: ANN202
+    import OpenImageIO as oiio
+
+    return oiio
+
+
+def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata: dict[str, Any] | None = None) -> None:
+    """Write float32 channels to an OpenEXR file atomically.
+
+    Parameters
+    ----------
+    channels : dict
+        Name -> (H, W) or (H, W, k) array. A k-channel array ``name`` gets channels ``name.R/G/B`` (k = 3,
+        or ``R, G, B`` for the name ``rgb``), ``name.X/Y/Z`` for ``position``/``normal``, else ``name.0..``.
+    metadata : dict, optional
+        Stored as string attributes ``lincam:<key>`` (dicts as JSON).
+    """
+    oiio = _oiio()
+    planes, names = [], []
+    shape = None
+    for name, arr in channels.items():
+        a = np.asarray(arr, dtype=np.float32)
+        if a.ndim == 2:
+            a = a[:, :, None]
+        if shape is None:
+            shape = a.shape[:2]
+        elif a.shape[:2] != shape:
+            raise ImageIOError(f"channel {name!r}: size {a.shape[:2]} differs from {shape}")
+        k = a.shape[2]
+        if name in ("rgb", "color") and k in (3, 4):
+            sub = ["R", "G", "B", "A"][:k]
+        elif name in ("position", "normal") and k == 3:
+            sub = [f"{name}.{c}" for c in "XYZ"]
+        elif k == 1:
+            sub = [name if name != "depth" else "depth.Z"]
+        elif k == 3:
+            sub = [f"{name}.{c}" for c in "RGB"]
+        else:
+            sub = [f"{name}.{i}" for i in range(k)]
+        planes.append(a)
+        names.extend(sub)
+    if shape is None:
+        raise ImageIOError("write_exr: no channels given")
+    data = np.ascontiguousarray(np.concatenate(planes, axis=2))
+    spec = oiio.ImageSpec(shape[1], shape[0], data.shape[2], "float")
+    spec.channelnames = tuple(names)
+    spec.attribute("compression", "zip")
+    for k, v in (metadata or {}).items():
+        spec.attribute(f"lincam:{k}", v if isinstance(v, str) else json.dumps(v))
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
+            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
+        ok = out.write_image(data)
+        out.close()
+        if not ok:
+            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
+
+
+def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
+    oiio = _oiio()
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise ImageIOError(f"cannot read {path}: {oiio.geterror()}")
+    spec = inp.spec()
+    data = inp.read_image("float")
+    inp.close()
+    if data is None:
+        raise ImageIOError(f"cannot read pixels of {path}")
+    data = np.asarray(data).reshape(spec.height, spec.width, spec.nchannels)
+    chans = {n: data[:, :, i] for i, n in enumerate(spec.channelnames)}
+    meta = {}
+    for a in spec.extra_attribs:
+        if a.name.startswith("lincam:"):
+            meta[a.name[7:]] = str(a.value)
+    return chans, meta
+
+
+def to_srgb8(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
+    """Linear RGB -> 8-bit sRGB (clipped)."""
+    x = np.clip(np.asarray(rgb, dtype=np.float64) * (2.0 ** exposure), 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.round(s * 255.0).astype(np.uint8)
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True) -> None:
+    """Write an (H, W, 3) image as PNG atomically (linear RGB converted to sRGB unless ``linear=False``)."""
+    oiio = _oiio()
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    data = to_srgb8(img) if linear else np.asarray(img, dtype=np.uint8)
+    data = np.ascontiguousarray(data)
+    spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "uint8")
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
+            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
+        out.write_image(data)
+        out.close()
