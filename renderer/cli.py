@@ -1,0 +1,228 @@
+"""The ``lincam`` command line: demo, render, check, classify, camera, scenes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+import cameras
+from cameras import CameraError
+
+__all__ = ["main", "build_parser"]
+
+EXIT_USAGE = 2
+
+
+class CLIError(Exception):
+    """A user error the CLI reports in one line (exit status 2)."""
+
+
+def _csv(text: str) -> tuple[str, ...]:
+    return tuple(t.strip() for t in text.split(",") if t.strip())
+
+
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None) -> cameras.LinearCamera:
+    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint)."""
+    import scenes
+
+    from .render import default_camera
+
+    if value in cameras.VIEW_KINDS and not Path(value).exists():
+        if scene not in scenes.SCENES:
+            raise CLIError(f"--camera {value}: a kind name needs a standard scene ({', '.join(scenes.SCENES)}); "
+                           "give a camera file for other scenes (see `lincam camera`)")
+        return default_camera(scene, value, width or 320, height or 240)
+    cam = cameras.load_camera(value)
+    if width or height:
+        cam = cam.with_size(width or cam.width, height or cam.height)
+    return cam
+
+
+def cmd_classify(args: argparse.Namespace) -> int:
+    vals = args.matrix
+    if len(vals) == 1:
+        p = Path(vals[0])
+        if not p.exists():
+            raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (no such file)")
+        if p.suffix.lower() in (".json", ".toml"):
+            text = p.read_text()
+            try:
+                d = json.loads(text) if p.suffix.lower() == ".json" else __import__("tomllib").loads(text)
+            except ValueError as e:
+                raise CLIError(f"{p}: cannot parse it: {e}") from None
+            if not isinstance(d, dict) or "map" not in d:
+                raise CLIError(f"{p}: expected a camera file with a `map` key")
+            A = d["map"]
+        else:
+            A = p.read_text().replace(",", " ").split()
+    else:
+        A = vals
+    try:
+        A = np.asarray(A, dtype=float)
+    except ValueError:
+        raise CLIError(f"MATRIX: expected 16 numbers, got {' '.join(map(str, vals))[:80]!r}") from None
+    if A.size != 16:
+        raise CLIError(f"MATRIX: expected 16 numbers (a row-major 4x4), got {A.size}")
+    c = cameras.classify(A.reshape(4, 4), rtol=args.rtol)
+    ev = ", ".join(f"{e.real:.6g}" if abs(e.imag) < 1e-15 else f"{e.real:.6g}{e.imag:+.6g}i" for e in c.eigenvalues)
+    if args.json:
+        print(json.dumps({"kind": c.kind, "eigenvalues": [[e.real, e.imag] for e in c.eigenvalues],
+                          "locus": c.locus.describe(), "reduced": c.reduced.tolist(), "basis": c.basis.tolist(),
+                          "eigenspace_dims": list(c.eigenspace_dims)}, indent=2))
+        return 0
+    print(f"kind:          {c.kind}{'' if c.is_camera else ' (not a camera)'}")
+    print(f"eigenvalues:   {ev}" + (f"  (eigenspace dims {c.eigenspace_dims})" if c.eigenspace_dims else ""))
+    mp = c.minimal_polynomial
+    print(f"minimal poly:  X^2 {mp.coefficients[1]:+.6g} X {mp.coefficients[0]:+.6g}")
+    print(f"locus:         {c.locus.describe()}")
+    print("reduced form:  " + np.array2string(c.reduced, precision=4, suppress_small=True).replace("\n", "\n" + " " * 15))
+    return 0
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    import scenes
+
+    for name, sc in scenes.SCENES.items():
+        print(f"{name:14s} {sc.description}")
+    return 0
+
+
+def cmd_camera(args: argparse.Namespace) -> int:
+    from .render import default_camera
+
+    cam = default_camera(args.scene, args.kind, args.width, args.height)
+    if args.out:
+        cam.save(args.out)
+        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height})")
+    else:
+        print(json.dumps(cam.to_dict(), indent=2))
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from .render import render, save_result
+
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height)
+    res = render(args.scene, cam, spp=args.spp, seed=args.seed, variant=args.variant, aovs=args.aov,
+                 progress=not args.quiet)
+    paths = save_result(res, args.out)
+    print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {args.spp} spp, "
+          f"{res.settings['variant']}, {res.seconds:.2f} s)")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    import mitsuba as mi
+
+    from .check import check_scene
+    from .render import load_scene
+    from .variants import set_variant
+
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height)
+    set_variant(args.variant) if args.variant or mi.variant() is None else None
+    sc = load_scene(args.scene, cam, spp=1)
+    res = check_scene(sc, cam, args.tol)
+    print(f"{args.scene} / {cam.type}: {res.row()}  (tolerance {args.tol:g} px)")
+    return 0 if res.ok else 1
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    return run_demo(out=Path(args.out), width=args.width, height=args.height, spp=args.spp,
+                    scene_names=args.scenes, kinds=args.kinds, variant=args.variant)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lincam", description="Multiperspective rendering with linear cameras "
+                                "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
+    p.add_argument("--version", action="version", version=f"lincam {cameras.__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    d = sub.add_parser("demo", help="render every camera kind on the standard scenes, contact sheet and checks")
+    d.add_argument("--out", default="outputs/demo", help="output folder (default: outputs/demo)")
+    d.add_argument("--width", type=_positive, default=192)
+    d.add_argument("--height", type=_positive, default=144)
+    d.add_argument("--spp", type=_positive, default=64)
+    d.add_argument("--scenes", type=_csv, default=None, help="comma-separated scene names (default: all)")
+    d.add_argument("--kinds", type=_csv, default=None, help="comma-separated camera kinds (default: all)")
+    d.add_argument("--variant", default=None, help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")
+    d.set_defaults(func=cmd_demo)
+
+    def scene_camera(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("scene", metavar="SCENE", help="standard scene name (see `lincam scenes`) or Mitsuba XML file")
+        sp.add_argument("--camera", required=True, metavar="CAMERA",
+                        help="camera file (JSON/TOML), or a kind name for the scene's default view")
+        sp.add_argument("--width", type=_positive, default=None, help="resample the camera to this width")
+        sp.add_argument("--height", type=_positive, default=None)
+        sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
+
+    r = sub.add_parser("render", help="render a scene through a linear camera to EXR/PNG")
+    scene_camera(r)
+    r.add_argument("--out", required=True, help="output file, .exr (all channels + PNG preview) or .png")
+    r.add_argument("--spp", type=_positive, default=64)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
+    r.add_argument("--quiet", action="store_true", help="no progress display")
+    r.set_defaults(func=cmd_render)
+
+    c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")
+    scene_camera(c)
+    c.add_argument("--tol", type=float, default=1e-3, help="largest allowed error in pixels (default 1e-3)")
+    c.set_defaults(func=cmd_check)
+
+    k = sub.add_parser("classify", help="type of a 4x4 map: kind, eigenvalues, ambiguity locus")
+    k.add_argument("matrix", nargs="+", metavar="MATRIX", help="16 numbers (row-major) or a file")
+    k.add_argument("--rtol", type=float, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
+    k.add_argument("--json", action="store_true")
+    k.set_defaults(func=cmd_classify)
+
+    m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view")
+    m.add_argument("kind", choices=cameras.VIEW_KINDS)
+    m.add_argument("--scene", default="cornell-box")
+    m.add_argument("--width", type=_positive, default=320)
+    m.add_argument("--height", type=_positive, default=240)
+    m.add_argument("--out", default=None, help="camera file to write (default: print it)")
+    m.set_defaults(func=cmd_camera)
+
+    s = sub.add_parser("scenes", help="list the standard scenes")
+    s.set_defaults(func=cmd_scenes)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, run, and turn user errors into one-line messages (exit status 2)."""
+    from .errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError
+    from .sensors import PropertyError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (CLIError, CameraError, RendererError, UnknownSceneError, UnknownVariantError, ImageIOError,
+            PropertyError, FileNotFoundError) as e:
+        msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+        print(f"lincam: error: {msg}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("lincam: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
