@@ -44,19 +44,24 @@ def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray,
 
     sensor = scene.sensors()[0]
     film = sensor.film()
-    W, H = (int(v) for v in film.size())
     off = np.array([int(v) for v in film.crop_offset()], dtype=float)
     size = np.array([int(v) for v in film.crop_size()], dtype=float)
     jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
     centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
     s2 = (centres - off) / size
+    if not mi.variant().startswith(("llvm", "cuda")):  # scalar variants: one ray at a time (slow)
+        pts, ok = [], []
+        for u, v in s2:
+            ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(float(u), float(v)), mi.Point2f(0.5, 0.5))
+            si = scene.ray_intersect(ray)
+            ok.append(bool(si.is_valid()))
+            pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
+        return centres, np.array(pts, dtype=np.float64), np.array(ok, dtype=bool)
     sample2 = mi.Point2f(mi.Float(s2[:, 0].astype(np.float32)), mi.Float(s2[:, 1].astype(np.float32)))
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
     valid = np.array(si.is_valid(), dtype=bool)
-    p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T if mi.variant().startswith(("llvm", "cuda")) \
-        else np.array(si.p, dtype=np.float64).reshape(-1, 3)
-    del W, H
+    p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T
     return centres, p, valid
 
 

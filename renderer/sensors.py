@@ -237,7 +237,7 @@ class LinearSensor:
 
     # ------------------------------------------------------------------ rays
     def _local_ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
-        y = self.m_o + self.m_ex * px + self.m_ey * py
+        y = mi.Point3f(self.m_o + self.m_ex * px + self.m_ey * py)
         A = self.m_A
         zx = A[0, 0] * y.x + A[0, 1] * y.y + A[0, 2] * y.z + A[0, 3]
         zy = A[1, 0] * y.x + A[1, 1] * y.y + A[1, 2] * y.z + A[1, 3]
@@ -263,10 +263,10 @@ class LinearSensor:
         yx, dx = self._local_ray(px + 1.0, py)
         yy, dy = self._local_ray(px, py + 1.0)
         near = self.m_near_clip
-        ray = mi.RayDifferential3f(T @ (y + d * near), dr.normalize(T @ d), time, wavelengths)
+        ray = mi.RayDifferential3f(T @ mi.Point3f(y + d * near), dr.normalize(T @ d), time, wavelengths)
         ray.maxt = self.m_far_clip - near
-        ray.o_x = T @ (yx + dx * near)
-        ray.o_y = T @ (yy + dy * near)
+        ray.o_x = T @ mi.Point3f(yx + dx * near)
+        ray.o_y = T @ mi.Point3f(yy + dy * near)
         ray.d_x = dr.normalize(T @ dx)
         ray.d_y = dr.normalize(T @ dy)
         ray.has_differentials = True
@@ -279,7 +279,7 @@ class LinearSensor:
         px, py = self._film_pixel(sample2)
         T = self.m_to_world
         y, d = self._local_ray(px, py)
-        ray = mi.Ray3f(T @ (y + d * self.m_near_clip), dr.normalize(T @ d), time, wavelengths)
+        ray = mi.Ray3f(T @ mi.Point3f(y + d * self.m_near_clip), dr.normalize(T @ d), time, wavelengths)
         ray.maxt = self.m_far_clip - self.m_near_clip
         return ray, weight
 
@@ -317,7 +317,7 @@ class LinearSensor:
         Tinv = T.inverse()
         x = Tinv @ it.p
         px, py, _, gpx, gpy = self._project_local(x)
-        y = self.m_o + self.m_ex * px + self.m_ey * py
+        y = mi.Point3f(self.m_o + self.m_ex * px + self.m_ey * py)
         ds = mi.DirectionSample3f()
         ds.p = T @ y
         v = ds.p - it.p
