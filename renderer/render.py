@@ -66,7 +66,7 @@ def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str,
 
 def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None) -> dict[str, Any]:
+               rfilter: dict | None = None, sampler: str = "independent") -> dict[str, Any]:
     """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``."""
     try:
         sc = scenes.get(scene)
@@ -78,7 +78,7 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     integ = _integrator(base, aovs)
     if integ is not None:
         d["integrator"] = integ
-    d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter,
+    d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
                               pixel_format="rgb" if not aovs else "rgba")
     return d
 
@@ -104,13 +104,13 @@ def _sensor_xml(camera: LinearCamera, spp: int, seed: int, crop: tuple | None) -
 
 def load_scene(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None) -> Any:
+               rfilter: dict | None = None, sampler: str = "independent") -> Any:
     """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s."""
     import mitsuba as mi
 
     if scene in scenes.SCENES:
         return mi.load_dict(scene_dict(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator,
-                                       crop=crop, rfilter=rfilter))
+                                       crop=crop, rfilter=rfilter, sampler=sampler))
     p = Path(scene)
     if not p.is_file():
         raise UnknownSceneError(f"unknown scene {scene!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
@@ -150,7 +150,8 @@ def film_channels(film: Any) -> dict[str, np.ndarray]:
             arr = arr[:, :, None]
         key = {"<root>": "rgb"}.get(name, name)
         out[key] = arr
-    out.pop("integrator", None)  # the aov integrator's copy of the nested integrator's RGBA
+    if "integrator" in out and out["integrator"].shape[2] == 4:
+        out.pop("integrator")  # the aov integrator's copy of the nested integrator's RGBA
     if "rgb" in out and out["rgb"].shape[2] == 4:
         out["alpha"] = out["rgb"][:, :, 3:]
         out["rgb"] = out["rgb"][:, :, :3]

@@ -81,10 +81,12 @@ def checker_room() -> dict[str, Any]:
     return d
 
 
-#: The markers' centres: a 5 x 4 grid in x, y at three depths (z = -1, 0, 1), jittered by up to 0.05.
-MARKER_POINTS = np.array([[x, y, z] for z in (-1.0, 0.0, 1.0) for y in (-0.9, -0.3, 0.3, 0.9)
-                          for x in (-1.2, -0.6, 0.0, 0.6, 1.2)]) + 0.05 * np.random.default_rng(3).uniform(-1, 1, (60, 3))
-MARKER_RADIUS = 0.03
+#: The markers' centres: a 5 x 4 grid in x, y at each of three depths (z = -1, 0, 1), each layer shifted
+#: so no two markers line up, jittered by up to 0.03.
+MARKER_POINTS = np.array([[x + 0.2 * layer, y + 0.15 * layer, z] for layer, z in enumerate((-1.0, 0.0, 1.0))
+                          for y in (-0.9, -0.3, 0.3, 0.9) for x in (-1.3, -0.7, -0.1, 0.5, 1.1)]) \
+    + 0.03 * np.random.default_rng(3).uniform(-1, 1, (60, 3))
+MARKER_RADIUS = 0.02
 
 
 def markers() -> dict[str, Any]:
