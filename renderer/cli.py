@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -90,7 +90,8 @@ def cmd_classify(args: argparse.Namespace) -> int:
     mp = c.minimal_polynomial
     print(f"minimal poly:  X^2 {mp.coefficients[1]:+.6g} X {mp.coefficients[0]:+.6g}")
     print(f"locus:         {c.locus.describe()}")
-    print("reduced form:  " + np.array2string(c.reduced, precision=4, suppress_small=True).replace("\n", "\n" + " " * 15))
+    red = np.array2string(c.reduced, precision=4, suppress_small=True)
+    print("reduced form:  " + red.replace("\n", "\n" + " " * 15))
     return 0
 
 
@@ -161,7 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--spp", type=_positive, default=64)
     d.add_argument("--scenes", type=_csv, default=None, help="comma-separated scene names (default: all)")
     d.add_argument("--kinds", type=_csv, default=None, help="comma-separated camera kinds (default: all)")
-    d.add_argument("--variant", default=None, help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")
+    d.add_argument("--variant", default=None,
+                   help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")
     d.set_defaults(func=cmd_demo)
 
     def scene_camera(sp: argparse.ArgumentParser) -> None:

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ZTestResult", "z_test", "rgb_to_xyz", "RGB_TO_XYZ", "render_moments", "write_reference", "read_reference", "REFERENCE_CASES",
-           "main"]
+__all__ = ["ZTestResult", "z_test", "rgb_to_xyz", "RGB_TO_XYZ", "render_moments", "write_reference",
+           "read_reference", "REFERENCE_CASES", "main"]
 
 
 @dataclass(frozen=True)

@@ -122,6 +122,8 @@ def load_scene(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     root = tree.getroot()
     for s in root.findall("sensor"):
         root.remove(s)
+    if root.find("integrator") is None:
+        ET.SubElement(root, "integrator", type="path")
     if aovs:
         old = root.find("integrator")
         if old is not None:
@@ -218,7 +220,10 @@ def render(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, va
     sc = load_scene(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator, crop=crop)
     label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {spp} spp"
     with Ticker(label, progress) as tk:
-        mi.render(sc, spp=spp, seed=seed)
+        try:
+            mi.render(sc, spp=spp, seed=seed)
+        except RuntimeError as e:
+            raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
         chans = film_channels(sc.sensors()[0].film())
     settings = {"scene": scene, "spp": spp, "seed": seed, "variant": v, "aovs": list(aovs),
                 "crop": list(crop) if crop else None, "lincam": cameras.__version__}

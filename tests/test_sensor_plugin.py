@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from conftest import KINDS, make_camera
 
-import cameras
 import renderer
 from renderer.check import check_scene
 from renderer.render import default_camera, load_scene
@@ -63,14 +62,18 @@ def test_typed_plugins_render_and_check(name):
     assert res.hits > 100 and res.max < 1e-3, res.row()
 
 
+def xyz(v):
+    return " ".join(f'{c}="{float(x)!r}"' for c, x in zip("xyz", v))
+
+
 def test_xml_loading():
     cam = make_camera("pencil", None, width=16, height=12)
     xml = f"""<scene version="3.0.0">
       <sensor type="linear">
         <string name="map" value="{renderer.sensors.format_map(cam.map)}"/>
-        <point name="retina_origin" x="{float(cam.retina_origin[0])!r}" y="{float(cam.retina_origin[1])!r}" z="{float(cam.retina_origin[2])!r}"/>
-        <vector name="retina_ex" x="{float(cam.ex[0])!r}" y="{float(cam.ex[1])!r}" z="{float(cam.ex[2])!r}"/>
-        <vector name="retina_ey" x="{float(cam.ey[0])!r}" y="{float(cam.ey[1])!r}" z="{float(cam.ey[2])!r}"/>
+        <point name="retina_origin" {xyz(cam.retina_origin)}/>
+        <vector name="retina_ex" {xyz(cam.ex)}/>
+        <vector name="retina_ey" {xyz(cam.ey)}/>
         <float name="near_clip" value="0.1"/>
         <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
       </sensor>

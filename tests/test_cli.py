@@ -1,0 +1,133 @@
+"""The lincam command line: every command, and bad input reported in one line without a traceback."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import make_camera
+
+from renderer.cli import main
+
+LINCAM = [sys.executable, "-m", "renderer.cli"]
+
+
+def run(*args, env=None):
+    e = dict(os.environ)
+    e.update(env or {})
+    return subprocess.run(LINCAM + list(args), capture_output=True, text=True, timeout=300, env=e)
+
+
+def test_classify_numbers(capsys):
+    assert main(["classify", *map(str, np.diag([0.0, 0, 1, 1]).ravel())]) == 0
+    out = capsys.readouterr().out
+    assert "kind:          two-slit" in out and "slits:" in out
+
+
+def test_classify_file_and_json(tmp_path, capsys):
+    cam = make_camera("pencil", 2)
+    p = tmp_path / "cam.json"
+    cam.save(p)
+    assert main(["classify", str(p), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["kind"] == "pencil" and "axis" in d["locus"]
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["classify", "1", "2", "3"], "expected 16 numbers"),
+    (["classify", *["1" if i % 5 == 0 else "0" for i in range(16)]], "multiple of the identity"),
+    (["classify", "nosuchfile.json"], "no such file"),
+    (["render", "no-such-scene", "--camera", "pinhole", "--out", "x.png"], "a kind name needs a standard scene"),
+    (["check", "cornell-box", "--camera", "missing.json"], "cannot read"),
+])
+def test_bad_input_one_line(args, msg, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err and err.startswith("lincam: error:")
+
+
+def test_unknown_scene_and_variant(tmp_path):
+    cam = make_camera("two-slit", 1)
+    p = tmp_path / "cam.json"
+    cam.save(p)
+    r = run("render", "nowhere.xml", "--camera", str(p), "--out", str(tmp_path / "a.png"))
+    assert r.returncode == 2 and "unknown scene 'nowhere.xml'" in r.stderr and "Traceback" not in r.stderr
+    r = run("render", "cornell-box", "--camera", str(p), "--out", str(tmp_path / "a.png"), "--variant", "gpu_magic")
+    assert r.returncode == 2 and "`variant`: expected one of" in r.stderr and "llvm_ad_rgb" in r.stderr
+
+
+def test_bad_camera_file_via_cli(tmp_path):
+    d = make_camera("two-slit", 1).to_dict()
+    d["type"] = "oblique"
+    p = tmp_path / "cam.json"
+    p.write_text(json.dumps(d))
+    r = run("check", "cornell-box", "--camera", str(p))
+    assert r.returncode == 2 and "`type` is 'oblique' but `map` is a two-slit map" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_missing_llvm_is_reported_with_the_fix(tmp_path):
+    env = {"DRJIT_LIBLLVM_PATH": "/nonexistent/libLLVM.so", "XDG_CACHE_HOME": str(tmp_path)}
+    r = run("render", "cornell-box", "--camera", "two-slit", "--out", str(tmp_path / "a.png"), env=env)
+    assert r.returncode == 2, r.stderr
+    assert "libLLVM >= 16" in r.stderr and "apt-get install libllvm19" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "a.png").exists()
+
+
+def test_render_exr_with_aovs_and_metadata(tmp_path):
+    out = tmp_path / "img.exr"
+    r = run("render", "cornell-box", "--camera", "two-slit", "--width", "32", "--height", "24", "--spp", "4",
+            "--aov", "depth,position", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    from renderer.imageio import read_exr
+    ch, meta = read_exr(out)
+    assert {"R", "G", "B", "depth.Z", "position.X", "position.Y", "position.Z"} <= set(ch)
+    assert json.loads(meta["camera"])["type"] == "two-slit"
+    assert json.loads(meta["settings"])["spp"] == 4
+    assert (tmp_path / "img.png").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def test_check_command_and_camera_command(tmp_path):
+    cam = tmp_path / "c.json"
+    r = run("camera", "oblique", "--scene", "checker-room", "--width", "40", "--height", "30", "--out", str(cam))
+    assert r.returncode == 0 and cam.exists()
+    r = run("check", "checker-room", "--camera", str(cam))
+    assert r.returncode == 0 and "ok" in r.stdout
+    r = run("check", "checker-room", "--camera", str(cam), "--tol", "1e-12")
+    assert r.returncode == 1 and "FAIL" in r.stdout
+
+
+def test_user_xml_scene_with_camera_replaced(tmp_path):
+    xml = tmp_path / "scene.xml"
+    xml.write_text("""<scene version="3.0.0">
+      <sensor type="perspective"><float name="fov" value="40"/></sensor>
+      <shape type="sphere"><point name="center" x="0" y="0" z="0"/><float name="radius" value="1"/>
+        <bsdf type="diffuse"/></shape>
+      <emitter type="constant"/>
+    </scene>""")
+    cam = tmp_path / "c.json"
+    r = run("camera", "two-slit", "--scene", "markers", "--width", "32", "--height", "24", "--out", str(cam))
+    assert r.returncode == 0
+    r = run("check", str(xml), "--camera", str(cam))
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = run("render", str(xml), "--camera", str(cam), "--spp", "4", "--out", str(tmp_path / "s.png"), "--quiet")
+    assert r.returncode == 0 and (tmp_path / "s.png").exists()
+
+
+def test_demo_small(tmp_path):
+    r = run("demo", "--out", str(tmp_path / "demo"), "--width", "48", "--height", "36", "--spp", "4",
+            "--scenes", "cornell-box,markers", "--kinds", "pinhole,two-slit,oblique")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "demo" / "contact_sheet.png").exists()
+    assert "6/6 checks passed" in r.stdout
+    checks = json.loads((tmp_path / "demo" / "checks.json").read_text())
+    assert all(c["ok"] for c in checks["checks"])
+
+
+def test_help_for_every_command():
+    for cmd in ("demo", "render", "check", "classify", "camera", "scenes"):
+        r = run(cmd, "--help")
+        assert r.returncode == 0 and "usage: lincam" in r.stdout
