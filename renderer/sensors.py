@@ -691,6 +691,9 @@ def register(variant: str | None = None) -> None:
         return
     for name in PLUGINS:
         mi.register_sensor(name, plugin_class(name))
+    from .ad import register_integrators
+
+    register_integrators(variant)
 
 
 def _on_variant_change(old: str | None, new: str | None) -> None:
