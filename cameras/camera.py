@@ -23,6 +23,7 @@ _GENERAL = {"orthographic": "pinhole", "pushbroom": "two-slit"}
 
 #: Points per block in the vectorized kernels (keeps the temporaries in cache).
 _CHUNK = 1 << 14
+_RAY_CHUNK = 1 << 13
 
 
 class LinearCamera:
@@ -101,8 +102,24 @@ class LinearCamera:
             self._W = np.concatenate([self._L.T, (self._L @ A).T, (A.T @ self._R)[:, None], self._R[:, None]],
                                      axis=1)
         self._Wt = np.ascontiguousarray(self._W.T)
+        self._ray_poly = self._ray_polynomial()
         self._Wt3 = np.ascontiguousarray(self._Wt[:, :3])
         self._wt_bias = np.ascontiguousarray(self._Wt[:, 3:4])
+
+    def _ray_polynomial(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Ray direction as a quadratic in (px, py): ``d = (A y)_xyz - (A y)_w y`` with ``y = o + px ex + py ey``.
+
+        Returns ``C`` (6, 3) for the monomials ``(1, px, py, px^2, px py, py^2)``, its transpose, ``C n``
+        (the side of the retina) and the (3, 3) rows ``(o, ex, ey)`` of the retina points.
+        """
+        A = self._A_eff
+        A3, a3, aw, aww = A[:3, :3], A[:3, 3], A[3, :3], A[3, 3]
+        o, ex, ey = self._o, self._ex, self._ey
+        L0, Lx, Ly = A3 @ o + a3, A3 @ ex, A3 @ ey
+        q0, qx, qy = aw @ o + aww, aw @ ex, aw @ ey
+        C = np.stack([L0 - q0 * o, Lx - q0 * ex - qx * o, Ly - q0 * ey - qy * o, -qx * ex,
+                      -(qx * ey + qy * ex), -qy * ey])
+        return C, np.ascontiguousarray(C.T), C @ self._n, np.stack([o, ex, ey])
 
     # ------------------------------------------------------------------ validation
     def _check_retina(self) -> None:
@@ -343,32 +360,29 @@ class LinearCamera:
         lead = p.shape[:-1]
         p = p.reshape(-1, 2)
         n = p.shape[0]
-        E = np.stack([self._ex, self._ey], axis=1)  # (3, 2)
-        A = self._A_eff
-        A3, a3, aw, aww = A[:3, :3], A[:3, 3:4], A[3, :3], A[3, 3]
-        o = self._o[:, None]
-        nrm = self._n
-        # d = (A y)_xyz - (A y)_w y, computed in transposed (3, c) blocks (long inner loops)
+        C, Ct, Cn, Ob = self._ray_poly
         origins = np.empty((n, 3))
         dirs = np.empty((n, 3))
+        # monomials (1, px, py, px^2, px py, py^2) in (6, c) rows; d = mono^T C, scaled by sign / |d| first
+        mono = np.empty((6, min(_RAY_CHUNK, max(n, 1))))
         with np.errstate(divide="ignore", invalid="ignore"):
-            for s in range(0, n, _CHUNK):
-                yT = E @ p[s:s + _CHUNK].T
-                yT += o
-                dT = A3 @ yT
-                dT += a3
-                zw = aw @ yT
-                zw += aww
-                zw = zw * yT
-                dT -= zw
+            for s in range(0, n, _RAY_CHUNK):
+                pc = p[s:s + _RAY_CHUNK]
+                mo = mono[:, :pc.shape[0]]
+                mo[0] = 1.0
+                mo[1:3] = pc.T
+                np.multiply(mo[1], mo[1], out=mo[3])
+                np.multiply(mo[1], mo[2], out=mo[4])
+                np.multiply(mo[2], mo[2], out=mo[5])
+                np.matmul(mo[:3].T, Ob, out=origins[s:s + _RAY_CHUNK])
+                dT = Ct @ mo
                 len2 = dT[0] * dT[0]
                 len2 += dT[1] * dT[1]
                 len2 += dT[2] * dT[2]
-                scale = np.copysign(1.0, nrm @ dT)
+                scale = np.copysign(1.0, Cn @ mo)
                 scale /= np.sqrt(len2)
-                dT *= scale
-                origins[s:s + _CHUNK] = yT.T
-                dirs[s:s + _CHUNK] = dT.T
+                mo *= scale
+                np.matmul(mo.T, C, out=dirs[s:s + _RAY_CHUNK])
         return origins.reshape(lead + (3,)), dirs.reshape(lead + (3,))
 
     def plucker(self, pixels: ArrayLike) -> np.ndarray:
