@@ -183,3 +183,20 @@ def test_render_regression_detects_a_moved_camera():
     T[0, 3] = 2 * np.linalg.norm(cam.ex)  # two pixels sideways
     img = rgb_to_xyz(render_rgb(scene, cam.transformed(T), 64, seed=7, rfilter={"type": "box"})["rgb"])
     assert not z_test(img, mean, var, 64).passed
+
+
+@pytest.mark.parametrize("integrator", [{"type": "path", "max_depth": 6}, {"type": "volpath", "max_depth": 6},
+                                        {"type": "direct"}, {"type": "ptracer", "max_depth": 6}])
+def test_integrators_agree_on_the_image_mean(integrator):
+    """path, volpath, ptracer (and direct, less light) all render through the two-slit sensor."""
+    cam = default_camera("cornell-box", "two-slit", 32, 24)
+    means = {}
+    for integ in ({"type": "path", "max_depth": 6}, integrator):
+        d = scene_dict("cornell-box", cam, spp=256, seed=2, integrator=integ, rfilter={"type": "box"})
+        sc = mi.load_dict(d)
+        means[integ["type"]] = float(np.array(mi.render(sc, spp=256, seed=2)).mean())
+    ref, got = means["path"], means[integrator["type"]]
+    if integrator["type"] == "direct":
+        assert 0.3 * ref < got < ref  # direct light only
+    else:
+        assert abs(got / ref - 1) < 0.03, means
