@@ -1,5 +1,5 @@
 # lincam: `make demo` sets up and renders the demo; `make test` sets up and runs the tests.
-.PHONY: setup demo test test-slow lint bench clean
+.PHONY: setup demo test test-slow lint bench clean references
 
 setup:
 	@bash scripts/setup.sh
@@ -19,3 +19,6 @@ bench: setup
 
 clean:
 	rm -rf outputs/demo .pytest_cache
+
+references: setup
+	.venv/bin/lincam regress tests/references/suite.toml --update

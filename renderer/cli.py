@@ -142,6 +142,23 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0 if res.ok else 1
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare_files
+
+    res, diff, report = compare_files(args.test, args.ref, ref_var=args.ref_var, spp=args.spp, alpha=args.alpha,
+                                      criterion=args.criterion, psnr_min=args.psnr_min,
+                                      rel_mse_max=args.rel_mse_max, out=args.out)
+    print(res.summary())
+    print(f"difference map: {diff}\nreport: {report}")
+    return 0 if res.same else 1
+
+
+def cmd_regress(args: argparse.Namespace) -> int:
+    from .suite import run_suite
+
+    return run_suite(args.suite, update=args.update, report_dir=args.report)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -201,6 +218,28 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--height", type=_positive, default=240)
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
+
+    from .compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_REL_MSE
+
+    q = sub.add_parser("compare", help="are two renders the same beyond Monte Carlo noise? (exit 0 same, 1 "
+                       "different, 2 unusable input)")
+    q.add_argument("test", metavar="TEST", help="test image (EXR; PNG/JPEG for the PSNR comparison)")
+    q.add_argument("ref", metavar="REF", help="reference: EXR (lincam references carry mean and variance)")
+    q.add_argument("--ref-var", metavar="VAR", default=None, help="per-sample variance image of the reference")
+    q.add_argument("--spp", type=_positive, default=None, help="samples per pixel of TEST (default: its header)")
+    q.add_argument("--alpha", type=float, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
+    q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
+                   help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
+    q.add_argument("--psnr-min", type=float, default=DEFAULT_PSNR, help="without variance: least PSNR in dB")
+    q.add_argument("--rel-mse-max", type=float, default=DEFAULT_REL_MSE, help="without variance: largest relMSE")
+    q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
+    q.set_defaults(func=cmd_compare)
+
+    g = sub.add_parser("regress", help="render a suite of cases and compare each with its reference")
+    g.add_argument("suite", metavar="SUITE.toml")
+    g.add_argument("--update", action="store_true", help="rewrite the references (explicitly; nothing else does)")
+    g.add_argument("--report", default=None, help="HTML report folder (default: beside the suite)")
+    g.set_defaults(func=cmd_regress)
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)

@@ -1,7 +1,7 @@
 """Render regression statistics: mean/variance references and Mitsuba's per-pixel z-test with a Sidak threshold.
 
-``python -m renderer.regress --update [--out tests/references]`` regenerates the project's references
-(explicitly; nothing else ever writes them).
+``python -m renderer.regress --update`` (or ``lincam regress tests/references/suite.toml --update``)
+regenerates the project's references (explicitly; nothing else ever writes them).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["ZTestResult", "z_test", "rgb_to_xyz", "RGB_TO_XYZ", "render_moments", "write_reference",
-           "read_reference", "REFERENCE_CASES", "main"]
+           "read_reference", "PROJECT_SUITE", "main"]
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,7 @@ def write_reference(path: Path, mean: np.ndarray, var: np.ndarray, meta: dict) -
     """Store a reference as one EXR with ``mean.RGB`` and ``var.RGB`` channels (holding X, Y, Z)."""
     from .imageio import write_exr
 
-    write_exr(path, {"mean": mean, "var": var}, meta)
+    write_exr(path, {"mean": mean, "var": var}, dict(meta, space="xyz"))
 
 
 def read_reference(path: Path) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -110,37 +110,19 @@ def read_reference(path: Path) -> tuple[np.ndarray, np.ndarray, dict]:
     return mean, var, meta
 
 
-#: The project's own reference cases: (scene, camera kind, width, height).
-REFERENCE_CASES = [("cornell-box", k, 40, 30) for k in ("pinhole", "orthographic", "two-slit", "pushbroom",
-                                                          "pencil", "oblique")]
-REFERENCE_SPP = 8192
+#: The project's own regression suite (``lincam regress`` format).
+PROJECT_SUITE = Path(__file__).resolve().parent.parent / "tests" / "references" / "suite.toml"
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m renderer.regress --update``: regenerate the references (explicit, never automatic)."""
-    import json
-
-    from .render import default_camera
-    from .variants import set_variant
+    """``python -m renderer.regress --update``: regenerate the project's references (explicit, never automatic)."""
+    from .suite import run_suite
 
     ap = argparse.ArgumentParser(prog="python -m renderer.regress", description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="regenerate the reference images")
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "tests" / "references"))
-    ap.add_argument("--spp", type=int, default=REFERENCE_SPP)
+    ap.add_argument("--suite", default=str(PROJECT_SUITE))
     args = ap.parse_args(argv)
-    if not args.update:
-        ap.print_help()
-        return 2
-    set_variant("llvm_ad_rgb")
-    out = Path(args.out)
-    for scene, kind, w, h in REFERENCE_CASES:
-        cam = default_camera(scene, kind, w, h)
-        mean, var = render_moments(scene, cam, args.spp, seed=12345)
-        path = out / f"{scene}-{kind}.exr"
-        write_reference(path, mean, var, {"camera": json.dumps(cam.to_dict()), "spp": str(args.spp),
-                                          "scene": scene})
-        print(f"wrote {path} (mean {mean.mean():.4f})")
-    return 0
+    return run_suite(args.suite, update=args.update)
 
 
 if __name__ == "__main__":  # pragma: no cover

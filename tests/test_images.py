@@ -13,8 +13,9 @@ import cameras
 import renderer
 import scenes
 from renderer.check import check_scene
-from renderer.regress import REFERENCE_CASES, read_reference, rgb_to_xyz, z_test
+from renderer.compare import Image, compare, load_image
 from renderer.render import default_camera, film_channels, load_scene, scene_dict
+from renderer.suite import Case, load_suite, render_case
 
 REFS = Path(__file__).parent / "references"
 
@@ -164,25 +165,27 @@ def test_aov_depth_and_position():
     assert np.median(np.abs(back - px)) < 0.5
 
 
-@pytest.mark.parametrize("scene, kind, w, h", REFERENCE_CASES)
-def test_render_regression(scene, kind, w, h):
-    """4. z-test (Sidak) against tests/references (8192-spp mean/variance, `python -m renderer.regress --update`)."""
-    mean, var, meta = read_reference(REFS / f"{scene}-{kind}.exr")
-    cam = default_camera(scene, kind, w, h)
-    assert json.loads(meta["camera"])["map"] == cam.to_dict()["map"], "reference made with another camera"
-    img = rgb_to_xyz(render_rgb(scene, cam, 64, seed=7, rfilter={"type": "box"})["rgb"])
-    res = z_test(img, mean, var, 64)
-    assert res.passed, str(res)
+SUITE = load_suite(REFS / "suite.toml")
+
+
+@pytest.mark.parametrize("case", SUITE, ids=[c.name for c in SUITE])
+def test_render_regression(case, lincam_image_regression):
+    """4. z-test (Sidak, any pixel) against tests/references via the lincam pytest plugin."""
+    ref = load_image(case.reference)
+    assert json.loads(ref.meta["camera"])["map"] == case.camera_object().to_dict()["map"], "reference of another camera"
+    lincam_image_regression(case.scene, case.camera, case.reference,
+                            **{k: case.settings[k] for k in ("spp", "ref_spp", "width", "height", "alpha")})
 
 
 def test_render_regression_detects_a_moved_camera():
-    scene, kind, w, h = REFERENCE_CASES[1]  # orthographic
-    mean, var, _ = read_reference(REFS / f"{scene}-{kind}.exr")
-    cam = default_camera(scene, kind, w, h)
+    case = next(c for c in SUITE if c.camera == "orthographic")
+    ref = load_image(case.reference)
+    cam = case.camera_object()
     T = np.eye(4)
-    T[0, 3] = 2 * np.linalg.norm(cam.ex)  # two pixels sideways
-    img = rgb_to_xyz(render_rgb(scene, cam.transformed(T), 64, seed=7, rfilter={"type": "box"})["rgb"])
-    assert not z_test(img, mean, var, 64).passed
+    T[0, 3] = 0.5 * np.linalg.norm(cam.ex)  # half a pixel sideways
+    moved = Case("moved", case.scene, cam.transformed(T), case.reference, case.settings)
+    res, _ = compare(Image(render_case(moved)), ref, spp=case.settings["spp"])
+    assert not res.same, res.summary()
 
 
 @pytest.mark.parametrize("integrator", [{"type": "path", "max_depth": 6}, {"type": "volpath", "max_depth": 6},

@@ -1,0 +1,242 @@
+"""Comparing two renders beyond Monte Carlo noise: per-pixel z-test (with variance) or PSNR / relative MSE."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ImageIOError
+from .imageio import read_exr, to_srgb8, write_png
+from .regress import rgb_to_xyz
+
+__all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
+           "DEFAULT_PSNR", "DEFAULT_REL_MSE"]
+
+DEFAULT_ALPHA = 0.01
+#: Without variance: the images count as the same when PSNR >= this (dB, peak = the reference's 99.9th
+#: percentile) and relative MSE <= :data:`DEFAULT_REL_MSE`.
+DEFAULT_PSNR = 35.0
+DEFAULT_REL_MSE = 0.01
+
+
+@dataclass
+class Image:
+    """A loaded image: ``rgb`` (H, W, 3) linear, optional per-sample ``var`` (H, W, 3), its colour ``space``
+    (``"rgb"`` or ``"xyz"``) and metadata (``spp`` when known)."""
+
+    rgb: np.ndarray
+    var: np.ndarray | None = None
+    space: str = "rgb"
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def spp(self) -> int | None:
+        for key in ("spp",):
+            if key in self.meta:
+                try:
+                    return int(self.meta[key])
+                except (TypeError, ValueError):
+                    pass
+        try:
+            return int(json.loads(self.meta.get("settings", "{}")).get("spp"))
+        except (TypeError, ValueError):
+            return None
+
+
+def _srgb_to_linear(x: np.ndarray) -> np.ndarray:
+    x = x / 255.0
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def load_image(path: str | Path) -> Image:
+    """Read an EXR (``R, G, B``; or lincam references: ``mean.*`` and ``var.*``) or an 8-bit PNG/JPEG (sRGB)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ImageIOError(f"{p}: no such image file")
+    if p.suffix.lower() in (".png", ".jpg", ".jpeg"):
+        import OpenImageIO as oiio
+
+        inp = oiio.ImageInput.open(str(p))
+        if inp is None:
+            raise ImageIOError(f"{p}: cannot read it: {oiio.geterror()}")
+        data = np.asarray(inp.read_image("uint8"), dtype=np.float64)
+        inp.close()
+        if data.ndim == 2:
+            data = data[:, :, None]
+        data = data[:, :, :3] if data.shape[2] >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
+        return Image(_srgb_to_linear(data), None, "rgb", {})
+    ch, meta = read_exr(p)
+    if all(f"mean.{c}" in ch for c in "RGB"):
+        mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+        var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
+        return Image(mean, var, meta.get("space", "xyz").lower(), meta)
+    if all(c in ch for c in "RGB"):
+        rgb = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float64)
+        return Image(rgb, None, "rgb", meta)
+    if "Y" in ch:
+        y = ch["Y"].astype(np.float64)
+        return Image(np.repeat(y[:, :, None], 3, axis=2), None, "rgb", meta)
+    raise ImageIOError(f"{p}: missing channels: expected R, G, B (or mean.R/G/B); found {', '.join(sorted(ch))}")
+
+
+@dataclass
+class CompareResult:
+    """Outcome of :func:`compare`. ``same`` is the verdict; ``method`` is ``"z-test"`` or ``"psnr"``."""
+
+    same: bool
+    method: str
+    pixels: int
+    alpha: float | None = None
+    alpha_sidak: float | None = None
+    criterion: str | None = None
+    rejected: int | None = None
+    fraction_ok: float | None = None
+    worst_z: float | None = None
+    psnr: float | None = None
+    rel_mse: float | None = None
+    region: tuple[int, int, int, int] | None = None  # x, y, w, h of the largest differing region
+    thresholds: dict[str, float] = field(default_factory=dict)
+    message: str = ""
+
+    def summary(self) -> str:
+        verdict = "SAME" if self.same else "DIFFERENT"
+        if self.method == "z-test":
+            s = (f"{verdict} (z-test, {self.criterion}): {self.rejected} of {self.pixels} pixel values rejected at "
+                 f"Sidak alpha {self.alpha_sidak:.2e} (alpha {self.alpha}); worst z {self.worst_z:.2f}")
+        else:
+            s = (f"{verdict} (no variance): PSNR {self.psnr:.2f} dB (>= {self.thresholds['psnr']}), relative MSE "
+                 f"{self.rel_mse:.2e} (<= {self.thresholds['rel_mse']})")
+        if self.region is not None and not self.same:
+            x, y, w, h = self.region
+            s += f"; largest differing region x={x} y={y} {w}x{h} px"
+        return s
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), indent=2)
+
+
+def _largest_region(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    if not mask.any():
+        return None
+    from scipy import ndimage
+
+    lab, n = ndimage.label(mask)
+    sizes = ndimage.sum(mask, lab, range(1, n + 1))
+    k = int(np.argmax(sizes)) + 1
+    sl = ndimage.find_objects((lab == k).astype(int))[0]
+    return (int(sl[1].start), int(sl[0].start), int(sl[1].stop - sl[1].start), int(sl[0].stop - sl[0].start))
+
+
+def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = DEFAULT_ALPHA,
+            criterion: str = "fwer", psnr_min: float = DEFAULT_PSNR,
+            rel_mse_max: float = DEFAULT_REL_MSE) -> tuple[CompareResult, np.ndarray]:
+    """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (|z| or |difference|).
+
+    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator), each pixel value gets
+    ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``; the Sidak threshold is
+    ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values. ``criterion="fwer"`` (default) calls the
+    images different when any ``p < alpha_s`` (false-alarm rate ~ ``alpha``); ``"mitsuba"`` only when fewer
+    than 99.75 % of the pixels pass, as Mitsuba's render suite does. Without variance: PSNR (peak = the
+    reference's 99.9th percentile) and relative MSE ``mean((t - r)^2) / mean(r^2)`` against thresholds.
+
+    Raises
+    ------
+    ImageIOError
+        Different sizes, or a z-test without the test image's sample count.
+    """
+    if test.rgb.shape != ref.rgb.shape:
+        raise ImageIOError(f"images differ in size: test {test.rgb.shape[1]}x{test.rgb.shape[0]}, reference "
+                           f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+    if criterion not in ("fwer", "mitsuba"):
+        raise ValueError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+    t = test.rgb
+    if ref.space == "xyz" and test.space == "rgb":
+        t = rgb_to_xyz(t)
+    H, W = t.shape[:2]
+    if ref.var is not None:
+        n_spp = spp or test.spp
+        if not n_spp:
+            raise ImageIOError("z-test: the test image's samples per pixel are unknown (no lincam:settings in its "
+                               "header): pass --spp")
+        z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
+        n = z.size
+        alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
+        z_crit = _z_from_p(alpha_s)
+        rejected = int(np.count_nonzero(z > z_crit))
+        frac = 1.0 - np.count_nonzero((z > z_crit).any(axis=2)) / (H * W)
+        same = rejected == 0 if criterion == "fwer" else frac >= 0.9975
+        score = z.max(axis=2)
+        region = _largest_region(score > z_crit)
+        res = CompareResult(bool(same), "z-test", H * W, alpha, alpha_s, criterion, rejected, float(frac),
+                            float(z.max()), region=region, thresholds={"z": z_crit})
+        return res, score
+    diff = t - ref.rgb
+    mse = float(np.mean(diff * diff))
+    peak = float(np.percentile(ref.rgb, 99.9)) or 1.0
+    psnr = float("inf") if mse == 0 else 10 * math.log10(peak * peak / mse)
+    rel = mse / max(float(np.mean(ref.rgb * ref.rgb)), 1e-20)
+    same = psnr >= psnr_min and rel <= rel_mse_max
+    score = np.abs(diff).max(axis=2)
+    region = _largest_region(score > 0.1 * peak)
+    res = CompareResult(bool(same), "psnr", H * W, psnr=psnr, rel_mse=rel, region=region,
+                        thresholds={"psnr": psnr_min, "rel_mse": rel_mse_max})
+    return res, score
+
+
+def _z_from_p(p: float) -> float:
+    """The z with 2 (1 - Phi(z)) = p (two-sided), by bisection on erfc."""
+    lo, hi = 0.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if math.erfc(mid / math.sqrt(2)) > p:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def heatmap(score: np.ndarray, vmax: float) -> np.ndarray:
+    """An 8-bit RGB heat map (black - red - yellow - white) of a score map, saturating at ``vmax``."""
+    x = np.clip(np.asarray(score, dtype=np.float64) / max(vmax, 1e-30), 0.0, 1.0)
+    r = np.clip(3 * x, 0, 1)
+    g = np.clip(3 * x - 1, 0, 1)
+    b = np.clip(3 * x - 2, 0, 1)
+    return (np.stack([r, g, b], axis=2) * 255).astype(np.uint8)
+
+
+def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
+                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = "fwer",
+                  psnr_min: float = DEFAULT_PSNR, rel_mse_max: float = DEFAULT_REL_MSE,
+                  out: str | Path | None = None) -> tuple[CompareResult, Path, Path]:
+    """Compare two image files; write ``<out>.diff.png`` (heat map) and ``<out>.json`` (report).
+
+    ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.
+    """
+    test = load_image(test_path)
+    ref = load_image(ref_path)
+    if ref_var is not None:
+        v = load_image(ref_var)
+        if v.rgb.shape != ref.rgb.shape:
+            raise ImageIOError(f"variance image {ref_var} is {v.rgb.shape[1]}x{v.rgb.shape[0]}, reference "
+                               f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+        ref.var = v.var if v.var is not None else v.rgb
+    res, score = compare(test, ref, spp=spp, alpha=alpha, criterion=criterion, psnr_min=psnr_min,
+                         rel_mse_max=rel_mse_max)
+    base = Path(out) if out is not None else Path(test_path).with_suffix("")
+    vmax = 2 * res.thresholds["z"] if res.method == "z-test" else max(float(np.percentile(ref.rgb, 99.9)), 1e-6)
+    diff_png = base.with_name(base.name + ".diff.png")
+    write_png(diff_png, heatmap(score, vmax), linear=False)
+    report = base.with_name(base.name + ".json")
+    report.parent.mkdir(parents=True, exist_ok=True)
+    report.write_text(res.to_json() + "\n")
+    return res, diff_png, report
+
+
+def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:
+    """test | reference | heat map, as one 8-bit image."""
+    return np.concatenate([to_srgb8(test), to_srgb8(ref), heatmap(score, vmax)], axis=1)

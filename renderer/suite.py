@@ -1,0 +1,179 @@
+"""`lincam regress`: render a suite of cases, compare each with its reference, print a table, write HTML."""
+
+from __future__ import annotations
+
+import html
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .compare import DEFAULT_ALPHA, CompareResult, Image, compare, side_by_side
+from .errors import ImageIOError, RendererError
+from .imageio import write_png
+
+__all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference", "DEFAULTS"]
+
+#: Settings a suite's ``[defaults]`` table (or each case) may override.
+DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
+                            "alpha": DEFAULT_ALPHA, "criterion": "fwer"}
+_CASE_KEYS = {"name", "scene", "camera", "reference"} | set(DEFAULTS)
+
+
+@dataclass
+class Case:
+    """One regression case: a scene, a camera (file or kind name), settings and the reference path."""
+
+    name: str
+    scene: str
+    camera: Any  # a camera file path, a kind name, or a cameras.LinearCamera
+    reference: Path
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def camera_object(self) -> Any:
+        import cameras
+        import scenes
+
+        from .render import default_camera
+
+        w, h = int(self.settings["width"]), int(self.settings["height"])
+        if isinstance(self.camera, cameras.LinearCamera):
+            return self.camera if (self.camera.width, self.camera.height) == (w, h) else self.camera.with_size(w, h)
+        if self.camera in cameras.VIEW_KINDS and not Path(self.camera).exists():
+            if self.scene not in scenes.SCENES:
+                raise RendererError(f"case {self.name!r}: camera kind {self.camera!r} needs a standard scene")
+            return default_camera(self.scene, self.camera, w, h)
+        return cameras.load_camera(self.camera).with_size(w, h)
+
+
+def load_suite(path: str | Path) -> list[Case]:
+    """Read a suite TOML: an optional ``[defaults]`` table and ``[[case]]`` entries (name, scene, camera,
+    reference; paths relative to the suite file)."""
+    import tomllib
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except OSError as e:
+        raise RendererError(f"suite {str(p)!r}: cannot read it ({e.strerror})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise RendererError(f"suite {str(p)!r}: not valid TOML: {e}") from None
+    defaults = dict(DEFAULTS)
+    unknown = set(data.get("defaults", {})) - set(DEFAULTS)
+    if unknown:
+        raise RendererError(f"suite {p}: unknown key(s) {sorted(unknown)} in [defaults]; valid: {sorted(DEFAULTS)}")
+    defaults.update(data.get("defaults", {}))
+    cases = []
+    for i, c in enumerate(data.get("case", [])):
+        missing = [k for k in ("name", "scene", "camera", "reference") if k not in c]
+        if missing:
+            raise RendererError(f"suite {p}: case #{i + 1} lacks {', '.join(missing)}")
+        unknown = set(c) - _CASE_KEYS
+        if unknown:
+            raise RendererError(f"suite {p}: case {c['name']!r}: unknown key(s) {sorted(unknown)}")
+        settings = dict(defaults)
+        settings.update({k: v for k, v in c.items() if k in DEFAULTS})
+        scene = c["scene"]
+        if (p.parent / scene).exists():
+            scene = str(p.parent / scene)
+        camera = c["camera"]
+        if (p.parent / camera).exists():
+            camera = str(p.parent / camera)
+        cases.append(Case(c["name"], scene, camera, p.parent / c["reference"], settings))
+    if not cases:
+        raise RendererError(f"suite {p}: no [[case]] entries")
+    return cases
+
+
+def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> np.ndarray:
+    """The case's RGB image (box filter, so pixels are independent estimates)."""
+    import mitsuba as mi
+
+    from .render import film_channels, load_scene
+
+    cam = case.camera_object()
+    n = int(spp or case.settings["spp"])
+    s = int(case.settings["seed"] if seed is None else seed)
+    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": "box"})
+    mi.render(sc, spp=n, seed=s)
+    return film_channels(sc.sensors()[0].film())["rgb"]
+
+
+def update_reference(case: Case) -> Path:
+    """Render the case's mean and per-sample variance (moment integrator) and write the reference atomically."""
+    from .regress import render_moments, write_reference
+
+    cam = case.camera_object()
+    mean, var = render_moments(case.scene, cam, int(case.settings["ref_spp"]), seed=int(case.settings["ref_seed"]))
+    write_reference(case.reference, mean, var, {"camera": json.dumps(cam.to_dict()),
+                                                "spp": str(case.settings["ref_spp"]), "scene": case.scene})
+    return case.reference
+
+
+def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path | None = None,
+              stream: Any = None) -> int:
+    """Run (or, with ``update``, regenerate) a suite. Exit status: 0 all same, 1 some different,
+    2 unusable input (a missing reference, a size mismatch)."""
+    from .compare import load_image
+    from .variants import set_variant
+
+    stream = stream or sys.stdout
+    cases = load_suite(path)
+    set_variant(None)
+    if update:
+        for c in cases:
+            print(f"updated {update_reference(c)}  ({c.name}, {c.settings['ref_spp']} spp)", file=stream)
+        return 0
+    out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
+    rows: list[tuple[Case, CompareResult | None, str]] = []
+    status = 0
+    for c in cases:
+        if not c.reference.exists():
+            rows.append((c, None, f"missing reference {c.reference} (run with --update)"))
+            status = max(status, 2)
+            continue
+        ref = load_image(c.reference)
+        img = render_case(c)
+        try:
+            res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
+                                 criterion=str(c.settings["criterion"]))
+        except ImageIOError as e:
+            rows.append((c, None, str(e)))
+            status = max(status, 2)
+            continue
+        if not res.same:
+            status = max(status, 1)
+        vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
+        from .regress import RGB_TO_XYZ
+
+        ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
+        write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
+        rows.append((c, res, res.summary()))
+    print(f"{'case':24s} {'result':10s} details", file=stream)
+    for c, res, msg in rows:
+        verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
+        print(f"{c.name:24s} {verdict:10s} {msg}", file=stream)
+    _write_html(out / "index.html", rows)
+    print(f"\nreport: {out / 'index.html'}", file=stream)
+    return status
+
+
+def _write_html(path: Path, rows: list) -> None:
+    from cameras.camfile import write_text_atomic
+
+    parts = ["<!doctype html><meta charset=utf-8><title>lincam regress</title>",
+             "<style>body{font-family:sans-serif;background:#222;color:#ddd}img{image-rendering:pixelated;"
+             "width:720px}td{padding:6px;vertical-align:top}.bad{color:#f66}.ok{color:#6d6}</style>",
+             "<h1>lincam regress</h1><p>Each row: test | reference | difference (|z| heat map; white = twice the "
+             "Sidak threshold)</p><table>"]
+    for c, res, msg in rows:
+        cls = "bad" if res is None or not res.same else "ok"
+        img = f"<img src='{html.escape(c.name)}.png'>" if res is not None else ""
+        parts.append(f"<tr><td class={cls}><b>{html.escape(c.name)}</b><br>{html.escape(c.scene)} / "
+                     f"{html.escape(str(c.camera))}<br>{html.escape(msg)}</td><td>{img}</td></tr>")
+    parts.append("</table>")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, "\n".join(parts) + "\n")
