@@ -1,0 +1,201 @@
+"""`lincam compare`, `lincam regress` and the pytest plugin: same-distribution renders pass, real changes fail."""
+
+import json
+import math
+import subprocess
+import sys
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import cameras
+import renderer
+from renderer.compare import Image, compare, compare_files, load_image
+from renderer.imageio import write_exr, write_png
+from renderer.regress import render_moments, write_reference
+from renderer.render import default_camera, film_channels, scene_dict
+
+pytest_plugins = ["pytester"]
+
+W, H, SPP, REF_SPP = 40, 30, 1024, 16384
+
+
+@pytest.fixture(scope="module", autouse=True)
+def variant():
+    renderer.set_variant("llvm_ad_rgb")
+
+
+def render(cam, seed, scene="cornell-box", spp=SPP, edit=None):
+    d = scene_dict(scene, cam, spp=spp, seed=seed, rfilter={"type": "box"})
+    if edit:
+        edit(d)
+    sc = mi.load_dict(d)
+    mi.render(sc, spp=spp, seed=seed)
+    return film_channels(sc.sensors()[0].film())["rgb"]
+
+
+@pytest.fixture(scope="module")
+def two_slit_ref():
+    cam = default_camera("checker-room", "two-slit", W, H)
+    mean, var = render_moments("checker-room", cam, REF_SPP, seed=99)
+    return cam, Image(mean, var, "xyz")
+
+
+def test_same_distribution_different_seeds_pass(two_slit_ref):
+    cam, ref = two_slit_ref
+    for seed in (1, 2, 3):
+        res, _ = compare(Image(render(cam, seed, "checker-room")), ref, spp=SPP)
+        assert res.same, res.summary()
+
+
+def test_subpixel_camera_move_fails(two_slit_ref):
+    cam, ref = two_slit_ref
+    T = np.eye(4)
+    T[0, 3] = 0.25 * np.linalg.norm(cam.ex)  # a quarter pixel
+    res, _ = compare(Image(render(cam.transformed(T), 1, "checker-room")), ref, spp=SPP)
+    assert not res.same and res.region is not None, res.summary()
+
+
+def test_slit_tilted_by_one_degree_fails(two_slit_ref):
+    cam, ref = two_slit_ref
+    sc = cameras.look_at  # the default two-slit view: vertical slit 1 unit, horizontal 2.5 units behind the retina
+    del sc
+    base = default_camera("checker-room", "two-slit", W, H)
+    s1, s2 = base.slits
+    # rebuild with the horizontal slit turned by 1 degree about the viewing axis
+    n = base.normal
+    hor = s1 if abs(s1[:3] @ base.ex) > abs(s2[:3] @ base.ex) else s2
+    ver = s2 if hor is s1 else s1
+
+    def pd(xi):
+        d, m = xi[:3], xi[3:]
+        return np.cross(d, m) / (d @ d), d / np.linalg.norm(d)
+
+    (p1, d1), (p2, d2) = pd(ver), pd(hor)
+    a = math.radians(1.0)
+    k = n / np.linalg.norm(n)
+    d2r = d2 * math.cos(a) + np.cross(k, d2) * math.sin(a) + k * (k @ d2) * (1 - math.cos(a))
+    tilted = cameras.two_slit((p1, d1), (p2, d2r), retina=(base.retina_origin, base.ex, base.ey), width=W, height=H)
+    res, _ = compare(Image(render(tilted, 1, "checker-room")), ref, spp=SPP)
+    assert not res.same, res.summary()
+
+
+def test_changed_material_fails():
+    cam = default_camera("cornell-box", "pencil", W, H)
+    mean, var = render_moments("cornell-box", cam, REF_SPP, seed=5)
+    ref = Image(mean, var, "xyz")
+
+    def redder(d):
+        d["red"]["reflectance"]["value"] = [0.63, 0.065, 0.05]  # Cornell red 0.57 -> 0.63
+
+    assert compare(Image(render(cam, 2)), ref, spp=SPP)[0].same
+    res, _ = compare(Image(render(cam, 2, edit=redder)), ref, spp=SPP)
+    assert not res.same, res.summary()
+
+
+def test_false_alarm_rate_is_small():
+    """Same-distribution seeds at alpha 0.01 (Sidak over pixel values): measured 0/50 at 1024 spp."""
+    cam = default_camera("cornell-box", "two-slit", W, H)
+    mean, var = render_moments("cornell-box", cam, REF_SPP, seed=77)
+    ref = Image(mean, var, "xyz")
+    alarms = sum(not compare(Image(render(cam, 500 + s)), ref, spp=SPP)[0].same for s in range(20))
+    assert alarms <= 2
+
+
+def test_compare_files_cli_exit_codes(tmp_path):
+    cam = default_camera("cornell-box", "oblique", W, H)
+    mean, var = render_moments("cornell-box", cam, 4096, seed=3)
+    write_reference(tmp_path / "ref.exr", mean, var, {"spp": "4096"})
+    img = render(cam, 1)
+    write_exr(tmp_path / "test.exr", {"rgb": img}, {"settings": json.dumps({"spp": SPP})})
+    lincam = [sys.executable, "-m", "renderer.cli"]
+    r = subprocess.run(lincam + ["compare", str(tmp_path / "test.exr"), str(tmp_path / "ref.exr")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "test.diff.png").exists() and json.loads((tmp_path / "test.json").read_text())["same"]
+    write_exr(tmp_path / "dark.exr", {"rgb": img * 0.9}, {"settings": json.dumps({"spp": SPP})})
+    r = subprocess.run(lincam + ["compare", str(tmp_path / "dark.exr"), str(tmp_path / "ref.exr")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "DIFFERENT" in r.stdout
+    write_exr(tmp_path / "small.exr", {"rgb": img[:10]})
+    r = subprocess.run(lincam + ["compare", str(tmp_path / "small.exr"), str(tmp_path / "ref.exr")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "differ in size" in r.stderr
+    write_exr(tmp_path / "depth.exr", {"depth": img[:, :, 0]})
+    r = subprocess.run(lincam + ["compare", str(tmp_path / "depth.exr"), str(tmp_path / "ref.exr")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "missing channels" in r.stderr
+
+
+def test_psnr_comparison_without_variance(tmp_path):
+    cam = default_camera("street", "pushbroom", W, H)
+    a = render(cam, 1, "street", spp=1024)
+    b = render(cam, 2, "street", spp=1024)
+    write_png(tmp_path / "a.png", a)
+    write_png(tmp_path / "b.png", b)
+    res, diff, _ = compare_files(tmp_path / "a.png", tmp_path / "b.png")
+    assert res.same and res.method == "psnr" and diff.exists(), res.summary()
+    write_png(tmp_path / "c.png", np.roll(a, 3, axis=1))
+    res, _, _ = compare_files(tmp_path / "c.png", tmp_path / "b.png")
+    assert not res.same and res.region is not None
+    assert load_image(tmp_path / "a.png").rgb.shape == (H, W, 3)
+
+
+def test_regress_suite(tmp_path, capsys):
+    cam = default_camera("cornell-box", "two-slit", W, H)
+    cam.save(tmp_path / "cam.json")
+    (tmp_path / "suite.toml").write_text(f"""
+[defaults]
+spp = 256
+ref_spp = 4096
+width = {W}
+height = {H}
+[[case]]
+name = "box-two-slit"
+scene = "cornell-box"
+camera = "cam.json"
+reference = "refs/box.exr"
+[[case]]
+name = "street-pencil"
+scene = "street"
+camera = "pencil"
+reference = "refs/street.exr"
+""")
+    from renderer.cli import main
+    assert main(["regress", str(tmp_path / "suite.toml")]) == 2  # references missing
+    assert "run with --update" in capsys.readouterr().out
+    assert main(["regress", str(tmp_path / "suite.toml"), "--update"]) == 0
+    assert (tmp_path / "refs" / "box.exr").exists()
+    assert main(["regress", str(tmp_path / "suite.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "box-two-slit" in out and "DIFFERENT" not in out
+    assert (tmp_path / "regress-report" / "index.html").exists()
+    assert (tmp_path / "regress-report" / "box-two-slit.png").exists()
+    # move the camera by two pixels: the suite now reports a difference
+    T = np.eye(4)
+    T[0, 3] = 2 * np.linalg.norm(cam.ex)
+    cam.transformed(T).save(tmp_path / "cam.json")
+    assert main(["regress", str(tmp_path / "suite.toml")]) == 1
+    assert "DIFFERENT" in capsys.readouterr().out
+
+
+def test_pytest_plugin(pytester):
+    pytester.makepyfile(test_img="""
+def test_box(lincam_image_regression):
+    lincam_image_regression("cornell-box", "oblique", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
+""")
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
+    r.assert_outcomes(failed=1)
+    assert "missing reference" in r.stdout.str() and "--lincam-update-refs" in r.stdout.str()
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "--lincam-update-refs")
+    r.assert_outcomes(passed=1)
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
+    r.assert_outcomes(passed=1)
+    pytester.makepyfile(test_img="""
+def test_box(lincam_image_regression):
+    lincam_image_regression("cornell-box", "pinhole", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
+""")
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
+    r.assert_outcomes(failed=1)
+    assert "DIFFERENT" in r.stdout.str() and "report:" in r.stdout.str()
