@@ -28,6 +28,17 @@ from .constructors import (
                          two_slit,
                          x_fov,
 )
+from .epipolar import (
+                         EssentialModel,
+                         EssentialSetup,
+                         EstimationFailure,
+                         FundamentalModel,
+                         RelativePose,
+                         essential_matrix,
+                         fundamental_matrix,
+                         ransac,
+                         relative_pose,
+)
 from .errors import CameraError, CameraFileError, NotAdmissibleError
 from .lines import (
                          homogeneous,
@@ -48,13 +59,14 @@ from .standard import standard_lift, standard_lines, standard_map, standard_proj
 
 __all__ = [
     "AmbiguityLocus", "CAMERA_TYPES", "CameraError", "CameraFileError", "Classification", "ClassificationND",
-    "LinearCamera", "LinearCongruence", "VIEW_KINDS", "look_at", "MinimalPolynomial", "NotAdmissibleError",
-    "camera_from_dict",
-    "classify", "classify_nd", "direct_projection", "from_glc", "from_lines", "from_map", "from_perspective",
-    "glc_congruence", "glc_rays", "homogeneous", "inverse_projection", "inverse_projection_matrix", "is_line",
-    "join", "lift", "line_distance", "line_from_point_direction", "line_map", "load_camera", "look_at_retina",
-    "meet_plane", "meets", "minimal_polynomial", "oblique", "orthographic", "pencil", "pinhole",
-    "plucker_quadric", "point_on_line", "pushbroom", "reciprocal_product", "save_camera", "standard_lift",
-    "standard_lines", "standard_map", "standard_project", "star", "two_slit", "x_fov",
+    "EssentialModel", "EssentialSetup", "EstimationFailure", "FundamentalModel", "LinearCamera", "LinearCongruence",
+    "MinimalPolynomial", "NotAdmissibleError", "RelativePose", "VIEW_KINDS", "camera_from_dict", "classify",
+    "classify_nd", "direct_projection", "essential_matrix", "from_glc", "from_lines", "from_map", "from_perspective",
+    "fundamental_matrix", "glc_congruence", "glc_rays", "homogeneous", "inverse_projection",
+    "inverse_projection_matrix", "is_line", "join", "lift", "line_distance", "line_from_point_direction", "line_map",
+    "load_camera", "look_at", "look_at_retina", "meet_plane", "meets", "minimal_polynomial", "oblique",
+    "orthographic", "pencil", "pinhole", "plucker_quadric", "point_on_line", "pushbroom", "ransac",
+    "reciprocal_product", "relative_pose", "save_camera", "standard_lift", "standard_lines", "standard_map",
+    "standard_project", "star", "two_slit", "x_fov",
 ]
 __version__ = "0.1.0"

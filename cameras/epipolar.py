@@ -1,0 +1,496 @@
+"""Epipolar geometry of linear cameras (Section 5): 6x6 fundamental and <=4x4 essential matrices, residuals,
+epipolar curves, trilinear constraints, estimation from correspondences, RANSAC and relative pose."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .camera import LinearCamera
+from .errors import CameraError
+from .lines import line_distance, line_map, plucker_matrix, reciprocal_product
+from .projection import lift
+from .standard import standard_lift, standard_lines
+
+__all__ = [
+    "OMEGA",
+    "fundamental_matrix",
+    "essential_matrix",
+    "EssentialSetup",
+    "algebraic_residuals",
+    "sampson_residuals",
+    "ray_distances",
+    "epipolar_conic",
+    "epipolar_curve",
+    "plucker_primal",
+    "trilinear_tensors",
+    "trilinear_residuals",
+    "lift_matrix",
+    "FundamentalModel",
+    "EssentialModel",
+    "EstimationFailure",
+    "ransac",
+    "relative_pose",
+    "RelativePose",
+]
+
+#: The swap ``Omega = [[0, I3], [I3, 0]]``: ``xi^T Omega eta = <xi, eta*>``.
+OMEGA = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+
+
+def fundamental_matrix(cam0: LinearCamera, cam1: LinearCamera) -> np.ndarray:
+    """The 6x6 fundamental matrix ``F = P~0^T Omega P~1`` in homogeneous pixel coordinates (Section 5).
+
+    ``lift(u0) @ F @ lift(u1) = 0`` for pixels ``u = (px, py, 1)`` of one scene point in both images.
+
+    Examples
+    --------
+    >>> from cameras import look_at
+    >>> F = fundamental_matrix(look_at("two-slit", [0, 0, 4], [0, 0, 0], width=32, height=24),
+    ...                        look_at("oblique", [1, 0, 4], [0, 0, 0], width=32, height=24))
+    >>> F.shape
+    (6, 6)
+    """
+    return cam0.inverse_projection_matrix().T @ OMEGA @ cam1.inverse_projection_matrix()
+
+
+@dataclass(frozen=True)
+class EssentialSetup:
+    """The essential matrix of two calibrated cameras with their normalized bases.
+
+    ``E`` is ``k0 x k1`` (3 for a pinhole, 4 otherwise); ``K0``, ``K1`` map pixels to normalized coordinates
+    ``u_n = K u``; ``M0``, ``M1`` are the normalized world bases (Prop. 6). The constraint is
+    ``standard_lift(kind0, K0 u0) @ E @ standard_lift(kind1, K1 u1) = 0``.
+    """
+
+    E: np.ndarray
+    K0: np.ndarray
+    K1: np.ndarray
+    M0: np.ndarray
+    M1: np.ndarray
+    kind0: str
+    kind1: str
+
+    def lifts(self, px0: ArrayLike, px1: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Standard lifts of the normalized coordinates of pixel arrays (N, 2)."""
+        u0 = _homog(px0) @ self.K0.T
+        u1 = _homog(px1) @ self.K1.T
+        return standard_lift(self.kind0, u0), standard_lift(self.kind1, u1)
+
+
+def essential_matrix(cam0: LinearCamera, cam1: LinearCamera) -> EssentialSetup:
+    """Essential matrix ``E = [xi_0..xi_k]^T Omega [xi'_0..xi'_k']`` in normalized coordinates (Section 5).
+
+    3x3 for two pinholes, 3x4 / 4x3 for a pinhole and another kind, 4x4 otherwise; ``k k' - 1`` matches
+    (8, 11 or 15) determine it linearly.
+    """
+    M0, K0 = cam0.normalized()
+    M1, K1 = cam1.normalized()
+    L0 = standard_lines(cam0.kind, M0)
+    L1 = standard_lines(cam1.kind, M1)
+    return EssentialSetup(L0.T @ OMEGA @ L1, K0, K1, M0, M1, cam0.kind, cam1.kind)
+
+
+def _homog(px: ArrayLike) -> np.ndarray:
+    p = np.asarray(px, dtype=np.float64)
+    if p.shape[-1] == 3:
+        return p
+    if p.shape[-1] != 2:
+        raise CameraError(f"`pixels`: expected shape (N, 2) or (N, 3), got shape {p.shape}")
+    return np.concatenate([p, np.ones(p.shape[:-1] + (1,))], axis=-1)
+
+
+def algebraic_residuals(F: ArrayLike, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
+    """``|lift(u0) F lift(u1)| / (|lift(u0)| |F| |lift(u1)|)``: scale-free algebraic residuals, (N,)."""
+    F = np.asarray(F, dtype=np.float64)
+    a, b = lift(_homog(px0)), lift(_homog(px1))
+    r = np.einsum("ni,ij,nj->n", a, F, b)
+    return np.abs(r) / (np.linalg.norm(a, axis=1) * np.linalg.norm(F) * np.linalg.norm(b, axis=1))
+
+
+def _conic_coeffs(F: np.ndarray, px0: np.ndarray) -> np.ndarray:
+    """Coefficients ``c`` (N, 6) with ``q(u1) = c . lift(u1)``: the epipolar conic of each pixel of image 0."""
+    return lift(_homog(px0)) @ F
+
+
+def sampson_residuals(F: ArrayLike, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
+    """Geometric residual in pixels: first-order distance of ``u1`` from the epipolar conic of ``u0``.
+
+    ``|q(u1)| / |grad q(u1)|`` with ``q(u1) = lift(u0) F lift(u1)`` as a function of ``(px1, py1)``.
+    """
+    F = np.asarray(F, dtype=np.float64)
+    c = _conic_coeffs(F, px0)
+    p = np.asarray(px1, dtype=np.float64)
+    x, y = p[:, 0], p[:, 1]
+    # lift(x, y, 1) = (x^2, xy, x, y^2, y, 1)
+    q = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
+    gx = 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2]
+    gy = c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
+    return np.abs(q) / np.maximum(np.hypot(gx, gy), 1e-300)
+
+
+def ray_distances(cam0: LinearCamera, cam1: LinearCamera, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
+    """3D distance between the rays of corresponding pixels (world units), (N,)."""
+    xi0 = cam0.plucker(np.asarray(px0, dtype=np.float64))
+    return line_distance(xi0, cam1.plucker(np.asarray(px1, dtype=np.float64)))
+
+
+def epipolar_conic(F: ArrayLike, px0: ArrayLike) -> np.ndarray:
+    """The symmetric 3x3 conic ``C`` in image 1 of a pixel of image 0: ``u1^T C u1 = 0`` (a line pair or a
+    line when camera 1 is a pinhole)."""
+    c = _conic_coeffs(np.asarray(F, dtype=np.float64), np.atleast_2d(px0))[0]
+    return np.array([[c[0], c[1] / 2, c[2] / 2], [c[1] / 2, c[3], c[4] / 2], [c[2] / 2, c[4] / 2, c[5]]])
+
+
+def epipolar_curve(F: ArrayLike, px0: ArrayLike, width: int, height: int, step: float = 0.5) -> list[np.ndarray]:
+    """The epipolar curve in image 1 of pixel ``px0`` of image 0, as polylines ((K, 2) arrays) inside the image.
+
+    The conic is solved for y along columns and for x along rows every ``step`` pixels; the points are
+    chained into polylines (a gap of more than ``3 step`` starts a new one).
+    """
+    C = epipolar_conic(F, px0)
+    pts = []
+    for x in np.arange(0.0, width + 1e-9, step):
+        # a y^2 + b y + c = 0
+        a = C[1, 1]
+        b = 2 * (C[0, 1] * x + C[1, 2])
+        cc = C[0, 0] * x * x + 2 * C[0, 2] * x + C[2, 2]
+        for y in _roots(a, b, cc):
+            if 0 <= y <= height:
+                pts.append((x, y))
+    for y in np.arange(0.0, height + 1e-9, step):
+        a = C[0, 0]
+        b = 2 * (C[0, 1] * y + C[0, 2])
+        cc = C[1, 1] * y * y + 2 * C[1, 2] * y + C[2, 2]
+        for x in _roots(a, b, cc):
+            if 0 <= x <= width:
+                pts.append((x, y))
+    if not pts:
+        return []
+    P = np.array(pts)
+    # chain by nearest neighbours
+    used = np.zeros(len(P), dtype=bool)
+    lines = []
+    while not used.all():
+        i = int(np.argmin(np.where(used, np.inf, P[:, 0] + P[:, 1] * 1e-6)))
+        chain = [i]
+        used[i] = True
+        for direction in (0, 1):
+            cur = chain[-1] if direction == 0 else chain[0]
+            while True:
+                d = np.linalg.norm(P - P[cur], axis=1)
+                d[used] = np.inf
+                j = int(np.argmin(d))
+                if not np.isfinite(d[j]) or d[j] > 3 * step:
+                    break
+                used[j] = True
+                if direction == 0:
+                    chain.append(j)
+                else:
+                    chain.insert(0, j)
+                cur = j
+        if len(chain) > 1:
+            lines.append(P[chain])
+    return lines
+
+
+def _roots(a: float, b: float, c: float) -> list[float]:
+    scale = max(abs(a), abs(b), abs(c), 1e-300)
+    if abs(a) <= 1e-12 * scale:
+        return [] if abs(b) <= 1e-12 * scale else [-c / b]
+    disc = b * b - 4 * a * c
+    if disc < 0:
+        return []
+    s = np.sqrt(disc)
+    q = -0.5 * (b + np.copysign(s, b))
+    r = [q / a]
+    if q != 0:
+        r.append(c / q)
+    return r
+
+
+def plucker_primal(xi: ArrayLike) -> np.ndarray:
+    """The primal Plücker matrix ``L = a b^T - b a^T`` of the line ``xi = join(a, b)`` (4x4)."""
+    d, m = np.asarray(xi, dtype=np.float64)[:3], np.asarray(xi, dtype=np.float64)[3:]
+    return np.array([[0, m[2], -m[1], -d[0]], [-m[2], 0, m[0], -d[1]], [m[1], -m[0], 0, -d[2]],
+                     [d[0], d[1], d[2], 0.0]])
+
+
+def trilinear_tensors(cam0: LinearCamera, cam1: LinearCamera, cam2: LinearCamera) -> np.ndarray:
+    """Trilinear constraints of three views as 16 tensors on the lifts, shape (16, 6, 6, 6).
+
+    Three lines meet in one point iff ``W(xi2) L(xi1) W(xi0) = 0`` (``W`` the dual Plücker matrix of
+    :func:`cameras.lines.plucker_matrix`, ``L`` the primal one): for meeting ``xi0``, ``xi1`` the product
+    ``L(xi1) W(xi0)`` carries their common point, which must lie on ``xi2``. Each of the 16 entries is
+    trilinear in the Plücker coordinates, hence triquadratic in the pixels (Eq. 7):
+    ``T[j] (lift(u0), lift(u1), lift(u2)) = 0``. They span the four independent constraints of the seed.
+    """
+    E = np.eye(6)
+    Wb = np.stack([plucker_matrix(E[a]) for a in range(6)])  # (6, 4, 4), linear in xi
+    Lb = np.stack([plucker_primal(E[a]) for a in range(6)])
+    T = np.einsum("cij,bjk,akl->ilabc", Wb, Lb, Wb).reshape(16, 6, 6, 6)  # on Plücker coordinates (a, b, c)
+    P0, P1, P2 = (c.inverse_projection_matrix() for c in (cam0, cam1, cam2))
+    return np.einsum("jabc,ax,by,cz->jxyz", T, P0, P1, P2)
+
+
+def trilinear_residuals(cam0: LinearCamera, cam1: LinearCamera, cam2: LinearCamera, px0: ArrayLike,
+                        px1: ArrayLike, px2: ArrayLike) -> np.ndarray:
+    """Largest scale-free trilinear residual per triple of pixels, (N,)."""
+    xs = [c.plucker(np.asarray(p, dtype=np.float64)) for c, p in ((cam0, px0), (cam1, px1), (cam2, px2))]
+    xs = [x / np.linalg.norm(x, axis=1, keepdims=True) for x in xs]
+    out = np.empty(len(xs[0]))
+    for i in range(len(out)):
+        out[i] = np.abs(plucker_matrix(xs[2][i]) @ plucker_primal(xs[1][i]) @ plucker_matrix(xs[0][i])).max()
+    return out
+
+
+def lift_matrix(T: ArrayLike) -> np.ndarray:
+    """The 6x6 ``S`` with ``lift(T u) = S lift(u)`` for a 3x3 ``T`` (Hartley normalization of lifts)."""
+    T = np.asarray(T, dtype=np.float64)
+    rng = np.random.default_rng(0)
+    U = rng.standard_normal((12, 3))
+    A = lift(U)
+    B = lift(U @ T.T)
+    return np.linalg.lstsq(A, B, rcond=None)[0].T
+
+
+def _hartley(px: np.ndarray) -> np.ndarray:
+    """Similarity T (3x3): centroid to 0, mean distance sqrt(2)."""
+    c = px.mean(axis=0)
+    d = np.mean(np.linalg.norm(px - c, axis=1))
+    s = np.sqrt(2) / max(d, 1e-300)
+    return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
+
+
+class EstimationFailure:
+    """A falsy result of ``from_estimate`` carrying the reason (scikit-image style)."""
+
+    def __init__(self, message: str) -> None:
+        self.message = message
+
+    def __bool__(self) -> bool:
+        return False
+
+    def __repr__(self) -> str:
+        return f"EstimationFailure({self.message!r})"
+
+
+def _null_vector(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    _, s, vt = np.linalg.svd(A, full_matrices=True)
+    return vt[-1], s
+
+
+@dataclass
+class FundamentalModel:
+    """A 6x6 fundamental matrix estimated from pixel correspondences (linear, Hartley-normalized).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cameras import look_at
+    >>> c0 = look_at("two-slit", [0, 0, 4], [0, 0, 0], width=64, height=48)
+    >>> c1 = look_at("pencil", [1, 0.2, 4], [0, 0, 0], width=64, height=48)
+    >>> X = np.random.default_rng(0).uniform([-1, -1, -1], [1, 1, 1], (60, 3))
+    >>> model = FundamentalModel.from_estimate(c0.project(X), c1.project(X))
+    >>> bool(model), float(model.residuals(c0.project(X), c1.project(X)).max()) < 1e-6
+    (True, True)
+    """
+
+    F: np.ndarray
+    singular_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    #: Fewest correspondences for the linear estimate.
+    min_samples = 35
+
+    @classmethod
+    def from_estimate(cls, px0: ArrayLike, px1: ArrayLike) -> FundamentalModel | EstimationFailure:
+        """Linear estimate from >= 35 matches: null vector of ``lift(T0 u0) (x) lift(T1 u1)``."""
+        p0 = np.asarray(px0, dtype=np.float64)
+        p1 = np.asarray(px1, dtype=np.float64)
+        if p0.shape != p1.shape or p0.ndim != 2 or p0.shape[1] != 2:
+            return EstimationFailure(f"expected two (N, 2) pixel arrays of the same shape, got {p0.shape} and "
+                                     f"{p1.shape}")
+        if len(p0) < cls.min_samples:
+            return EstimationFailure(f"need at least {cls.min_samples} correspondences, got {len(p0)}")
+        T0, T1 = _hartley(p0), _hartley(p1)
+        a = lift(_homog(p0) @ T0.T)
+        b = lift(_homog(p1) @ T1.T)
+        A = np.einsum("ni,nj->nij", a, b).reshape(len(p0), 36)
+        f, s = _null_vector(A)
+        if len(s) >= 35 and s[34] <= 1e-10 * s[0]:
+            return EstimationFailure("degenerate: the linear system has a null space of dimension > 1 (a central "
+                                     "camera - pinhole or orthographic - makes the 6x6 F non-unique; use the "
+                                     "EssentialModel or a 3x3 F), or the matches are degenerate")
+        Fn = f.reshape(6, 6)
+        F = lift_matrix(T0).T @ Fn @ lift_matrix(T1)
+        return cls(F / np.linalg.norm(F), s)
+
+    def residuals(self, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
+        """Geometric (Sampson) residuals in pixels of image 1."""
+        return sampson_residuals(self.F, px0, px1)
+
+
+@dataclass
+class EssentialModel:
+    """An essential matrix in normalized coordinates estimated linearly from ``k0 k1 - 1`` matches or more."""
+
+    E: np.ndarray
+    kind0: str
+    kind1: str
+
+    @staticmethod
+    def min_samples_for(kind0: str, kind1: str) -> int:
+        k0 = 3 if kind0 == "pinhole" else 4
+        k1 = 3 if kind1 == "pinhole" else 4
+        return k0 * k1 - 1
+
+    @classmethod
+    def from_estimate(cls, un0: ArrayLike, un1: ArrayLike, kind0: str,
+                      kind1: str) -> EssentialModel | EstimationFailure:
+        """From normalized coordinates ``un = K u`` ((N, 3) arrays) of the two cameras' kinds."""
+        a = standard_lift(kind0, np.asarray(un0, dtype=np.float64))
+        b = standard_lift(kind1, np.asarray(un1, dtype=np.float64))
+        need = cls.min_samples_for(kind0, kind1)
+        if len(a) < need:
+            return EstimationFailure(f"need at least {need} correspondences for a {kind0}/{kind1} essential "
+                                     f"matrix, got {len(a)}")
+        a = a / np.linalg.norm(a, axis=1, keepdims=True)
+        b = b / np.linalg.norm(b, axis=1, keepdims=True)
+        A = np.einsum("ni,nj->nij", a, b).reshape(len(a), -1)
+        e, s = _null_vector(A)
+        if s.size >= need and s[need - 1] <= 1e-12 * s[0]:
+            return EstimationFailure("degenerate configuration: the linear system has a null space of dimension > 1")
+        E = e.reshape(a.shape[1], b.shape[1])
+        return cls(E / np.linalg.norm(E), kind0, kind1)
+
+    def residuals(self, un0: ArrayLike, un1: ArrayLike) -> np.ndarray:
+        """Scale-free algebraic residuals of normalized coordinates."""
+        a = standard_lift(self.kind0, np.asarray(un0, dtype=np.float64))
+        b = standard_lift(self.kind1, np.asarray(un1, dtype=np.float64))
+        r = np.einsum("ni,ij,nj->n", a, self.E, b)
+        return np.abs(r) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+
+
+def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, residual_threshold: float,
+           max_trials: int = 1000, rng: Any = 0, fit: Callable | None = None,
+           stop_probability: float = 0.999) -> tuple[Any, np.ndarray]:
+    """RANSAC for any model with ``from_estimate(*data)`` and ``residuals(*data)`` (scikit-image protocol).
+
+    Returns the model refitted on the largest consensus set and the inlier mask; the model is an
+    :class:`EstimationFailure` when no sample gave one.
+
+    Parameters
+    ----------
+    model_class : class or callable
+        ``model_class.from_estimate(*subset)`` -> model (falsy on failure); ``fit`` overrides it.
+    data : tuple of (N, ...) arrays
+    min_samples : int
+    residual_threshold : float
+    """
+    rng = np.random.default_rng(rng)
+    n = len(data[0])
+    if n < min_samples:
+        return EstimationFailure(f"need at least {min_samples} correspondences, got {n}"), np.zeros(n, bool)
+    est = fit or model_class.from_estimate
+    best_mask, best_count = None, -1
+    trials = 0
+    needed = max_trials
+    while trials < min(max_trials, needed):
+        trials += 1
+        idx = rng.choice(n, min_samples, replace=False)
+        model = est(*(d[idx] for d in data))
+        if not model:
+            continue
+        mask = model.residuals(*data) < residual_threshold
+        c = int(mask.sum())
+        if c > best_count:
+            best_mask, best_count = mask, c
+            w = c / n
+            if 0 < w < 1:
+                needed = int(np.ceil(np.log(1 - stop_probability) / np.log(max(1 - w ** min_samples, 1e-300))))
+            elif w == 1:
+                needed = trials
+    if best_mask is None:
+        return EstimationFailure(f"no sample of {min_samples} gave a model in {trials} trials"), np.zeros(n, bool)
+    model = est(*(d[best_mask] for d in data))
+    if not model:
+        return model, best_mask
+    return model, model.residuals(*data) < residual_threshold
+
+
+@dataclass
+class RelativePose:
+    """Rigid motion ``X1 = R X0 + t`` from camera 0's local frame to camera 1's, and the fit's residual."""
+
+    R: np.ndarray
+    t: np.ndarray
+    cost: float
+
+    @property
+    def matrix(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R, self.t
+        return T
+
+
+def _rotation(r: np.ndarray) -> np.ndarray:
+    th = np.linalg.norm(r)
+    if th < 1e-12:
+        return np.eye(3)
+    k = r / th
+    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
+
+
+def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
+                  starts: int = 24, rng: Any = 0, init: RelativePose | None = None) -> RelativePose:
+    """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
+
+    Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
+    and camera 1 at ``T^-1`` of its local frame, i.e. a point ``X0`` in camera 0's frame is ``R X0 + t`` in
+    camera 1's. For non-central cameras ``t`` has a metric scale. The motion minimizes the squared
+    reciprocal products ``<Λ²T xi0, xi1*>`` of unit-direction rays (3D distance times the sine of their
+    angle), by Levenberg-Marquardt from ``starts`` random rotations (plus ``init``); the best fit is returned.
+    Pushbroom pairs have a gauge freedom (a translation in the ray planes "at infinity"); pinhole pairs have
+    no metric scale (t is then defined up to scale).
+    """
+    from scipy.optimize import least_squares
+
+    if cam0_local.kind == "pinhole" and cam1_local.kind == "pinhole":
+        raise CameraError("`cam0_local`, `cam1_local`: two central cameras (pinhole/orthographic) have no metric "
+                          "relative pose from rays (any motion that brings the centres together fits); use a "
+                          "classical essential-matrix decomposition (t up to scale)")
+    x0 = cam0_local.plucker(np.asarray(px0, dtype=np.float64))
+    x1 = cam1_local.plucker(np.asarray(px1, dtype=np.float64))
+    x0 = x0 / np.linalg.norm(x0[:, :3], axis=1, keepdims=True)
+    x1 = x1 / np.linalg.norm(x1[:, :3], axis=1, keepdims=True)
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = _rotation(p[:3])
+        T[:3, 3] = p[3:]
+        y = x0 @ line_map(T).T
+        # the reciprocal product of unit-direction lines: distance x sin(angle), smooth everywhere
+        return reciprocal_product(y, x1) / np.linalg.norm(y[:, :3], axis=1)
+
+    r = np.random.default_rng(rng)
+    cands = [np.zeros(6)]
+    if init is not None:
+        from scipy.spatial.transform import Rotation
+
+        cands.append(np.concatenate([Rotation.from_matrix(init.R).as_rotvec(), init.t]))
+    for _ in range(starts):
+        v = r.standard_normal(3)
+        cands.append(np.concatenate([v / np.linalg.norm(v) * r.uniform(0, np.pi), r.standard_normal(3)]))
+    best = None
+    for c in cands:
+        sol = least_squares(resid, c, method="lm", max_nfev=400)
+        if best is None or sol.cost < best.cost:
+            best = sol
+    p = best.x
+    return RelativePose(_rotation(p[:3]), p[3:], float(best.cost))
+
