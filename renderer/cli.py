@@ -159,6 +159,37 @@ def cmd_regress(args: argparse.Namespace) -> int:
     return run_suite(args.suite, update=args.update, report_dir=args.report)
 
 
+def cmd_stereo(args: argparse.Namespace) -> int:
+    from .stereo import generate
+
+    cfg: dict = {}
+    if args.config:
+        import tomllib
+
+        try:
+            cfg = tomllib.loads(Path(args.config).read_text())
+        except (OSError, ValueError) as e:
+            raise CLIError(f"CONFIG {args.config}: cannot read it: {e}") from None
+        unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride"}
+        if unknown:
+            raise CLIError(f"CONFIG {args.config}: unknown key(s) {sorted(unknown)}")
+
+    def opt(name: str, default: object) -> object:
+        v = getattr(args, name)
+        return v if v is not None else cfg.get(name, default)
+
+    out = opt("out", None)
+    if out is None:
+        raise CLIError("--out: a dataset folder is required (or `out` in CONFIG)")
+    kinds = opt("kinds", None)
+    scenes_ = opt("scenes", None)
+    generate(out, pairs=int(opt("pairs", 4)), kinds=list(kinds) if kinds else None,
+             scene_names=list(scenes_) if scenes_ else None, width=int(opt("width", 320)),
+             height=int(opt("height", 240)), spp=int(opt("spp", 64)), seed=int(opt("seed", 0)),
+             stride=int(opt("stride", 1)), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -240,6 +271,20 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--update", action="store_true", help="rewrite the references (explicitly; nothing else does)")
     g.add_argument("--report", default=None, help="HTML report folder (default: beside the suite)")
     g.set_defaults(func=cmd_regress)
+
+    st = sub.add_parser("stereo", help="synthetic stereo pairs with exact ground truth (matches, depth, F, E)")
+    st.add_argument("config", metavar="CONFIG", nargs="?", default=None, help="TOML with the same keys (optional)")
+    st.add_argument("--out", default=None, help="dataset folder (resumable: finished pairs are kept)")
+    st.add_argument("--pairs", type=_positive, default=None, help="number of pairs (default 4)")
+    st.add_argument("--kinds", type=_csv, default=None, help="camera kinds, comma-separated (default: all)")
+    st.add_argument("--scenes", type=_csv, default=None, help="scenes (default: checker-room,cornell-box,street)")
+    st.add_argument("--width", type=_positive, default=None)
+    st.add_argument("--height", type=_positive, default=None)
+    st.add_argument("--spp", type=_positive, default=None)
+    st.add_argument("--seed", type=int, default=None)
+    st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
+    st.add_argument("--variant", default=None)
+    st.set_defaults(func=cmd_stereo)
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
