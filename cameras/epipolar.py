@@ -14,7 +14,7 @@ from .camera import LinearCamera
 from .errors import CameraError
 from .lines import line_distance, line_map, plucker_matrix, reciprocal_product
 from .projection import lift
-from .standard import standard_lift, standard_lines
+from .standard import standard_lift, standard_lift_jacobian, standard_lines
 
 __all__ = [
     "OMEGA",
@@ -33,6 +33,7 @@ __all__ = [
     "FundamentalModel",
     "EssentialModel",
     "EstimationFailure",
+    "CalibratedEssentialModel",
     "ransac",
     "relative_pose",
     "RelativePose",
@@ -375,6 +376,43 @@ class EssentialModel:
         return np.abs(r) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
 
 
+class CalibratedEssentialModel:
+    """Essential matrix estimation for two calibrated cameras, on *pixel* matches (RANSAC-ready).
+
+    ``CalibratedEssentialModel.for_cameras(cam0, cam1)`` returns a class whose ``from_estimate(px0, px1)``
+    maps pixels to normalized coordinates with the cameras' ``K`` and fits :class:`EssentialModel`, and whose
+    ``residuals(px0, px1)`` are Sampson distances in pixels of image 1 (``k k' - 1`` samples per fit).
+    """
+
+    def __init__(self, E: np.ndarray, K0: np.ndarray, K1: np.ndarray, kind0: str, kind1: str) -> None:
+        self.E, self.K0, self.K1, self.kind0, self.kind1 = E, K0, K1, kind0, kind1
+
+    @classmethod
+    def for_cameras(cls, cam0: LinearCamera, cam1: LinearCamera) -> Any:
+        _, K0 = cam0.normalized()
+        _, K1 = cam1.normalized()
+        kind0, kind1 = cam0.kind, cam1.kind
+
+        class Bound(cls):
+            min_samples = EssentialModel.min_samples_for(kind0, kind1)
+
+            @classmethod
+            def from_estimate(klass, px0: ArrayLike, px1: ArrayLike) -> Any:
+                m = EssentialModel.from_estimate(_homog(px0) @ K0.T, _homog(px1) @ K1.T, kind0, kind1)
+                return klass(m.E, K0, K1, kind0, kind1) if m else m
+
+        return Bound
+
+    def residuals(self, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
+        un0 = _homog(px0) @ self.K0.T
+        un1 = _homog(px1) @ self.K1.T
+        a = standard_lift(self.kind0, un0) @ self.E  # (N, k1)
+        q = np.einsum("nj,nj->n", a, standard_lift(self.kind1, un1))
+        J = standard_lift_jacobian(self.kind1, un1)  # (N, k1, 3)
+        g = np.einsum("nj,njk,kl->nl", a, J, self.K1[:, :2])
+        return np.abs(q) / np.maximum(np.linalg.norm(g, axis=1), 1e-300)
+
+
 def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, residual_threshold: float,
            max_trials: int = 1000, rng: Any = 0, fit: Callable | None = None,
            stop_probability: float = 0.999) -> tuple[Any, np.ndarray]:
@@ -447,7 +485,8 @@ def _rotation(r: np.ndarray) -> np.ndarray:
 
 
 def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
-                  starts: int = 24, rng: Any = 0, init: RelativePose | None = None) -> RelativePose:
+                  starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
+                  refine: bool = True) -> RelativePose:
     """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
 
     Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
@@ -455,6 +494,8 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
     camera 1's. For non-central cameras ``t`` has a metric scale. The motion minimizes the squared
     reciprocal products ``<Λ²T xi0, xi1*>`` of unit-direction rays (3D distance times the sine of their
     angle), by Levenberg-Marquardt from ``starts`` random rotations (plus ``init``); the best fit is returned.
+    With ``refine`` the best fit is then polished on the Sampson distances in pixels of image 1 under
+    ``F(T) = P~0^T Omega Λ²(T^-1) P~1`` (the maximum-likelihood criterion for pixel noise in image 1).
     Pushbroom pairs have a gauge freedom (a translation in the ray planes "at infinity"); pinhole pairs have
     no metric scale (t is then defined up to scale).
     """
@@ -492,5 +533,29 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
         if best is None or sol.cost < best.cost:
             best = sol
     p = best.x
-    return RelativePose(_rotation(p[:3]), p[3:], float(best.cost))
+    cost = float(best.cost)
+    if refine:
+        P0 = cam0_local.inverse_projection_matrix()
+        P1 = cam1_local.inverse_projection_matrix()
+        u0 = np.asarray(px0, dtype=np.float64)
+        u1 = np.asarray(px1, dtype=np.float64)
+
+        def sres(q: np.ndarray) -> np.ndarray:
+            T = np.eye(4)
+            T[:3, :3] = _rotation(q[:3])
+            T[:3, 3] = q[3:]
+            F = P0.T @ OMEGA @ line_map(np.linalg.inv(T)) @ P1
+            c = _conic_coeffs(F, u0)
+            x, y = u1[:, 0], u1[:, 1]
+            qv = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
+            gx = 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2]
+            gy = c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
+            return qv / np.maximum(np.hypot(gx, gy), 1e-300)
+
+        sol = least_squares(sres, p, method="lm", max_nfev=200)
+        start = 0.5 * float(np.sum(sres(p) ** 2))
+        # keep the polished pose unless it ran away along a gauge direction (e.g. t -> infinity)
+        if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])):
+            p, cost = sol.x, float(sol.cost)
+    return RelativePose(_rotation(p[:3]), p[3:], cost)
 

@@ -15,6 +15,7 @@ __all__ = [
     "standard_retina_basis",
     "standard_lines",
     "standard_lift",
+    "standard_lift_jacobian",
     "standard_project",
 ]
 
@@ -92,6 +93,24 @@ def standard_lift(kind: str, u: ArrayLike) -> np.ndarray:
     if kind == "pencil":
         return np.stack([u0 * u0, u2 * u2, u0 * u2, u1 * u2], axis=-1)
     return np.stack([u0 * u0 + u1 * u1, u2 * u2, u0 * u2, u1 * u2], axis=-1)
+
+
+def standard_lift_jacobian(kind: str, u: ArrayLike) -> np.ndarray:
+    """Derivative of :func:`standard_lift` with respect to ``u``: (..., 3, 3) or (..., 4, 3)."""
+    kind = _kind(kind)
+    u = np.asarray(u, dtype=np.float64)
+    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
+    z = np.zeros_like(u0)
+    o = np.ones_like(u0)
+    if kind == "pinhole":
+        rows = [[o, z, z], [z, o, z], [z, z, o]]
+    elif kind == "two-slit":
+        rows = [[u1, u0, z], [u2, z, u0], [z, z, 2 * u2], [z, u2, u1]]
+    elif kind == "pencil":
+        rows = [[2 * u0, z, z], [z, z, 2 * u2], [u2, z, u0], [z, u2, u1]]
+    else:
+        rows = [[2 * u0, 2 * u1, z], [z, z, 2 * u2], [u2, z, u0], [z, u2, u1]]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
 def standard_project(kind: str, x: ArrayLike) -> np.ndarray:
