@@ -26,7 +26,8 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from conftest import make_camera  # noqa: E402
 
-from cameras.epipolar import CalibratedEssentialModel, ransac, relative_pose, sampson_residuals  # noqa: E402
+from cameras.epipolar import OMEGA, CalibratedEssentialModel, ransac, relative_pose, sampson_residuals  # noqa: E402
+from cameras.lines import line_map  # noqa: E402
 
 
 def rot_err(Ra, Rb):
