@@ -4,7 +4,8 @@ Run: ``.venv/bin/pip install poselib && .venv/bin/python benchmarks/bench_epipol
 For each camera pair, noise level (0-2 px Gaussian on image 1) and outlier fraction (0-40 %):
 
 * lincam: RANSAC over the calibrated essential matrix (15 matches per sample, Sampson threshold 3 sigma,
-  at least 1 px), then `cameras.relative_pose` (ray-incidence least squares) on the inliers;
+  at least 1 px), then `cameras.relative_pose` on the inliers (ray-incidence least squares from 8 random
+  starts, polished on robust Sampson distances), inliers re-selected under that pose and polished again;
 * PoseLib: a RANSAC loop around `gen_relpose_6pt` scored by the 3D line-to-line distance, then
   `refine_generalized_relative_pose` with one camera per ray (its own RANSAC hangs with one camera per ray).
 
@@ -122,9 +123,15 @@ def main() -> None:
                     if em:
                         cells["E"].append(np.median(em.residuals(ho0, ho1)))
                         # the pose is found in camera 1's local frame: c1 pixels are those of c1l moved by T^-1
-                        pose = relative_pose(c0, c1l, tr0[inl], tr1[inl], starts=8, rng=trial)
+                        pose = relative_pose(c0, c1l, tr0[inl], tr1[inl], starts=8, rng=trial, robust_scale=thr)
                         P0, P1 = c0.inverse_projection_matrix(), c1l.inverse_projection_matrix()
                         F = P0.T @ OMEGA @ line_map(np.linalg.inv(pose.matrix)) @ P1
+                        # re-select the inliers under the pose and polish once more
+                        inl2 = sampson_residuals(F, tr0, tr1) < thr
+                        if inl2.sum() >= 8:
+                            pose = relative_pose(c0, c1l, tr0[inl2], tr1[inl2], starts=0, init=pose,
+                                                 robust_scale=thr)
+                            F = P0.T @ OMEGA @ line_map(np.linalg.inv(pose.matrix)) @ P1
                         cells["ours"].append((np.median(sampson_residuals(F, ho0, ho1)), rot_err(pose.R, T[:3, :3]),
                                               np.linalg.norm(pose.t - T[:3, 3])))
                     t_ours += time.perf_counter() - t0

@@ -486,7 +486,7 @@ def _rotation(r: np.ndarray) -> np.ndarray:
 
 def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
                   starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
-                  refine: bool = True) -> RelativePose:
+                  refine: bool = True, robust_scale: float | None = None) -> RelativePose:
     """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
 
     Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
@@ -519,7 +519,7 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
         return reciprocal_product(y, x1) / np.linalg.norm(y[:, :3], axis=1)
 
     r = np.random.default_rng(rng)
-    cands = [np.zeros(6)]
+    cands = [np.zeros(6)] if starts > 0 or init is None else []
     if init is not None:
         from scipy.spatial.transform import Rotation
 
@@ -552,8 +552,13 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
             gy = c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
             return qv / np.maximum(np.hypot(gx, gy), 1e-300)
 
-        sol = least_squares(sres, p, method="lm", max_nfev=200)
-        start = 0.5 * float(np.sum(sres(p) ** 2))
+        if robust_scale:
+            sol = least_squares(sres, p, method="trf", loss="soft_l1", f_scale=robust_scale, max_nfev=300)
+        else:
+            sol = least_squares(sres, p, method="lm", max_nfev=200)
+        r0 = sres(p)
+        start = float(np.sum(2 * robust_scale**2 * (np.sqrt(1 + (r0 / robust_scale) ** 2) - 1))) / 2 \
+            if robust_scale else 0.5 * float(np.sum(r0**2))
         # keep the polished pose unless it ran away along a gauge direction (e.g. t -> infinity)
         if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])):
             p, cost = sol.x, float(sol.cost)
