@@ -43,6 +43,7 @@ class MinimalPolynomial:
     roots: tuple[complex, ...]
     discriminant: float
     residual: float
+    raw_discriminant: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ def minimal_polynomial(A: ArrayLike, rtol: float = DEFAULT_RTOL) -> MinimalPolyn
     resid = np.linalg.norm(B2.ravel() - V @ coef) / max(np.linalg.norm(B2), 1.0)
     if resid > max(rtol, 1e-12) * 10:
         return MinimalPolynomial(3, (), (), float("nan"), float(resid))
-    disc = p * p + 4 * q
+    disc = raw = p * p + 4 * q
     # a double root when the discriminant is zero to within the noise of the fit
     if abs(disc) <= 1e3 * rtol * (p * p + abs(q) + 1.0):
         disc = 0.0
@@ -200,7 +201,7 @@ def minimal_polynomial(A: ArrayLike, rtol: float = DEFAULT_RTOL) -> MinimalPolyn
     s = roots[0] + roots[1]
     pr = roots[0] * roots[1]
     return MinimalPolynomial(2, (float(pr.real), float(-s.real), 1.0), roots, float(disc * scale * scale),
-                             float(resid))
+                             float(resid), float(raw * scale * scale))
 
 
 def _orth(M: np.ndarray, rank: int) -> np.ndarray:
@@ -336,6 +337,9 @@ def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL) -> Classification:
             reduced[3, 2] = 1.0
             locus = AmbiguityLocus("plane", (_normalize_points(kernel.T),))
             return Classification("degenerate", reduced, basis, (complex(a), complex(a)), locus, mp, (3,))
+        if mp.raw_discriminant != 0.0:
+            # a nearly double root whose nilpotent part has full rank: decide on the discriminant's sign
+            return classify(A, rtol * 1e-6)
         raise NotAdmissibleError(f"`map`: nilpotent part of rank {r} is not a camera's")
     # complex roots a +- ib: J = (A - aI)/b has J^2 = -I
     a, b = mp.roots[1].real, mp.roots[1].imag

@@ -190,6 +190,96 @@ def cmd_stereo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _vec(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y,z, got {text!r}") from None
+    if len(v) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
+    return v  # type: ignore[return-value]
+
+
+def cmd_panorama(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from .gallery import ods_pair, save_panorama
+    from .imageio import write_png
+    from .panorama import PanoramaSpec, render_panorama
+    from .variants import set_variant
+
+    set_variant(args.variant)
+    out = Path(args.out)
+    if args.stereo:
+        res = ods_pair(args.scene, args.width, args.height, args.radius, centre=args.centre, spp=args.spp)
+        left, right = out.with_name(out.stem + "_left.png"), out.with_name(out.stem + "_right.png")
+        write_png(left, res["left"])
+        write_png(right, res["right"])
+        print(f"wrote {left}, {right}")
+        for eye in ("left", "right"):
+            print(f"{eye}: reprojection max {res[eye + '_reprojection_max_px']:.2e} px, vertical disparity max "
+                  f"{res[eye + '_vertical_disparity_max_px']:.2e} px, points inside the viewing circle "
+                  f"{res[eye + '_unseen_fraction']:.2%}")
+        return 0
+    spec = PanoramaSpec()
+    for k in ("start", "end", "look", "up"):
+        if getattr(args, k) is not None:
+            spec = replace(spec, **{k: getattr(args, k)})
+    spec = replace(spec, vfov=args.vfov, slit_distance=args.slit_distance)
+    res = render_panorama(args.scene, spec, args.width, args.height, spp=args.spp, seed=args.seed,
+                          method=args.method, strips=args.strips, depth=args.depth)
+    paths = save_panorama(res, out)
+    kind = "crossed-slits" if args.slit_distance else "pushbroom"
+    print(f"wrote {', '.join(map(str, paths))} ({kind}, {args.method}, {res['seconds']:.2f} s)")
+    return 0
+
+
+def cmd_mosaic(args: argparse.Namespace) -> int:
+    from collections import Counter
+
+    import scenes
+
+    from .gallery import mosaic_frames, render_mosaic
+    from .imageio import write_png
+    from .mosaic import PRESETS, Mosaic, preset, tile_cameras
+    from .variants import set_variant
+
+    set_variant(args.variant)
+    out = Path(args.out)
+    sc = scenes.get(args.scene) if args.scene in scenes.SCENES else None
+    if sc is None:
+        raise CLIError(f"--scene: unknown scene {args.scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
+    grid = (args.grid[0], args.grid[1])
+    if args.mosaic == "faux-animation":
+        out.mkdir(parents=True, exist_ok=True)
+        mosaic_frames(args.scene, out, args.frames, args.width, args.height, spp=args.spp, strength=args.strength,
+                      seed=args.seed, grid=grid)
+        return 0
+    if args.mosaic in PRESETS:
+        m = preset(args.mosaic, args.width, args.height, grid=grid, strength=args.strength, seed=args.seed,
+                   eye=sc.eye, target=sc.target, fov=sc.fov)
+    else:
+        m = Mosaic.load(args.mosaic)
+    if args.save_mosaic:
+        m.save(args.save_mosaic)
+    kinds = Counter(k if k in ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
+                    else "not a camera" for _, k in tile_cameras(m))
+    img = render_mosaic(args.scene, m, spp=args.spp, seed=args.seed)
+    write_png(out, img)
+    print(f"wrote {out} ({m.grid[0]}x{m.grid[1]} cells, {2 * m.grid[0] * m.grid[1]} tiles: "
+          + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")
+    return 0
+
+
+def cmd_gallery(args: argparse.Namespace) -> int:
+    from .gallery import make_gallery
+    from .variants import set_variant
+
+    set_variant(args.variant)
+    make_gallery(Path(args.out), spp=args.spp)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -285,6 +375,52 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
     st.add_argument("--variant", default=None)
     st.set_defaults(func=cmd_stereo)
+
+    pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "
+                        "ODS stereo) or as a slit-scan")
+    pa.add_argument("--scene", default="street")
+    pa.add_argument("--out", required=True, help="output .png or .exr (with --stereo: NAME_left/right.png)")
+    pa.add_argument("--width", type=_positive, default=1024)
+    pa.add_argument("--height", type=_positive, default=160)
+    pa.add_argument("--spp", type=_positive, default=64)
+    pa.add_argument("--seed", type=int, default=0)
+    pa.add_argument("--start", type=_vec, default=None, help="path start x,y,z (default -16,1.2,3)")
+    pa.add_argument("--end", type=_vec, default=None, help="path end x,y,z (default 16,1.2,3)")
+    pa.add_argument("--look", type=_vec, default=None, help="viewing direction (default 0,0,-1)")
+    pa.add_argument("--up", type=_vec, default=None)
+    pa.add_argument("--vfov", type=float, default=60.0, help="vertical field of view, degrees")
+    pa.add_argument("--slit-distance", type=float, default=None,
+                    help="crossed-slits: the vertical slit's distance behind the path (default: pushbroom)")
+    pa.add_argument("--method", choices=("linear", "slit-scan"), default="linear")
+    pa.add_argument("--strips", type=_positive, default=64, help="slit-scan: number of pinhole strips")
+    pa.add_argument("--depth", type=float, default=7.0, help="slit-scan: depth at which strips join")
+    pa.add_argument("--stereo", action="store_true", help="omnidirectional stereo (ODS) left/right panoramas")
+    pa.add_argument("--radius", type=float, default=0.032, help="ODS viewing circle radius (half the IPD)")
+    pa.add_argument("--centre", type=_vec, default=(0.0, 1.2, 2.0), help="ODS circle centre")
+    pa.add_argument("--variant", default=None)
+    pa.set_defaults(func=cmd_panorama)
+
+    mo = sub.add_parser("mosaic", help="a cubist mosaic of General Linear Cameras rendered in one pass")
+    mo.add_argument("mosaic", metavar="PRESET_OR_FILE", help="cubist, multi-center, faux-animation, pinhole, or a "
+                    "mosaic JSON file")
+    mo.add_argument("--scene", default="cornell-box")
+    mo.add_argument("--out", required=True, help="PNG (a folder for faux-animation frames)")
+    mo.add_argument("--width", type=_positive, default=320)
+    mo.add_argument("--height", type=_positive, default=240)
+    mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))
+    mo.add_argument("--strength", type=float, default=0.04, help="ray-field perturbation (default 0.04)")
+    mo.add_argument("--frames", type=_positive, default=24, help="faux-animation frames")
+    mo.add_argument("--spp", type=_positive, default=64)
+    mo.add_argument("--seed", type=int, default=0)
+    mo.add_argument("--save-mosaic", default=None, help="also write the mosaic JSON (to edit and re-render)")
+    mo.add_argument("--variant", default=None)
+    mo.set_defaults(func=cmd_mosaic)
+
+    ga = sub.add_parser("gallery", help="render the gallery into outputs/gallery/")
+    ga.add_argument("--out", default="outputs/gallery")
+    ga.add_argument("--spp", type=_positive, default=128)
+    ga.add_argument("--variant", default=None)
+    ga.set_defaults(func=cmd_gallery)
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)

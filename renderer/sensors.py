@@ -692,8 +692,12 @@ def register(variant: str | None = None) -> None:
     for name in PLUGINS:
         mi.register_sensor(name, plugin_class(name))
     from .ad import register_integrators
+    from .mosaic import register_mosaic
+    from .ods import register_ods
 
     register_integrators(variant)
+    register_mosaic(variant)
+    register_ods(variant)
 
 
 def _on_variant_change(old: str | None, new: str | None) -> None:

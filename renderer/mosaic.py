@@ -1,0 +1,296 @@
+"""Cubist mosaics: a triangulated grid of General Linear Cameras rendered by one sensor (`glc_mosaic`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+import cameras
+from cameras import CameraError, LinearCamera
+from cameras.camfile import write_text_atomic
+
+__all__ = ["Mosaic", "MosaicSensor", "preset", "PRESETS", "mosaic_sensor_dict", "tile_cameras", "register_mosaic"]
+
+PRESETS = ("pinhole", "cubist", "multi-center", "faux-animation")
+
+
+@dataclass
+class Mosaic:
+    """A ray grid: ``rays[j, i] = (s, t, u, v)``, the vertex ray through ``(s, t, 0)`` and ``(u, v, 1)`` of the
+    GLC frame, at the image point ``(i W / nx, j H / ny)``; ``world_from_glc`` places the frame.
+
+    Each grid cell is split along its diagonal into two triangles; the triangle's three vertex rays are the
+    generators of its General Linear Camera (Yu and McMillan), and a pixel's ray is the barycentric
+    combination of them, so neighbouring tiles share their edge rays and the picture is continuous.
+    """
+
+    width: int
+    height: int
+    rays: np.ndarray  # (ny + 1, nx + 1, 4)
+    world_from_glc: np.ndarray
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        return self.rays.shape[1] - 1, self.rays.shape[0] - 1
+
+    def to_dict(self) -> dict[str, Any]:
+        nx, ny = self.grid
+        return {"format": "lincam-mosaic", "version": 1, "width": self.width, "height": self.height,
+                "grid": [nx, ny], "world_from_glc": self.world_from_glc.tolist(), "rays": self.rays.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Mosaic:
+        try:
+            rays = np.asarray(d["rays"], dtype=np.float64)
+            nx, ny = d["grid"]
+            T = np.asarray(d.get("world_from_glc", np.eye(4)), dtype=np.float64)
+            W, H = int(d["width"]), int(d["height"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise CameraError(f"mosaic file: missing or malformed key ({e})") from None
+        if rays.shape != (ny + 1, nx + 1, 4):
+            raise CameraError(f"mosaic file: `rays` must have shape ({ny + 1}, {nx + 1}, 4) for grid {nx}x{ny}, got "
+                              f"{rays.shape}")
+        if T.shape != (4, 4) or not np.all(np.isfinite(rays)):
+            raise CameraError("mosaic file: `world_from_glc` must be 4x4 and `rays` finite")
+        return cls(W, H, rays, T)
+
+    def save(self, path: str | os.PathLike) -> None:
+        write_text_atomic(path, json.dumps(self.to_dict()) + "\n")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Mosaic:
+        try:
+            return cls.from_dict(json.loads(Path(path).read_text()))
+        except (OSError, ValueError) as e:
+            raise CameraError(f"mosaic file {path}: cannot read it ({e})") from None
+
+    def triangles(self) -> list[tuple[tuple[int, int], tuple[int, int], tuple[int, int]]]:
+        """Vertex indices ((j, i) triples) of every triangle, in the sensor's order."""
+        nx, ny = self.grid
+        tris = []
+        for j in range(ny):
+            for i in range(nx):
+                tris.append(((j, i), (j, i + 1), (j + 1, i)))          # upper-left
+                tris.append(((j, i + 1), (j + 1, i + 1), (j + 1, i)))  # lower-right
+        return tris
+
+    def vertex_pixel(self, j: int, i: int) -> np.ndarray:
+        nx, ny = self.grid
+        return np.array([i * self.width / nx, j * self.height / ny])
+
+
+def tile_cameras(m: Mosaic) -> list[tuple[LinearCamera | None, str]]:
+    """The linear camera of each triangle (in world coordinates; its retina is the GLC's plane z = 0,
+    mapped affinely to the triangle's pixels) and its kind; (None, reason) where the tile is not a camera."""
+    out = []
+    T = m.world_from_glc
+    for tri in m.triangles():
+        P = np.array([m.vertex_pixel(*v) for v in tri])
+        G = np.array([m.rays[v] for v in tri])  # (3, 4)
+        # affine map pixel -> (s, t) on the plane z = 0
+        Ah = np.c_[P, np.ones(3)]
+        coef = np.linalg.solve(Ah, G[:, :2])  # rows: d/dpx, d/dpy, constant
+        o = T @ np.array([coef[2, 0], coef[2, 1], 0.0, 1.0])
+        ex = T[:3, :3] @ np.array([coef[0, 0], coef[0, 1], 0.0])
+        ey = T[:3, :3] @ np.array([coef[1, 0], coef[1, 1], 0.0])
+        try:
+            cam = cameras.from_glc(G, retina=(o[:3] / o[3], ex, ey), width=m.width, height=m.height,
+                                   world_from_glc=T)
+            out.append((cam, cam.type))
+        except CameraError as e:
+            out.append((None, f"not a camera: {e}"))
+    return out
+
+
+def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6), strength: float = 0.15,
+           seed: int = 0, eye: tuple = (0, 0, 3.9), target: tuple = (0, 0, 0), fov: float = 40.0,
+           t: float = 0.0) -> Mosaic:
+    """Mosaic presets around a pinhole view (GLC frame: the pinhole's retina plane at z = 0, z = 1 one unit
+    further, so a vertex ray is its pinhole ray's crossings of the two planes):
+
+    * ``pinhole``: every vertex ray from the one pinhole (the mosaic then equals the pinhole image);
+    * ``cubist``: the pinhole's rays with their ``(u, v)`` ends moved by a seeded random field of
+      ``strength`` (units of the plane z = 1): each tile a different GLC, the picture continuous but folded;
+    * ``multi-center``: the centre of projection slides sideways across the image by ``strength`` x 8 units,
+      so each column of tiles sees from its own viewpoint;
+    * ``faux-animation``: ``cubist`` whose random field rotates with the phase ``t`` in [0, 1).
+    """
+    if name not in PRESETS:
+        raise CameraError(f"`preset`: expected one of {', '.join(PRESETS)}, got {name!r}")
+    nx, ny = grid
+    if nx < 1 or ny < 1:
+        raise CameraError(f"`grid`: expected positive tile counts, got {grid}")
+    pin = cameras.look_at("pinhole", eye, target, fov=fov, width=width, height=height)
+    # GLC frame: origin at the retina's top-left, x along ex, y along ey, z along the normal (unit steps)
+    o, ex, ey, n = pin.retina_origin, pin.ex, pin.ey, pin.normal
+    T = np.eye(4)
+    T[:3, 0] = ex / np.linalg.norm(ex)
+    T[:3, 1] = ey / np.linalg.norm(ey)
+    T[:3, 2] = n
+    T[:3, 3] = o
+    Tinv = np.linalg.inv(T)
+    C = pin.centre[:3]
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(size=(ny + 1, nx + 1, 2))
+    noise2 = rng.normal(size=(ny + 1, nx + 1, 2))
+    rays = np.zeros((ny + 1, nx + 1, 4))
+    for j in range(ny + 1):
+        for i in range(nx + 1):
+            px = np.array([i * width / nx, j * height / ny])
+            y = o + px[0] * ex + px[1] * ey
+            centre = C.copy()
+            if name == "multi-center":
+                centre = C + (i / nx - 0.5) * strength * 8 * (ex / np.linalg.norm(ex))
+            d = y - centre
+            a = Tinv @ np.append(y, 1.0)
+            dl = Tinv[:3, :3] @ d
+            b = a[:3] + dl / dl[2]  # crossing of z = 1
+            uv = b[:2]
+            if name == "cubist":
+                uv = uv + strength * noise[j, i]
+            elif name == "faux-animation":
+                ph = 2 * math.pi * t
+                uv = uv + strength * (math.cos(ph) * noise[j, i] + math.sin(ph) * noise2[j, i])
+            rays[j, i] = [a[0], a[1], uv[0], uv[1]]
+    return Mosaic(width, height, rays, T)
+
+
+class MosaicSensor:
+    """GLC mosaic sensor (``glc_mosaic``): one render of a whole triangulated grid of General Linear Cameras.
+
+    ============== ======= ==================================================================
+    Parameter      Type    Description
+    ============== ======= ==================================================================
+    grid_x, grid_y integer Tiles across and down (the film's width and height are split evenly)
+    rays           string  ``(grid_y+1) (grid_x+1) 4`` numbers: each vertex ray's ``s t u v``, row-major
+    to_world       transform GLC frame -> world (planes z = 0 and z = 1 of the frame)
+    near_clip      float   Ray start, distance along the ray from the z = 0 plane (default 0)
+    ============== ======= ==================================================================
+
+    Per sample the pixel's tile is looked up in Dr.Jit (cell from the film position, then the triangle
+    from the diagonal test), its three vertex rays gathered and combined with the pixel's barycentric
+    weights: the ray through ``sum w (s, t, 0)`` and ``sum w (u, v, 1)``. ``rays`` is exposed to
+    :func:`mitsuba.traverse` (a flat ``Float`` array) and can be updated without recompiling.
+    """
+
+    def __init__(self, props: mi.Properties) -> None:
+        mi.Sensor.__init__(self, props)
+        self.m_needs_sample_3 = False
+        self._nx = int(props.get("grid_x", 1))
+        self._ny = int(props.get("grid_y", 1))
+        if self._nx < 1 or self._ny < 1:
+            raise ValueError(f"glc_mosaic: `grid_x`, `grid_y` must be >= 1, got {self._nx}, {self._ny}")
+        text = props.get("rays", "")
+        vals = np.array([float(x) for x in str(text).split()], dtype=np.float64)
+        need = (self._nx + 1) * (self._ny + 1) * 4
+        if vals.size != need:
+            raise ValueError(f"glc_mosaic: property `rays`: expected {need} numbers for a {self._nx}x{self._ny} grid, "
+                             f"got {vals.size}")
+        self.m_near = mi.Float(float(props.get("near_clip", 0.0)))
+        self.m_rays = mi.Float(vals.astype(np.float32))
+        size = self.film().size()
+        self._W, self._H = int(size[0]), int(size[1])
+        cs, co = self.film().crop_size(), self.film().crop_offset()
+        self.m_crop_size = mi.Vector2f(float(cs[0]), float(cs[1]))
+        self.m_crop_offset = mi.Vector2f(float(co[0]), float(co[1]))
+        dr.make_opaque(self.m_rays, self.m_near, self.m_crop_size, self.m_crop_offset)
+
+    def _ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
+        nx, ny = self._nx, self._ny
+        gx = px * (nx / self._W)
+        gy = py * (ny / self._H)
+        ci = dr.clip(mi.Int32(dr.floor(gx)), 0, nx - 1)
+        cj = dr.clip(mi.Int32(dr.floor(gy)), 0, ny - 1)
+        fx = gx - mi.Float(ci)
+        fy = gy - mi.Float(cj)
+        upper = fx + fy <= 1.0
+        # vertices: upper-left (v00, v10, v01) weights (1-fx-fy, fx, fy); lower-right (v10, v11, v01)
+        # weights (1-fy, fx+fy-1, 1-fx)
+        w_a = dr.select(upper, 1.0 - fx - fy, 1.0 - fy)
+        w_b = dr.select(upper, fx, fx + fy - 1.0)
+        w_c = dr.select(upper, fy, 1.0 - fx)
+        stride = nx + 1
+        i_a = dr.select(upper, cj * stride + ci, cj * stride + ci + 1)
+        i_b = dr.select(upper, cj * stride + ci + 1, (cj + 1) * stride + ci + 1)
+        i_c = (cj + 1) * stride + ci
+        comps = []
+        for k in range(4):
+            ga = dr.gather(mi.Float, self.m_rays, mi.UInt32(i_a * 4 + k))
+            gb = dr.gather(mi.Float, self.m_rays, mi.UInt32(i_b * 4 + k))
+            gc = dr.gather(mi.Float, self.m_rays, mi.UInt32(i_c * 4 + k))
+            comps.append(w_a * ga + w_b * gb + w_c * gc)
+        s, t, u, v = comps
+        a = mi.Point3f(s, t, 0.0)
+        d = dr.normalize(mi.Vector3f(u - s, v - t, 1.0))
+        return a, d
+
+    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
+                                active: mi.Bool = True) -> tuple[mi.RayDifferential3f, mi.Spectrum]:
+        """The mosaic ray of film position ``sample2`` and its one-pixel neighbours."""
+        wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
+        px = self.m_crop_offset.x + sample2.x * self.m_crop_size.x
+        py = self.m_crop_offset.y + sample2.y * self.m_crop_size.y
+        T = self.m_to_world
+        a, d = self._ray(px, py)
+        ax, dx = self._ray(px + 1.0, py)
+        ay, dy = self._ray(px, py + 1.0)
+        ray = mi.RayDifferential3f(T @ mi.Point3f(a + d * self.m_near), dr.normalize(T @ d), time, wav)
+        ray.o_x, ray.d_x = T @ mi.Point3f(ax + dx * self.m_near), dr.normalize(T @ dx)
+        ray.o_y, ray.d_y = T @ mi.Point3f(ay + dy * self.m_near), dr.normalize(T @ dy)
+        ray.has_differentials = True
+        return ray, weight
+
+    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
+                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
+        """The mosaic ray of film position ``sample2``."""
+        r, w = MosaicSensor.sample_ray_differential(self, time, sample1, sample2, sample3, active)
+        return mi.Ray3f(r), w
+
+    def traverse(self, callback: mi.TraversalCallback) -> None:
+        mi.Sensor.traverse(self, callback)
+        callback.put("rays", self.m_rays, mi.ParamFlags.NonDifferentiable)
+        callback.put("near_clip", self.m_near, mi.ParamFlags.NonDifferentiable)
+        callback.put("to_world", self.m_to_world, mi.ParamFlags.NonDifferentiable)
+
+    def parameters_changed(self, keys: list[str]) -> None:
+        mi.Sensor.parameters_changed(self, keys)
+        if dr.width(self.m_rays) != (self._nx + 1) * (self._ny + 1) * 4:
+            raise ValueError("glc_mosaic: `rays` changed size; the grid is fixed at load time")
+        dr.make_opaque(self.m_rays, self.m_near)
+
+    def to_string(self) -> str:
+        return f"MosaicSensor[grid = {self._nx}x{self._ny}, film = {self.film()}]"
+
+
+_classes: dict[str, type] = {}
+
+
+def register_mosaic(variant: str | None = None) -> None:
+    """Register ``glc_mosaic`` for the active variant (a concrete ``mi.Sensor`` class per variant)."""
+    v = variant or mi.variant()
+    if v is None:
+        return
+    if v not in _classes:
+        ns = {k: val for k, val in vars(MosaicSensor).items() if k not in ("__dict__", "__weakref__")}
+        _classes[v] = type("MosaicSensor", (mi.Sensor,), ns)
+    mi.register_sensor("glc_mosaic", _classes[v])
+
+
+def mosaic_sensor_dict(m: Mosaic, *, spp: int = 16, seed: int = 0, rfilter: dict | None = None) -> dict[str, Any]:
+    """A ``mi.load_dict`` dict of the ``glc_mosaic`` sensor for a mosaic."""
+    nx, ny = m.grid
+    film = {"type": "hdrfilm", "width": m.width, "height": m.height, "component_format": "float32"}
+    if rfilter is not None:
+        film["rfilter"] = rfilter
+    return {"type": "glc_mosaic", "grid_x": nx, "grid_y": ny,
+            "rays": " ".join(repr(float(x)) for x in m.rays.ravel()),
+            "to_world": mi.ScalarTransform4f(m.world_from_glc.tolist()), "film": film,
+            "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)}}
