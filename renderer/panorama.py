@@ -96,7 +96,9 @@ def slit_scan(scene: str, spec: PanoramaSpec, width: int, height: int, strips: i
     pushbroom's vertical field; its horizontal pixel pitch matches the pushbroom's column spacing at
     ``depth`` (scene units in front of the path), where the strips join seamlessly. Off that depth the
     strips are stretched or squeezed, which is the slit-scan's artefact; with one column per strip the
-    mosaic is the pushbroom image. All strips reuse one loaded scene (the sensor is updated in place).
+    mosaic is the pushbroom image. All strips reuse one loaded scene (the sensor is updated in place) and a
+    box pixel filter (a narrow film would otherwise lose the filter's outer samples); compare with a
+    box-filtered single render.
     Returns the mosaic and the wall time.
     """
     import mitsuba as mi
@@ -126,7 +128,7 @@ def slit_scan(scene: str, spec: PanoramaSpec, width: int, height: int, strips: i
         o = centre + f * look - 0.5 * w * ex - 0.5 * height * ey
         pin = cameras.pinhole(centre, retina=(o, ex, ey), width=w, height=height)
         if sc is None:
-            sc = load_scene(scene, pin, spp=spp, seed=seed)
+            sc = load_scene(scene, pin, spp=spp, seed=seed, rfilter={"type": "box"})  # strips: no filter bleed
             params = mi.traverse(sc)
         else:
             key = next(k_ for k_ in params.keys() if k_.endswith("retina_origin"))
@@ -141,7 +143,7 @@ def slit_scan(scene: str, spec: PanoramaSpec, width: int, height: int, strips: i
 
 def render_panorama(scene: str, spec: PanoramaSpec, width: int, height: int, *, spp: int = 64, seed: int = 0,
                     method: str = "linear", strips: int = 64, depth: float = 7.0,
-                    variant: str | None = None) -> dict[str, Any]:
+                    variant: str | None = None, rfilter: dict | None = None) -> dict[str, Any]:
     """Render a panorama: ``method="linear"`` (one render of the linear camera) or ``"slit-scan"``."""
     import mitsuba as mi
 
@@ -156,7 +158,7 @@ def render_panorama(scene: str, spec: PanoramaSpec, width: int, height: int, *, 
         raise CameraError(f"`method`: expected 'linear' or 'slit-scan', got {method!r}")
     set_variant(variant)
     t0 = time.perf_counter()
-    sc = load_scene(scene, cam, spp=spp, seed=seed)
+    sc = load_scene(scene, cam, spp=spp, seed=seed, rfilter=rfilter)
     mi.render(sc, spp=spp, seed=seed)
     img = film_channels(sc.sensors()[0].film())["rgb"]
     return {"rgb": img, "camera": cam, "seconds": time.perf_counter() - t0}
