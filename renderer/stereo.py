@@ -144,8 +144,9 @@ def _draw_polyline(img: np.ndarray, pts: np.ndarray, color: tuple[int, int, int]
                 img[j, i] = color
 
 
-def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: int = 3) -> None:
+def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: int | None = None) -> None:
     H, W = img.shape[:2]
+    r = r if r is not None else max(3, W // 80)
     x, y = int(p[0]), int(p[1])
     for d in range(-r, r + 1):
         for i, j in ((x + d, y), (x, y + d)):
@@ -165,7 +166,7 @@ def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1:
         for line in epipolar_curve(F, p, cam1.width, cam1.height):
             _draw_polyline(b, line, c)
         if px1 is not None:
-            _draw_cross(b, px1[k], (255, 255, 255), 2)
+            _draw_cross(b, px1[k], (255, 255, 255), max(2, cam1.width // 160))
     gap = np.full((a.shape[0], 4, 3), 32, dtype=np.uint8)
     return np.concatenate([a, gap, b], axis=1)
 
