@@ -17,6 +17,8 @@ import cameras
 from cameras import CameraError, LinearCamera
 from cameras.camfile import write_text_atomic
 
+from .rayfield import RayFieldSensor, register_mixin
+
 __all__ = ["Mosaic", "MosaicSensor", "preset", "PRESETS", "mosaic_sensor_dict", "tile_cameras", "register_mosaic"]
 
 PRESETS = ("pinhole", "cubist", "multi-center", "faux-animation")
@@ -163,7 +165,7 @@ def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6)
     return Mosaic(width, height, rays, T)
 
 
-class MosaicSensor:
+class MosaicSensor(RayFieldSensor):
     """GLC mosaic sensor (``glc_mosaic``): one render of a whole triangulated grid of General Linear Cameras.
 
     ============== ======= ==================================================================
@@ -196,12 +198,8 @@ class MosaicSensor:
                              f"got {vals.size}")
         self.m_near = mi.Float(float(props.get("near_clip", 0.0)))
         self.m_rays = mi.Float(vals.astype(np.float32))
-        size = self.film().size()
-        self._W, self._H = int(size[0]), int(size[1])
-        cs, co = self.film().crop_size(), self.film().crop_offset()
-        self.m_crop_size = mi.Vector2f(float(cs[0]), float(cs[1]))
-        self.m_crop_offset = mi.Vector2f(float(co[0]), float(co[1]))
-        dr.make_opaque(self.m_rays, self.m_near, self.m_crop_size, self.m_crop_offset)
+        self._init_film()
+        dr.make_opaque(self.m_rays)
 
     def _ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
         nx, ny = self._nx, self._ny
@@ -232,28 +230,6 @@ class MosaicSensor:
         d = dr.normalize(mi.Vector3f(u - s, v - t, 1.0))
         return a, d
 
-    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
-                                active: mi.Bool = True) -> tuple[mi.RayDifferential3f, mi.Spectrum]:
-        """The mosaic ray of film position ``sample2`` and its one-pixel neighbours."""
-        wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
-        px = self.m_crop_offset.x + sample2.x * self.m_crop_size.x
-        py = self.m_crop_offset.y + sample2.y * self.m_crop_size.y
-        T = self.m_to_world
-        a, d = self._ray(px, py)
-        ax, dx = self._ray(px + 1.0, py)
-        ay, dy = self._ray(px, py + 1.0)
-        ray = mi.RayDifferential3f(T @ mi.Point3f(a + d * self.m_near), dr.normalize(T @ d), time, wav)
-        ray.o_x, ray.d_x = T @ mi.Point3f(ax + dx * self.m_near), dr.normalize(T @ dx)
-        ray.o_y, ray.d_y = T @ mi.Point3f(ay + dy * self.m_near), dr.normalize(T @ dy)
-        ray.has_differentials = True
-        return ray, weight
-
-    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
-                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
-        """The mosaic ray of film position ``sample2``."""
-        r, w = MosaicSensor.sample_ray_differential(self, time, sample1, sample2, sample3, active)
-        return mi.Ray3f(r), w
-
     def traverse(self, callback: mi.TraversalCallback) -> None:
         mi.Sensor.traverse(self, callback)
         callback.put("rays", self.m_rays, mi.ParamFlags.NonDifferentiable)
@@ -270,18 +246,9 @@ class MosaicSensor:
         return f"MosaicSensor[grid = {self._nx}x{self._ny}, film = {self.film()}]"
 
 
-_classes: dict[str, type] = {}
-
-
 def register_mosaic(variant: str | None = None) -> None:
-    """Register ``glc_mosaic`` for the active variant (a concrete ``mi.Sensor`` class per variant)."""
-    v = variant or mi.variant()
-    if v is None:
-        return
-    if v not in _classes:
-        ns = {k: val for k, val in vars(MosaicSensor).items() if k not in ("__dict__", "__weakref__")}
-        _classes[v] = type("MosaicSensor", (mi.Sensor,), ns)
-    mi.register_sensor("glc_mosaic", _classes[v])
+    """Register ``glc_mosaic`` for the active variant."""
+    register_mixin("glc_mosaic", MosaicSensor, variant)
 
 
 def mosaic_sensor_dict(m: Mosaic, *, spp: int = 16, seed: int = 0, rfilter: dict | None = None) -> dict[str, Any]:

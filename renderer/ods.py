@@ -9,6 +9,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from .rayfield import RayFieldSensor, register_mixin
+
 __all__ = ["OdsSensor", "register_ods", "ods_project", "ods_rays", "ods_sensor_dict"]
 
 
@@ -47,7 +49,7 @@ def ods_project(points: np.ndarray, width: int, height: int, radius: float, eye:
     return np.stack([(phi + math.pi) * width / (2 * math.pi), (math.pi / 2 - theta) * height / math.pi], axis=1)
 
 
-class OdsSensor:
+class OdsSensor(RayFieldSensor):
     """ODS panorama sensor (``ods``): one eye of a 360 x 180 degree omnidirectional stereo pair.
 
     ============== ======= ==================================================================
@@ -73,12 +75,8 @@ class OdsSensor:
             raise ValueError(f"ods: property `radius`: expected a number >= 0, got {self._radius}")
         self._eye = eye
         self.m_radius = mi.Float(self._radius * (1.0 if eye == "left" else -1.0))
-        size = self.film().size()
-        self._W, self._H = int(size[0]), int(size[1])
-        cs, co = self.film().crop_size(), self.film().crop_offset()
-        self.m_crop_size = mi.Vector2f(float(cs[0]), float(cs[1]))
-        self.m_crop_offset = mi.Vector2f(float(co[0]), float(co[1]))
-        dr.make_opaque(self.m_radius, self.m_crop_size, self.m_crop_offset)
+        self._init_film()
+        dr.make_opaque(self.m_radius)
 
     def _ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
         phi = px * (2 * math.pi / self._W) - math.pi
@@ -89,27 +87,6 @@ class OdsSensor:
         d = mi.Vector3f(ct * sp, st, ct * cp)
         return o, d
 
-    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
-                                active: mi.Bool = True) -> tuple[mi.RayDifferential3f, mi.Spectrum]:
-        """The ODS ray of film position ``sample2`` and its one-pixel neighbours."""
-        wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
-        px = self.m_crop_offset.x + sample2.x * self.m_crop_size.x
-        py = self.m_crop_offset.y + sample2.y * self.m_crop_size.y
-        T = self.m_to_world
-        o, d = self._ray(px, py)
-        ox, dx = self._ray(px + 1.0, py)
-        oy, dy = self._ray(px, py + 1.0)
-        ray = mi.RayDifferential3f(T @ o, dr.normalize(T @ d), time, wav)
-        ray.o_x, ray.d_x = T @ ox, dr.normalize(T @ dx)
-        ray.o_y, ray.d_y = T @ oy, dr.normalize(T @ dy)
-        ray.has_differentials = True
-        return ray, weight
-
-    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
-                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
-        r, w = OdsSensor.sample_ray_differential(self, time, sample1, sample2, sample3, active)
-        return mi.Ray3f(r), w
-
     def traverse(self, callback: mi.TraversalCallback) -> None:
         mi.Sensor.traverse(self, callback)
         callback.put("to_world", self.m_to_world, mi.ParamFlags.NonDifferentiable)
@@ -118,18 +95,9 @@ class OdsSensor:
         return f"OdsSensor[radius = {self._radius}, eye = {self._eye}, film = {self.film()}]"
 
 
-_classes: dict[str, type] = {}
-
-
 def register_ods(variant: str | None = None) -> None:
     """Register ``ods`` for the active variant."""
-    v = variant or mi.variant()
-    if v is None:
-        return
-    if v not in _classes:
-        ns = {k: val for k, val in vars(OdsSensor).items() if k not in ("__dict__", "__weakref__")}
-        _classes[v] = type("OdsSensor", (mi.Sensor,), ns)
-    mi.register_sensor("ods", _classes[v])
+    register_mixin("ods", OdsSensor, variant)
 
 
 def ods_sensor_dict(width: int, height: int, radius: float, eye: str, *, centre: Any = (0, 1.2, 2.0),

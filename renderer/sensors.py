@@ -664,25 +664,12 @@ def sensor_dict(camera: LinearCamera, *, spp: int = 16, seed: int = 0, film: dic
     return d
 
 
-_classes: dict[tuple[str, str], type] = {}
-
-
 def plugin_class(name: str) -> type:
-    """The concrete ``mi.Sensor`` subclass of plugin ``name`` for the active variant.
+    """The concrete ``mi.Sensor`` subclass of plugin ``name`` for the active variant (see
+    :func:`renderer.rayfield.variant_class`)."""
+    from .rayfield import variant_class
 
-    The classes above are plain mixins (nanobind allows a single base): each variant has its own
-    ``mi.Sensor``, so the concrete class is assembled per variant from the mixins' methods (and cached).
-    The mixins therefore call their bases explicitly (``mi.Sensor.traverse(self, ...)``), never ``super()``.
-    """
-    key = (mi.variant(), name)
-    if key not in _classes:
-        base = PLUGINS[name]
-        ns: dict[str, Any] = {}
-        for klass in reversed(base.__mro__[:-1]):  # mixins, most basic first; `object` left out
-            ns.update({k: v for k, v in vars(klass).items() if k not in ("__dict__", "__weakref__")})
-        ns["__doc__"] = base.__doc__
-        _classes[key] = type(base.__name__, (mi.Sensor,), ns)
-    return _classes[key]
+    return variant_class(PLUGINS[name])
 
 
 def register(variant: str | None = None) -> None:

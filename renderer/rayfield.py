@@ -1,0 +1,77 @@
+"""Shared pieces of lincam's Python sensors: per-variant concrete classes and ray-field sampling."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+
+__all__ = ["variant_class", "register_mixin", "RayFieldSensor"]
+
+_classes: dict[tuple[str, str], type] = {}
+
+
+def variant_class(mixin: type) -> type:
+    """The concrete ``mi.Sensor`` subclass of a plugin mixin for the active variant (cached).
+
+    Each variant has its own ``mi.Sensor`` and nanobind allows a single base, so the class is assembled
+    from the mixin's methods (its whole MRO, most basic first). Mixins therefore call their bases
+    explicitly (``mi.Sensor.traverse(self, ...)``), never ``super()``.
+    """
+    key = (mi.variant(), f"{mixin.__module__}.{mixin.__qualname__}")
+    if key not in _classes:
+        ns: dict[str, Any] = {}
+        for klass in reversed(mixin.__mro__[:-1]):  # `object` left out
+            ns.update({k: v for k, v in vars(klass).items() if k not in ("__dict__", "__weakref__")})
+        ns["__doc__"] = mixin.__doc__
+        _classes[key] = type(mixin.__name__, (mi.Sensor,), ns)
+    return _classes[key]
+
+
+def register_mixin(name: str, mixin: type, variant: str | None = None) -> None:
+    """Register plugin ``name`` (a mixin class) for the active variant."""
+    if (variant or mi.variant()) is None:
+        return
+    mi.register_sensor(name, variant_class(mixin))
+
+
+class RayFieldSensor:
+    """Mixin for sensors defined by a local ray field ``_ray(px, py) -> (origin, direction)`` in film pixels.
+
+    Provides ``sample_ray``/``sample_ray_differential`` (one-pixel differentials, ``to_world`` on top,
+    ``m_near`` as the start distance) and the crop-window bookkeeping (:meth:`_init_film`).
+    """
+
+    def _init_film(self) -> None:
+        size = self.film().size()
+        self._W, self._H = int(size[0]), int(size[1])
+        cs, co = self.film().crop_size(), self.film().crop_offset()
+        self.m_crop_size = mi.Vector2f(float(cs[0]), float(cs[1]))
+        self.m_crop_offset = mi.Vector2f(float(co[0]), float(co[1]))
+        if not hasattr(self, "m_near"):
+            self.m_near = mi.Float(0.0)
+        dr.make_opaque(self.m_crop_size, self.m_crop_offset, self.m_near)
+
+    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
+                                active: mi.Bool = True) -> tuple[mi.RayDifferential3f, mi.Spectrum]:
+        """The ray of film position ``sample2`` (crop-relative) and its one-pixel neighbours."""
+        wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
+        px = self.m_crop_offset.x + sample2.x * self.m_crop_size.x
+        py = self.m_crop_offset.y + sample2.y * self.m_crop_size.y
+        T = self.m_to_world
+        o, d = self._ray(px, py)
+        ox, dx = self._ray(px + 1.0, py)
+        oy, dy = self._ray(px, py + 1.0)
+        near = self.m_near
+        ray = mi.RayDifferential3f(T @ mi.Point3f(o + d * near), dr.normalize(T @ d), time, wav)
+        ray.o_x, ray.d_x = T @ mi.Point3f(ox + dx * near), dr.normalize(T @ dx)
+        ray.o_y, ray.d_y = T @ mi.Point3f(oy + dy * near), dr.normalize(T @ dy)
+        ray.has_differentials = True
+        return ray, weight
+
+    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
+                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
+        """The ray of film position ``sample2``."""
+        r, w = RayFieldSensor.sample_ray_differential(self, time, sample1, sample2, sample3, active)
+        return mi.Ray3f(r), w
