@@ -123,15 +123,18 @@ def sampson_residuals(F: ArrayLike, px0: ArrayLike, px1: ArrayLike) -> np.ndarra
 
     ``|q(u1)| / |grad q(u1)|`` with ``q(u1) = lift(u0) F lift(u1)`` as a function of ``(px1, py1)``.
     """
-    F = np.asarray(F, dtype=np.float64)
-    c = _conic_coeffs(F, px0)
+    return np.abs(_signed_sampson(_conic_coeffs(np.asarray(F, dtype=np.float64), px0), px1))
+
+
+def _signed_sampson(c: np.ndarray, px1: ArrayLike) -> np.ndarray:
+    """``q / |grad q|`` at ``px1`` for conics ``q(u1) = c . lift(u1)`` (rows of ``c``)."""
     p = np.asarray(px1, dtype=np.float64)
     x, y = p[:, 0], p[:, 1]
     # lift(x, y, 1) = (x^2, xy, x, y^2, y, 1)
     q = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
     gx = 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2]
     gy = c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
-    return np.abs(q) / np.maximum(np.hypot(gx, gy), 1e-300)
+    return q / np.maximum(np.hypot(gx, gy), 1e-300)
 
 
 def ray_distances(cam0: LinearCamera, cam1: LinearCamera, px0: ArrayLike, px1: ArrayLike) -> np.ndarray:
@@ -545,12 +548,7 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
             T[:3, :3] = _rotation(q[:3])
             T[:3, 3] = q[3:]
             F = P0.T @ OMEGA @ line_map(np.linalg.inv(T)) @ P1
-            c = _conic_coeffs(F, u0)
-            x, y = u1[:, 0], u1[:, 1]
-            qv = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
-            gx = 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2]
-            gy = c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
-            return qv / np.maximum(np.hypot(gx, gy), 1e-300)
+            return _signed_sampson(_conic_coeffs(F, u0), u1)
 
         if robust_scale:
             sol = least_squares(sres, p, method="trf", loss="soft_l1", f_scale=robust_scale, max_nfev=300)
