@@ -337,6 +337,29 @@ class FundamentalModel:
         """Geometric (Sampson) residuals in pixels of image 1."""
         return sampson_residuals(self.F, px0, px1)
 
+    def refine(self, px0: ArrayLike, px1: ArrayLike, max_nfev: int = 200) -> FundamentalModel:
+        """Nonlinear refinement: minimize the Sampson distances (pixels of image 1) over the 36 entries of F
+        (Hartley-normalized coordinates, Levenberg-Marquardt), starting from this model."""
+        from scipy.optimize import least_squares
+
+        p0 = np.asarray(px0, dtype=np.float64)
+        p1 = np.asarray(px1, dtype=np.float64)
+        T0, T1 = _hartley(p0), _hartley(p1)
+        S0, S1 = lift_matrix(T0), lift_matrix(T1)
+        # F = S0^T Fn S1  <=>  Fn = S0^-T F S1^-1
+        Fn = np.linalg.solve(S0.T, self.F) @ np.linalg.inv(S1)
+        scale = np.linalg.norm(Fn)
+
+        def f_of(x: np.ndarray) -> np.ndarray:
+            return S0.T @ (x.reshape(6, 6) * scale) @ S1
+
+        def res(x: np.ndarray) -> np.ndarray:
+            return np.concatenate([_signed_sampson(_conic_coeffs(f_of(x), p0), p1), [np.linalg.norm(x) - 1.0]])
+
+        sol = least_squares(res, (Fn / scale).ravel(), method="lm", max_nfev=max_nfev)
+        F = f_of(sol.x)
+        return FundamentalModel(F / np.linalg.norm(F), self.singular_values)
+
 
 @dataclass
 class EssentialModel:

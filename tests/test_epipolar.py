@@ -183,3 +183,16 @@ def test_reference_fundamental_matrix_is_reproduced():
     Fr = np.array(ref["fundamental"]["F"])
     a, b = F.ravel() / np.linalg.norm(F), Fr.ravel() / np.linalg.norm(Fr)
     assert min(np.abs(a - b).max(), np.abs(a + b).max()) < 1e-9
+
+
+def test_fundamental_refinement_reduces_the_geometric_error():
+    c0, c1, X = pair("two-slit", "pencil", 8)
+    rng = np.random.default_rng(1)
+    X = rng.uniform([-1, -1, 3], [1, 1, 6], (400, 3))
+    u0, u1 = c0.project(X), c1.project(X)
+    noisy = u1 + rng.normal(0, 0.5, u1.shape)
+    lin = FundamentalModel.from_estimate(u0[:200], noisy[:200])
+    ref = lin.refine(u0[:200], noisy[:200])
+    assert np.mean(ref.residuals(u0[:200], noisy[:200]) ** 2) <= np.mean(lin.residuals(u0[:200], noisy[:200]) ** 2)
+    # and on held-out exact matches the refined F is at least as good
+    assert np.median(ref.residuals(u0[200:], u1[200:])) <= 1.05 * np.median(lin.residuals(u0[200:], u1[200:]))
