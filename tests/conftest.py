@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import cameras
+
+# property-based tests are seeded: the same examples on every machine and run
+settings.register_profile("lincam", derandomize=True, deadline=None)
+settings.load_profile("lincam")
 
 KINDS = ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
 

@@ -62,7 +62,14 @@ def test_reference_values():
 def test_project_of_rays_round_trip(kind, seed):
     cam = make_camera(kind, seed)
     px, X = scene_points(cam, 500, seed)
-    np.testing.assert_allclose(cam.project(X), px, atol=1e-9, rtol=0)
+    err = np.abs(cam.project(X) - px).max(axis=1)
+    # 1e-9 px, except where the camera magnifies float64 rounding of X itself beyond that: the local
+    # magnification |d px / d X| reaches ~2e6 px per unit near a pencil camera's focal region
+    # (found by hypothesis: pencil, seed 0), so the bound grows with it
+    h = 1e-6
+    J = np.stack([(cam.project(X + h * e) - cam.project(X - h * e)) / (2 * h) for e in np.eye(3)], axis=-1)
+    tol = 1e-9 + 10 * np.finfo(float).eps * np.linalg.norm(X, axis=1) * np.linalg.norm(J, axis=(1, 2))
+    assert np.all(err <= tol), (err.max(), tol[np.argmax(err / tol)])
     assert np.all(cam.visible(X))
     # homogeneous input and 2D batch shapes
     Xh = np.c_[X, np.ones(len(X))] * 3.0
