@@ -157,22 +157,9 @@ def epipolar_curve(F: ArrayLike, px0: ArrayLike, width: int, height: int, step: 
     chained into polylines (a gap of more than ``3 step`` starts a new one).
     """
     C = epipolar_conic(F, px0)
-    pts = []
-    for x in np.arange(0.0, width + 1e-9, step):
-        # a y^2 + b y + c = 0
-        a = C[1, 1]
-        b = 2 * (C[0, 1] * x + C[1, 2])
-        cc = C[0, 0] * x * x + 2 * C[0, 2] * x + C[2, 2]
-        for y in _roots(a, b, cc):
-            if 0 <= y <= height:
-                pts.append((x, y))
-    for y in np.arange(0.0, height + 1e-9, step):
-        a = C[0, 0]
-        b = 2 * (C[0, 1] * y + C[0, 2])
-        cc = C[1, 1] * y * y + 2 * C[1, 2] * y + C[2, 2]
-        for x in _roots(a, b, cc):
-            if 0 <= x <= width:
-                pts.append((x, y))
+    # (x, y) pairs from y along columns, then (y, x) from x along rows (the conic with x and y swapped)
+    pts = _conic_slices(C, width, height, step)
+    pts += [(x, y) for y, x in _conic_slices(C[[1, 0, 2]][:, [1, 0, 2]], height, width, step)]
     if not pts:
         return []
     P = np.array(pts)
@@ -200,6 +187,18 @@ def epipolar_curve(F: ArrayLike, px0: ArrayLike, width: int, height: int, step: 
         if len(chain) > 1:
             lines.append(P[chain])
     return lines
+
+
+def _conic_slices(C: np.ndarray, width: float, height: float, step: float) -> list[tuple[float, float]]:
+    """Points of the conic ``u^T C u = 0`` on the columns x = 0, step, ..., width, with 0 <= y <= height."""
+    pts = []
+    for x in np.arange(0.0, width + 1e-9, step):
+        # a y^2 + b y + c = 0
+        a = C[1, 1]
+        b = 2 * (C[0, 1] * x + C[1, 2])
+        c = C[0, 0] * x * x + 2 * C[0, 2] * x + C[2, 2]
+        pts += [(x, y) for y in _roots(a, b, c) if 0 <= y <= height]
+    return pts
 
 
 def _roots(a: float, b: float, c: float) -> list[float]:

@@ -40,8 +40,17 @@ class RayFieldSensor:
     """Mixin for sensors defined by a local ray field ``_ray(px, py) -> (origin, direction)`` in film pixels.
 
     Provides ``sample_ray``/``sample_ray_differential`` (one-pixel differentials, ``to_world`` on top,
-    ``m_near`` as the start distance) and the crop-window bookkeeping (:meth:`_init_film`).
+    ``m_near`` as the start distance, :meth:`_maxt` as the ray length) and the crop-window bookkeeping
+    (:meth:`_init_film`).
     """
+
+    def _maxt(self) -> mi.Float | None:
+        """Ray length (None: unbounded)."""
+        return None
+
+    def _film_pixel(self, sample2: mi.Point2f) -> tuple[mi.Float, mi.Float]:
+        return (self.m_crop_offset.x + sample2.x * self.m_crop_size.x,
+                self.m_crop_offset.y + sample2.y * self.m_crop_size.y)
 
     def _init_film(self) -> None:
         size = self.film().size()
@@ -57,14 +66,16 @@ class RayFieldSensor:
                                 active: mi.Bool = True) -> tuple[mi.RayDifferential3f, mi.Spectrum]:
         """The ray of film position ``sample2`` (crop-relative) and its one-pixel neighbours."""
         wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
-        px = self.m_crop_offset.x + sample2.x * self.m_crop_size.x
-        py = self.m_crop_offset.y + sample2.y * self.m_crop_size.y
+        px, py = self._film_pixel(sample2)
         T = self.m_to_world
         o, d = self._ray(px, py)
         ox, dx = self._ray(px + 1.0, py)
         oy, dy = self._ray(px, py + 1.0)
         near = self.m_near
         ray = mi.RayDifferential3f(T @ mi.Point3f(o + d * near), dr.normalize(T @ d), time, wav)
+        maxt = self._maxt()
+        if maxt is not None:
+            ray.maxt = maxt
         ray.o_x, ray.d_x = T @ mi.Point3f(ox + dx * near), dr.normalize(T @ dx)
         ray.o_y, ray.d_y = T @ mi.Point3f(oy + dy * near), dr.normalize(T @ dy)
         ray.has_differentials = True

@@ -12,6 +12,8 @@ import numpy as np
 import cameras
 from cameras import CameraError, LinearCamera
 
+from .rayfield import RayFieldSensor
+
 __all__ = [
     "LinearSensor",
     "TwoSlitSensor",
@@ -91,7 +93,7 @@ def _np(v: Any) -> np.ndarray:
     return np.array(dr.detach(v), dtype=np.float64).ravel()
 
 
-class LinearSensor:
+class LinearSensor(RayFieldSensor):
     """Linear camera sensor (``linear``): the rays of an admissible map through a retina frame.
 
     Each pixel's ray is ``y v Ay`` for the retina point ``y = o + px ex + py ey`` (Batog, Goaoc and Ponce,
@@ -171,6 +173,7 @@ class LinearSensor:
         if not far > near:
             raise PropertyError(f"property `far_clip`: expected a number > near_clip ({near}), got {far!r}")
         self.m_near_clip = mi.Float(near)
+        self.m_near = self.m_near_clip  # the start distance of RayFieldSensor
         self.m_far_clip = mi.Float(far if math.isfinite(far) else 3.4e38)
         self._set_camera(cam, reset_frame=True)
 
@@ -248,40 +251,11 @@ class LinearSensor:
         d = dr.normalize(d) * dr.select(side < 0, -1.0, 1.0)
         return y, d
 
-    def _film_pixel(self, sample2: mi.Point2f) -> tuple[mi.Float, mi.Float]:
-        return (self.m_crop_offset.x + sample2.x * self.m_crop_size.x,
-                self.m_crop_offset.y + sample2.y * self.m_crop_size.y)
+    def _ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
+        return self._local_ray(px, py)
 
-    def sample_ray_differential(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f,
-                                sample3: mi.Point2f, active: mi.Bool = True) -> tuple[mi.RayDifferential3f,
-                                                                                     mi.Spectrum]:
-        """A ray for film position ``sample2`` (crop-relative [0, 1]^2) and its one-pixel differentials."""
-        wavelengths, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
-        px, py = self._film_pixel(sample2)
-        T = self.m_to_world
-        y, d = self._local_ray(px, py)
-        yx, dx = self._local_ray(px + 1.0, py)
-        yy, dy = self._local_ray(px, py + 1.0)
-        near = self.m_near_clip
-        ray = mi.RayDifferential3f(T @ mi.Point3f(y + d * near), dr.normalize(T @ d), time, wavelengths)
-        ray.maxt = self.m_far_clip - near
-        ray.o_x = T @ mi.Point3f(yx + dx * near)
-        ray.o_y = T @ mi.Point3f(yy + dy * near)
-        ray.d_x = dr.normalize(T @ dx)
-        ray.d_y = dr.normalize(T @ dy)
-        ray.has_differentials = True
-        return ray, weight
-
-    def sample_ray(self, time: mi.Float, sample1: mi.Float, sample2: mi.Point2f, sample3: mi.Point2f,
-                   active: mi.Bool = True) -> tuple[mi.Ray3f, mi.Spectrum]:
-        """A ray for film position ``sample2`` (crop-relative [0, 1]^2)."""
-        wavelengths, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
-        px, py = self._film_pixel(sample2)
-        T = self.m_to_world
-        y, d = self._local_ray(px, py)
-        ray = mi.Ray3f(T @ mi.Point3f(y + d * self.m_near_clip), dr.normalize(T @ d), time, wavelengths)
-        ray.maxt = self.m_far_clip - self.m_near_clip
-        return ray, weight
+    def _maxt(self) -> mi.Float:
+        return self.m_far_clip - self.m_near_clip
 
     # ------------------------------------------------------------------ light tracing
     def _project_local(self, x: mi.Point3f) -> tuple[mi.Float, mi.Float, mi.Float, mi.Vector3f, mi.Vector3f]:
