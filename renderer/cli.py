@@ -119,6 +119,22 @@ def cmd_render(args: argparse.Namespace) -> int:
     from .render import render, save_result
 
     cam = _camera_arg(args.camera, args.scene, args.width, args.height)
+    if args.tile:
+        from .tiled import render_tiled
+        from .variants import set_variant
+
+        if args.aov:
+            raise CLIError("--tile: AOVs are not supported in tiled renders; render them untiled")
+        if Path(args.out).suffix.lower() != ".exr":
+            raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
+        set_variant(args.variant)
+        import time as _time
+
+        t0 = _time.perf_counter()
+        render_tiled(args.scene, cam, args.out, tile=args.tile, spp=args.spp, seed=args.seed)
+        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height}, {args.spp} spp, tiles of {args.tile}, "
+              f"{_time.perf_counter() - t0:.2f} s)")
+        return 0
     res = render(args.scene, cam, spp=args.spp, seed=args.seed, variant=args.variant, aovs=args.aov,
                  progress=not args.quiet)
     paths = save_result(res, args.out)
@@ -319,6 +335,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
+    r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
+                   "into a tiled EXR (peak memory bounded by the tile; identical to the untiled render of the "
+                   "same seed with the lincam_pixel sampler and box filter)")
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")

@@ -66,7 +66,8 @@ def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str,
 
 def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None, sampler: str = "independent") -> dict[str, Any]:
+               rfilter: dict | None = None, sampler: str = "independent",
+               sampler_dict: dict | None = None) -> dict[str, Any]:
     """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``."""
     try:
         sc = scenes.get(scene)
@@ -80,6 +81,8 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
         d["integrator"] = integ
     d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
                               pixel_format="rgb" if not aovs else "rgba")
+    if sampler_dict is not None:
+        d["sensor"]["sampler"] = sampler_dict
     return d
 
 
@@ -104,13 +107,13 @@ def _sensor_xml(camera: LinearCamera, spp: int, seed: int, crop: tuple | None) -
 
 def load_scene(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None, sampler: str = "independent") -> Any:
+               rfilter: dict | None = None, sampler: str = "independent", sampler_dict: dict | None = None) -> Any:
     """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s."""
     import mitsuba as mi
 
     if scene in scenes.SCENES:
         return mi.load_dict(scene_dict(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator,
-                                       crop=crop, rfilter=rfilter, sampler=sampler))
+                                       crop=crop, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict))
     p = Path(scene)
     if not p.is_file():
         raise UnknownSceneError(f"unknown scene {scene!r}: not a standard scene ({', '.join(scenes.SCENES)}) "

@@ -655,8 +655,10 @@ def register(variant: str | None = None) -> None:
     from .ad import register_integrators
     from .mosaic import register_mosaic
     from .ods import register_ods
+    from .tiled import register_samplers
 
     register_integrators(variant)
+    register_samplers(variant)
     register_mosaic(variant)
     register_ods(variant)
 

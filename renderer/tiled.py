@@ -1,0 +1,185 @@
+"""Tiled renders: film crop windows one at a time, stitched into a tiled EXR; identical to an untiled render.
+
+Mitsuba's samplers number their random streams by position in the (crop) wavefront, so a crop window would
+draw other random numbers than the same pixels of a full render. The ``lincam_pixel`` sampler seeds every
+sample by its *global* pixel and sample index instead (``sample_tea_32(seed, (y W + x) spp + s)``), so a pixel
+gets the same samples whatever window it is rendered in; with the box pixel filter (no splatting across
+tile borders) tiles stitch into exactly the untiled image (to float rounding of differently fused kernels,
+measured <= 2e-6). Scenes whose renders are not reproducible at all in Mitsuba 3.9 (the checker room, see
+the notes) cannot be reproduced tile by tile either.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from cameras import LinearCamera
+
+from .errors import ImageIOError, RendererError
+from .imageio import atomic_path
+
+__all__ = ["PixelSampler", "register_samplers", "render_tiled", "render_full_pixel_seeded", "tiles"]
+
+
+class PixelSampler:
+    """Independent sampler seeded per global pixel (``lincam_pixel``).
+
+    ============== ======= ==================================================================
+    Parameter      Type    Description
+    ============== ======= ==================================================================
+    sample_count   integer Samples per pixel
+    seed           integer Base seed (``mi.render``'s seed is added)
+    film_width     integer Width of the full film (not the crop)
+    crop_x, crop_y integer Offset of the crop window being rendered (default 0)
+    crop_w         integer Width of the crop window (default ``film_width``)
+    ============== ======= ==================================================================
+    """
+
+    def __init__(self, props: mi.Properties) -> None:
+        mi.Sampler.__init__(self, props)
+        self._W = int(props.get("film_width", 0))
+        self._ox = int(props.get("crop_x", 0))
+        self._oy = int(props.get("crop_y", 0))
+        self._cw = int(props.get("crop_w", self._W))
+        self._base = int(props.get("seed", 0))
+        if self._W <= 0 or self._cw <= 0:
+            raise ValueError("lincam_pixel: `film_width` and `crop_w` must be positive")
+        self.rng = None
+
+    def seed(self, seed: Any, wavefront_size: int) -> None:
+        mi.Sampler.seed(self, seed, wavefront_size)
+        spp = self.sample_count()
+        i = dr.arange(mi.UInt32, wavefront_size)
+        pix = i // spp
+        s = i - pix * spp
+        ly = pix // self._cw
+        lx = pix - ly * self._cw
+        g = ((ly + self._oy) * self._W + (lx + self._ox)) * spp + s
+        v0, v1 = mi.sample_tea_32(mi.UInt32(seed) + self._base, g)
+        self.rng = mi.PCG32(wavefront_size)
+        self.rng.seed(mi.UInt64(v0), mi.UInt64(v1))  # per-lane state (the constructor would add arange)
+
+    def next_1d(self, active: Any = True) -> mi.Float:
+        return self.rng.next_float32(active)
+
+    def next_2d(self, active: Any = True) -> mi.Point2f:
+        a = self.rng.next_float32(active)
+        b = self.rng.next_float32(active)
+        return mi.Point2f(a, b)
+
+    def schedule_state(self) -> None:
+        dr.schedule(self.rng)
+
+    def fork(self) -> Any:
+        return self
+
+    def clone(self) -> Any:
+        return self
+
+    def to_string(self) -> str:
+        return f"PixelSampler[film_width = {self._W}, crop = ({self._ox}, {self._oy}, w {self._cw})]"
+
+
+_classes: dict[str, type] = {}
+
+
+def register_samplers(variant: str | None = None) -> None:
+    """Register ``lincam_pixel`` for the active variant."""
+    v = variant or mi.variant()
+    if v is None:
+        return
+    if v not in _classes:
+        ns = {k: val for k, val in vars(PixelSampler).items() if k not in ("__dict__", "__weakref__")}
+        _classes[v] = type("PixelSampler", (mi.Sampler,), ns)
+    cls = _classes[v]
+    mi.register_sampler("lincam_pixel", lambda props: cls(props))
+
+
+def tiles(width: int, height: int, tile: int) -> list[tuple[int, int, int, int]]:
+    """Crop windows ``(x, y, w, h)`` covering the image in row-major order."""
+    if tile <= 0:
+        raise RendererError(f"`tile`: expected a positive tile size, got {tile}")
+    return [(x, y, min(tile, width - x), min(tile, height - y)) for y in range(0, height, tile)
+            for x in range(0, width, tile)]
+
+
+def _scene(scene: str, camera: LinearCamera, crop: tuple[int, int, int, int], spp: int, seed: int) -> Any:
+    from .render import load_scene
+
+    sc_dict_sampler = {"type": "lincam_pixel", "sample_count": int(spp), "seed": int(seed),
+                       "film_width": camera.width, "crop_x": crop[0], "crop_y": crop[1], "crop_w": crop[2]}
+    return load_scene(scene, camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"},
+                      sampler_dict=sc_dict_sampler)
+
+
+def render_full_pixel_seeded(scene: str, camera: LinearCamera, *, spp: int, seed: int = 0) -> np.ndarray:
+    """The untiled render with the same sampler and filter as :func:`render_tiled` (for comparisons)."""
+    from .render import film_channels
+
+    sc = _scene(scene, camera, (0, 0, camera.width, camera.height), spp, seed)
+    mi.render(sc, spp=spp, seed=0)
+    return film_channels(sc.sensors()[0].film())["rgb"]
+
+
+def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, tile: int = 1024, spp: int = 16,
+                 seed: int = 0, stream: Any = None, keep: bool = False) -> np.ndarray | None:
+    """Render ``camera``'s image tile by tile and write a tiled float EXR (atomically).
+
+    Peak memory is bounded by one tile's render plus one tile of output: the EXR is written tile by tile.
+    With ``keep`` the stitched image is also returned (then the whole image is in memory).
+    """
+    import OpenImageIO as oiio
+
+    from .render import film_channels
+
+    stream = stream or sys.stderr
+    W, H = camera.width, camera.height
+    crops = tiles(W, H, tile)
+    spec = oiio.ImageSpec(W, H, 3, "float")
+    spec.channelnames = ("R", "G", "B")
+    spec.tile_width = spec.tile_height = int(tile)
+    spec.attribute("compression", "zip")
+    spec.attribute("lincam:camera", json.dumps(camera.to_dict()))
+    spec.attribute("lincam:settings", json.dumps({"scene": scene, "spp": spp, "seed": seed, "tile": tile,
+                                                  "sampler": "lincam_pixel", "rfilter": "box"}))
+    full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
+    t0 = time.perf_counter()
+    ctx = atomic_path(out) if out is not None else None
+    tmp = ctx.__enter__() if ctx is not None else None
+    try:
+        o = None
+        if tmp is not None:
+            o = oiio.ImageOutput.create(str(tmp))
+            if o is None or not o.open(str(tmp), spec):
+                raise ImageIOError(f"cannot write {out}: {oiio.geterror()}")
+        for k, (x, y, w, h) in enumerate(crops):
+            sc = _scene(scene, camera, (x, y, w, h), spp, seed)
+            mi.render(sc, spp=spp, seed=0)
+            img = film_channels(sc.sensors()[0].film())["rgb"].astype(np.float32)
+            del sc
+            if o is not None:
+                buf = np.zeros((tile, tile, 3), dtype=np.float32)
+                buf[:h, :w] = img
+                if not o.write_tile(x, y, 0, buf):
+                    raise ImageIOError(f"cannot write tile ({x}, {y}) of {out}: {o.geterror()}")
+            if full is not None:
+                full[y:y + h, x:x + w] = img
+            print(f"\rtile {k + 1}/{len(crops)} ({time.perf_counter() - t0:.1f} s)", end="", file=stream, flush=True)
+        print("", file=stream)
+        if o is not None:
+            o.close()
+    except BaseException:
+        if ctx is not None:
+            ctx.__exit__(RuntimeError, None, None)
+        raise
+    if ctx is not None:
+        ctx.__exit__(None, None, None)
+    return full
