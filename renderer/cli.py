@@ -202,8 +202,16 @@ def cmd_stereo(args: argparse.Namespace) -> int:
     generate(out, pairs=int(opt("pairs", 4)), kinds=list(kinds) if kinds else None,
              scene_names=list(scenes_) if scenes_ else None, width=int(opt("width", 320)),
              height=int(opt("height", 240)), spp=int(opt("spp", 64)), seed=int(opt("seed", 0)),
-             stride=int(opt("stride", 1)), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant)
+             stride=int(opt("stride", 1)), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant,
+             executor=args.executor, address=args.address, workers=args.workers, gpus_per_task=args.gpus)
     return 0
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import run_batch
+
+    return run_batch(args.file, executor=args.executor, address=args.address, workers=args.workers,
+                     gpus_per_task=args.gpus)
 
 
 def _vec(text: str) -> tuple[float, float, float]:
@@ -393,7 +401,21 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=None)
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
     st.add_argument("--variant", default=None)
+
+    def executor_args(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--executor", choices=("ray",), default=None,
+                        help="run one Ray task per pair/render (default: in this process)")
+        sp.add_argument("--address", default=None, help="Ray cluster: auto, HOST:PORT (default: start a local one)")
+        sp.add_argument("--workers", type=_positive, default=None, help="CPUs of the local Ray cluster")
+        sp.add_argument("--gpus", type=float, default=0.0, help="GPUs per task (a Ray resource; default 0)")
+
+    executor_args(st)
     st.set_defaults(func=cmd_stereo)
+
+    bt = sub.add_parser("batch", help="run a list of renders (JSON list or TOML [[render]]), optionally on Ray")
+    bt.add_argument("file", metavar="FILE")
+    executor_args(bt)
+    bt.set_defaults(func=cmd_batch)
 
     pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "
                         "ODS stereo) or as a slit-scan")

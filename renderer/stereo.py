@@ -32,8 +32,8 @@ from cameras.epipolar import (
 from .errors import RendererError
 from .imageio import read_exr, to_srgb8, write_exr, write_png
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "load", "Dataset", "Pair", "pair_cameras",
-           "ground_truth_matches"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
+           "Dataset", "Pair", "pair_cameras", "ground_truth_matches"]
 
 FORMAT = "lincam-stereo"
 FORMAT_VERSION = 1
@@ -235,20 +235,91 @@ def _kind_pairs(kinds: Sequence[str]) -> list[tuple[str, str]]:
     return list(product(kinds, kinds))
 
 
+def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
+    """The manifest entry of pair ``i`` (id, scene, kinds, seed) before it is made."""
+    kp = _kind_pairs(settings["kinds"])
+    k0, k1 = kp[i % len(kp)]
+    return {"id": f"pair_{i:04d}", "scene": settings["scenes"][i % len(settings["scenes"])], "kinds": [k0, k1],
+            "seed": [settings["seed"], i]}
+
+
+def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> dict[str, Any]:
+    """Render pair ``i`` of a dataset into a temporary folder and rename it into place (one task).
+
+    Everything random comes from ``default_rng([seed, i])``, so the result does not depend on which
+    process or machine runs it. Returns the manifest entry (with ``matches`` and ``seconds``); a pair
+    folder that already exists is left alone (``skipped``).
+    """
+    import mitsuba as mi
+
+    from .render import film_channels, load_scene
+    from .variants import set_variant
+
+    if mi.variant() is None:
+        set_variant(settings.get("worker_variant"))
+    outp = Path(out)
+    entry = pair_plan(settings, i)
+    pid, scene, (k0, k1), seed = entry["id"], entry["scene"], entry["kinds"], settings["seed"]
+    final = outp / pid
+    if final.is_dir():
+        return dict(entry, skipped=True)
+    width, height, spp, stride = settings["width"], settings["height"], settings["spp"], settings["stride"]
+    t0 = time.perf_counter()
+    rng = np.random.default_rng([seed, i])
+    cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
+    try:
+        scene_objs = []
+        for view, cam in enumerate((cam0, cam1)):
+            render_seed = int(rng.integers(0, 2**31 - 1))
+            sc = load_scene(scene, cam, spp=spp, seed=render_seed, aovs=("depth", "position"))
+            mi.render(sc, spp=spp, seed=render_seed)
+            ch = film_channels(sc.sensors()[0].film())
+            write_exr(tmp / f"im{view}.exr", {"rgb": ch["rgb"], "depth": ch["depth"], "position": ch["position"]},
+                      {"camera": json.dumps(cam.to_dict()), "settings": json.dumps({"spp": spp,
+                                                                                    "seed": render_seed})})
+            write_png(tmp / f"im{view}.png", ch["rgb"])
+            cam.save(tmp / f"cam{view}.json")
+            scene_objs.append(load_scene(scene, cam, spp=1))
+        m = ground_truth_matches(scene_objs[0], scene_objs[1], cam0, cam1, stride)
+        write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
+                  linear=False)
+        np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"])
+        ep = _epipolar_json(cam0, cam1, T, m)
+        write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
+        if len(m["px0"]):
+            pick = np.random.default_rng([seed, i, 1]).choice(len(m["px0"]), min(6, len(m["px0"])), replace=False)
+            im0 = read_exr(tmp / "im0.exr")[0]
+            im1 = read_exr(tmp / "im1.exr")[0]
+            pic = epipolar_picture(np.stack([im0[c] for c in "RGB"], axis=2),
+                                   np.stack([im1[c] for c in "RGB"], axis=2), cam0, cam1, m["px0"][pick],
+                                   m["px1"][pick])
+            write_png(tmp / "epipolar.png", pic, linear=False)
+        if final.is_dir():  # another worker finished the same pair meanwhile (a retried task)
+            shutil.rmtree(tmp, ignore_errors=True)
+            return dict(entry, skipped=True)
+        os.rename(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    res = ep.get("residuals", {})
+    return dict(entry, matches=int(len(m["px0"])), seconds=round(time.perf_counter() - t0, 3),
+                F_residual=res.get("F_algebraic_max"))
+
+
 def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | None = None,
              scene_names: Sequence[str] | None = None, width: int = 320, height: int = 240, spp: int = 64,
              seed: int = 0, stride: int = 1, command: str | None = None, stream: Any = None,
-             variant: str | None = None) -> Dataset:
+             variant: str | None = None, executor: str | None = None, address: str | None = None,
+             workers: int | None = None, gpus_per_task: float = 0.0) -> Dataset:
     """Write (or complete) a dataset of ``pairs`` stereo pairs under ``out``; see docs/stereo-format.md.
 
     Pair ``i`` uses the RNG seeded by ``(seed, i)``; its kinds cycle through all ordered pairs of ``kinds``
     and its scene through ``scene_names``. A finished pair folder is skipped on a rerun; each pair is
     written into a temporary folder and renamed into place, and ``dataset.json`` is rewritten atomically
-    after each pair, so an interrupted run leaves no half pair.
+    after each pair, so an interrupted run leaves no half pair. ``executor="ray"`` runs one Ray task per
+    pair (see :mod:`renderer.distributed`); otherwise the pairs are made in this process.
     """
-    import mitsuba as mi
-
-    from .render import film_channels, load_scene
     from .variants import set_variant
 
     stream = stream or sys.stdout
@@ -262,7 +333,9 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
         raise RendererError(f"`scenes`: unknown scene {bad[0]!r}; standard scenes: {', '.join(scenes.SCENES)}")
     if pairs <= 0:
         raise RendererError(f"`pairs`: expected a positive number, got {pairs}")
-    v = set_variant(variant)
+    if executor not in (None, "ray"):
+        raise RendererError(f"`executor`: expected 'ray' (or none for this process), got {executor!r}")
+    v = set_variant(variant) if executor is None else (variant or "per-worker")
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
     for leftover in outp.glob(".tmp-*"):  # an interrupted earlier run
@@ -270,10 +343,10 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     settings = {"pairs": pairs, "kinds": kinds, "scenes": scene_names, "width": width, "height": height, "spp": spp,
                 "seed": seed, "stride": stride, "variant": v}
     mpath = outp / "dataset.json"
-    old_entries: dict[str, dict] = {}
+    entries: dict[str, dict] = {}
     if mpath.exists():
         old = json.loads(mpath.read_text())
-        old_entries = {p["id"]: p for p in old.get("pairs", [])}
+        entries = {p["id"]: p for p in old.get("pairs", []) if (outp / p["id"]).is_dir()}
         prev = {k: old.get("settings", {}).get(k) for k in ("kinds", "scenes", "width", "height", "spp", "seed",
                                                            "stride")}
         now = {k: settings[k] for k in prev}
@@ -281,63 +354,42 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
             raise RendererError(f"{outp}: an existing dataset with other settings ({prev}); use a new --out")
     manifest = {"format": FORMAT, "version": FORMAT_VERSION, "generator": command or "renderer.stereo.generate",
                 "lincam_version": cameras.__version__, "settings": settings, "pairs": []}
-    kp = _kind_pairs(kinds)
+
+    def write_manifest() -> None:
+        manifest["pairs"] = [entries[k] for k in sorted(entries)]
+        write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
+
+    todo = []
+    for i in range(pairs):
+        e = pair_plan(settings, i)
+        if (outp / e["id"]).is_dir():
+            entries.setdefault(e["id"], e)
+            print(f"[{i + 1}/{pairs}] {e['id']} exists, skipped", file=stream, flush=True)
+        else:
+            todo.append(i)
     t_start = time.perf_counter()
     done = 0
-    for i in range(pairs):
-        pid = f"pair_{i:04d}"
-        k0, k1 = kp[i % len(kp)]
-        scene = scene_names[i % len(scene_names)]
-        entry = {"id": pid, "scene": scene, "kinds": [k0, k1], "seed": [seed, i]}
-        final = outp / pid
-        if final.is_dir():
-            manifest["pairs"].append(old_entries.get(pid, entry))
-            print(f"[{i + 1}/{pairs}] {pid} exists, skipped", file=stream, flush=True)
-            continue
-        t0 = time.perf_counter()
-        rng = np.random.default_rng([seed, i])
-        cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
-        tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
-        try:
-            scene_objs = []
-            for view, cam in enumerate((cam0, cam1)):
-                render_seed = int(rng.integers(0, 2**31 - 1))
-                sc = load_scene(scene, cam, spp=spp, seed=render_seed, aovs=("depth", "position"))
-                mi.render(sc, spp=spp, seed=render_seed)
-                ch = film_channels(sc.sensors()[0].film())
-                write_exr(tmp / f"im{view}.exr", {"rgb": ch["rgb"], "depth": ch["depth"], "position": ch["position"]},
-                          {"camera": json.dumps(cam.to_dict()), "settings": json.dumps({"spp": spp,
-                                                                                        "seed": render_seed})})
-                write_png(tmp / f"im{view}.png", ch["rgb"])
-                cam.save(tmp / f"cam{view}.json")
-                scene_objs.append(load_scene(scene, cam, spp=1))
-            m = ground_truth_matches(scene_objs[0], scene_objs[1], cam0, cam1, stride)
-            write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
-                      linear=False)
-            np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"])
-            ep = _epipolar_json(cam0, cam1, T, m)
-            write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
-            if len(m["px0"]):
-                pick = np.random.default_rng([seed, i, 1]).choice(len(m["px0"]), min(6, len(m["px0"])), replace=False)
-                im0 = read_exr(tmp / "im0.exr")[0]
-                im1 = read_exr(tmp / "im1.exr")[0]
-                pic = epipolar_picture(np.stack([im0[c] for c in "RGB"], axis=2),
-                                       np.stack([im1[c] for c in "RGB"], axis=2), cam0, cam1, m["px0"][pick],
-                                       m["px1"][pick])
-                write_png(tmp / "epipolar.png", pic, linear=False)
-            os.rename(tmp, final)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
-        entry["matches"] = int(len(m["px0"]))
-        manifest["pairs"].append(entry)
-        write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
-        done += 1
-        res = ep.get("residuals", {})
-        print(f"[{i + 1}/{pairs}] {pid} {scene} {k0}/{k1}: {entry['matches']} matches, F residual "
-              f"{res.get('F_algebraic_max', float('nan')):.1e}, {time.perf_counter() - t0:.1f} s", file=stream,
-              flush=True)
-    write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
+    worker_settings = dict(settings, worker_variant=variant)
+    if executor == "ray":
+        from .distributed import run_tasks
+
+        results = run_tasks(generate_pair, [(str(outp), i, worker_settings) for i in todo], address=address,
+                            workers=workers, gpus_per_task=gpus_per_task, stream=stream)
+    else:
+        results = (generate_pair(outp, i, worker_settings) for i in todo)
+    for entry in results:
+        skipped = entry.pop("skipped", False)
+        entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "matches") if k in entry}
+        write_manifest()
+        done += not skipped
+        i = int(entry["id"].split("_")[1])
+        if not skipped:
+            print(f"[{i + 1}/{pairs}] {entry['id']} {entry['scene']} {entry['kinds'][0]}/{entry['kinds'][1]}: "
+                  f"{entry['matches']} matches, F residual {entry.get('F_residual') or float('nan'):.1e}, "
+                  f"{entry['seconds']:.1f} s", file=stream, flush=True)
+    write_manifest()
+    for leftover in outp.glob(".tmp-*"):  # left by a worker that died mid-pair (its task was retried)
+        shutil.rmtree(leftover, ignore_errors=True)
     total = time.perf_counter() - t_start
     if done:
         print(f"{done} pairs in {total:.1f} s ({60 * done / total:.1f} pairs/min)", file=stream)
