@@ -485,6 +485,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lincam: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `lincam classify ... | head`: the reader left, no traceback
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
