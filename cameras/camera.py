@@ -361,19 +361,22 @@ class LinearCamera:
         p = p.reshape(-1, 2)
         n = p.shape[0]
         C, Ct, Cn, Ob = self._ray_poly
+        k = 3 if not np.any(C[3:]) else 6  # central cameras: d is affine in (px, py)
+        C, Ct, Cn = C[:k], np.ascontiguousarray(Ct[:, :k]), Cn[:k]
         origins = np.empty((n, 3))
         dirs = np.empty((n, 3))
-        # monomials (1, px, py, px^2, px py, py^2) in (6, c) rows; d = mono^T C, scaled by sign / |d| first
-        mono = np.empty((6, min(_RAY_CHUNK, max(n, 1))))
+        # monomials (1, px, py, px^2, px py, py^2) in (k, c) rows; d = mono^T C, scaled by sign / |d| first
+        mono = np.empty((k, min(_RAY_CHUNK, max(n, 1))))
         with np.errstate(divide="ignore", invalid="ignore"):
             for s in range(0, n, _RAY_CHUNK):
                 pc = p[s:s + _RAY_CHUNK]
                 mo = mono[:, :pc.shape[0]]
                 mo[0] = 1.0
                 mo[1:3] = pc.T
-                np.multiply(mo[1], mo[1], out=mo[3])
-                np.multiply(mo[1], mo[2], out=mo[4])
-                np.multiply(mo[2], mo[2], out=mo[5])
+                if k == 6:
+                    np.multiply(mo[1], mo[1], out=mo[3])
+                    np.multiply(mo[1], mo[2], out=mo[4])
+                    np.multiply(mo[2], mo[2], out=mo[5])
                 np.matmul(mo[:3].T, Ob, out=origins[s:s + _RAY_CHUNK])
                 dT = Ct @ mo
                 len2 = dT[0] * dT[0]
