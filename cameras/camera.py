@@ -19,8 +19,6 @@ __all__ = ["LinearCamera", "CAMERA_TYPES"]
 #: Values of ``LinearCamera.type``: the four kinds, with the two special cases at infinity.
 CAMERA_TYPES = ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
 
-_GENERAL = {"orthographic": "pinhole", "pushbroom": "two-slit"}
-
 #: Points per block in the vectorized kernels (keeps the temporaries in cache).
 _CHUNK = 1 << 14
 _RAY_CHUNK = 1 << 13

@@ -59,9 +59,7 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
     """One render of a batch (a task): skipped when its output exists; written atomically otherwise."""
     import mitsuba as mi
 
-    import cameras
-
-    from .render import default_camera, render, save_result
+    from .render import render, resolve_camera, save_result
     from .variants import set_variant
 
     out = Path(job["out"])
@@ -69,13 +67,7 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
         return {"out": str(out), "skipped": True}
     if mi.variant() is None:
         set_variant(job.get("variant"))
-    w, h = job.get("width"), job.get("height")
-    if job["camera"] in cameras.VIEW_KINDS and not Path(job["camera"]).exists():
-        cam = default_camera(job["scene"], job["camera"], w or 320, h or 240)
-    else:
-        cam = cameras.load_camera(job["camera"])
-        if w or h:
-            cam = cam.with_size(w or cam.width, h or cam.height)
+    cam = resolve_camera(job["camera"], job["scene"], job.get("width"), job.get("height"))
     t0 = time.perf_counter()
     res = render(job["scene"], cam, spp=int(job.get("spp", 64)), seed=int(job.get("seed", 0)), progress=False)
     save_result(res, out)

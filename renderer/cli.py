@@ -38,19 +38,9 @@ def _positive(text: str) -> int:
 
 def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None) -> cameras.LinearCamera:
     """A camera file, or a camera kind name (placed at the standard scene's default viewpoint)."""
-    import scenes
+    from .render import resolve_camera
 
-    from .render import default_camera
-
-    if value in cameras.VIEW_KINDS and not Path(value).exists():
-        if scene not in scenes.SCENES:
-            raise CLIError(f"--camera {value}: a kind name needs a standard scene ({', '.join(scenes.SCENES)}); "
-                           "give a camera file for other scenes (see `lincam camera`)")
-        return default_camera(scene, value, width or 320, height or 240)
-    cam = cameras.load_camera(value)
-    if width or height:
-        cam = cam.with_size(width or cam.width, height or cam.height)
-    return cam
+    return resolve_camera(value, scene or "", width, height)
 
 
 def cmd_classify(args: argparse.Namespace) -> int:

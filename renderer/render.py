@@ -23,7 +23,7 @@ from .imageio import write_exr, write_png
 from .sensors import format_map, sensor_dict
 
 __all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "render", "save_result", "default_camera",
-           "Ticker"]
+           "resolve_camera", "Ticker"]
 
 #: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
 AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
@@ -50,6 +50,20 @@ def default_camera(scene: str, kind: str, width: int = 256, height: int = 192, *
     args = dict(sc.view)
     args.update(kw)
     return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
+
+
+def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None) -> LinearCamera:
+    """A camera from a camera file, or from a kind name placed at the standard scene's default viewpoint
+    (320x240 unless ``width``/``height`` are given); a file camera is resampled when a size is given."""
+    if spec in cameras.VIEW_KINDS and not Path(spec).exists():
+        if scene not in scenes.SCENES:
+            raise RendererError(f"camera {spec!r}: a kind name needs a standard scene ({', '.join(scenes.SCENES)}); "
+                                "give a camera file for other scenes (see `lincam camera`)")
+        return default_camera(scene, spec, width or 320, height or 240)
+    cam = cameras.load_camera(spec)
+    if width or height:
+        cam = cam.with_size(width or cam.width, height or cam.height)
+    return cam
 
 
 def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str, Any] | None:

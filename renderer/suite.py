@@ -35,18 +35,13 @@ class Case:
 
     def camera_object(self) -> Any:
         import cameras
-        import scenes
 
-        from .render import default_camera
+        from .render import resolve_camera
 
         w, h = int(self.settings["width"]), int(self.settings["height"])
         if isinstance(self.camera, cameras.LinearCamera):
             return self.camera if (self.camera.width, self.camera.height) == (w, h) else self.camera.with_size(w, h)
-        if self.camera in cameras.VIEW_KINDS and not Path(self.camera).exists():
-            if self.scene not in scenes.SCENES:
-                raise RendererError(f"case {self.name!r}: camera kind {self.camera!r} needs a standard scene")
-            return default_camera(self.scene, self.camera, w, h)
-        return cameras.load_camera(self.camera).with_size(w, h)
+        return resolve_camera(self.camera, self.scene, w, h)
 
 
 def load_suite(path: str | Path) -> list[Case]:
