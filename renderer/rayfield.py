@@ -12,12 +12,12 @@ __all__ = ["variant_class", "register_mixin", "RayFieldSensor"]
 _classes: dict[tuple[str, str], type] = {}
 
 
-def variant_class(mixin: type) -> type:
-    """The concrete ``mi.Sensor`` subclass of a plugin mixin for the active variant (cached).
+def variant_class(mixin: type, base: str = "Sensor") -> type:
+    """The concrete ``mi.<base>`` subclass (``Sensor``, ``Sampler``) of a plugin mixin for the active variant.
 
     Each variant has its own ``mi.Sensor`` and nanobind allows a single base, so the class is assembled
-    from the mixin's methods (its whole MRO, most basic first). Mixins therefore call their bases
-    explicitly (``mi.Sensor.traverse(self, ...)``), never ``super()``.
+    from the mixin's methods (its whole MRO, most basic first) and cached. Mixins therefore call their
+    bases explicitly (``mi.Sensor.traverse(self, ...)``), never ``super()``.
     """
     key = (mi.variant(), f"{mixin.__module__}.{mixin.__qualname__}")
     if key not in _classes:
@@ -25,7 +25,7 @@ def variant_class(mixin: type) -> type:
         for klass in reversed(mixin.__mro__[:-1]):  # `object` left out
             ns.update({k: v for k, v in vars(klass).items() if k not in ("__dict__", "__weakref__")})
         ns["__doc__"] = mixin.__doc__
-        _classes[key] = type(mixin.__name__, (mi.Sensor,), ns)
+        _classes[key] = type(mixin.__name__, (getattr(mi, base),), ns)
     return _classes[key]
 
 

@@ -25,6 +25,7 @@ from cameras import LinearCamera
 
 from .errors import ImageIOError, RendererError
 from .imageio import atomic_path
+from .rayfield import variant_class
 
 __all__ = ["PixelSampler", "register_samplers", "render_tiled", "render_full_pixel_seeded", "tiles"]
 
@@ -88,18 +89,11 @@ class PixelSampler:
         return f"PixelSampler[film_width = {self._W}, crop = ({self._ox}, {self._oy}, w {self._cw})]"
 
 
-_classes: dict[str, type] = {}
-
-
 def register_samplers(variant: str | None = None) -> None:
     """Register ``lincam_pixel`` for the active variant."""
-    v = variant or mi.variant()
-    if v is None:
+    if (variant or mi.variant()) is None:
         return
-    if v not in _classes:
-        ns = {k: val for k, val in vars(PixelSampler).items() if k not in ("__dict__", "__weakref__")}
-        _classes[v] = type("PixelSampler", (mi.Sampler,), ns)
-    cls = _classes[v]
+    cls = variant_class(PixelSampler, "Sampler")
     mi.register_sampler("lincam_pixel", lambda props: cls(props))
 
 
