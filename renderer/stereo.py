@@ -269,7 +269,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
     try:
-        scene_objs = []
+        scene_objs, rgbs = [], []
         for view, cam in enumerate((cam0, cam1)):
             render_seed = int(rng.integers(0, 2**31 - 1))
             sc = load_scene(scene, cam, spp=spp, seed=render_seed, aovs=("depth", "position"))
@@ -280,7 +280,8 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
                                                                                     "seed": render_seed})})
             write_png(tmp / f"im{view}.png", ch["rgb"])
             cam.save(tmp / f"cam{view}.json")
-            scene_objs.append(load_scene(scene, cam, spp=1))
+            scene_objs.append(sc)  # the same camera and geometry serve the exact match casting
+            rgbs.append(ch["rgb"])
         m = ground_truth_matches(scene_objs[0], scene_objs[1], cam0, cam1, stride)
         write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
                   linear=False)
@@ -289,11 +290,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
         write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
         if len(m["px0"]):
             pick = np.random.default_rng([seed, i, 1]).choice(len(m["px0"]), min(6, len(m["px0"])), replace=False)
-            im0 = read_exr(tmp / "im0.exr")[0]
-            im1 = read_exr(tmp / "im1.exr")[0]
-            pic = epipolar_picture(np.stack([im0[c] for c in "RGB"], axis=2),
-                                   np.stack([im1[c] for c in "RGB"], axis=2), cam0, cam1, m["px0"][pick],
-                                   m["px1"][pick])
+            pic = epipolar_picture(rgbs[0], rgbs[1], cam0, cam1, m["px0"][pick], m["px1"][pick])
             write_png(tmp / "epipolar.png", pic, linear=False)
         if final.is_dir():  # another worker finished the same pair meanwhile (a retried task)
             shutil.rmtree(tmp, ignore_errors=True)
