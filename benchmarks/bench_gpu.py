@@ -14,8 +14,8 @@ import time
 import drjit as dr
 import mitsuba as mi
 import numpy as np
+from bench_sensor import cornell_scenes  # benchmarks/ is on sys.path when run as a script
 
-import cameras
 import renderer
 
 
@@ -28,21 +28,7 @@ def main() -> None:
     args = ap.parse_args()
     renderer.set_variant(args.variant)
     W = H = args.res
-    T = mi.ScalarTransform4f().look_at([0, 0, 3.9], [0, 0, 0], [0, 1, 0])
-    film = {"type": "hdrfilm", "width": W, "height": H}
-    smp = {"type": "independent", "sample_count": args.spp}
-    sensors = {"perspective": {"type": "perspective", "fov": 39.3077, "to_world": T},
-               "linear_pinhole": {"type": "linear_pinhole", "fov": 39.3077, "to_world": T}}
-    for kind in ("two-slit", "oblique"):
-        d = renderer.sensor_dict(cameras.look_at(kind, [0, 0, 3.9], [0, 0, 0], fov=39.3077, width=W, height=H))
-        d.pop("film")
-        d.pop("sampler")
-        sensors[f"linear ({kind})"] = d
-    scenes = {}
-    for name, sd in sensors.items():
-        d = mi.cornell_box()
-        d["sensor"] = dict(sd, film=film, sampler=smp)
-        scenes[name] = mi.load_dict(d)
+    scenes = cornell_scenes(W, H, args.spp, ("two-slit", "oblique"))
     for sc in scenes.values():
         dr.eval(mi.render(sc, seed=0))
     times = {k: [] for k in scenes}

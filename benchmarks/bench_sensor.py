@@ -19,6 +19,32 @@ import cameras
 import renderer
 
 
+def cornell_scenes(W, H, spp, kinds, integrator=None):
+    """Cornell box scenes (one per sensor) with `perspective`, `linear_pinhole` and `linear` of each kind,
+    all at the same view, film, spp and sampler."""
+    T = mi.ScalarTransform4f().look_at([0, 0, 3.9], [0, 0, 0], [0, 1, 0])
+    film = {"type": "hdrfilm", "width": W, "height": H}
+    smp = {"type": "independent", "sample_count": spp}
+    sensors = {
+        "perspective": {"type": "perspective", "fov": 39.3077, "to_world": T},
+        "linear_pinhole": {"type": "linear_pinhole", "fov": 39.3077, "to_world": T},
+    }
+    for kind in kinds:
+        cam = cameras.look_at(kind, [0, 0, 3.9], [0, 0, 0], fov=39.3077, width=W, height=H)
+        d = renderer.sensor_dict(cam, spp=spp)
+        d.pop("film")
+        d.pop("sampler")
+        sensors[f"linear ({kind})"] = d
+    out = {}
+    for name, sd in sensors.items():
+        d = mi.cornell_box()
+        if integrator is not None:
+            d["integrator"] = integrator
+        d["sensor"] = dict(sd, film=film, sampler=smp)
+        out[name] = mi.load_dict(d)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--res", type=int, default=512)
@@ -28,28 +54,10 @@ def main() -> None:
     args = ap.parse_args()
     renderer.set_variant(args.variant)
     W = H = args.res
-    T = mi.ScalarTransform4f().look_at([0, 0, 3.9], [0, 0, 0], [0, 1, 0])
-    film = {"type": "hdrfilm", "width": W, "height": H}
-    smp = {"type": "independent", "sample_count": args.spp}
-    sensors = {
-        "perspective": {"type": "perspective", "fov": 39.3077, "to_world": T},
-        "linear_pinhole": {"type": "linear_pinhole", "fov": 39.3077, "to_world": T},
-    }
-    for kind in ("two-slit", "pushbroom", "pencil", "oblique"):
-        cam = cameras.look_at(kind, [0, 0, 3.9], [0, 0, 0], fov=39.3077, width=W, height=H)
-        d = renderer.sensor_dict(cam, spp=args.spp)
-        d.pop("film")
-        d.pop("sampler")
-        sensors[f"linear ({kind})"] = d
     integrators = {"path": {"type": "path", "max_depth": 6}, "depth": {"type": "aov", "aovs": "dd:depth"}}
     print(f"{args.variant}, cornell box, {W}x{H}, {args.spp} spp, {args.repeats} interleaved repeats")
     for iname, integ in integrators.items():
-        scenes_ = {}
-        for sname, sd in sensors.items():
-            d = mi.cornell_box()
-            d["integrator"] = integ
-            d["sensor"] = dict(sd, film=film, sampler=smp)
-            scenes_[sname] = mi.load_dict(d)
+        scenes_ = cornell_scenes(W, H, args.spp, ("two-slit", "pushbroom", "pencil", "oblique"), integ)
         times = {k: [] for k in scenes_}
         for sc in scenes_.values():  # warm-up: compile every kernel
             dr.eval(mi.render(sc, seed=0))
