@@ -26,6 +26,7 @@ __all__ = [
     "plugin_class",
     "register",
     "sensor_dict",
+    "set_camera",
 ]
 
 
@@ -636,6 +637,47 @@ def sensor_dict(camera: LinearCamera, *, spp: int = 16, seed: int = 0, film: dic
     if far_clip is not None:
         d["far_clip"] = float(far_clip)
     return d
+
+
+def _param_value(current: Any, value: Any) -> Any:
+    """``value`` (as written in a :func:`sensor_dict`) converted to the type of the traversed parameter."""
+    if isinstance(value, str):  # the map
+        value = parse_map(value)
+    elif hasattr(value, "matrix"):  # a transform
+        return type(current)(dr.opaque(mi.Matrix4f, np.array(value.matrix, dtype=np.float64).reshape(4, 4).tolist()))
+    # opaque from the start: a literal would put the camera's numbers into the kernel that evaluates it
+    return dr.opaque(type(current), np.asarray(value, dtype=np.float64).tolist())
+
+
+def set_camera(sensor: mi.Sensor, camera: LinearCamera) -> None:
+    """Move a ``linear`` sensor to ``camera`` through its :func:`mitsuba.traverse` parameters.
+
+    The camera parameters are opaque Dr.Jit values, so the next render reuses the compiled kernel
+    (loading a second scene for the new camera costs a scene load and, while the first scene is
+    alive, a compilation: see ``docs/kernel-reuse.md``). The film size must stay the same.
+
+    Parameters
+    ----------
+    sensor : mitsuba.Sensor
+        A sensor of plugin ``linear`` (e.g. ``scene.sensors()[0]`` of a scene made by
+        :func:`renderer.load_scene`).
+    camera : LinearCamera
+        The new camera, in world coordinates, of the sensor's film size.
+    """
+    if getattr(sensor, "PLUGIN_NAME", None) != "linear":  # the classes are assembled per variant
+        raise TypeError(f"`sensor`: expected a sensor of plugin `linear`, got {type(sensor).__name__} "
+                        f"({getattr(sensor, 'PLUGIN_NAME', 'not a lincam plugin')})")
+    size = (sensor._width, sensor._height)
+    if (camera.width, camera.height) != size:
+        raise ValueError(f"`camera`: expected the sensor's film size {size[0]}x{size[1]}, "
+                         f"got {camera.width}x{camera.height}")
+    params = mi.traverse(sensor)
+    d = sensor_dict(camera)
+    d.setdefault("to_world", mi.ScalarTransform4f())
+    for key in ("map", "retina_origin", "retina_ex", "retina_ey", "to_world"):
+        if key in d:
+            params[key] = _param_value(params[key], d[key])
+    params.update()
 
 
 def plugin_class(name: str) -> type:

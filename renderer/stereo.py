@@ -31,6 +31,7 @@ from cameras.epipolar import (
 
 from .errors import RendererError
 from .imageio import read_exr, to_srgb8, write_exr, write_png
+from .sensors import set_camera
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
            "Dataset", "Pair", "pair_cameras", "ground_truth_matches"]
@@ -71,11 +72,13 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int,
     return cam0, cam1, np.linalg.inv(Wm)
 
 
-def ground_truth_matches(scene_obj0: Any, scene_obj1: Any, cam0: LinearCamera, cam1: LinearCamera,
+def ground_truth_matches(scene_obj: Any, cam0: LinearCamera, cam1: LinearCamera,
                          stride: int = 1) -> dict[str, np.ndarray]:
     """Exact correspondences with occlusion: every ``stride``-th pixel centre of view 0 whose hit point is
     seen by view 1 (view 1's own ray through its projection hits that same point first).
 
+    ``scene_obj`` is a loaded scene whose ``linear`` sensor is moved to ``cam0`` and then to ``cam1`` (left
+    there) with :func:`renderer.sensors.set_camera`, so the rays are those of the plugin itself.
     ``points`` are the float32 hit points (in float64); ``px0``/``px1`` their float64 projections, so the
     stored values satisfy the epipolar constraints to rounding; ``mask`` (H, W) marks the pixels of view 0.
     """
@@ -83,7 +86,9 @@ def ground_truth_matches(scene_obj0: Any, scene_obj1: Any, cam0: LinearCamera, c
 
     from .check import cast_pixel_centres
 
-    centres, pts, valid = cast_pixel_centres(scene_obj0, cam0)
+    sensor = scene_obj.sensors()[0]
+    set_camera(sensor, cam0)
+    centres, pts, valid = cast_pixel_centres(scene_obj, cam0)
     W, H = cam0.width, cam0.height
     sel = np.zeros(len(centres), dtype=bool)
     grid = np.zeros((H, W), dtype=bool)
@@ -94,11 +99,11 @@ def ground_truth_matches(scene_obj0: Any, scene_obj1: Any, cam0: LinearCamera, c
     px1 = cam1.project(p)
     inside = cam1.in_image(px1) & cam1.visible(p)
     # occlusion: cast view 1's ray through px1 and compare the hit point
-    sensor = scene_obj1.sensors()[0]
+    set_camera(sensor, cam1)
     q = px1[inside]
     s2 = mi.Point2f(mi.Float((q[:, 0] / W).astype(np.float32)), mi.Float((q[:, 1] / H).astype(np.float32)))
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
-    si = scene_obj1.ray_intersect(ray)
+    si = scene_obj.ray_intersect(ray)
     hit = np.array(si.p, dtype=np.float64).reshape(3, -1).T
     hv = np.array(si.is_valid(), dtype=bool)
     scale = np.maximum(np.linalg.norm(p[inside] - cam1.retina_points(q), axis=1), 1e-6)
@@ -269,10 +274,12 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
     try:
-        scene_objs, rgbs = [], []
+        rgbs = []
+        # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
+        sc = load_scene(scene, cam0, spp=spp, aovs=("depth", "position"))
         for view, cam in enumerate((cam0, cam1)):
             render_seed = int(rng.integers(0, 2**31 - 1))
-            sc = load_scene(scene, cam, spp=spp, seed=render_seed, aovs=("depth", "position"))
+            set_camera(sc.sensors()[0], cam)
             mi.render(sc, spp=spp, seed=render_seed)
             ch = film_channels(sc.sensors()[0].film())
             write_exr(tmp / f"im{view}.exr", {"rgb": ch["rgb"], "depth": ch["depth"], "position": ch["position"]},
@@ -280,9 +287,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
                                                                                     "seed": render_seed})})
             write_png(tmp / f"im{view}.png", ch["rgb"])
             cam.save(tmp / f"cam{view}.json")
-            scene_objs.append(sc)  # the same camera and geometry serve the exact match casting
             rgbs.append(ch["rgb"])
-        m = ground_truth_matches(scene_objs[0], scene_objs[1], cam0, cam1, stride)
+        m = ground_truth_matches(sc, cam0, cam1, stride)
+        del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
         write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
                   linear=False)
         np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"])

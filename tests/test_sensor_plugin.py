@@ -103,16 +103,88 @@ def test_parameter_update_reuses_the_kernel():
     np.testing.assert_allclose(scene.sensors()[0].camera.retina_origin, cam.retina_origin + [0.2, 0, 0], atol=1e-6)
 
 
-def test_a_new_camera_of_another_kind_reuses_the_kernel():
-    scene = load_scene("cornell-box", default_camera("cornell-box", "pinhole", 32, 24), spp=2)
-    mi.render(scene)
-    other = load_scene("cornell-box", default_camera("cornell-box", "oblique", 32, 24), spp=2)
+def _render_kernels(scene, out=None, **kw):
+    """Hashes of the JIT kernels launched by ``mi.render(scene, **kw)`` (the image appended to ``out``):
+    cache-independent (a cold or warm disk cache gives
+    the same hashes; only whether they are compiled differs)."""
     dr.set_flag(dr.JitFlag.KernelHistory, True)
-    dr.kernel_history()
-    mi.render(other)
-    hist = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
-    dr.set_flag(dr.JitFlag.KernelHistory, False)
-    assert hist and all(k.get("cache_hit") for k in hist)
+    dr.kernel_history()  # clear
+    try:
+        img = mi.render(scene, **kw)
+        if out is not None:
+            out.append(img)
+        return [k["hash"] for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+
+
+def _perspective_scene(i):
+    """Mitsuba's own Cornell box and `perspective` sensor, with the i-th field of view and pose."""
+    d = mi.cornell_box()
+    d["sensor"]["fov"] = 30 + 3 * i
+    d["sensor"]["to_world"] = mi.ScalarTransform4f().look_at([0.1 * (i % 3), 0.05 * i, 3.9], [0, 0, 0], [0, 1, 0])
+    d["sensor"]["film"].update(width=32, height=24)
+    d["sensor"]["sampler"]["sample_count"] = 2
+    return mi.load_dict(d)
+
+
+SEQUENCE = [(k, s) for s in (0, 1) for k in KINDS[:5]]  # ten cameras: every kind but one, changing parameters
+
+
+def test_new_cameras_compile_no_more_kernels_than_mitsubas_perspective():
+    """Ten renders of one scene and film size, each camera a new scene load (the previous scene released
+    first, as `lincam render` and `lincam batch` do): lincam's ``linear`` sensor over changing kinds and
+    parameters needs no more distinct render kernels than Mitsuba's ``perspective`` over changing fov and
+    pose. Distinct kernel hashes are counted, so the test means the same with a cold or warm kernel cache."""
+    ours, theirs = set(), set()
+    for i, (kind, seed) in enumerate(SEQUENCE):
+        sc = load_scene("cornell-box", default_camera("cornell-box", kind, 32, 24, **({} if not seed else
+                                                                                       {"extent": 1.5 + i})),
+                        spp=2)
+        ours.update(_render_kernels(sc, spp=2, seed=i))
+        del sc
+        ps = _perspective_scene(i)
+        theirs.update(_render_kernels(ps, spp=2, seed=i))
+        del ps
+    assert len(theirs) >= 1
+    assert len(ours) <= len(theirs), (len(ours), len(theirs))
+    assert len(ours) == 1  # one kernel for ten cameras of five kinds: no camera number reaches the kernel
+
+
+def test_moving_the_sensor_reuses_the_kernel_like_perspective():
+    """One loaded scene, the camera moved ten times through `mi.traverse` (kinds change too): one kernel,
+    as for Mitsuba's `perspective` moved through its `to_world` and `x_fov` parameters."""
+    from renderer.sensors import set_camera
+
+    sc = load_scene("cornell-box", default_camera("cornell-box", "pinhole", 32, 24), spp=2)
+    ours, imgs = set(), []
+    for kind, _ in SEQUENCE:
+        set_camera(sc.sensors()[0], default_camera("cornell-box", kind, 32, 24))
+        ours.update(_render_kernels(sc, imgs, spp=2, seed=0))
+        imgs[-1] = np.array(imgs[-1])
+    ps = _perspective_scene(0)
+    params = mi.traverse(ps)
+    theirs = set()
+    for i in range(len(SEQUENCE)):
+        params["sensor.x_fov"] = 30.0 + 3 * i
+        params["sensor.to_world"] = mi.Transform4f().look_at([0.1 * (i % 3), 0.05 * i, 3.9], [0, 0, 0], [0, 1, 0])
+        params.update()
+        theirs.update(_render_kernels(ps, spp=2, seed=0))
+    assert len(ours) <= len(theirs) and len(ours) == 1, (len(ours), len(theirs))
+    # and the sensor did move: each kind sees its own image, equal to a fresh load of that camera
+    assert np.abs(imgs[0] - imgs[2]).mean() > 1e-3
+    fresh = load_scene("cornell-box", default_camera("cornell-box", SEQUENCE[-1][0], 32, 24), spp=2)
+    np.testing.assert_allclose(np.array(mi.render(fresh, spp=2, seed=0)), imgs[-1], atol=1e-5)
+
+
+def test_set_camera_refuses_another_film_size_and_other_plugins():
+    from renderer.sensors import set_camera
+
+    sc = load_scene("cornell-box", default_camera("cornell-box", "pinhole", 32, 24), spp=2)
+    with pytest.raises(ValueError, match="film size 32x24, got 40x30"):
+        set_camera(sc.sensors()[0], default_camera("cornell-box", "pinhole", 40, 30))
+    with pytest.raises(TypeError, match="plugin `linear`"):
+        set_camera(mi.load_dict({"type": "two_slit", "film": film()}), default_camera("cornell-box", "pinhole"))
 
 
 def test_typed_geometry_update():
