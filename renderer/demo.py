@@ -62,6 +62,7 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
             labels.append(f"{s.split('-')[0]} {k} {chk.max:.0e}px")
             print(f"[{i:2d}/{n}] {s:13s} {k:13s} {res.seconds:5.2f} s  check {chk.row()}", file=stream,
                   flush=True)
+            del sc  # released before the next load, so the next camera reuses the kernel (docs/kernel-reuse.md)
     sheet = out / "contact_sheet.png"
     contact_sheet(sheet, images, labels, columns=len(kinds))
     total = time.perf_counter() - t0

@@ -87,6 +87,7 @@ def ods_pair(scene: str, width: int, height: int, radius: float, *, centre: tupl
         out[f"{eye}_reprojection_max_px"] = float(np.nanmax(np.abs(own - c[valid])))
         out[f"{eye}_vertical_disparity_max_px"] = float(np.nanmax(np.abs(own[:, 1] - other[:, 1])))
         out[f"{eye}_unseen_fraction"] = float(np.mean(np.isnan(other[:, 0])))
+        del sc  # released before the other eye's scene is loaded (docs/kernel-reuse.md)
     return out
 
 

@@ -104,6 +104,7 @@ def slit_scan(scene: str, spec: PanoramaSpec, width: int, height: int, strips: i
     import mitsuba as mi
 
     from .render import film_channels, load_scene
+    from .sensors import set_camera
     from .variants import set_variant
 
     if width % strips:
@@ -121,21 +122,16 @@ def slit_scan(scene: str, spec: PanoramaSpec, width: int, height: int, strips: i
     ey = push.ey
     out = np.zeros((height, width, 3), dtype=np.float32)
     t0 = time.perf_counter()
-    sc = params = None
+    sc = None
     for k in range(strips):
         c0 = k * w
         centre = a + (c0 + 0.5 * w) * s * xdir
         o = centre + f * look - 0.5 * w * ex - 0.5 * height * ey
         pin = cameras.pinhole(centre, retina=(o, ex, ey), width=w, height=height)
-        if sc is None:
+        if sc is None:  # one scene for every strip: the sensor moves, the kernel is reused
             sc = load_scene(scene, pin, spp=spp, seed=seed, rfilter={"type": "box"})  # strips: no filter bleed
-            params = mi.traverse(sc)
         else:
-            key = next(k_ for k_ in params.keys() if k_.endswith("retina_origin"))
-            prefix = key[: -len("retina_origin")]
-            params[prefix + "map"] = mi.Matrix4f([[float(x) for x in row] for row in pin.map])
-            params[prefix + "retina_origin"] = mi.Point3f(*[float(x) for x in o])
-            params.update()
+            set_camera(sc.sensors()[0], pin)
         mi.render(sc, spp=spp, seed=seed + k)
         out[:, c0:c0 + w] = film_channels(sc.sensors()[0].film())["rgb"]
     return out, time.perf_counter() - t0

@@ -51,6 +51,30 @@ def _rect(to_world: Any, bsdf: dict[str, Any]) -> dict[str, Any]:
     return {"type": "rectangle", "to_world": to_world, "bsdf": bsdf}
 
 
+def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: dict[str, Any] | None = None) -> Any:
+    """One triangle mesh made of Mitsuba ``rectangle`` shapes (the square [-1, 1]^2 at z = 0, facing +z)
+    placed by ``to_worlds``: the same surfaces and normals as the rectangles, but a single shape (and a
+    single emitter), so the scene's shape and emitter order cannot change between loads."""
+    import drjit as dr
+    import mitsuba as mi
+
+    corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+    V = np.array([list(t @ mi.ScalarPoint3f(x, y, 0.0)) for t in to_worlds for x, y in corners], dtype=np.float32)
+    F = np.array([[4 * i + a, 4 * i + b, 4 * i + c] for i in range(len(to_worlds)) for a, b, c in ((0, 1, 2),
+                                                                                                   (0, 2, 3))],
+                 dtype=np.uint32)
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    if emitter is not None:
+        props["emitter"] = mi.load_dict(emitter)
+    mesh = mi.Mesh(name, len(V), len(F), props)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = dr.ravel(mi.Point3f(V[:, 0], V[:, 1], V[:, 2]))
+    params["faces"] = dr.ravel(mi.Vector3u(F[:, 0], F[:, 1], F[:, 2]))
+    params.update()
+    return mesh
+
+
 def cornell_box() -> dict[str, Any]:
     """Mitsuba's Cornell box (``mi.cornell_box()``) without its sensor."""
     import mitsuba as mi
@@ -74,10 +98,11 @@ def checker_room() -> dict[str, Any]:
                        _diffuse(_checker((0.2, 0.4, 0.8), (0.95, 0.9, 0.85), (24, 4))))
     d["back"] = _rect(T.translate([0, 0, -10]).scale([1, 1, 1]),
                       _diffuse(_checker((0.2, 0.7, 0.3), (0.95, 0.95, 0.9), (4, 4))))
-    for i, z in enumerate((0.0, -3.5, -7.0)):
-        d[f"light{i}"] = {"type": "rectangle", "to_world": T.translate([0, 0.999, z]).rotate([1, 0, 0], 90)
-                          .scale([0.25, 0.6, 1]), "bsdf": _diffuse((0.0, 0.0, 0.0)),
-                          "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [6.0] * 3}}}
+    # the three ceiling lights are one emitting mesh: with three emitting shapes the scene's emitter list
+    # follows Mitsuba's shape order, which changes from load to load, and so would the image for one seed
+    lights = [T.translate([0, 0.999, z]).rotate([1, 0, 0], 90).scale([0.25, 0.6, 1]) for z in (0.0, -3.5, -7.0)]
+    d["lights"] = _rectangles_mesh("lights", lights, _diffuse((0.0, 0.0, 0.0)),
+                                   {"type": "area", "radiance": {"type": "rgb", "value": [6.0] * 3}})
     d["ambient"] = {"type": "constant", "radiance": {"type": "rgb", "value": [0.15] * 3}}
     return d
 
