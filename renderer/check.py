@@ -8,7 +8,7 @@ import numpy as np
 
 from cameras import LinearCamera
 
-__all__ = ["CheckResult", "check_scene", "cast_pixel_centres", "DEFAULT_TOLERANCE"]
+__all__ = ["CheckResult", "check_scene", "cast_pixel_centres", "cast_film_positions", "DEFAULT_TOLERANCE"]
 
 #: Default pass threshold on the largest reprojection error, in pixels (float32 rendering).
 DEFAULT_TOLERANCE = 1e-3
@@ -34,21 +34,26 @@ class CheckResult:
                 f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}")
 
 
-def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cast the sensor's ray through every pixel centre with Mitsuba; returns (centres, hit points, valid).
+def cast_film_positions(scene: object, s2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cast the scene's sensor ray through each crop-relative film position and intersect the scene.
 
-    The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``.
+    Parameters
+    ----------
+    scene : mitsuba.Scene
+    s2 : (N, 2) array_like
+        Film positions relative to the crop window, in [0, 1] (Mitsuba's ``sample2``).
+
+    Returns
+    -------
+    points : (N, 3) ndarray
+        The float32 hit points, as float64 (undefined where not ``valid``).
+    valid : (N,) ndarray of bool
     """
     import drjit as dr
     import mitsuba as mi
 
     sensor = scene.sensors()[0]
-    film = sensor.film()
-    off = np.array([int(v) for v in film.crop_offset()], dtype=float)
-    size = np.array([int(v) for v in film.crop_size()], dtype=float)
-    jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
-    centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
-    s2 = (centres - off) / size
+    s2 = np.asarray(s2, dtype=np.float64).reshape(-1, 2)
     if not mi.variant().startswith(("llvm", "cuda")):  # scalar variants: one ray at a time (slow)
         pts, ok = [], []
         for u, v in s2:
@@ -56,12 +61,26 @@ def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray,
             si = scene.ray_intersect(ray)
             ok.append(bool(si.is_valid()))
             pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
-        return centres, np.array(pts, dtype=np.float64), np.array(ok, dtype=bool)
+        return np.array(pts, dtype=np.float64).reshape(-1, 3), np.array(ok, dtype=bool)
     sample2 = mi.Point2f(mi.Float(s2[:, 0].astype(np.float32)), mi.Float(s2[:, 1].astype(np.float32)))
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
     valid = np.array(si.is_valid(), dtype=bool)
     p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T
+    return p, valid
+
+
+def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cast the sensor's ray through every pixel centre with Mitsuba; returns (centres, hit points, valid).
+
+    The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``.
+    """
+    film = scene.sensors()[0].film()
+    off = np.array([int(v) for v in film.crop_offset()], dtype=float)
+    size = np.array([int(v) for v in film.crop_size()], dtype=float)
+    jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
+    centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
+    p, valid = cast_film_positions(scene, (centres - off) / size)
     return centres, p, valid
 
 

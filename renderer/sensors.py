@@ -90,6 +90,11 @@ def _mat(A: np.ndarray) -> mi.Matrix4f:
     return mi.Matrix4f([_fl(row) for row in np.asarray(A, dtype=np.float64)])
 
 
+def _first(v: Any) -> float:
+    """A single-value Dr.Jit array (or, in scalar variants, a plain float) as a float."""
+    return float(v) if isinstance(v, (int, float)) else float(dr.ravel(v)[0])
+
+
 def _np(v: Any) -> np.ndarray:
     return np.array(dr.detach(v), dtype=np.float64).ravel()
 
@@ -328,9 +333,11 @@ class LinearSensor(RayFieldSensor):
     def bbox(self) -> mi.ScalarBoundingBox3f:
         """Bounding box of the retina rectangle (world)."""
         cam = self.world_camera()
-        bb = mi.ScalarBoundingBox3f()
+        # in scalar variants the scalar types have no `Scalar` prefix
+        bb = getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)()
+        point = getattr(mi, "ScalarPoint3f", mi.Point3f)
         for px, py in ((0, 0), (cam.width, 0), (0, cam.height), (cam.width, cam.height)):
-            bb.expand(mi.ScalarPoint3f(*cam.retina_points(np.array([[px, py]], dtype=float))[0]))
+            bb.expand(point(*cam.retina_points(np.array([[px, py]], dtype=float))[0]))
         return bb
 
     # ------------------------------------------------------------------ parameters
@@ -360,8 +367,8 @@ class LinearSensor(RayFieldSensor):
         cam = self._camera
         return (f"{type(self).__name__}[\n  type = {cam.type},\n  map = {format_map(cam.map)},\n"
                 f"  retina_origin = {cam.retina_origin.tolist()},\n  retina_ex = {cam.ex.tolist()},\n"
-                f"  retina_ey = {cam.ey.tolist()},\n  near_clip = {float(dr.ravel(self.m_near_clip)[0])},\n"
-                f"  far_clip = {float(dr.ravel(self.m_far_clip)[0])},\n"
+                f"  retina_ey = {cam.ey.tolist()},\n  near_clip = {_first(self.m_near_clip)},\n"
+                f"  far_clip = {_first(self.m_far_clip)},\n"
                 f"  to_world = {np.array(self.m_to_world.matrix).reshape(4, 4).tolist()},\n"
                 f"  film = {self.film()},\n  sampler = {self.sampler()}\n]")
 

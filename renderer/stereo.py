@@ -82,9 +82,7 @@ def ground_truth_matches(scene_obj: Any, cam0: LinearCamera, cam1: LinearCamera,
     ``points`` are the float32 hit points (in float64); ``px0``/``px1`` their float64 projections, so the
     stored values satisfy the epipolar constraints to rounding; ``mask`` (H, W) marks the pixels of view 0.
     """
-    import mitsuba as mi
-
-    from .check import cast_pixel_centres
+    from .check import cast_film_positions, cast_pixel_centres
 
     sensor = scene_obj.sensors()[0]
     set_camera(sensor, cam0)
@@ -101,11 +99,7 @@ def ground_truth_matches(scene_obj: Any, cam0: LinearCamera, cam1: LinearCamera,
     # occlusion: cast view 1's ray through px1 and compare the hit point
     set_camera(sensor, cam1)
     q = px1[inside]
-    s2 = mi.Point2f(mi.Float((q[:, 0] / W).astype(np.float32)), mi.Float((q[:, 1] / H).astype(np.float32)))
-    ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
-    si = scene_obj.ray_intersect(ray)
-    hit = np.array(si.p, dtype=np.float64).reshape(3, -1).T
-    hv = np.array(si.is_valid(), dtype=bool)
+    hit, hv = cast_film_positions(scene_obj, q / [W, H])
     scale = np.maximum(np.linalg.norm(p[inside] - cam1.retina_points(q), axis=1), 1e-6)
     same = hv & (np.linalg.norm(hit - p[inside], axis=1) <= 1e-3 * scale + 1e-5)
     keep = np.zeros(len(p), dtype=bool)

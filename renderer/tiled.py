@@ -108,6 +108,10 @@ def tiles(width: int, height: int, tile: int) -> list[tuple[int, int, int, int]]
 def _scene(scene: str, camera: LinearCamera, crop: tuple[int, int, int, int], spp: int, seed: int) -> Any:
     from .render import load_scene
 
+    if not str(mi.variant()).startswith(("llvm", "cuda")):
+        raise RendererError(f"tiled renders need a JIT variant (llvm_ad_rgb, cuda_ad_rgb): the pixel-seeded "
+                            f"sampler `lincam_pixel` is vectorized Dr.Jit code; got {mi.variant()} (render untiled)")
+
     sc_dict_sampler = {"type": "lincam_pixel", "sample_count": int(spp), "seed": int(seed),
                        "film_width": camera.width, "crop_x": crop[0], "crop_y": crop[1], "crop_w": crop[2]}
     return load_scene(scene, camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"},

@@ -55,7 +55,6 @@ def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: 
     """One triangle mesh made of Mitsuba ``rectangle`` shapes (the square [-1, 1]^2 at z = 0, facing +z)
     placed by ``to_worlds``: the same surfaces and normals as the rectangles, but a single shape (and a
     single emitter), so the scene's shape and emitter order cannot change between loads."""
-    import drjit as dr
     import mitsuba as mi
 
     corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
@@ -69,8 +68,8 @@ def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: 
         props["emitter"] = mi.load_dict(emitter)
     mesh = mi.Mesh(name, len(V), len(F), props)
     params = mi.traverse(mesh)
-    params["vertex_positions"] = dr.ravel(mi.Point3f(V[:, 0], V[:, 1], V[:, 2]))
-    params["faces"] = dr.ravel(mi.Vector3u(F[:, 0], F[:, 1], F[:, 2]))
+    params["vertex_positions"] = type(params["vertex_positions"])(V.ravel())  # flat x, y, z: any variant
+    params["faces"] = type(params["faces"])(F.ravel())
     params.update()
     return mesh
 
