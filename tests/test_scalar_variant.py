@@ -70,3 +70,13 @@ print(json.dumps(out))
     for name, (head, lo, hi) in out.items():
         assert head.endswith("Sensor["), (name, head)
         assert all(a <= b for a, b in zip(lo, hi)) and np.all(np.isfinite(lo + hi)), name
+
+
+def test_render_and_check_in_scalar_rgb(tmp_path):
+    out = tmp_path / "s.exr"
+    r = run(*LINCAM, "render", "cornell-box", "--camera", "pencil", "--width", "16", "--height", "12", "--spp", "2",
+            "--variant", "scalar_rgb", "--out", str(out), "--quiet")
+    assert r.returncode == 0 and out.exists() and out.with_suffix(".png").exists(), r.stderr
+    r = run(*LINCAM, "check", "cornell-box", "--camera", "pencil", "--width", "16", "--height", "12", "--variant",
+            "scalar_rgb")
+    assert r.returncode == 0 and "ok" in r.stdout, r.stdout + r.stderr
