@@ -56,7 +56,7 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
     """A camera from a camera file, or from a kind name placed at the standard scene's default viewpoint
     (320x240 unless ``width``/``height`` are given); a file camera is resampled when a size is given."""
     if spec in cameras.VIEW_KINDS and not Path(spec).exists():
-        if scene not in scenes.SCENES:
+        if not scenes.is_standard(scene):
             raise RendererError(f"camera {spec!r}: a kind name needs a standard scene ({', '.join(scenes.SCENES)}); "
                                 "give a camera file for other scenes (see `lincam camera`)")
         return default_camera(scene, spec, width or 320, height or 240)
@@ -125,7 +125,7 @@ def load_scene(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s."""
     import mitsuba as mi
 
-    if scene in scenes.SCENES:
+    if scenes.is_standard(scene):
         return mi.load_dict(scene_dict(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator,
                                        crop=crop, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict))
     p = Path(scene)

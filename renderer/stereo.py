@@ -326,7 +326,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     if bad:
         raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
     scene_names = list(scene_names or DEFAULT_SCENES)
-    bad = [s for s in scene_names if s not in scenes.SCENES]
+    bad = [s for s in scene_names if not scenes.is_standard(s)]
     if bad:
         raise RendererError(f"`scenes`: unknown scene {bad[0]!r}; standard scenes: {', '.join(scenes.SCENES)}")
     if pairs <= 0:

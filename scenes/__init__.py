@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Scene", "SCENES", "get", "names"]
+__all__ = ["Scene", "SCENES", "get", "names", "is_standard", "random_scene"]
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,8 @@ class Scene:
     points: np.ndarray | None = None
     marker_radius: float = 0.0
     view: dict[str, Any] = field(default_factory=dict)
+    #: ``(low, high)`` corners of the box of eye positions that see the scene well (random viewpoints).
+    eye_region: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 def _T():  # noqa: ANN202 - a Mitsuba type; the import is deferred so `scenes` imports without a variant
@@ -153,14 +156,22 @@ def street() -> dict[str, Any]:
     return d
 
 
+from .procedural import EYE_REGION, random_scene  # noqa: E402 - after the helpers it uses
+
 SCENES: dict[str, Scene] = {
-    "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077),
+    "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077,
+                         eye_region=((-0.4, -0.4, 3.0), (0.4, 0.4, 4.5))),
     "checker-room": Scene("checker-room", "checkered corridor: straight lines show multiperspective bending",
-                          checker_room, (0, 0, 1.9), (0, 0, -4), fov=60, view={"extent": 1.9}),
+                          checker_room, (0, 0, 1.9), (0, 0, -4), fov=60, view={"extent": 1.9},
+                          eye_region=((-0.5, -0.5, -1.0), (0.5, 0.5, 1.9))),
     "markers": Scene("markers", "emissive markers at known 3D points", markers, (0, 0, 5.0), (0, 0, 0), fov=40,
-                     points=MARKER_POINTS, marker_radius=MARKER_RADIUS, view={"extent": 3.4}),
+                     points=MARKER_POINTS, marker_radius=MARKER_RADIUS, view={"extent": 3.4},
+                     eye_region=((-0.7, -0.7, 4.0), (0.7, 0.7, 6.0))),
     "street": Scene("street", "a long street facade for panoramas", street, (0, 1.2, 5.0), (0, 1.2, -4), fov=50,
-                    view={"extent": 8.0}),
+                    view={"extent": 8.0}, eye_region=((-12.0, 0.2, 3.0), (12.0, 2.5, 7.0))),
+    "random": Scene("random", "random textured primitives and meshes; `random:SEED` for another scene",
+                    random_scene, (0, 0, 3.0), (0, 0, -4), fov=55, view={"extent": 4.0},
+                    eye_region=(tuple(EYE_REGION[0]), tuple(EYE_REGION[1]))),
 }
 
 
@@ -170,8 +181,24 @@ def names() -> list[str]:
 
 
 def get(name: str) -> Scene:
-    """The standard scene ``name``; raises KeyError listing the valid names."""
+    """The standard scene ``name`` (``random:SEED`` for the random scene of that seed); raises KeyError
+    listing the valid names."""
+    if isinstance(name, str) and name.startswith("random:"):
+        try:
+            seed = int(name.split(":", 1)[1])
+        except ValueError:
+            raise KeyError(f"unknown scene {name!r}: expected `random:SEED` with an integer seed") from None
+        return replace(SCENES["random"], name=name, build=partial(random_scene, seed))
     try:
         return SCENES[name]
+    except (KeyError, TypeError):
+        raise KeyError(f"unknown scene {name!r}; standard scenes: {', '.join(SCENES)} (and random:SEED)") from None
+
+
+def is_standard(name: str) -> bool:
+    """True for a standard scene name, including ``random:SEED``."""
+    try:
+        get(name)
     except KeyError:
-        raise KeyError(f"unknown scene {name!r}; standard scenes: {', '.join(SCENES)}") from None
+        return False
+    return True
