@@ -26,6 +26,21 @@ def _csv(text: str) -> tuple[str, ...]:
     return tuple(t.strip() for t in text.split(",") if t.strip())
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _kind_pairs(text: str) -> tuple[tuple[str, ...], ...]:
+    pairs = tuple(tuple(k.strip() for k in t.split("/")) for t in text.split(",") if t.strip())
+    if not pairs or any(len(p) != 2 or not all(p) for p in pairs):
+        raise argparse.ArgumentTypeError(f"expected ordered pairs KIND/KIND, comma-separated (e.g. "
+                                         f"two-slit/pencil,pinhole/pinhole), got {text!r}")
+    return pairs
+
+
 def _positive(text: str) -> int:
     try:
         v = int(text)
@@ -176,7 +191,9 @@ def cmd_stereo(args: argparse.Namespace) -> int:
             cfg = tomllib.loads(Path(args.config).read_text())
         except (OSError, ValueError) as e:
             raise CLIError(f"CONFIG {args.config}: cannot read it: {e}") from None
-        unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride"}
+        unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride",
+                              "rectified", "rays", "baseline", "baseline_in", "viewpoints", "kind_pairs",
+                              "kind_sampling", "split"}
         if unknown:
             raise CLIError(f"CONFIG {args.config}: unknown key(s) {sorted(unknown)}")
 
@@ -193,7 +210,11 @@ def cmd_stereo(args: argparse.Namespace) -> int:
              scene_names=list(scenes_) if scenes_ else None, width=int(opt("width", 320)),
              height=int(opt("height", 240)), spp=int(opt("spp", 64)), seed=int(opt("seed", 0)),
              stride=int(opt("stride", 1)), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant,
-             executor=args.executor, address=args.address, workers=args.workers, gpus_per_task=args.gpus)
+             executor=args.executor, address=args.address, workers=args.workers, gpus_per_task=args.gpus,
+             rectified=bool(opt("rectified", False)), rays=bool(opt("rays", False)), baseline=opt("baseline", None),
+             baseline_in=opt("baseline_in", "depth"), viewpoints=opt("viewpoints", "default"),
+             kind_pairs=opt("kind_pairs", None), kind_sampling=opt("kind_sampling", "cycle"),
+             split=opt("split", None))
     return 0
 
 
@@ -391,6 +412,22 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=None)
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
     st.add_argument("--variant", default=None)
+    st.add_argument("--rectified", action="store_const", const=True, default=None,
+                    help="rectified pinhole pairs (Middlebury layout: disp0.pfm, calib.txt)")
+    st.add_argument("--rays", action="store_const", const=True, default=None,
+                    help="also write each view's ray field at pixel centres (rays0.npz, rays1.npz)")
+    st.add_argument("--baseline", type=_floats, default=None, metavar="MIN,MAX",
+                    help="baseline range (default 0.03,0.08 of the viewing distance; see --baseline-in)")
+    st.add_argument("--baseline-in", dest="baseline_in", choices=("depth", "scene"), default=None,
+                    help="--baseline as fractions of the viewing distance (depth, default) or in scene units")
+    st.add_argument("--viewpoints", choices=("default", "random"), default=None,
+                    help="view 0 at the scene's viewpoint, jittered (default), or anywhere in its eye region")
+    st.add_argument("--kind-pairs", dest="kind_pairs", type=_kind_pairs, default=None, metavar="A/B,...",
+                    help="ordered kind pairs to use (default: every ordered pair of --kinds)")
+    st.add_argument("--kind-sampling", dest="kind_sampling", choices=("cycle", "random"), default=None,
+                    help="cycle through the kind pairs (default) or draw one per pair")
+    st.add_argument("--split", type=_floats, default=None, metavar="TRAIN,VAL,TEST",
+                    help="assign pairs to train/val/test splits with these fractions (in dataset.json)")
 
     def executor_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("--executor", choices=("ray",), default=None,

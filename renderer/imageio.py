@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import ImageIOError
 
-__all__ = ["write_exr", "read_exr", "write_png", "to_srgb8", "atomic_path"]
+__all__ = ["write_exr", "read_exr", "write_png", "write_pfm", "read_pfm", "to_srgb8", "atomic_path"]
 
 
 class atomic_path:  # noqa: N801 - used as a context manager like open()
@@ -136,3 +136,42 @@ def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True
             raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
         out.write_image(data)
         out.close()
+
+
+def write_pfm(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write an (H, W) or (H, W, 3) float32 image as PFM atomically (Middlebury's depth/disparity format).
+
+    PFM stores rows bottom to top; a negative scale marks little-endian floats. ``inf`` marks invalid pixels
+    in Middlebury's files.
+    """
+    a = np.asarray(image, dtype="<f4")
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[:, :, 0]
+    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] != 3):
+        raise ImageIOError(f"write_pfm: expected an (H, W) or (H, W, 3) image, got shape {a.shape}")
+    header = f"{'PF' if a.ndim == 3 else 'Pf'}\n{a.shape[1]} {a.shape[0]}\n-1.0\n".encode("ascii")
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(header)
+            f.write(np.ascontiguousarray(a[::-1]).tobytes())
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def read_pfm(path: str | os.PathLike) -> np.ndarray:
+    """Read a PFM file: (H, W) or (H, W, 3) float32, top row first."""
+    with open(path, "rb") as f:
+        kind = f.readline().strip()
+        if kind not in (b"Pf", b"PF"):
+            raise ImageIOError(f"{path}: not a PFM file (header {kind[:8]!r})")
+        try:
+            w, h = (int(x) for x in f.readline().split())
+            scale = float(f.readline())
+        except ValueError:
+            raise ImageIOError(f"{path}: malformed PFM header") from None
+        ch = 3 if kind == b"PF" else 1
+        data = np.frombuffer(f.read(), dtype="<f4" if scale < 0 else ">f4")
+    if data.size != w * h * ch:
+        raise ImageIOError(f"{path}: expected {w * h * ch} floats, got {data.size}")
+    data = data.reshape((h, w, ch) if ch == 3 else (h, w))[::-1]
+    return np.ascontiguousarray(data.astype(np.float32))

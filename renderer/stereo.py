@@ -30,86 +30,93 @@ from cameras.epipolar import (
 )
 
 from .errors import RendererError
-from .imageio import read_exr, to_srgb8, write_exr, write_png
+from .imageio import read_exr, to_srgb8, write_exr, write_pfm, write_png
 from .sensors import set_camera
+from .stereo_truth import STATUS, VISIBLE, dense_ground_truth, middlebury_calib, opencv_calibration, ray_field
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
            "Dataset", "Pair", "pair_cameras", "ground_truth_matches"]
 
 FORMAT = "lincam-stereo"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 DEFAULT_SCENES = ("checker-room", "cornell-box", "street")
 
 
-def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int,
-                 rng: np.random.Generator) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
-    """Two overlapping cameras of the given kinds at the scene's default viewpoint, and the relative pose.
+#: Baseline defaults: a fraction of the viewing distance (``baseline_in="depth"``).
+DEFAULT_BASELINE = (0.03, 0.08)
+VIEWPOINTS = ("default", "random")
 
-    View 0 sits at the viewpoint with a small random turn; view 1 is view 0's local camera moved by a random
-    rigid motion ``T`` (baseline 3-8 % of the viewing distance, turn up to 3 degrees towards the target).
+
+def _viewpoint(sc: scenes.Scene, rng: np.random.Generator, viewpoints: str) -> tuple[np.ndarray, np.ndarray]:
+    """Eye and target of view 0: the scene's viewpoint jittered by 2 % of the distance (``default``), or an
+    eye drawn uniformly in the scene's ``eye_region`` looking near its target (``random``)."""
+    eye, target = np.array(sc.eye, dtype=float), np.array(sc.target, dtype=float)
+    dist = np.linalg.norm(target - eye)
+    if viewpoints == "random" and sc.eye_region is not None:
+        lo, hi = (np.array(c, dtype=float) for c in sc.eye_region)
+        new_eye = rng.uniform(lo, hi)
+        # the target follows the eye sideways (a street is seen along its length), then turns a little
+        target = target + (new_eye - eye) * np.array([1.0, 0.5, 0.0]) + rng.uniform(-0.05, 0.05, 3) * dist
+        return new_eye, target
+    return eye + rng.uniform(-0.02, 0.02, 3) * dist, target
+
+
+def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rng: np.random.Generator, *,
+                 baseline: tuple[float, float] = DEFAULT_BASELINE, baseline_in: str = "depth",
+                 viewpoints: str = "default", rectified: bool = False
+                 ) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
+    """Two overlapping cameras of the given kinds, and their relative pose.
+
+    View 0 looks from the scene's viewpoint (``viewpoints="default"``: jittered by 2 % of the viewing
+    distance; ``"random"``: anywhere in the scene's ``eye_region``). View 1 is view 0's camera moved by a
+    random rigid motion: a baseline drawn uniformly in ``baseline`` (scene units, or fractions of the viewing
+    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (pinholes only)
+    view 1 is view 0 translated by the baseline along its image rows (``ex``): both retinas in one plane,
+    rows parallel to the baseline, as in Middlebury's rectified pairs (view 1 to the right).
+
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``).
     """
     from scipy.spatial.transform import Rotation
 
     sc = scenes.get(scene)
-    eye, target = np.array(sc.eye, dtype=float), np.array(sc.target, dtype=float)
+    eye, target = _viewpoint(sc, rng, viewpoints)
     dist = np.linalg.norm(target - eye)
-    jitter = rng.uniform(-0.02, 0.02, 3) * dist
     view = dict(sc.view)
-    cam0 = cameras.look_at(kinds[0], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+    cam0 = cameras.look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     base_dir = rng.normal(size=3)
     base_dir[2] *= 0.2
     base_dir /= np.linalg.norm(base_dir)
-    baseline = rng.uniform(0.03, 0.08) * dist
+    b = rng.uniform(*baseline) * (dist if baseline_in == "depth" else 1.0)
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
-    # camera 1 in world: its own kind's look-at camera, moved by the world motion W about the eye
-    cam1_nominal = cameras.look_at(kinds[1], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height,
-                                   **view)
     Wm = np.eye(4)
+    if rectified:
+        Wm[:3, 3] = b * cam0.ex / np.linalg.norm(cam0.ex)
+        return cam0, cam0.transformed(Wm), np.linalg.inv(Wm)
+    # camera 1 in world: its own kind's look-at camera, moved by the world motion W about the eye
+    cam1_nominal = cameras.look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     Wm[:3, :3] = rot
-    Wm[:3, 3] = (eye + jitter) - rot @ (eye + jitter) + baseline * base_dir
-    cam1 = cam1_nominal.transformed(Wm)
-    return cam0, cam1, np.linalg.inv(Wm)
+    Wm[:3, 3] = eye - rot @ eye + b * base_dir
+    return cam0, cam1_nominal.transformed(Wm), np.linalg.inv(Wm)
 
 
 def ground_truth_matches(scene_obj: Any, cam0: LinearCamera, cam1: LinearCamera,
-                         stride: int = 1) -> dict[str, np.ndarray]:
+                         stride: int = 1, truth: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """Exact correspondences with occlusion: every ``stride``-th pixel centre of view 0 whose hit point is
     seen by view 1 (view 1's own ray through its projection hits that same point first).
 
-    ``scene_obj`` is a loaded scene whose ``linear`` sensor is moved to ``cam0`` and then to ``cam1`` (left
-    there) with :func:`renderer.sensors.set_camera`, so the rays are those of the plugin itself.
-    ``points`` are the float32 hit points (in float64); ``px0``/``px1`` their float64 projections, so the
-    stored values satisfy the epipolar constraints to rounding; ``mask`` (H, W) marks the pixels of view 0.
+    ``truth`` is view 0's :func:`renderer.stereo_truth.dense_ground_truth` (computed here, moving the
+    scene's ``linear`` sensor, when not given). ``points`` are the float32 hit points (in float64);
+    ``px0``/``px1`` their float64 projections, so the stored values satisfy the epipolar constraints to
+    rounding; ``mask`` (H, W) marks the pixels of view 0.
     """
-    from .check import cast_film_positions, cast_pixel_centres
-
-    sensor = scene_obj.sensors()[0]
-    set_camera(sensor, cam0)
-    centres, pts, valid = cast_pixel_centres(scene_obj, cam0)
-    W, H = cam0.width, cam0.height
-    sel = np.zeros(len(centres), dtype=bool)
-    grid = np.zeros((H, W), dtype=bool)
+    if truth is None:
+        truth = dense_ground_truth(scene_obj, cam0, cam1)
+    keep = truth["status"] == VISIBLE
+    grid = np.zeros_like(keep)
     grid[::stride, ::stride] = True
-    sel[grid.ravel()] = True
-    ok = valid & sel
-    p = pts[ok]
-    px1 = cam1.project(p)
-    inside = cam1.in_image(px1) & cam1.visible(p)
-    # occlusion: cast view 1's ray through px1 and compare the hit point
-    set_camera(sensor, cam1)
-    q = px1[inside]
-    hit, hv = cast_film_positions(scene_obj, q / [W, H])
-    scale = np.maximum(np.linalg.norm(p[inside] - cam1.retina_points(q), axis=1), 1e-6)
-    same = hv & (np.linalg.norm(hit - p[inside], axis=1) <= 1e-3 * scale + 1e-5)
-    keep = np.zeros(len(p), dtype=bool)
-    keep[np.flatnonzero(inside)[same]] = True
-    points = p[keep]
-    idx = np.flatnonzero(ok)[keep]
-    mask = np.zeros(H * W, dtype=bool)
-    mask[idx] = True
-    return {"px0": cam0.project(points), "px1": cam1.project(points), "points": points,
-            "mask": mask.reshape(H, W)}
+    keep &= grid
+    points = truth["points"][keep]
+    return {"px0": cam0.project(points), "px1": cam1.project(points), "points": points, "mask": keep}
 
 
 def _epipolar_json(cam0: LinearCamera, cam1: LinearCamera, T: np.ndarray, m: dict[str, np.ndarray]) -> dict:
@@ -191,10 +198,27 @@ class Pair:
         return json.loads((self.path / "epipolar.json").read_text())
 
     def view(self, i: int) -> dict[str, np.ndarray]:
-        """Channels of ``im{i}.exr``: ``rgb`` (H, W, 3), ``depth`` (H, W), ``position`` (H, W, 3)."""
+        """View ``i``: ``rgb`` (H, W, 3), ``depth`` (H, W), ``position`` (H, W, 3: world hit points).
+
+        Format 2 reads the exact pixel-centre ground truth of ``gt{i}.exr``; format 1 the filtered AOVs that
+        ``im{i}.exr`` held then.
+        """
         ch, _ = read_exr(self.path / f"im{i}.exr")
-        return {"rgb": np.stack([ch[c] for c in "RGB"], axis=2), "depth": ch["depth.Z"],
-                "position": np.stack([ch[f"position.{c}"] for c in "XYZ"], axis=2)}
+        rgb = np.stack([ch[c] for c in "RGB"], axis=2)
+        if (self.path / f"gt{i}.exr").exists():
+            gt = self.truth(i)
+            return {"rgb": rgb, "depth": gt["depth"], "position": gt["points"]}
+        return {"rgb": rgb, "depth": ch["depth.Z"], "position": np.stack([ch[f"position.{c}"] for c in "XYZ"], axis=2)}
+
+    def truth(self, i: int) -> dict[str, np.ndarray]:
+        """Dense ground truth of view ``i`` (``gt{i}.exr``, format 2): ``depth``, ``points``, ``corr``,
+        ``status`` and, for pinholes, ``zdepth`` (see :func:`renderer.stereo_truth.dense_ground_truth`)."""
+        ch, _ = read_exr(self.path / f"gt{i}.exr")
+        out = {"depth": ch["depth.Z"], "points": np.stack([ch[f"points.{c}"] for c in "XYZ"], axis=2),
+               "corr": np.stack([ch["corr.X"], ch["corr.Y"]], axis=2), "status": ch["status"].astype(np.uint8)}
+        if "zdepth" in ch:
+            out["zdepth"] = ch["zdepth"]
+        return out
 
 
 @dataclass
@@ -213,6 +237,83 @@ class Dataset:
 
     def __getitem__(self, i: int) -> Pair:
         return self.pairs[i]
+
+
+class StereoDataset:
+    """A map-style dataset of a lincam stereo folder, for training: ``len(ds)``, ``ds[i]`` (a dict of arrays).
+
+    PyTorch's ``DataLoader`` accepts it as it is (lincam does not import torch): every item holds NumPy
+    arrays of fixed shapes, so the default collate stacks them. Files are read when an item is asked for.
+
+    ``ds[i]`` has ``image0``, ``image1`` (H, W, 3 float32 linear RGB), ``depth0``, ``depth1`` (H, W; distance
+    along the ray from the retina, ``inf`` where no hit), ``points0``, ``points1`` (H, W, 3 world hit
+    points, ``nan`` where none), ``corr0``, ``corr1`` (H, W, 2: continuous pixel coordinates (x, y) of the
+    pixel's point in the other view, pixel (i, j) centred at (i + 0.5, j + 0.5); ``nan`` unless visible in
+    both), ``status0``, ``status1`` (H, W uint8, codes :data:`renderer.stereo_truth.STATUS`), ``map0``,
+    ``map1`` (4, 4 admissible maps) and ``retina0``, ``retina1`` (3, 3: rows origin, ex, ey), all in world
+    coordinates of the pair.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A dataset folder written by ``lincam stereo`` (format version 2).
+    split : {"train", "val", "test"}, optional
+        Only the pairs of that split (the dataset must have been made with ``--split``).
+
+    Examples
+    --------
+    >>> ds = StereoDataset("stereo_out")            # doctest: +SKIP
+    >>> item = ds[0]; item["corr0"].shape           # doctest: +SKIP
+    (240, 320, 2)
+    """
+
+    def __init__(self, path: str | os.PathLike, split: str | None = None) -> None:
+        self._ds = load(path)
+        version = int(self._ds.manifest.get("version", 0))
+        if version < 2:
+            raise RendererError(f"{path}: a dataset of format version {version} has no dense ground truth (format 2); "
+                                f"regenerate it with this lincam (`lincam stereo --out NEW ...`)")
+        pairs = self._ds.pairs
+        if split is not None:
+            if split not in SPLITS:
+                raise RendererError(f"`split`: expected one of {', '.join(SPLITS)}, got {split!r}")
+            if not self._ds.manifest["settings"].get("split"):
+                raise RendererError(f"{path}: the dataset has no splits (made without --split)")
+            pairs = [p for p in pairs if p.info.get("split") == split]
+        self._pairs = pairs
+        self.path = Path(path)
+        self.split = split
+
+    def __len__(self) -> int:
+        return len(self._pairs)
+
+    def pair(self, i: int) -> Pair:
+        """The :class:`Pair` of item ``i`` (its folder, manifest entry and lazily read files)."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"item {i} of a dataset of {len(self)} pairs")
+        return self._pairs[i]
+
+    def camera(self, i: int, v: int) -> LinearCamera:
+        """The :class:`cameras.LinearCamera` of view ``v`` (0 or 1) of item ``i``."""
+        if v not in (0, 1):
+            raise ValueError(f"`v`: expected view 0 or 1, got {v!r}")
+        return self.pair(i).cameras[v]
+
+    def __getitem__(self, i: int) -> dict[str, np.ndarray]:
+        p = self.pair(i)
+        out: dict[str, np.ndarray] = {}
+        for v in (0, 1):
+            ch, _ = read_exr(p.path / f"im{v}.exr")
+            out[f"image{v}"] = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float32)
+            gt = p.truth(v)
+            out[f"depth{v}"] = gt["depth"].astype(np.float32)
+            out[f"points{v}"] = gt["points"].astype(np.float32)
+            out[f"corr{v}"] = gt["corr"].astype(np.float32)
+            out[f"status{v}"] = gt["status"]
+            cam = p.cameras[v]
+            out[f"map{v}"] = cam.map.astype(np.float64)
+            out[f"retina{v}"] = np.stack([cam.retina_origin, cam.ex, cam.ey]).astype(np.float64)
+        return out
 
 
 def load(path: str | os.PathLike) -> Dataset:
@@ -234,20 +335,45 @@ def _kind_pairs(kinds: Sequence[str]) -> list[tuple[str, str]]:
     return list(product(kinds, kinds))
 
 
+SPLITS = ("train", "val", "test")
+
+
 def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
-    """The manifest entry of pair ``i`` (id, scene, kinds, seed) before it is made."""
-    kp = _kind_pairs(settings["kinds"])
-    k0, k1 = kp[i % len(kp)]
-    return {"id": f"pair_{i:04d}", "scene": settings["scenes"][i % len(settings["scenes"])], "kinds": [k0, k1],
-            "seed": [settings["seed"], i]}
+    """The manifest entry of pair ``i`` (id, scene, kinds, seed, split) before it is made.
+
+    Kinds cycle through ``kind_pairs`` (default: every ordered pair of ``kinds``), or are drawn from them
+    with ``kind_sampling="random"``; scenes cycle through ``scenes``, and ``random`` becomes the random scene
+    of a seed drawn for the pair (``random:SEED``). With ``split = (train, val, test)`` fractions each pair
+    is drawn into one split. Every draw uses its own RNG seeded by ``(seed, i, k)``.
+    """
+    seed = settings["seed"]
+    kp = [tuple(p) for p in (settings.get("kind_pairs") or _kind_pairs(settings["kinds"]))]
+    if settings.get("kind_sampling") == "random":
+        k0, k1 = kp[int(np.random.default_rng([seed, i, 3]).integers(len(kp)))]
+    else:
+        k0, k1 = kp[i % len(kp)]
+    scene = settings["scenes"][i % len(settings["scenes"])]
+    if scene == "random":
+        scene = f"random:{int(np.random.default_rng([seed, i, 4]).integers(2**31 - 1))}"
+    entry = {"id": f"pair_{i:04d}", "scene": scene, "kinds": [k0, k1], "seed": [seed, i]}
+    if settings.get("split"):
+        u = np.random.default_rng([seed, i, 2]).random()
+        entry["split"] = SPLITS[int(np.searchsorted(np.cumsum(settings["split"]), u, side="right").clip(0, 2))]
+    return entry
+
+
+def _mono8(mask: np.ndarray) -> np.ndarray:
+    return np.asarray(mask, dtype=np.uint8)[:, :, None]
 
 
 def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> dict[str, Any]:
     """Render pair ``i`` of a dataset into a temporary folder and rename it into place (one task).
 
     Everything random comes from ``default_rng([seed, i])``, so the result does not depend on which
-    process or machine runs it. Returns the manifest entry (with ``matches`` and ``seconds``); a pair
-    folder that already exists is left alone (``skipped``).
+    process or machine runs it. The scene is loaded once; the sensor moves from view to view. The renders
+    are RGB only: the ground truth is cast exactly at pixel centres (:func:`dense_ground_truth`). Returns the
+    manifest entry (with ``matches`` and ``seconds``); a pair folder that already exists is left alone
+    (``skipped``).
     """
     import mitsuba as mi
 
@@ -265,28 +391,58 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     width, height, spp, stride = settings["width"], settings["height"], settings["spp"], settings["stride"]
     t0 = time.perf_counter()
     rng = np.random.default_rng([seed, i])
-    cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
+    rectified = bool(settings.get("rectified"))
+    cams = pair_cameras(scene, (k0, k1), width, height, rng,
+                        baseline=tuple(settings.get("baseline") or DEFAULT_BASELINE),
+                        baseline_in=settings.get("baseline_in", "depth"),
+                        viewpoints=settings.get("viewpoints", "default"), rectified=rectified)
+    cam0, cam1, T = cams
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
     try:
-        rgbs = []
+        rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
-        sc = load_scene(scene, cam0, spp=spp, aovs=("depth", "position"))
-        for view, cam in enumerate((cam0, cam1)):
+        sc = load_scene(scene, cam0, spp=spp)
+        for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
             set_camera(sc.sensors()[0], cam)
             mi.render(sc, spp=spp, seed=render_seed)
-            ch = film_channels(sc.sensors()[0].film())
-            write_exr(tmp / f"im{view}.exr", {"rgb": ch["rgb"], "depth": ch["depth"], "position": ch["position"]},
-                      {"camera": json.dumps(cam.to_dict()), "settings": json.dumps({"spp": spp,
-                                                                                    "seed": render_seed})})
-            write_png(tmp / f"im{view}.png", ch["rgb"])
+            rgb = film_channels(sc.sensors()[0].film())["rgb"]
+            rgbs.append(rgb)
+            write_exr(tmp / f"im{view}.exr", {"rgb": rgb}, {"camera": json.dumps(cam.to_dict()),
+                                                              "settings": json.dumps({"spp": spp, "seed": render_seed,
+                                                                                      "scene": scene})})
+            write_png(tmp / f"im{view}.png", rgb)
             cam.save(tmp / f"cam{view}.json")
-            rgbs.append(ch["rgb"])
-        m = ground_truth_matches(sc, cam0, cam1, stride)
+            gt = dense_ground_truth(sc, cam, other)
+            truth.append(gt)
+            planes = {"depth": gt["depth"], **({"zdepth": gt["zdepth"]} if "zdepth" in gt else {}),
+                      "points.X": gt["points"][..., 0], "points.Y": gt["points"][..., 1],
+                      "points.Z": gt["points"][..., 2], "corr.X": gt["corr"][..., 0], "corr.Y": gt["corr"][..., 1],
+                      "status": gt["status"].astype(np.float32)}
+            write_exr(tmp / f"gt{view}.exr", planes, {"camera": json.dumps(cam.to_dict()),
+                                                       "status_codes": json.dumps(STATUS)})
+            write_pfm(tmp / f"depth{view}.pfm", gt["depth"])
+            write_png(tmp / f"status{view}.png", _mono8(gt["status"]), linear=False)
+            calib = opencv_calibration(cam)
+            if calib is not None:
+                write_text_atomic(tmp / f"calib{view}.json", json.dumps(calib, indent=1) + "\n")
+            if settings.get("rays"):
+                rf = ray_field(cam)
+                np.savez_compressed(tmp / f"rays{view}.npz", **rf)
         del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
+        m = ground_truth_matches(None, cam0, cam1, stride, truth=truth[0])
+        rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
         write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
                   linear=False)
-        np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"])
+        np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"],
+                            view1_px1=rev["px0"], view1_px0=rev["px1"], view1_points=rev["points"])
+        if rectified:
+            disp = np.full((height, width), np.inf)
+            hit = np.isfinite(truth[0]["depth"])
+            x0 = np.arange(width) + 0.5
+            disp[hit] = np.broadcast_to(x0, (height, width))[hit] - cam1.project(truth[0]["points"][hit])[:, 0]
+            write_pfm(tmp / "disp0.pfm", disp)
+            write_text_atomic(tmp / "calib.txt", middlebury_calib(cam0, cam1, disp))
         ep = _epipolar_json(cam0, cam1, T, m)
         write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
         if len(m["px0"]):
@@ -305,26 +461,120 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
                 F_residual=res.get("F_algebraic_max"))
 
 
+def dataset_readme(settings: dict[str, Any]) -> str:
+    """The ``README.md`` written into every dataset: files, codes and conventions (format version 2)."""
+    codes = "\n".join(f"| {k} | {v} |" for k, v in STATUS.items())
+    rect = ("\n- `disp0.pfm`: disparity of view 0, `x0 - x1` in pixels at every hit pixel (`inf` where none); "
+            "`calib.txt`: Middlebury 2014 calibration (`Z = baseline * f / (d + doffs)`)."
+            if settings.get("rectified") else "")
+    rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
+            if settings.get("rays") else "")
+    return f"""# lincam stereo dataset (format version {FORMAT_VERSION})
+
+Made by lincam {cameras.__version__}; settings in `dataset.json` (`settings`), one entry per pair in
+`pairs` (scene, kinds, seed{', split' if settings.get('split') else ''}). A `pair_NNNN/` folder is renamed into
+place when complete.
+
+## Files of a pair (v = 0, 1)
+
+- `im{{v}}.exr` (float32 linear RGB; header `lincam:camera`, `lincam:settings`), `im{{v}}.png` (sRGB preview).
+- `cam{{v}}.json`: the linear camera (4x4 admissible `map` and retina `origin`, `ex`, `ey`; world coordinates).
+- `calib{{v}}.json` (pinholes only): OpenCV `K`, `R`, `t`, zero `dist`; `x_cam = R X + t`, `(u, v, 1) ~ K x_cam`,
+  pixel centres at integers.
+- `gt{{v}}.exr`: exact ground truth at pixel centres, cast with the view's own rays (float32):
+  `depth.Z` (distance along the ray from the retina, `inf` where no hit), `zdepth` (pinholes: OpenCV z),
+  `points.X/Y/Z` (world hit point, `nan` where none), `corr.X/Y` (continuous pixel coordinates of that
+  point in the other view, `nan` unless visible there), `status` (codes below).
+- `depth{{v}}.pfm`: `depth.Z` as PFM (Middlebury's format; `inf` = no hit). `status{{v}}.png`: the status codes.
+- `matches.npz`: sparse exact matches, float64: `px0`, `px1`, `points` from view 0's pixel centres and
+  `view1_px1`, `view1_px0`, `view1_points` from view 1's (every `stride`-th pixel, visible in both).
+- `mask0nocc.png`: 255 where view 0's pixel is visible in view 1.
+- `epipolar.json`: 6x6 fundamental `F` (`lift(u0)^T F lift(u1) = 0`), essential `E`, `K0`, `K1`, `M0`, `M1`,
+  relative pose (`X1 = T X0`), residuals on the ground truth; `epipolar.png`: a few matches and their
+  epipolar curves.{rect}{rays}
+
+## Pixel coordinates
+
+Pixel (i, j) (column i, row j) covers [i, i + 1) x [j, j + 1); its centre is (i + 0.5, j + 0.5). Arrays are
+indexed [row, column].
+
+## Status codes (`status{{v}}`, uint8)
+
+| code | meaning |
+| --- | --- |
+{codes}
+
+## Loading
+
+```python
+from renderer.stereo import StereoDataset
+ds = StereoDataset("path/to/this/folder")   # len(ds), ds[i] -> dict of arrays, ds.camera(i, v)
+```
+"""
+
+
+def _check_options(kinds: list[str], kind_pairs: list[tuple[str, str]] | None, baseline: tuple[float, float],
+                   baseline_in: str, viewpoints: str, rectified: bool, split: tuple[float, ...] | None,
+                   kind_sampling: str) -> None:
+    bad = [k for k in kinds + [k for p in (kind_pairs or []) for k in p] if k not in cameras.VIEW_KINDS]
+    if bad:
+        raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
+    if kind_pairs is not None and (not kind_pairs or any(len(p) != 2 for p in kind_pairs)):
+        raise RendererError(f"`kind_pairs`: expected ordered pairs of kinds such as two-slit/pencil, got {kind_pairs}")
+    if baseline_in not in ("depth", "scene"):
+        raise RendererError(f"`baseline_in`: expected 'depth' (fractions of the viewing distance) or 'scene' "
+                            f"(scene units), got {baseline_in!r}")
+    lo, hi = baseline
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
+        raise RendererError(f"`baseline`: expected MIN,MAX with 0 < MIN <= MAX, got {lo},{hi}")
+    if baseline_in == "depth" and hi > 1:
+        raise RendererError(f"`baseline`: a baseline relative to the depth must be at most 1 (the viewing distance), "
+                            f"got {hi}; give scene units with --baseline-in scene (baseline_in='scene')")
+    if viewpoints not in VIEWPOINTS:
+        raise RendererError(f"`viewpoints`: expected one of {', '.join(VIEWPOINTS)}, got {viewpoints!r}")
+    if kind_sampling not in ("cycle", "random"):
+        raise RendererError(f"`kind_sampling`: expected 'cycle' or 'random', got {kind_sampling!r}")
+    if rectified:
+        used = set(kinds) if kind_pairs is None else {k for p in kind_pairs for k in p}
+        if used != {"pinhole"}:
+            raise RendererError(f"`rectified`: rectified pairs are pinhole/pinhole (Middlebury layout); got kinds "
+                                f"{sorted(used)}: use --kinds pinhole")
+    if split is not None:
+        if len(split) != 3 or not all(np.isfinite(x) and x >= 0 for x in split) or abs(sum(split) - 1) > 1e-9:
+            raise RendererError(f"`split`: expected three fractions TRAIN,VAL,TEST >= 0 summing to 1, got {split}")
+
+
 def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | None = None,
              scene_names: Sequence[str] | None = None, width: int = 320, height: int = 240, spp: int = 64,
              seed: int = 0, stride: int = 1, command: str | None = None, stream: Any = None,
              variant: str | None = None, executor: str | None = None, address: str | None = None,
-             workers: int | None = None, gpus_per_task: float = 0.0) -> Dataset:
+             workers: int | None = None, gpus_per_task: float = 0.0, rectified: bool = False, rays: bool = False,
+             baseline: tuple[float, float] | None = None, baseline_in: str = "depth", viewpoints: str = "default",
+             kind_pairs: Sequence[Sequence[str]] | None = None, kind_sampling: str = "cycle",
+             split: Sequence[float] | None = None) -> Dataset:
     """Write (or complete) a dataset of ``pairs`` stereo pairs under ``out``; see docs/stereo-format.md.
 
     Pair ``i`` uses the RNG seeded by ``(seed, i)``; its kinds cycle through all ordered pairs of ``kinds``
-    and its scene through ``scene_names``. A finished pair folder is skipped on a rerun; each pair is
-    written into a temporary folder and renamed into place, and ``dataset.json`` is rewritten atomically
-    after each pair, so an interrupted run leaves no half pair. ``executor="ray"`` runs one Ray task per
-    pair (see :mod:`renderer.distributed`); otherwise the pairs are made in this process.
+    (or ``kind_pairs``; drawn at random with ``kind_sampling="random"``) and its scene through
+    ``scene_names`` (``random``: a new random scene per pair). ``baseline`` = (MIN, MAX) in fractions of the
+    viewing distance (``baseline_in="depth"``, default 0.03-0.08) or scene units (``"scene"``);
+    ``viewpoints="random"`` draws view 0's eye in the scene's eye region; ``rectified`` makes pinhole pairs
+    in Middlebury's rectified layout with ``disp0.pfm`` and ``calib.txt``; ``rays`` writes each view's ray
+    field; ``split`` = (train, val, test) fractions assigns each pair to a split in the manifest.
+
+    A finished pair folder is skipped on a rerun; each pair is written into a temporary folder and renamed
+    into place, and ``dataset.json`` is rewritten atomically after each pair, so an interrupted run leaves
+    no half pair. ``executor="ray"`` runs one Ray task per pair (see :mod:`renderer.distributed`);
+    otherwise the pairs are made in this process.
     """
     from .variants import set_variant
 
     stream = stream or sys.stdout
-    kinds = list(kinds or cameras.VIEW_KINDS)
-    bad = [k for k in kinds if k not in cameras.VIEW_KINDS]
-    if bad:
-        raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
+    kinds = list(kinds or (["pinhole"] if rectified else cameras.VIEW_KINDS))
+    kp = [tuple(p) for p in kind_pairs] if kind_pairs is not None else None
+    baseline = tuple(float(x) for x in (baseline or DEFAULT_BASELINE))
+    split = tuple(float(x) for x in split) if split is not None else None
+    _check_options(kinds, kp, baseline, baseline_in, viewpoints, rectified, split, kind_sampling)
     scene_names = list(scene_names or DEFAULT_SCENES)
     bad = [s for s in scene_names if not scenes.is_standard(s)]
     if bad:
@@ -339,19 +589,28 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     for leftover in outp.glob(".tmp-*"):  # an interrupted earlier run
         shutil.rmtree(leftover, ignore_errors=True)
     settings = {"pairs": pairs, "kinds": kinds, "scenes": scene_names, "width": width, "height": height, "spp": spp,
-                "seed": seed, "stride": stride, "variant": v}
+                "seed": seed, "stride": stride, "variant": v, "rectified": bool(rectified), "rays": bool(rays),
+                "baseline": list(baseline), "baseline_in": baseline_in, "viewpoints": viewpoints,
+                "kind_pairs": [list(p) for p in kp] if kp else None, "kind_sampling": kind_sampling,
+                "split": list(split) if split else None}
     mpath = outp / "dataset.json"
     entries: dict[str, dict] = {}
     if mpath.exists():
         old = json.loads(mpath.read_text())
+        if int(old.get("version", 0)) != FORMAT_VERSION:
+            raise RendererError(f"{outp}: a dataset of format version {old.get('version')}, this lincam writes "
+                                f"version {FORMAT_VERSION} (dense ground truth); use a new --out")
         entries = {p["id"]: p for p in old.get("pairs", []) if (outp / p["id"]).is_dir()}
-        prev = {k: old.get("settings", {}).get(k) for k in ("kinds", "scenes", "width", "height", "spp", "seed",
-                                                           "stride")}
-        now = {k: settings[k] for k in prev}
+        keys = [k for k in settings if k not in ("pairs", "variant")]
+        prev = {k: old.get("settings", {}).get(k) for k in keys}
+        now = {k: settings[k] for k in keys}
         if prev != now:
-            raise RendererError(f"{outp}: an existing dataset with other settings ({prev}); use a new --out")
+            diff = {k: prev[k] for k in keys if prev[k] != now[k]}
+            raise RendererError(f"{outp}: an existing dataset with other settings ({diff}); use a new --out")
     manifest = {"format": FORMAT, "version": FORMAT_VERSION, "generator": command or "renderer.stereo.generate",
                 "lincam_version": cameras.__version__, "settings": settings, "pairs": []}
+
+    write_text_atomic(outp / "README.md", dataset_readme(settings))
 
     def write_manifest() -> None:
         manifest["pairs"] = [entries[k] for k in sorted(entries)]
@@ -377,7 +636,8 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
         results = (generate_pair(outp, i, worker_settings) for i in todo)
     for entry in results:
         skipped = entry.pop("skipped", False)
-        entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "matches") if k in entry}
+        entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "split", "matches")
+                                if k in entry}
         write_manifest()
         done += not skipped
         i = int(entry["id"].split("_")[1])

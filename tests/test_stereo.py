@@ -22,12 +22,13 @@ def dataset(tmp_path_factory):
 
 def test_files_and_manifest(dataset):
     man = json.loads((dataset / "dataset.json").read_text())
-    assert man["format"] == "lincam-stereo" and man["version"] == 1 and len(man["pairs"]) == 3
+    assert man["format"] == "lincam-stereo" and man["version"] == stereo.FORMAT_VERSION == 2 and len(man["pairs"]) == 3
     assert man["settings"]["seed"] == 5
     for p in man["pairs"]:
         d = dataset / p["id"]
         for f in ("im0.png", "im1.png", "im0.exr", "im1.exr", "cam0.json", "cam1.json", "matches.npz",
-                  "epipolar.json", "mask0nocc.png", "epipolar.png"):
+                  "epipolar.json", "mask0nocc.png", "epipolar.png", "gt0.exr", "gt1.exr", "depth0.pfm",
+                  "depth1.pfm", "status0.png", "status1.png"):
             assert (d / f).exists(), f
     assert not list(dataset.glob(".tmp-*"))
 
@@ -68,7 +69,7 @@ def test_occluded_points_are_left_out(dataset):
     pair = stereo.load(dataset).pairs[0]
     c0, c1 = pair.cameras
     m = pair.matches
-    total_hits = np.count_nonzero(pair.view(0)["depth"] > 0)
+    total_hits = np.count_nonzero(np.isfinite(pair.view(0)["depth"]))
     assert len(m["px0"]) < total_hits  # some points leave the image or are hidden
 
 
