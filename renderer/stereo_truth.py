@@ -12,7 +12,7 @@ from .check import cast_film_positions, cast_pixel_centres
 from .sensors import set_camera
 
 __all__ = ["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "dense_ground_truth", "opencv_calibration",
-           "middlebury_calib", "ray_field"]
+           "middlebury_calib", "ray_field", "flow_to_rgb", "flow_wheel"]
 
 #: Status codes of ``status{v}.png`` / ``gt{v}.exr`` (uint8; spread out so the PNG is readable by eye).
 NO_HIT, OUTSIDE, OCCLUDED, VISIBLE = 0, 64, 128, 255
@@ -145,3 +145,38 @@ def ray_field(cam: LinearCamera) -> dict[str, np.ndarray]:
     jj, ii = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
     o, d = cam.rays(np.stack([ii.ravel(), jj.ravel()], axis=1))
     return {"origins": o.reshape(cam.height, cam.width, 3), "directions": d.reshape(cam.height, cam.width, 3)}
+
+
+def flow_to_rgb(flow: np.ndarray, max_flow: float | None = None) -> np.ndarray:
+    """Colour-code a flow field (H, W, 2) as 8-bit RGB (H, W, 3): hue = direction, saturation = length.
+
+    The colour wheel of optical-flow papers: right is red, down yellow-green, left cyan, up blue-violet
+    (image coordinates: y down); a length of ``max_flow`` (default: the 99th percentile of the lengths) or
+    more is fully saturated; ``nan`` flow is black.
+    """
+    f = np.asarray(flow, dtype=np.float64)
+    ok = np.all(np.isfinite(f), axis=-1)
+    mag = np.hypot(f[..., 0], f[..., 1])
+    if max_flow is None:
+        max_flow = float(np.percentile(mag[ok], 99)) if ok.any() else 1.0
+    h = np.where(ok, (np.arctan2(f[..., 1], f[..., 0]) / (2 * np.pi)) % 1.0, 0.0)
+    s = np.where(ok, np.clip(mag / max(max_flow, 1e-12), 0, 1), 0.0)
+    v = np.ones_like(s)
+    i = np.floor(h * 6).astype(int) % 6
+    fr = h * 6 - np.floor(h * 6)
+    p, q, t = v * (1 - s), v * (1 - s * fr), v * (1 - s * (1 - fr))
+    rgb = np.choose(i[..., None], [np.stack(c, -1) for c in ((v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v),
+                                                             (v, p, q))])
+    rgb[~ok] = 0
+    return np.round(np.nan_to_num(rgb) * 255).astype(np.uint8)
+
+
+def flow_wheel(size: int = 64) -> np.ndarray:
+    """The legend of :func:`flow_to_rgb`: a (size, size, 3) disc whose colour is that of the flow from its
+    centre (full saturation at the rim), black outside."""
+    c = (size - 1) / 2
+    y, x = np.mgrid[0:size, 0:size] - c
+    f = np.stack([x, y], -1) / c
+    out = flow_to_rgb(f, 1.0)
+    out[np.hypot(x, y) > c] = 0
+    return out

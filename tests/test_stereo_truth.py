@@ -265,3 +265,17 @@ def test_older_format_is_refused_with_its_version(dataset, tmp_path):
     with pytest.raises(renderer.RendererError, match="format version 1"):
         stereo.generate(copy, pairs=4, kinds=["two-slit", "pencil"], scene_names=["cornell-box", "random"], width=W,
                         height=H, spp=4, seed=11, split=(0.5, 0.25, 0.25))
+
+
+def test_flow_colours():
+    from renderer.stereo_truth import flow_to_rgb, flow_wheel
+
+    f = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [np.nan, 1.0]]])
+    rgb = flow_to_rgb(f, max_flow=1.0)
+    np.testing.assert_array_equal(rgb[0, 0], [255, 0, 0])  # right: red
+    np.testing.assert_array_equal(rgb[0, 1], [0, 255, 255])  # left: cyan
+    np.testing.assert_array_equal(rgb[0, 2], [255, 255, 255])  # no motion: white
+    np.testing.assert_array_equal(rgb[0, 3], [0, 0, 0])  # unknown: black
+    w = flow_wheel(33)
+    np.testing.assert_array_equal(w[16, 32], [255, 0, 0])  # the rim, to the right: red
+    np.testing.assert_array_equal(w[0, 0], [0, 0, 0])  # outside the disc
