@@ -139,41 +139,55 @@ def _epipolar_json(cam0: LinearCamera, cam1: LinearCamera, T: np.ndarray, m: dic
     return out
 
 
-def _draw_polyline(img: np.ndarray, pts: np.ndarray, color: tuple[int, int, int]) -> None:
+def _draw_polyline(img: np.ndarray, pts: np.ndarray, color: tuple[int, int, int], width: int = 1) -> None:
     H, W = img.shape[:2]
+    h = width // 2
     for a, b in zip(pts[:-1], pts[1:]):
         n = int(np.ceil(np.linalg.norm(b - a) * 2)) + 1
         for t in np.linspace(0, 1, n):
             x, y = a + t * (b - a)
             i, j = int(x), int(y)
-            if 0 <= i < W and 0 <= j < H:
-                img[j, i] = color
+            img[max(j - h, 0):max(min(j + h + 1, H), 0), max(i - h, 0):max(min(i + h + 1, W), 0)] = color
 
 
-def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: int | None = None) -> None:
+def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: int, width: int = 1) -> None:
+    """A cross of arm length ``r`` and line ``width``, with a dark outline so it shows on any background."""
     H, W = img.shape[:2]
-    r = r if r is not None else max(3, W // 80)
     x, y = int(p[0]), int(p[1])
-    for d in range(-r, r + 1):
-        for i, j in ((x + d, y), (x, y + d)):
-            if 0 <= i < W and 0 <= j < H:
-                img[j, i] = color
+    for w, c in ((width + 2, (0, 0, 0)), (width, color)):
+        h = w // 2
+        rr = r + (w - width) // 2
+        img[max(y - h, 0):max(min(y + h + 1, H), 0), max(x - rr, 0):max(min(x + rr + 1, W), 0)] = c
+        img[max(y - rr, 0):max(min(y + rr + 1, H), 0), max(x - h, 0):max(min(x + h + 1, W), 0)] = c
 
 
 def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1: LinearCamera, px0: np.ndarray,
-                     px1: np.ndarray | None = None) -> np.ndarray:
-    """Both images side by side (8-bit), a few pixels marked in view 0 and their epipolar curves in view 1."""
-    a, b = to_srgb8(im0).copy(), to_srgb8(im1).copy()
+                     px1: np.ndarray | None = None, min_width: int = 480) -> np.ndarray:
+    """Both images side by side (8-bit), a few pixels marked in view 0 and their epipolar curves in view 1.
+
+    Each pixel of view 0 gets its own colour, shared by its cross, its epipolar curve in view 1 and (when
+    ``px1`` is given) the cross of its true match, which lies on that curve. Images narrower than
+    ``min_width`` are enlarged by an integer factor (nearest neighbour) so that markers stay legible;
+    marker sizes follow the picture's size.
+    """
+    f = max(1, int(np.ceil(min_width / max(im0.shape[1], 1))))
+    a = np.repeat(np.repeat(to_srgb8(im0), f, axis=0), f, axis=1)
+    b = np.repeat(np.repeat(to_srgb8(im1), f, axis=0), f, axis=1)
     F = fundamental_matrix(cam0, cam1)
     colors = [(255, 64, 64), (64, 255, 64), (80, 160, 255), (255, 220, 0), (255, 0, 255), (0, 255, 255)]
+    r = max(4, a.shape[1] // 50)
+    w = max(1, a.shape[1] // 400)
     for k, p in enumerate(px0):
         c = colors[k % len(colors)]
-        _draw_cross(a, p, c)
         for line in epipolar_curve(F, p, cam1.width, cam1.height):
-            _draw_polyline(b, line, c)
+            _draw_polyline(b, np.asarray(line) * f, (0, 0, 0), w + 2)
+            _draw_polyline(b, np.asarray(line) * f, c, w)
+    for k, p in enumerate(px0):
+        c = colors[k % len(colors)]
+        _draw_cross(a, np.asarray(p) * f, c, r, w)
         if px1 is not None:
-            _draw_cross(b, px1[k], (255, 255, 255), max(2, cam1.width // 160))
-    gap = np.full((a.shape[0], 4, 3), 32, dtype=np.uint8)
+            _draw_cross(b, np.asarray(px1[k]) * f, c, r, w)
+    gap = np.full((a.shape[0], 4 * f, 3), 32, dtype=np.uint8)
     return np.concatenate([a, gap, b], axis=1)
 
 
