@@ -32,8 +32,9 @@ def main() -> None:
         orig = getattr(mi, name)
 
         def counted(*a, _orig=orig, **k):  # noqa: ANN202
-            loads["n"] += 1
-            return _orig(*a, **k)
+            obj = _orig(*a, **k)
+            loads["n"] += isinstance(obj, mi.Scene)  # scenes only (a scene builder may load a BSDF alone)
+            return obj
 
         setattr(mi, name, counted)
     dr.set_flag(dr.JitFlag.KernelHistory, True)

@@ -34,7 +34,7 @@ class CheckResult:
                 f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}")
 
 
-def cast_film_positions(scene: object, s2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Cast the scene's sensor ray through each crop-relative film position and intersect the scene.
 
     Parameters
@@ -42,6 +42,10 @@ def cast_film_positions(scene: object, s2: np.ndarray) -> tuple[np.ndarray, np.n
     scene : mitsuba.Scene
     s2 : (N, 2) array_like
         Film positions relative to the crop window, in [0, 1] (Mitsuba's ``sample2``).
+    pad_to : int, optional
+        Cast at least this many rays (extra ones at the film centre, discarded). Dr.Jit writes the array
+        size into the kernel, so queries of varying ``N`` padded to one size (e.g. the film's pixel count)
+        reuse one compiled kernel.
 
     Returns
     -------
@@ -62,11 +66,16 @@ def cast_film_positions(scene: object, s2: np.ndarray) -> tuple[np.ndarray, np.n
             ok.append(bool(si.is_valid()))
             pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
         return np.array(pts, dtype=np.float64).reshape(-1, 3), np.array(ok, dtype=bool)
-    sample2 = mi.Point2f(mi.Float(s2[:, 0].astype(np.float32)), mi.Float(s2[:, 1].astype(np.float32)))
+    n = len(s2)
+    if pad_to is not None and pad_to > n:
+        s2 = np.concatenate([s2, np.full((pad_to - n, 2), 0.5)])
+    # copied into Dr.Jit's own (aligned) memory: a mapped NumPy buffer's alignment would enter the kernel
+    u = np.ascontiguousarray(s2.T, dtype=np.float32)
+    sample2 = mi.Point2f(dr.copy(mi.Float(u[0])), dr.copy(mi.Float(u[1])))
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
-    valid = np.array(si.is_valid(), dtype=bool)
-    p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T
+    valid = np.array(si.is_valid(), dtype=bool)[:n]
+    p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T[:n]
     return p, valid
 
 

@@ -64,7 +64,7 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     status[idx[~inside]] = OUTSIDE
     cand, qc = idx[inside], q[inside]
     set_camera(sensor, other)
-    hit, hv = cast_film_positions(scene_obj, qc / [other.width, other.height])
+    hit, hv = cast_film_positions(scene_obj, qc / [other.width, other.height], pad_to=other.width * other.height)
     scale = np.maximum(np.linalg.norm(pts[cand] - other.retina_points(qc), axis=1), 1e-6)
     same = hv & (np.linalg.norm(hit - pts[cand], axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
     status[cand[~same]] = OCCLUDED
