@@ -23,7 +23,7 @@ from cameras import LinearCamera
 from cameras.camfile import write_text_atomic
 from cameras.epipolar import (
     algebraic_residuals,
-    epipolar_curve,
+    epipolar_conic,
     essential_matrix,
     fundamental_matrix,
     sampson_residuals,
@@ -127,27 +127,54 @@ def _epipolar_json(cam0: LinearCamera, cam1: LinearCamera, T: np.ndarray, m: dic
                            "kinds": [cam0.kind, cam1.kind], "camera0_from_world": np.eye(4).tolist(),
                            "relative_pose": T.tolist(),
                            "note": "lift(u0) F lift(u1) = 0 for u = (px, py, 1); standard_lift(kind, K u) for E"}
-    if len(m["px0"]):
-        ra = algebraic_residuals(F, m["px0"], m["px1"])
-        rs = sampson_residuals(F, m["px0"], m["px1"])
-        a, b = es.lifts(m["px0"], m["px1"])
+    n = len(m["px0"])
+    if n:
+        # diagnostics on at most RESIDUAL_SAMPLE evenly spaced matches (every match satisfies F to rounding)
+        pick = np.unique(np.linspace(0, n - 1, min(n, RESIDUAL_SAMPLE)).astype(int))
+        p0, p1 = m["px0"][pick], m["px1"][pick]
+        ra = algebraic_residuals(F, p0, p1)
+        rs = sampson_residuals(F, p0, p1)
+        a, b = es.lifts(p0, p1)
         re = np.abs(np.einsum("ni,ij,nj->n", a, es.E, b)) / (np.linalg.norm(a, axis=1) * np.linalg.norm(es.E)
                                                             * np.linalg.norm(b, axis=1))
         out["residuals"] = {"F_algebraic_max": float(ra.max()), "F_algebraic_median": float(np.median(ra)),
                             "F_sampson_px_max": float(rs.max()), "E_algebraic_max": float(re.max()),
-                            "matches": int(len(ra))}
+                            "matches": int(n), "evaluated": int(len(pick))}
     return out
 
 
-def _draw_polyline(img: np.ndarray, pts: np.ndarray, color: tuple[int, int, int], width: int = 1) -> None:
-    H, W = img.shape[:2]
-    h = width // 2
-    for a, b in zip(pts[:-1], pts[1:]):
-        n = int(np.ceil(np.linalg.norm(b - a) * 2)) + 1
-        for t in np.linspace(0, 1, n):
-            x, y = a + t * (b - a)
-            i, j = int(x), int(y)
-            img[max(j - h, 0):max(min(j + h + 1, H), 0), max(i - h, 0):max(min(i + h + 1, W), 0)] = color
+#: How many matches (evenly spaced) the residuals of ``epipolar.json`` are evaluated on.
+RESIDUAL_SAMPLE = 20000
+
+
+def savez(path: str | os.PathLike, compresslevel: int = 1, **arrays: np.ndarray) -> None:
+    """``numpy.savez_compressed`` with a faster zlib level (1: about 4x faster than numpy's 6, files ~10 %
+    larger); readable by ``numpy.load``. The file is flushed and synced before it is closed."""
+    import zipfile
+
+    with open(path, "wb") as fh:
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=compresslevel) as zf:
+            for name, a in arrays.items():
+                with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _conic_pixels(C: np.ndarray, width: int, height: int, f: int, thickness: int) -> np.ndarray:
+    """Boolean (height f, width f) mask of the conic ``u^T C u = 0``: the pixels of a grid enlarged ``f``
+    times where its sign changes, dilated to ``thickness`` pixels (vectorized; no polyline tracing)."""
+    from scipy.ndimage import binary_dilation
+
+    xs = (np.arange(width * f) + 0.5) / f
+    ys = (np.arange(height * f) + 0.5) / f
+    X, Y = np.meshgrid(xs, ys)
+    q = C[0, 0] * X * X + 2 * C[0, 1] * X * Y + 2 * C[0, 2] * X + C[1, 1] * Y * Y + 2 * C[1, 2] * Y + C[2, 2]
+    s = q > 0
+    m = np.zeros_like(s)
+    m[:, :-1] |= s[:, :-1] != s[:, 1:]
+    m[:-1, :] |= s[:-1, :] != s[1:, :]
+    return binary_dilation(m, iterations=thickness // 2) if thickness > 1 else m
 
 
 def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: int, width: int = 1) -> None:
@@ -178,10 +205,9 @@ def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1:
     r = max(4, a.shape[1] // 50)
     w = max(1, a.shape[1] // 400)
     for k, p in enumerate(px0):
-        c = colors[k % len(colors)]
-        for line in epipolar_curve(F, p, cam1.width, cam1.height):
-            _draw_polyline(b, np.asarray(line) * f, (0, 0, 0), w + 2)
-            _draw_polyline(b, np.asarray(line) * f, c, w)
+        C = epipolar_conic(F, p)
+        b[_conic_pixels(C, cam1.width, cam1.height, f, w + 2)] = (0, 0, 0)
+        b[_conic_pixels(C, cam1.width, cam1.height, f, w)] = colors[k % len(colors)]
     for k, p in enumerate(px0):
         c = colors[k % len(colors)]
         _draw_cross(a, np.asarray(p) * f, c, r, w)
@@ -448,8 +474,8 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
         rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
         write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
                   linear=False)
-        np.savez_compressed(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"],
-                            view1_px1=rev["px0"], view1_px0=rev["px1"], view1_points=rev["points"])
+        savez(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"], view1_px1=rev["px0"],
+              view1_px0=rev["px1"], view1_points=rev["points"])
         if rectified:
             disp = np.full((height, width), np.inf)
             hit = np.isfinite(truth[0]["depth"])
