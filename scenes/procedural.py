@@ -134,11 +134,12 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
         elif kind == "cube":
             obj = {"type": "cube", "to_world": place @ T().scale((s * rng.uniform(0.5, 1.2, 3)).tolist()),
                    "bsdf": bsdf}
-        elif kind == "rectangle":
-            obj = {"type": "rectangle", "to_world": place @ T().scale([s * 1.5, s, 1]), "bsdf": bsdf}
+        elif kind == "rectangle":  # open surfaces are seen from both sides
+            obj = {"type": "rectangle", "to_world": place @ T().scale([s * 1.5, s, 1]),
+                   "bsdf": {"type": "twosided", "bsdf": bsdf}}
         elif kind == "cylinder":
             obj = {"type": "cylinder", "radius": s * 0.5, "p0": [0, 0, -s], "p1": [0, 0, s], "to_world": place,
-                   "bsdf": bsdf}
+                   "bsdf": {"type": "twosided", "bsdf": bsdf}}
         else:
             V, F, uv = torus_mesh(s, s * rng.uniform(0.2, 0.45))
             M = np.array(place.matrix, dtype=np.float64).reshape(4, 4)

@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--spp", type=int, default=128)
     ap.add_argument("--seed", type=int, default=2)
-    ap.add_argument("--kinds", default="two-slit,pencil")
+    ap.add_argument("--kinds", default="two-slit,two-slit")
     args = ap.parse_args()
     renderer.set_variant(None)
     k0, k1 = args.kinds.split(",")
