@@ -1,5 +1,5 @@
 # lincam: `make demo` sets up and renders the demo; `make test` sets up and runs the tests.
-.PHONY: setup demo test test-slow lint bench clean references
+.PHONY: setup demo test test-slow lint bench clean references docs
 
 setup:
 	@bash scripts/setup.sh
@@ -17,8 +17,13 @@ test-slow: setup
 bench: setup
 	.venv/bin/python benchmarks/bench_projection.py
 
+docs: setup
+	.venv/bin/python -m pip install -q -e '.[docs]'
+	.venv/bin/python -m sphinx -b html -W --keep-going -q docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
+
 clean:
-	rm -rf outputs/demo .pytest_cache
+	rm -rf outputs/demo .pytest_cache docs/_build
 
 references: setup
 	.venv/bin/lincam regress tests/references/suite.toml --update
