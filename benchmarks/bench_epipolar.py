@@ -1,17 +1,25 @@
-"""Epipolar estimation under pixel noise and outliers, against PoseLib's generalized relative pose.
+"""Relative pose of linear cameras under pixel noise and outliers, judged against an oracle and PoseLib.
 
-Run: ``.venv/bin/pip install poselib && .venv/bin/python benchmarks/bench_epipolar.py [--trials 3]``.
-For each camera pair, noise level (0-2 px Gaussian on image 1) and outlier fraction (0-40 %):
+Run: ``.venv/bin/pip install poselib && .venv/bin/python benchmarks/bench_epipolar.py [--trials 20]``
+(``--noises 0,1 --outliers 0,0.4 --pairs two-slit:pencil`` for a reduced grid). For each camera pair (640x480,
+camera 0 at the origin, camera 1 moved by a random rotation of <= 0.1 rad per axis and a translation of <= 0.4
+per axis), 200 matches of points at depth 3-7, Gaussian noise of ``sigma`` px on image 1 and a fraction of
+image-1 pixels replaced by uniform outliers, three estimates are made from the *same* matches:
 
-* lincam: RANSAC over the calibrated essential matrix (15 matches per sample, Sampson threshold 3 sigma,
-  at least 1 px), then `cameras.relative_pose` on the inliers (ray-incidence least squares from 8 random
-  starts, polished on robust Sampson distances), inliers re-selected under that pose and polished again;
-* PoseLib: a RANSAC loop around `gen_relpose_6pt` scored by the 3D line-to-line distance, then
-  `refine_generalized_relative_pose` with one camera per ray (its own RANSAC hangs with one camera per ray).
+* **oracle**: `cameras.relative_pose` started at the true pose on the true inliers (what the data allow);
+* **lincam**: `cameras.estimate_relative_pose` (``--pipeline new``, the default), or the former pipeline of
+  this benchmark (``--pipeline legacy``: RANSAC over the 15-match calibrated essential matrix, then
+  `relative_pose` with 8 random starts, inliers re-selected and polished once);
+* **PoseLib**: a RANSAC loop around `poselib.gen_relpose_6pt` (400 samples) scored by the 3D line-to-line
+  distance, then `refine_generalized_relative_pose` with one camera per ray (PoseLib's own generalized RANSAC
+  never returns with one camera per ray).
 
-Reported per cell (median over trials): Sampson error in px of held-out exact matches under the estimated
-epipolar geometry (E's for lincam-E; the F of the estimated pose for both pose pipelines), rotation error
-(degrees) and translation error (world units).
+A trial is a **success** when the rotation error is <= 2x the oracle's + 0.25 deg and the relative translation
+error ``|t - t*| / |t*|`` is <= 2x the oracle's + 0.05. A pose is **backwards** when fewer than half of the
+exact held-out points triangulate in front of both retinas under it. Per cell: success rate, median rotation
+error (deg), relative translation error and scale error ``| |t| / |t*| - 1 |`` of the oracle, lincam and
+PoseLib, median held-out Sampson error (px of image 1, exact matches, under the F of the estimated pose), the
+number of backwards poses and the median / max runtime (s), with the ratio of median runtimes lincam / PoseLib.
 """
 
 from __future__ import annotations
@@ -27,12 +35,60 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from conftest import make_camera  # noqa: E402
 
-from cameras.epipolar import OMEGA, CalibratedEssentialModel, ransac, relative_pose, sampson_residuals  # noqa: E402
+from cameras.epipolar import (  # noqa: E402
+    OMEGA,
+    CalibratedEssentialModel,
+    RelativePose,
+    ransac,
+    relative_pose,
+    sampson_residuals,
+)
 from cameras.lines import line_map  # noqa: E402
 
 
 def rot_err(Ra, Rb):
-    return np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec()))
+    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec())))
+
+
+def pose_F(c0, c1l, R, t):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return c0.inverse_projection_matrix().T @ OMEGA @ line_map(np.linalg.inv(T)) @ c1l.inverse_projection_matrix()
+
+
+def front_fraction(c0, c1l, R, t, px0, px1):
+    """Fraction of matches whose rays, moved into camera 1's frame by (R, t), meet in front of both retinas."""
+    o0, d0 = c0.rays(px0)
+    o1, d1 = c1l.rays(px1)
+    a, u = o0 @ R.T + t, d0 @ R.T
+    w0 = a - o1
+    b = np.einsum("ij,ij->i", u, d1)
+    d = np.einsum("ij,ij->i", u, w0)
+    e = np.einsum("ij,ij->i", d1, w0)
+    den = np.maximum(1 - b * b, 1e-15)
+    s, v = (b * e - d) / den, (e - b * d) / den
+    return float(np.mean((s > 0) & (v > 0)))
+
+
+def legacy_pose(c0, c1l, tr0, tr1, thr, trial):
+    """The pipeline this benchmark ran before `estimate_relative_pose` existed."""
+    Model = CalibratedEssentialModel.for_cameras(c0, c1l)
+    em, inl = ransac(Model, (tr0, tr1), min_samples=Model.min_samples, residual_threshold=thr,
+                     max_trials=20000, rng=trial)
+    if not em:
+        return None
+    pose = relative_pose(c0, c1l, tr0[inl], tr1[inl], starts=8, rng=trial, robust_scale=thr)
+    inl2 = sampson_residuals(pose_F(c0, c1l, pose.R, pose.t), tr0, tr1) < thr
+    if inl2.sum() >= 8:
+        pose = relative_pose(c0, c1l, tr0[inl2], tr1[inl2], starts=0, init=pose, robust_scale=thr)
+    return pose.R, pose.t
+
+
+def new_pose(c0, c1l, tr0, tr1, thr, trial):
+    from cameras.epipolar import estimate_relative_pose
+
+    res = estimate_relative_pose(c0, c1l, tr0, tr1, rng=trial, residual_threshold=thr)
+    return (res.R, res.t) if res else None
 
 
 def poselib_pose(o0, d0, o1, d1, thr, rng, max_trials=400):
@@ -75,94 +131,128 @@ def poselib_pose(o0, d0, o1, d1, thr, rng, max_trials=400):
     return np.asarray(refined.R), np.asarray(refined.t)
 
 
+def trial_data(k0, k1, trial, sigma, frac, n_matches):
+    rng = np.random.default_rng([trial, int(sigma * 100), int(frac * 100)])
+    c0 = make_camera(k0, 10 + trial, world=False, width=640, height=480)
+    c1l = make_camera(k1, 20 + trial, world=False, width=640, height=480)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
+    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
+    c1 = c1l.transformed(np.linalg.inv(T))  # camera 1 in camera 0's frame
+    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (2 * n_matches, 3))
+    u0, u1 = c0.project(X), c1.project(X)
+    ok = c0.in_image(u0) & c1.in_image(u1)
+    u0, u1 = u0[ok], u1[ok]
+    n = min(n_matches, len(u0) // 2)
+    tr0, tr1, ho0, ho1 = u0[:n], u1[:n].copy(), u0[n:2 * n], u1[n:2 * n]
+    tr1 += rng.normal(0, sigma, tr1.shape)
+    bad = rng.random(n) < frac
+    tr1[bad] = rng.uniform([0, 0], [640, 480], (bad.sum(), 2))
+    return rng, c0, c1l, T, tr0, tr1, ho0, ho1, ~bad
+
+
+def evaluate(c0, c1l, T, ho0, ho1, est, dt):
+    if est is None:
+        return {"ok": False, "time": dt}
+    R, t = est
+    tn = np.linalg.norm(T[:3, 3])
+    return {"ok": True, "time": dt, "rot": rot_err(R, T[:3, :3]), "trel": float(np.linalg.norm(t - T[:3, 3]) / tn),
+            "scale": float(abs(np.linalg.norm(t) / tn - 1)),
+            "samp": float(np.median(sampson_residuals(pose_F(c0, c1l, R, t), ho0, ho1))),
+            "front": front_fraction(c0, c1l, R, t, ho0, ho1)}
+
+
+def summarize(rows, oracle):
+    """(success rate, median rot, trel, scale, held-out Sampson, backwards count, median / max time)."""
+    succ, vals = 0, []
+    for r, o in zip(rows, oracle):
+        if not r["ok"]:
+            continue
+        vals.append((r["rot"], r["trel"], r["scale"], r["samp"], r["front"] < 0.5))
+        if o["ok"] and r["rot"] <= 2 * o["rot"] + 0.25 and r["trel"] <= 2 * o["trel"] + 0.05:
+            succ += 1
+    times = [r["time"] for r in rows]
+    med = np.median(np.array(vals), axis=0) if vals else np.full(5, np.nan)
+    back = sum(v[4] for v in vals)
+    return succ / len(rows), med, int(back), float(np.median(times)), float(np.max(times)), \
+        sum(not r["ok"] for r in rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=3)
+    ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--matches", type=int, default=200)
-    ap.add_argument("--pairs", default="two-slit:two-slit,pencil:oblique,pushbroom:two-slit")
+    ap.add_argument("--pairs", default="two-slit:two-slit,two-slit:pencil,pencil:oblique,pushbroom:two-slit")
+    ap.add_argument("--noises", default="0,0.5,1,2")
+    ap.add_argument("--outliers", default="0,0.2,0.4")
+    ap.add_argument("--pipeline", choices=("new", "legacy"), default="new")
+    ap.add_argument("--no-poselib", action="store_true")
     args = ap.parse_args()
-    try:
-        import poselib  # noqa: F401
-        have_poselib = True
-    except ImportError:
-        have_poselib = False
-        print("(poselib not installed: `pip install poselib` for the baseline columns)")
-    noises = (0.0, 0.25, 0.5, 1.0, 2.0)
-    outliers = (0.0, 0.2, 0.4)
-    print("cell: median over trials of [held-out Sampson px | rotation err deg | translation err]")
+    have_poselib = not args.no_poselib
+    if have_poselib:
+        try:
+            import poselib  # noqa: F401
+        except ImportError:
+            have_poselib = False
+            print("(poselib not installed: `pip install poselib` for the baseline columns)")
+    ours = new_pose if args.pipeline == "new" else legacy_pose
+    noises = [float(x) for x in args.noises.split(",")]
+    outliers = [float(x) for x in args.outliers.split(",")]
+    print(f"lincam pipeline: {args.pipeline}; {args.trials} trials per cell, {args.matches} matches, 640x480")
+    print("per method: success % | median rot deg / rel. t err / scale err | held-out Sampson px | backwards | "
+          "median/max s")
+    total = {"ours": [], "pl": []}
     for spec in args.pairs.split(","):
         k0, k1 = spec.split(":")
-        print(f"\n== {k0} / {k1} (640x480) ==")
-        print(f"{'noise':>5s} {'out':>4s} | {'lincam E':>9s} | {'lincam pose':>28s} | {'PoseLib 6pt+refine':>28s}")
+        print(f"\n== {k0} / {k1} ==")
+        print(f"{'px':>4s} {'out':>4s} | {'oracle rot/trel/scale':>22s} | {'lincam':>58s} | {'PoseLib':>58s} | ratio")
         for sigma in noises:
             for frac in outliers:
-                cells = {"E": [], "ours": [], "pl": []}
-                t_ours = t_pl = 0.0
+                res = {"or": [], "ours": [], "pl": []}
                 for trial in range(args.trials):
-                    rng = np.random.default_rng([trial, int(sigma * 100), int(frac * 100)])
-                    c0 = make_camera(k0, 10 + trial, world=False, width=640, height=480)
-                    c1l = make_camera(k1, 20 + trial, world=False, width=640, height=480)
-                    T = np.eye(4)
-                    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
-                    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
-                    c1 = c1l.transformed(np.linalg.inv(T))
-                    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (2 * args.matches, 3))
-                    u0, u1 = c0.project(X), c1.project(X)
-                    ok = c0.in_image(u0) & c1.in_image(u1)
-                    u0, u1 = u0[ok], u1[ok]
-                    n = min(args.matches, len(u0) // 2)
-                    tr0, tr1, ho0, ho1 = u0[:n], u1[:n].copy(), u0[n:2 * n], u1[n:2 * n]
-                    tr1 += rng.normal(0, sigma, tr1.shape)
-                    bad = rng.random(n) < frac
-                    tr1[bad] = rng.uniform([0, 0], [640, 480], (bad.sum(), 2))
+                    rng, c0, c1l, T, tr0, tr1, ho0, ho1, good = trial_data(k0, k1, trial, sigma, frac, args.matches)
                     thr = max(3 * sigma, 1.0)
                     t0 = time.perf_counter()
-                    Model = CalibratedEssentialModel.for_cameras(c0, c1l)
-                    em, inl = ransac(Model, (tr0, tr1), min_samples=Model.min_samples, residual_threshold=thr,
-                                     max_trials=20000, rng=trial)
-                    if em:
-                        cells["E"].append(np.median(em.residuals(ho0, ho1)))
-                        # the pose is found in camera 1's local frame: c1 pixels are those of c1l moved by T^-1
-                        pose = relative_pose(c0, c1l, tr0[inl], tr1[inl], starts=8, rng=trial, robust_scale=thr)
-                        P0, P1 = c0.inverse_projection_matrix(), c1l.inverse_projection_matrix()
-                        F = P0.T @ OMEGA @ line_map(np.linalg.inv(pose.matrix)) @ P1
-                        # re-select the inliers under the pose and polish once more
-                        inl2 = sampson_residuals(F, tr0, tr1) < thr
-                        if inl2.sum() >= 8:
-                            pose = relative_pose(c0, c1l, tr0[inl2], tr1[inl2], starts=0, init=pose,
-                                                 robust_scale=thr)
-                            F = P0.T @ OMEGA @ line_map(np.linalg.inv(pose.matrix)) @ P1
-                        cells["ours"].append((np.median(sampson_residuals(F, ho0, ho1)), rot_err(pose.R, T[:3, :3]),
-                                              np.linalg.norm(pose.t - T[:3, 3])))
-                    t_ours += time.perf_counter() - t0
+                    orc = relative_pose(c0, c1l, tr0[good], tr1[good], starts=0,
+                                        init=RelativePose(T[:3, :3], T[:3, 3], 0.0))
+                    res["or"].append(evaluate(c0, c1l, T, ho0, ho1, (orc.R, orc.t), time.perf_counter() - t0))
+                    t0 = time.perf_counter()
+                    est = ours(c0, c1l, tr0, tr1, thr, trial)
+                    res["ours"].append(evaluate(c0, c1l, T, ho0, ho1, est, time.perf_counter() - t0))
                     if have_poselib:
                         t0 = time.perf_counter()
                         o0, d0 = c0.rays(tr0)
                         o1, d1 = c1l.rays(tr1)
                         # a random rotation of the frames avoids PoseLib's degenerate axis-aligned pushbroom case
                         Q = Rotation.from_rotvec(rng.uniform(-1, 1, 3)).as_matrix()
-                        res = poselib_pose(o0 @ Q.T, d0 @ Q.T, o1 @ Q.T, d1 @ Q.T,
-                                           thr * np.linalg.norm(c0.ex) * 5, rng)
-                        if res is not None:
-                            Rq, tq = res
-                            R, t = Q.T @ Rq @ Q, Q.T @ tq
-                            Tm = np.eye(4)
-                            Tm[:3, :3], Tm[:3, 3] = R, t
-                            P0, P1 = c0.inverse_projection_matrix(), c1l.inverse_projection_matrix()
-                            F = P0.T @ OMEGA @ line_map(np.linalg.inv(Tm)) @ P1
-                            cells["pl"].append((np.median(sampson_residuals(F, ho0, ho1)), rot_err(R, T[:3, :3]),
-                                                np.linalg.norm(t - T[:3, 3])))
-                        t_pl += time.perf_counter() - t0
+                        pl = poselib_pose(o0 @ Q.T, d0 @ Q.T, o1 @ Q.T, d1 @ Q.T,
+                                          thr * np.linalg.norm(c0.ex) * 5, rng)
+                        if pl is not None:
+                            pl = (Q.T @ pl[0] @ Q, Q.T @ pl[1])
+                        res["pl"].append(evaluate(c0, c1l, T, ho0, ho1, pl, time.perf_counter() - t0))
+                o = np.median([[r["rot"], r["trel"], r["scale"]] for r in res["or"]], axis=0)
 
-                def fmt(v):
-                    if not v:
-                        return f"{'failed':>28s}"
-                    a = np.median(np.array(v), axis=0)
-                    return f"{a[0]:8.3f} px {a[1]:7.3f} deg {a[2]:7.4f}"
+                def fmt(key, res=res):
+                    if not res[key]:
+                        return f"{'-':>58s}"
+                    s, m, back, tmed, tmax, nfail = summarize(res[key], res["or"])
+                    total[key].append((s, tmed))
+                    fail = f" ({nfail} fail)" if nfail else ""
+                    return (f"{100 * s:4.0f}% {m[0]:6.3f} {m[1]:6.3f} {m[2]:6.3f} | {m[3]:6.3f} px | {back:2d} | "
+                            f"{tmed:5.2f}/{tmax:5.2f}{fail}")
 
-                e = f"{np.median(cells['E']):6.3f} px" if cells["E"] else "   failed"
-                print(f"{sigma:5.2f} {frac:4.0%} | {e:>9s} | {fmt(cells['ours'])} | {fmt(cells['pl'])}"
-                      f"   ({t_ours / args.trials:.1f} s / {t_pl / args.trials:.1f} s)", flush=True)
+                a, b = fmt("ours"), fmt("pl")
+                ratio = (f"{total['ours'][-1][1] / total['pl'][-1][1]:5.2f}" if have_poselib and total["pl"]
+                         else "  -  ")
+                print(f"{sigma:4.1f} {frac:4.0%} | {o[0]:6.3f} {o[1]:6.3f} {o[2]:6.3f}  | {a} | {b} | {ratio}",
+                      flush=True)
+    if total["ours"]:
+        s = np.array(total["ours"])
+        print(f"\nlincam: mean success {100 * s[:, 0].mean():.1f} %, worst cell {100 * s[:, 0].min():.0f} %")
+    if total["pl"]:
+        p = np.array(total["pl"])
+        print(f"PoseLib: mean success {100 * p[:, 0].mean():.1f} %, worst cell {100 * p[:, 0].min():.0f} %; "
+              f"median over cells of the runtime ratio lincam / PoseLib {np.median(s[:, 1] / p[:, 1]):.2f}")
 
 
 if __name__ == "__main__":

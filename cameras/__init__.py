@@ -34,7 +34,9 @@ from .epipolar import (
                          EstimationFailure,
                          FundamentalModel,
                          RelativePose,
+                         RelativePoseEstimate,
                          essential_matrix,
+                         estimate_relative_pose,
                          fundamental_matrix,
                          ransac,
                          relative_pose,
@@ -60,6 +62,7 @@ from .standard import standard_lift, standard_lines, standard_map, standard_proj
 __all__ = [
     "AmbiguityLocus", "CAMERA_TYPES", "CameraError", "CameraFileError", "Classification", "ClassificationND",
     "EssentialModel", "EssentialSetup", "EstimationFailure", "FundamentalModel", "LinearCamera", "LinearCongruence",
+    "RelativePoseEstimate", "estimate_relative_pose",
     "MinimalPolynomial", "NotAdmissibleError", "RelativePose", "VIEW_KINDS", "camera_from_dict", "classify",
     "classify_nd", "direct_projection", "essential_matrix", "from_glc", "from_lines", "from_map", "from_perspective",
     "fundamental_matrix", "glc_congruence", "glc_rays", "homogeneous", "inverse_projection",

@@ -3,6 +3,7 @@ epipolar curves, trilinear constraints, estimation from correspondences, RANSAC 
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,6 +38,12 @@ __all__ = [
     "ransac",
     "relative_pose",
     "RelativePose",
+    "estimate_relative_pose",
+    "RelativePoseEstimate",
+    "GeneralizedEpipolarModel",
+    "solve_generalized_epipolar",
+    "front_of_both",
+    "refine_sampson",
 ]
 
 #: The swap ``Omega = [[0, I3], [I3, 0]]``: ``xi^T Omega eta = <xi, eta*>``.
@@ -440,11 +447,13 @@ class CalibratedEssentialModel:
 
 def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, residual_threshold: float,
            max_trials: int = 1000, rng: Any = 0, fit: Callable | None = None,
-           stop_probability: float = 0.999) -> tuple[Any, np.ndarray]:
+           stop_probability: float = 0.999, refit: Callable | None = None,
+           local: Callable | None = None, local_top: int = 1, score: str = "count") -> tuple[Any, np.ndarray]:
     """RANSAC for any model with ``from_estimate(*data)`` and ``residuals(*data)`` (scikit-image protocol).
 
     Returns the model refitted on the largest consensus set and the inlier mask; the model is an
-    :class:`EstimationFailure` when no sample gave one.
+    :class:`EstimationFailure` when no sample gave one. Sampling stops adaptively once
+    ``log(1 - stop_probability) / log(1 - w^min_samples)`` samples were drawn (``w`` the best inlier ratio).
 
     Parameters
     ----------
@@ -453,13 +462,39 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
     data : tuple of (N, ...) arrays
     min_samples : int
     residual_threshold : float
+    refit : callable, optional
+        ``refit(best_sample_model, *inlier_data)`` -> model for the final fit (default: ``fit`` or
+        ``from_estimate`` on the inliers), e.g. a local refinement started at the best sample's model.
+    local : callable, optional
+        Local optimization (LO-RANSAC): ``local(model, *data)`` -> model, called whenever a sample scores
+        better than all but ``local_top - 1`` samples before it; the optimized model replaces the sample's
+        when it scores at least as well, the best model overall is kept, and the adaptive stopping uses its
+        inlier count.
+    local_top : int
+        See ``local`` (1: the classical trigger; more optimizes more candidates, for ill-conditioned
+        problems whose samples are rough).
+    score : {"count", "msac"}
+        Rank models by their inlier count, or by the truncated quadratic cost ``sum(min(r^2, thr^2))``
+        (MSAC: of two models with as many inliers, the one that fits them better wins).
     """
     rng = np.random.default_rng(rng)
     n = len(data[0])
     if n < min_samples:
         return EstimationFailure(f"need at least {min_samples} correspondences, got {n}"), np.zeros(n, bool)
+    if score not in ("count", "msac"):
+        raise ValueError(f"`score`: expected 'count' or 'msac', got {score!r}")
     est = fit or model_class.from_estimate
-    best_mask, best_count = None, -1
+    thr2 = residual_threshold ** 2
+
+    def evaluate(m: Any) -> tuple[np.ndarray, float]:
+        r = m.residuals(*data)
+        mask = r < residual_threshold
+        if score == "count":
+            return mask, float(mask.sum())
+        return mask, -float(np.sum(np.minimum(np.where(mask, r, residual_threshold) ** 2, thr2)))
+
+    best_mask, best_score, best_model = None, -np.inf, None
+    raw_top: list[float] = []  # min-heap of the best sample scores (LO trigger)
     trials = 0
     needed = max_trials
     while trials < min(max_trials, needed):
@@ -468,18 +503,28 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
         model = est(*(d[idx] for d in data))
         if not model:
             continue
-        mask = model.residuals(*data) < residual_threshold
-        c = int(mask.sum())
-        if c > best_count:
-            best_mask, best_count = mask, c
-            w = c / n
+        mask, sc = evaluate(model)
+        if local is not None and (len(raw_top) < local_top or sc > raw_top[0]):
+            # LO-RANSAC: optimize every sample among the `local_top` best *samples* so far, keep the best optimum
+            heapq.heappush(raw_top, sc)
+            if len(raw_top) > local_top:
+                heapq.heappop(raw_top)
+            lo = local(model, *data)
+            if lo:
+                lo_mask, lo_sc = evaluate(lo)
+                if lo_sc >= sc:
+                    model, mask, sc = lo, lo_mask, lo_sc
+        if sc > best_score:
+            best_mask, best_score, best_model = mask, sc, model
+            w = int(mask.sum()) / n
             if 0 < w < 1:
                 needed = int(np.ceil(np.log(1 - stop_probability) / np.log(max(1 - w ** min_samples, 1e-300))))
             elif w == 1:
                 needed = trials
     if best_mask is None:
         return EstimationFailure(f"no sample of {min_samples} gave a model in {trials} trials"), np.zeros(n, bool)
-    model = est(*(d[best_mask] for d in data))
+    subset = tuple(d[best_mask] for d in data)
+    model = refit(best_model, *subset) if refit is not None else est(*subset)
     if not model:
         return model, best_mask
     return model, model.residuals(*data) < residual_threshold
@@ -487,11 +532,14 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
 
 @dataclass
 class RelativePose:
-    """Rigid motion ``X1 = R X0 + t`` from camera 0's local frame to camera 1's, and the fit's residual."""
+    """Rigid motion ``X1 = R X0 + t`` from camera 0's local frame to camera 1's, the fit's residual and the
+    fraction of matches in front of both cameras."""
 
     R: np.ndarray
     t: np.ndarray
     cost: float
+    #: Fraction of the fitted matches whose rays meet in front of both retinas (NaN when not computed).
+    in_front: float = float("nan")
 
     @property
     def matrix(self) -> np.ndarray:
@@ -511,7 +559,8 @@ def _rotation(r: np.ndarray) -> np.ndarray:
 
 def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
                   starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
-                  refine: bool = True, robust_scale: float | None = None) -> RelativePose:
+                  refine: bool = True, robust_scale: float | None = None, ray_stage: bool = True,
+                  t_floor: float = 0.1) -> RelativePose:
     """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
 
     Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
@@ -523,6 +572,13 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
     ``F(T) = P~0^T Omega Λ²(T^-1) P~1`` (the maximum-likelihood criterion for pixel noise in image 1).
     Pushbroom pairs have a gauge freedom (a translation in the ray planes "at infinity"); pinhole pairs have
     no metric scale (t is then defined up to scale).
+
+    Cheirality: among the starts, a fit that puts fewer than half of the matches in front of both retinas
+    (:func:`front_of_both`) is kept only if every start does; ``RelativePose.in_front`` is that fraction for
+    the returned motion. ``ray_stage=False`` (with ``init``) skips the ray-incidence stage and polishes
+    ``init`` on the Sampson distances directly by :func:`refine_sampson` (the local step of
+    :func:`estimate_relative_pose`; ``starts``, ``refine`` and ``robust_scale`` are then unused; ``|t|`` stays
+    below ``2 max(|init.t|, t_floor)``).
     """
     from scipy.optimize import least_squares
 
@@ -548,17 +604,31 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
     if init is not None:
         from scipy.spatial.transform import Rotation
 
-        cands.append(np.concatenate([Rotation.from_matrix(init.R).as_rotvec(), init.t]))
+        p_init = np.concatenate([Rotation.from_matrix(init.R).as_rotvec(), np.asarray(init.t, dtype=np.float64)])
+        cands.append(p_init)
     for _ in range(starts):
         v = r.standard_normal(3)
         cands.append(np.concatenate([v / np.linalg.norm(v) * r.uniform(0, np.pi), r.standard_normal(3)]))
-    best = None
-    for c in cands:
-        sol = least_squares(resid, c, method="lm", max_nfev=400)
-        if best is None or sol.cost < best.cost:
-            best = sol
-    p = best.x
-    cost = float(best.cost)
+    o0, d0 = cam0_local.rays(np.asarray(px0, dtype=np.float64))
+    o1, d1 = cam1_local.rays(np.asarray(px1, dtype=np.float64))
+
+    def front(q: np.ndarray) -> float:
+        return float(np.mean(front_of_both(o0, d0, o1, d1, _rotation(q[:3]), q[3:]))) if len(o0) else 0.0
+
+    if ray_stage or init is None:
+        best, best_key = None, None
+        for c in cands:
+            sol = least_squares(resid, c, method="lm", max_nfev=400)
+            key = (front(sol.x) < 0.5, sol.cost)
+            if best is None or key < best_key:
+                best, best_key = sol, key
+        p = best.x
+        cost = float(best.cost)
+    else:
+        # the local step of estimate_relative_pose: Sampson least squares straight from init
+        Rr, tr, cost = refine_sampson(cam0_local.inverse_projection_matrix(), cam1_local.inverse_projection_matrix(),
+                                      px0, px1, init.R, init.t, t_floor=t_floor)
+        return RelativePose(Rr, tr, cost, float(np.mean(front_of_both(o0, d0, o1, d1, Rr, tr))))
     if refine:
         P0 = cam0_local.inverse_projection_matrix()
         P1 = cam1_local.inverse_projection_matrix()
@@ -580,7 +650,17 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
         start = float(np.sum(2 * robust_scale**2 * (np.sqrt(1 + (r0 / robust_scale) ** 2) - 1))) / 2 \
             if robust_scale else 0.5 * float(np.sum(r0**2))
         # keep the polished pose unless it ran away along a gauge direction (e.g. t -> infinity)
-        if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])):
+        if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])) and \
+                (front(sol.x) >= 0.5 or front(p) < 0.5):
             p, cost = sol.x, float(sol.cost)
-    return RelativePose(_rotation(p[:3]), p[3:], cost)
+    return RelativePose(_rotation(p[:3]), p[3:], cost, front(p))
 
+
+from .relpose import (  # noqa: E402 - the robust pipeline builds on the models above
+    GeneralizedEpipolarModel,
+    RelativePoseEstimate,
+    estimate_relative_pose,
+    front_of_both,
+    refine_sampson,
+    solve_generalized_epipolar,
+)

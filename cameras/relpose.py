@@ -1,0 +1,572 @@
+"""Robust relative pose of two calibrated linear cameras: a 6-match solver in RANSAC with cheirality, then
+refinement on re-selected inliers (re-exported by :mod:`cameras.epipolar`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .camera import LinearCamera
+from .epipolar import (
+    CalibratedEssentialModel,
+    EstimationFailure,
+    RelativePose,
+    _conic_coeffs,
+    _rotation,
+    _signed_sampson,
+    ransac,
+    relative_pose,
+)
+from .projection import lift
+
+__all__ = [
+    "GeneralizedEpipolarModel",
+    "RelativePoseEstimate",
+    "estimate_relative_pose",
+    "front_of_both",
+    "refine_sampson",
+    "solve_generalized_epipolar",
+]
+
+
+def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
+                  t: np.ndarray) -> np.ndarray:
+    """True where the two rays of a match, camera 0's moved by ``X -> R X + t``, meet in front of both retinas.
+
+    The rays ``o0 + s d0`` (camera 0's frame) and ``o1 + v d1`` (camera 1's frame) leave the retinas
+    (``o`` on the retina, ``d`` towards the scene, as :meth:`LinearCamera.rays` gives them). The closest
+    points of ``a + s u`` (``a = R o0 + t``, ``u = R d0``) and ``o1 + v d1`` have, with ``b = u . d1``,
+    ``w = a - o1``: ``s = (b (d1 . w) - u . w) / (1 - b^2)``, ``v = (d1 . w - b (u . w)) / (1 - b^2)``; the
+    triangulated point is in front of both when ``s > 0`` and ``v > 0``.
+
+    Parameters
+    ----------
+    o0, d0 : (N, 3) ndarray
+        Origins and unit directions of camera 0's rays in its local frame.
+    o1, d1 : (N, 3) ndarray
+        Same for camera 1.
+    R : (3, 3) ndarray
+    t : (3,) ndarray
+
+    Returns
+    -------
+    (N,) bool ndarray
+    """
+    a = o0 @ R.T + t
+    u = d0 @ R.T
+    w = a - o1
+    b = np.einsum("ij,ij->i", u, d1)
+    uw = np.einsum("ij,ij->i", u, w)
+    dw = np.einsum("ij,ij->i", d1, w)
+    den = np.maximum(1.0 - b * b, 1e-15)
+    return ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (``np.cross`` costs ~50 us of overhead per call)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
+         t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (N,) and their Jacobian (N, 6)
+    in ``(dw, dt)`` for the update ``R <- exp([dw]x) R``, ``t <- t + dt``."""
+    p, q = o0 @ R.T, d0 @ R.T
+    a = p + t - o1
+    b = _cross(q, d1)
+    f = np.einsum("ij,ij->i", a, b)
+    J = np.empty((len(f), 6))
+    J[:, :3] = _cross(p, b) + _cross(q, _cross(d1, a))
+    J[:, 3:] = b
+    return f, J
+
+
+def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
+                               R0: ArrayLike | None = None, t0: ArrayLike | None = None, max_iter: int = 20,
+                               tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float, bool]:
+    """Rigid motion from >= 6 ray matches: Newton / Gauss-Newton on the generalized epipolar constraint.
+
+    **Derivation.** A ray of camera 0, ``o0 + s d0`` in its frame, is ``R o0 + t + s R d0`` in camera 1's
+    frame; it meets the ray ``o1 + v d1`` of the same scene point iff the three vectors are coplanar:
+
+    .. math:: f(R, t) = (R o_0 + t - o_1) \\cdot (R d_0 \\times d_1) = 0,
+
+    (the generalized epipolar constraint, ``-<Λ²T xi0, xi1*>`` in Plücker form: 3D distance times the sine
+    of the angle of unit-direction rays). It is *linear in t* for a fixed R and has 6 unknowns, so 6 matches
+    are the minimal problem. With ``R = exp([w]x) R_k`` and ``t = t_k + dt``, to first order
+    (``p = R_k o0``, ``q = R_k d0``, ``a = p + t_k - o1``, ``b = q x d1``):
+
+    .. math:: f \\approx f_k + (p \\times b + q \\times (d_1 \\times a)) \\cdot w + b \\cdot dt,
+
+    using ``(w x p) . b = w . (p x b)`` and ``a . ((w x q) x d1) = w . (q x (d1 x a))``. The first step from
+    ``(R0, t0 = 0)`` solves this *linearized generalized epipolar constraint* of the 6 matches (a 6x6 linear
+    system); the following steps are Newton's method on the 6 exact equations (Gauss-Newton in the least-
+    squares sense with more matches), with step halving on ``|f|^2``. This is a *local* solver, not the
+    complete polynomial one (up to 64 solutions): it returns the solution Newton reaches from ``R0``, so it
+    needs a starting rotation within some tens of degrees of the true one (``R0 = I`` for cameras that look
+    roughly the same way; RANSAC rejects samples that converge elsewhere). It is the author's own; no
+    polynomial solver is involved.
+
+    Parameters
+    ----------
+    o0, d0, o1, d1 : (N, 3) array_like
+        Ray origins and directions of matches in each camera's local frame, ``N >= 6``.
+    R0, t0 : optional
+        Starting motion (identity and zero by default).
+    max_iter : int
+    tol : float
+        Stop when the step is below ``tol`` (relative).
+
+    Returns
+    -------
+    R : (3, 3) ndarray
+    t : (3,) ndarray
+    rms : float
+        Root mean square of ``f`` at the solution.
+    converged : bool
+        Whether the steps fell below ``tol`` within ``max_iter`` iterations.
+    """
+    o0, d0, o1, d1 = (np.asarray(x, dtype=np.float64) for x in (o0, d0, o1, d1))
+    R = np.eye(3) if R0 is None else np.asarray(R0, dtype=np.float64)
+    t = np.zeros(3) if t0 is None else np.asarray(t0, dtype=np.float64)
+    f, J = _gec(o0, d0, o1, d1, R, t)
+    cost = float(f @ f)
+    converged = False
+    for _ in range(max_iter):
+        try:
+            step = np.linalg.solve(J, -f) if J.shape[0] == 6 else np.linalg.lstsq(J, -f, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            step = np.linalg.lstsq(J, -f, rcond=None)[0]
+        lam = 1.0
+        for _halving in range(6):
+            Rn, tn = _rotation(lam * step[:3]) @ R, t + lam * step[3:]
+            fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
+            cn = float(fn @ fn)
+            if cn <= cost:
+                break
+            lam *= 0.5
+        if not (np.isfinite(cn) and cn <= cost):
+            break
+        small = np.linalg.norm(lam * step) <= tol * (1.0 + np.linalg.norm(tn))
+        R, t, f, J, cost = Rn, tn, fn, Jn, cn
+        if small or cost == 0.0:
+            converged = True
+            break
+    return R, t, float(np.sqrt(cost / max(len(f), 1))), converged
+
+
+def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of motions ``X1 = R X0 + t``, (K, 3, 3), (K, 3) -> (K, 6, 6).
+
+    For Plücker ``(d; m)``, ``m = p x d``, a rigid map ``X -> Q X + s`` acts as ``[[Q, 0], [[s]x Q, Q]]``;
+    ``T^-1`` has ``Q = R^T``, ``s = -R^T t``, so ``Omega Λ²(T^-1) = [[[s]x Q, Q], [Q, 0]]``.
+    """
+    Q = np.swapaxes(R, -1, -2)
+    s = -np.einsum("kij,kj->ki", Q, t)
+    S = np.zeros(Q.shape)
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -s[:, 2], s[:, 1], -s[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = s[:, 2], -s[:, 1], s[:, 0]
+    W = np.zeros((len(Q), 6, 6))
+    W[:, :3, :3] = S @ Q
+    W[:, :3, 3:] = Q
+    W[:, 3:, :3] = Q
+    return P0.T @ W @ P1
+
+
+def _pose_fundamental(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of the motion ``X1 = R X0 + t`` (as :func:`relative_pose`)."""
+    return _pose_fundamentals(P0, P1, R[None], np.asarray(t, dtype=np.float64)[None])[0]
+
+
+def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndarray:
+    """Signed Sampson distances (K, N) of the matches under K fundamental matrices (K, 6, 6)."""
+    c = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)
+    return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
+
+
+def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
+                   max_iter: int = 50, tol: float = 1e-10, max_growth: float = 2.0,
+                   t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
+    """Levenberg-Marquardt on the Sampson distances in pixels of image 1 over the motion (6 parameters).
+
+    Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
+    (the polish criterion of :func:`relative_pose`), ``R <- exp([w]x) R``, ``t <- t + dt``; the Jacobian is
+    a forward difference, its seven poses evaluated in one batch. Steps are shortened so that ``|t|`` stays
+    below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs (two-slit cameras with a short
+    baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a local refinement must stop in
+    the minimum near its start instead of sliding down it.
+
+    Parameters
+    ----------
+    P0, P1 : (6, 6) ndarray
+        ``inverse_projection_matrix()`` of the cameras in their local frames.
+    px0, px1 : (N, 2) array_like
+        Matches (``N >= 6``).
+    R, t : starting motion.
+    max_iter : int
+    tol : float
+        Stop when the relative decrease of the cost is below ``tol``.
+    max_growth, t_floor : float
+        Bound on ``|t|`` (see above; ``t_floor`` in world units lets a start at ``t = 0`` move).
+
+    Returns
+    -------
+    R : (3, 3) ndarray
+    t : (3,) ndarray
+    cost : float
+        Half the sum of squared residuals.
+    """
+    u0 = np.asarray(px0, dtype=np.float64)
+    u1 = np.asarray(px1, dtype=np.float64)
+    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
+    R = np.asarray(R, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    h = 1e-7
+    eye = np.eye(6) * h
+
+    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
+        return Rs, t + steps[:, 3:]
+
+    t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
+    r = _sampson_batch(_pose_fundamentals(P0, P1, R[None], t[None]), L0, u1)[0]
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iter):
+        Rs, ts = poses(R, t, eye)
+        J = ((_sampson_batch(_pose_fundamentals(P0, P1, Rs, ts), L0, u1) - r) / h).T  # (N, 6)
+        A, g = J.T @ J, J.T @ r
+        improved = False
+        for _inner in range(10):
+            try:
+                step = np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-12)), -g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            tnew = np.linalg.norm(t + step[3:])
+            if tnew > t_cap:  # shorten the step: stay in the nearest minimum, off the scale valley
+                dt = step[3:]
+                # largest a in (0, 1] with |t + a dt| <= t_cap
+                qa, qb, qc = dt @ dt, 2 * t @ dt, t @ t - t_cap**2
+                a = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
+                step = step * min(max(a, 0.0), 1.0)
+            Rn, tn = poses(R, t, step[None])
+            rn = _sampson_batch(_pose_fundamentals(P0, P1, Rn, tn), L0, u1)[0]
+            cn = float(rn @ rn)
+            if np.isfinite(cn) and cn < cost:
+                improved = True
+                break
+            lam *= 10
+        if not improved:
+            break
+        done = cost - cn <= tol * cost
+        R, t, r, cost = Rn[0], tn[0], rn, cn
+        lam = max(lam / 10, 1e-9)
+        if done:
+            break
+    return R, t, 0.5 * cost
+
+
+class GeneralizedEpipolarModel:
+    """A rigid motion of two calibrated linear cameras estimated from 6 matches (RANSAC-ready).
+
+    ``GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local)`` returns a class whose
+    ``from_estimate(px0, px1, o0, d0, o1, d1)`` runs :func:`solve_generalized_epipolar` on the matches'
+    rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) and whose ``residuals(...)``
+    are the Sampson distances in pixels of image 1 under the pose's 6x6 fundamental matrix, ``inf`` for a
+    match whose rays meet behind either retina (cheirality is part of every score).
+    """
+
+    min_samples = 6
+
+    def __init__(self, R: np.ndarray, t: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> None:
+        self.R, self.t, self.P0, self.P1 = R, t, P0, P1
+
+    @classmethod
+    def for_cameras(cls, cam0_local: LinearCamera, cam1_local: LinearCamera, *,
+                    rotations: tuple[np.ndarray, ...] = (np.eye(3),), tol: float = 1e-9) -> Any:
+        P0 = cam0_local.inverse_projection_matrix()
+        P1 = cam1_local.inverse_projection_matrix()
+
+        class Bound(cls):
+            @classmethod
+            def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
+                              o1: np.ndarray, d1: np.ndarray) -> Any:
+                scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
+                best = None
+                for R0 in rotations:
+                    R, t, rms, ok = solve_generalized_epipolar(o0, d0, o1, d1, R0=R0)
+                    if ok and np.all(np.isfinite(t)) and (len(o0) > 6 or rms <= tol * scale):
+                        if best is None or rms < best[2]:
+                            best = (R, t, rms)
+                if best is None:
+                    return EstimationFailure(f"Newton's method on the generalized epipolar constraint of "
+                                             f"{len(o0)} matches did not converge")
+                return klass(best[0], best[1], P0, P1)
+
+        return Bound
+
+    @classmethod
+    def from_pose(cls, pose: RelativePose, P0: np.ndarray, P1: np.ndarray) -> GeneralizedEpipolarModel:
+        return cls(pose.R, pose.t, P0, P1)
+
+    def sampson(self, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
+        """Sampson distances in pixels of image 1 (no cheirality), (N,)."""
+        F = _pose_fundamental(self.P0, self.P1, self.R, self.t)
+        return np.abs(_signed_sampson(_conic_coeffs(F, px0), px1))
+
+    def residuals(self, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray,
+                  d1: np.ndarray) -> np.ndarray:
+        r = self.sampson(px0, px1)
+        return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t), r, np.inf)
+
+
+@dataclass(frozen=True)
+class RelativePoseEstimate:
+    """Result of :func:`estimate_relative_pose` (truthy; a failure is an :class:`EstimationFailure`).
+
+    Attributes
+    ----------
+    R : (3, 3) ndarray
+        Rotation, ``X1 = R X0 + t`` (a point of camera 0's local frame in camera 1's).
+    t : (3,) ndarray
+        Translation (metric when a camera is non-central).
+    inliers : (N,) bool ndarray
+        Matches with a Sampson residual below the threshold whose rays meet in front of both retinas.
+    residuals : (N,) ndarray
+        Sampson distances in pixels of image 1 under the pose (all matches).
+    in_front : (N,) bool ndarray
+        Matches whose rays meet in front of both retinas.
+    trials : int
+        RANSAC samples drawn.
+    iterations : int
+        Refinement rounds until the inlier set stopped changing.
+    """
+
+    R: np.ndarray
+    t: np.ndarray
+    inliers: np.ndarray
+    residuals: np.ndarray
+    in_front: np.ndarray
+    trials: int
+    iterations: int
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 4x4 ``[[R, t], [0, 1]]``."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R, self.t
+        return T
+
+    @property
+    def pose(self) -> RelativePose:
+        """As a :class:`RelativePose` (cost: half the sum of squared inlier residuals)."""
+        return RelativePose(self.R, self.t, 0.5 * float(np.sum(self.residuals[self.inliers] ** 2)))
+
+    def __bool__(self) -> bool:
+        return True
+
+
+def _check_pixels(name: str, px: Any) -> np.ndarray | str:
+    try:
+        p = np.asarray(px, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        return f"`{name}`: expected an (N, 2) array of pixel coordinates, got {type(px).__name__} ({e})"
+    if p.ndim != 2 or p.shape[1] != 2:
+        return f"`{name}`: expected shape (N, 2), got shape {p.shape}"
+    bad = ~np.isfinite(p).all(axis=1)
+    if bad.any():
+        return f"`{name}`: {int(bad.sum())} of {len(p)} rows are not finite (NaN or inf), e.g. row " \
+               f"{int(np.flatnonzero(bad)[0])}; drop them first"
+    return p
+
+
+def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike,
+                           *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
+                           max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
+                           rotations: tuple[np.ndarray, ...] | None = None,
+                           local_top: int = 5) -> RelativePoseEstimate | Any:
+    """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
+
+    Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
+    frame to ``R X0 + t`` in camera 1's (as :func:`relative_pose`). The pipeline:
+
+    1. **RANSAC** (:func:`cameras.epipolar.ransac`, adaptive stopping on the inlier ratio:
+       ``log(1 - p) / log(1 - w^6)`` samples): each sample of 6 matches gives a motion by
+       :func:`solve_generalized_epipolar` (linearized generalized epipolar constraint, then Newton; see its
+       derivation), scored by the Sampson distances in pixels of image 1 below ``residual_threshold``
+       counting only matches whose rays meet in front of both retinas (:func:`front_of_both`). The best
+       consensus set is refitted by Gauss-Newton from the best sample's motion. With ``solver="essential"``
+       the samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found
+       by :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
+    2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
+       re-selected at the current motion and :func:`relative_pose` (least squares on the inliers only:
+       ray incidence, then Sampson distances) is restarted from it, until the inlier set no longer changes
+       (at most ``max_rounds``); outliers never enter a cost.
+    3. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
+       threshold) in front of both retinas is never returned.
+
+    Parameters
+    ----------
+    cam0_local, cam1_local : LinearCamera
+        Calibrated cameras in their local frames; two central cameras (pinhole / orthographic) are refused
+        (any motion joining the centres fits: no metric pose).
+    px0, px1 : (N, 2) array_like
+        Matching pixel coordinates, ``N >= 6``.
+    rng : int or Generator
+        Seed of the sampler (the result is reproducible).
+    residual_threshold : float
+        Inlier threshold in pixels of image 1 (about 3 sigma of the pixel noise, at least 1).
+    solver : {"6pt", "essential"}
+    max_trials : int
+        At most this many RANSAC samples.
+    stop_probability : float
+        Adaptive stopping: confidence that one all-inlier sample was drawn.
+    max_rounds : int
+        Refinement rounds at most.
+    rotations : tuple of (3, 3) ndarray, optional
+        Starting rotations of the 6-match solver (default: the identity; give more, e.g. a rough prior, for
+        cameras rotated by more than some tens of degrees: every sample then tries each).
+
+    Returns
+    -------
+    RelativePoseEstimate or EstimationFailure
+        Falsy with ``.message`` on bad input or when no motion is found.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cameras import look_at
+    >>> from cameras.epipolar import estimate_relative_pose
+    >>> c0 = look_at("two-slit", [0, 0, 0], [0, 0, 5], width=64, height=48)
+    >>> c1 = look_at("pencil", [0, 0, 0], [0, 0, 5], width=64, height=48)
+    >>> T = np.eye(4); T[:3, 3] = [0.3, 0.1, 0.0]          # camera 1's frame from camera 0's
+    >>> X = np.random.default_rng(1).uniform([-1, -1, 4], [1, 1, 6], (80, 3))
+    >>> px0, px1 = c0.project(X), c1.project(X @ T[:3, :3].T + T[:3, 3])
+    >>> res = estimate_relative_pose(c0, c1, px0, px1)
+    >>> bool(res), np.allclose(res.t, [0.3, 0.1, 0.0], atol=1e-6), int(res.inliers.sum())
+    (True, True, 80)
+    >>> bool(estimate_relative_pose(c0, c1, px0[:5], px1[:5]))
+    False
+    """
+    for name, cam in (("cam0_local", cam0_local), ("cam1_local", cam1_local)):
+        if not isinstance(cam, LinearCamera):
+            return EstimationFailure(f"`{name}`: expected a LinearCamera, got {type(cam).__name__}")
+    if cam0_local.kind == "pinhole" and cam1_local.kind == "pinhole":
+        return EstimationFailure(
+            "`cam0_local`, `cam1_local`: two central cameras (pinhole/orthographic) have no metric relative pose "
+            "from rays (any motion that brings the centres together fits); use a classical essential-matrix "
+            "decomposition (t up to scale)")
+    if solver not in ("6pt", "essential"):
+        return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
+    if not (np.isfinite(residual_threshold) and residual_threshold > 0):
+        return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
+                                 f"{residual_threshold!r}")
+    p0, p1 = _check_pixels("px0", px0), _check_pixels("px1", px1)
+    for p in (p0, p1):
+        if isinstance(p, str):
+            return EstimationFailure(p)
+    if len(p0) != len(p1):
+        return EstimationFailure(f"`px0`, `px1`: expected the same number of matches, got {len(p0)} and {len(p1)}")
+    need = 6 if solver == "6pt" else CalibratedEssentialModel.for_cameras(cam0_local, cam1_local).min_samples
+    if len(p0) < need:
+        return EstimationFailure(f"`px0`, `px1`: need at least {need} matches for the {solver} solver, got "
+                                 f"{len(p0)}")
+    distinct = len(np.unique(np.round(np.concatenate([p0, p1], axis=1), 9), axis=0))
+    if distinct < need:
+        return EstimationFailure(f"`px0`, `px1`: only {distinct} distinct matches of {len(p0)} (need {need}); "
+                                 f"identical matches carry no motion")
+    o0, d0 = cam0_local.rays(p0)
+    o1, d1 = cam1_local.rays(p1)
+    if not (np.isfinite(d0).all() and np.isfinite(d1).all()):
+        return EstimationFailure("`px0`, `px1`: some pixels have no ray (they lie on the camera's ambiguity "
+                                 "locus)")
+    P0 = cam0_local.inverse_projection_matrix()
+    P1 = cam1_local.inverse_projection_matrix()
+    data = (p0, p1, o0, d0, o1, d1)
+    thr = float(residual_threshold)
+    Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local,
+                                                 rotations=(np.eye(3),) if rotations is None else tuple(rotations))
+    trials_box = [0]
+
+    def polish(model: GeneralizedEpipolarModel, inl: np.ndarray) -> GeneralizedEpipolarModel:
+        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=0,
+                             init=RelativePose(model.R, model.t, 0.0), ray_stage=False)
+        return Model(pose.R, pose.t, P0, P1)
+
+    def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
+        """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
+        r = model.residuals(*data)
+        inl = r < thr
+        return inl, float(np.sum(np.where(inl, r, thr) ** 2))
+
+    def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
+        """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
+        best = model
+        inl, cost = msac(model)
+        for _ in range(2):
+            if inl.sum() < 6:
+                break
+            cand = polish(best, inl)
+            new, c = msac(cand)
+            if c > cost:
+                break
+            best, inl, cost = cand, new, c
+        return best
+
+    if solver == "6pt":
+        def counted(*subset: np.ndarray) -> Any:
+            trials_box[0] += 1
+            return Model.from_estimate(*subset)
+
+        def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
+            return best
+
+        model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
+                          fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
+                          stop_probability=stop_probability)
+    else:
+        E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
+        em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
+                         rng=rng, stop_probability=stop_probability)
+        if not em:
+            return EstimationFailure(f"essential-matrix RANSAC failed: {em.message}")
+        if inl.sum() < 6:
+            return EstimationFailure(f"essential-matrix RANSAC kept only {int(inl.sum())} matches")
+        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=8, rng=rng)
+        model = Model(pose.R, pose.t, P0, P1)
+    if not model:
+        return EstimationFailure(f"RANSAC found no motion: {model.message}")
+    # refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)
+    inl, cost = msac(model)
+    best = (cost, model, inl)
+    rounds = 0
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+        if inl.sum() < 6:
+            break
+        cand = polish(model, inl)
+        new, c = msac(cand)
+        if c <= best[0]:
+            best = (c, cand, new)
+        if np.array_equal(new, inl):
+            break
+        model, inl = cand, new
+    _, model, inl = best
+    count = int(inl.sum())
+    r = model.sampson(p0, p1)
+    front = front_of_both(o0, d0, o1, d1, model.R, model.t)
+    epi = r < thr
+    if count < 6:
+        return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
+                                 f"(threshold {thr:g} px, in front of both cameras)")
+    if front[epi].mean() < 0.5:
+        return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
+                                 f"front of both cameras (a pose looking backwards)")
+    return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds)
