@@ -6,7 +6,10 @@ camera 0 at the origin, camera 1 moved by a random rotation of <= 0.1 rad per ax
 per axis), 200 matches of points at depth 3-7, Gaussian noise of ``sigma`` px on image 1 and a fraction of
 image-1 pixels replaced by uniform outliers, three estimates are made from the *same* matches:
 
-* **oracle**: `cameras.relative_pose` started at the true pose on the true inliers (what the data allow);
+* **oracle**: Levenberg-Marquardt on the Sampson distances (the maximum-likelihood criterion for noise in
+  image 1) started at the true motion on the true inliers, written here with SciPy (what the data allow: the
+  optimum nearest the truth; `relative_pose` from the truth starts with a ray-incidence stage whose optimum
+  can fit the pixels worse than the truth does);
 * **lincam**: `cameras.estimate_relative_pose` (``--pipeline new``, the default), or the former pipeline of
   this benchmark (``--pipeline legacy``: RANSAC over the 15-match calibrated essential matrix, then
   `relative_pose` with 8 random starts, inliers re-selected and polished once);
@@ -30,6 +33,7 @@ import sys
 import time
 
 import numpy as np
+from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
@@ -38,7 +42,8 @@ from conftest import make_camera  # noqa: E402
 from cameras.epipolar import (  # noqa: E402
     OMEGA,
     CalibratedEssentialModel,
-    RelativePose,
+    _conic_coeffs,
+    _signed_sampson,
     ransac,
     relative_pose,
     sampson_residuals,
@@ -68,6 +73,17 @@ def front_fraction(c0, c1l, R, t, px0, px1):
     den = np.maximum(1 - b * b, 1e-15)
     s, v = (b * e - d) / den, (e - b * d) / den
     return float(np.mean((s > 0) & (v > 0)))
+
+
+def oracle_pose(c0, c1l, T, tr0, tr1):
+    """Levenberg-Marquardt on the Sampson distances (px of image 1) of the given matches from the true motion:
+    the nearest local optimum of the maximum-likelihood criterion (independent of lincam's estimators)."""
+    def res(q):
+        R = Rotation.from_rotvec(q[:3]).as_matrix() @ T[:3, :3]
+        return _signed_sampson(_conic_coeffs(pose_F(c0, c1l, R, T[:3, 3] + q[3:]), tr0), tr1)
+
+    sol = least_squares(res, np.zeros(6), method="lm", x_scale=np.r_[np.full(3, 1e-3), np.full(3, 1e-2)])
+    return Rotation.from_rotvec(sol.x[:3]).as_matrix() @ T[:3, :3], T[:3, 3] + sol.x[3:]
 
 
 def legacy_pose(c0, c1l, tr0, tr1, thr, trial):
@@ -213,9 +229,8 @@ def main() -> None:
                     rng, c0, c1l, T, tr0, tr1, ho0, ho1, good = trial_data(k0, k1, trial, sigma, frac, args.matches)
                     thr = max(3 * sigma, 1.0)
                     t0 = time.perf_counter()
-                    orc = relative_pose(c0, c1l, tr0[good], tr1[good], starts=0,
-                                        init=RelativePose(T[:3, :3], T[:3, 3], 0.0))
-                    res["or"].append(evaluate(c0, c1l, T, ho0, ho1, (orc.R, orc.t), time.perf_counter() - t0))
+                    orc = oracle_pose(c0, c1l, T, tr0[good], tr1[good])
+                    res["or"].append(evaluate(c0, c1l, T, ho0, ho1, orc, time.perf_counter() - t0))
                     t0 = time.perf_counter()
                     est = ours(c0, c1l, tr0, tr1, thr, trial)
                     res["ours"].append(evaluate(c0, c1l, T, ho0, ho1, est, time.perf_counter() - t0))

@@ -23,6 +23,7 @@ from .epipolar import (
 from .projection import lift
 
 __all__ = [
+    "DEFAULT_ROTATIONS",
     "GeneralizedEpipolarModel",
     "RelativePoseEstimate",
     "estimate_relative_pose",
@@ -66,30 +67,85 @@ def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (N, 3) arrays (``np.cross`` costs ~50 us of overhead per call)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    """Cross product over the last axis of (..., 3) arrays (``np.cross`` costs ~50 us of overhead per call)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
+
+
+def _rotations(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula for rotation vectors (K, 3) -> (K, 3, 3)."""
+    th = np.linalg.norm(w, axis=1)
+    k = w / np.maximum(th, 1e-300)[:, None]
+    Kx = np.zeros((len(w), 3, 3))
+    Kx[:, 0, 1], Kx[:, 0, 2], Kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    Kx[:, 1, 0], Kx[:, 2, 0], Kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(th)[:, None, None], (1 - np.cos(th))[:, None, None]
+    return np.eye(3) + s * Kx + c * (Kx @ Kx)
+
+
+#: Starting rotations of the 6-match solver in :func:`estimate_relative_pose`: the identity and 10 degrees
+#: about each of the +-x, +-y, +-z axes (cameras that look roughly the same way; Newton from the identity
+#: alone reaches the true root of only a few two-slit/two-slit samples).
+DEFAULT_ROTATIONS = (np.eye(3),) + tuple(_rotation(s * np.radians(10.0) * np.eye(3)[i]) for i in range(3)
+                                         for s in (-1.0, 1.0))
 
 
 def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
          t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (N,) and their Jacobian (N, 6)
-    in ``(dw, dt)`` for the update ``R <- exp([dw]x) R``, ``t <- t + dt``."""
-    p, q = o0 @ R.T, d0 @ R.T
-    a = p + t - o1
+    """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (K, N) of K motions (K, 3, 3),
+    (K, 3) and their Jacobians (K, N, 6) in ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``."""
+    p = np.einsum("nj,kij->kni", o0, R)
+    q = np.einsum("nj,kij->kni", d0, R)
+    a = p + t[:, None, :] - o1
     b = _cross(q, d1)
-    f = np.einsum("ij,ij->i", a, b)
-    J = np.empty((len(f), 6))
-    J[:, :3] = _cross(p, b) + _cross(q, _cross(d1, a))
-    J[:, 3:] = b
+    f = np.einsum("kni,kni->kn", a, b)
+    J = np.empty(f.shape + (6,))
+    J[..., :3] = _cross(p, b) + _cross(q, _cross(d1, a))
+    J[..., 3:] = b
     return f, J
 
 
+def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
+                 max_iter: int, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts at once."""
+    f, J = _gec(o0, d0, o1, d1, R, t)
+    cost = np.einsum("kn,kn->k", f, f)
+    mu = np.full(len(R), 1e-6)
+    active = np.ones(len(R), bool)
+    converged = np.zeros(len(R), bool)
+    for _ in range(max_iter):
+        A = np.einsum("kni,knj->kij", J, J)
+        g = np.einsum("kni,kn->ki", J, f)
+        D = np.maximum(np.einsum("kii->ki", A), 1e-12 * np.max(np.einsum("kii->ki", A), axis=1, keepdims=True))
+        M = A + (mu[:, None] * D)[:, :, None] * np.eye(6)
+        try:
+            step = np.linalg.solve(M, -g[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.stack([np.linalg.lstsq(m, -v, rcond=None)[0] for m, v in zip(M, g)])
+        step[~active] = 0.0
+        Rn = _rotations(step[:, :3]) @ R
+        tn = t + step[:, 3:]
+        fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
+        cn = np.einsum("kn,kn->k", fn, fn)
+        ok = active & np.isfinite(cn) & (cn <= cost)
+        small = ok & (np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
+        R, t, f, J, cost = (np.where(ok[:, None, None], Rn, R), np.where(ok[:, None], tn, t),
+                            np.where(ok[:, None], fn, f), np.where(ok[:, None, None], Jn, J), np.where(ok, cn, cost))
+        mu = np.where(ok, np.maximum(mu / 10, 1e-12), mu * 10)
+        # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
+        done = small | (active & ~ok & (mu > 1e8)) | (cost == 0)
+        converged |= done
+        active &= ~done
+        if not active.any():
+            break
+    return R, t, np.sqrt(cost / max(f.shape[1], 1)), converged
+
+
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
-                               R0: ArrayLike | None = None, t0: ArrayLike | None = None, max_iter: int = 20,
+                               R0: ArrayLike | None = None, t0: ArrayLike | None = None, max_iter: int = 25,
                                tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray, float, bool]:
     """Rigid motion from >= 6 ray matches: Newton / Gauss-Newton on the generalized epipolar constraint.
 
@@ -108,7 +164,8 @@ def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: 
     using ``(w x p) . b = w . (p x b)`` and ``a . ((w x q) x d1) = w . (q x (d1 x a))``. The first step from
     ``(R0, t0 = 0)`` solves this *linearized generalized epipolar constraint* of the 6 matches (a 6x6 linear
     system); the following steps are Newton's method on the 6 exact equations (Gauss-Newton in the least-
-    squares sense with more matches), with step halving on ``|f|^2``. This is a *local* solver, not the
+    squares sense with more matches), Levenberg-damped (``(J^T J + mu D) step = -J^T f``, ``mu`` raised
+    until ``|f|^2`` decreases, ``mu -> 0`` is the Newton step). This is a *local* solver, not the
     complete polynomial one (up to 64 solutions): it returns the solution Newton reaches from ``R0``, so it
     needs a starting rotation within some tens of degrees of the true one (``R0 = I`` for cameras that look
     roughly the same way; RANSAC rejects samples that converge elsewhere). It is the author's own; no
@@ -136,30 +193,8 @@ def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: 
     o0, d0, o1, d1 = (np.asarray(x, dtype=np.float64) for x in (o0, d0, o1, d1))
     R = np.eye(3) if R0 is None else np.asarray(R0, dtype=np.float64)
     t = np.zeros(3) if t0 is None else np.asarray(t0, dtype=np.float64)
-    f, J = _gec(o0, d0, o1, d1, R, t)
-    cost = float(f @ f)
-    converged = False
-    for _ in range(max_iter):
-        try:
-            step = np.linalg.solve(J, -f) if J.shape[0] == 6 else np.linalg.lstsq(J, -f, rcond=None)[0]
-        except np.linalg.LinAlgError:
-            step = np.linalg.lstsq(J, -f, rcond=None)[0]
-        lam = 1.0
-        for _halving in range(6):
-            Rn, tn = _rotation(lam * step[:3]) @ R, t + lam * step[3:]
-            fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
-            cn = float(fn @ fn)
-            if cn <= cost:
-                break
-            lam *= 0.5
-        if not (np.isfinite(cn) and cn <= cost):
-            break
-        small = np.linalg.norm(lam * step) <= tol * (1.0 + np.linalg.norm(tn))
-        R, t, f, J, cost = Rn, tn, fn, Jn, cn
-        if small or cost == 0.0:
-            converged = True
-            break
-    return R, t, float(np.sqrt(cost / max(len(f), 1))), converged
+    Rs, ts, rms, ok = _solve_batch(o0, d0, o1, d1, R[None], t[None], max_iter, tol)
+    return Rs[0], ts[0], float(rms[0]), bool(ok[0])
 
 
 def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -279,37 +314,47 @@ class GeneralizedEpipolarModel:
 
     ``GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local)`` returns a class whose
     ``from_estimate(px0, px1, o0, d0, o1, d1)`` runs :func:`solve_generalized_epipolar` on the matches'
-    rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) and whose ``residuals(...)``
-    are the Sampson distances in pixels of image 1 under the pose's 6x6 fundamental matrix, ``inf`` for a
-    match whose rays meet behind either retina (cheirality is part of every score).
+    rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) from each starting rotation,
+    and whose ``residuals(...)`` are the Sampson distances in pixels of image 1 under the pose's 6x6
+    fundamental matrix, ``inf`` for a match whose rays meet behind either retina (cheirality is part of every
+    score). A sample with several distinct roots gives one model holding them all; its first ``residuals``
+    call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data (as a
+    complete minimal solver's roots are all scored).
     """
 
     min_samples = 6
 
-    def __init__(self, R: np.ndarray, t: np.ndarray, P0: np.ndarray, P1: np.ndarray) -> None:
+    def __init__(self, R: np.ndarray, t: np.ndarray, P0: np.ndarray, P1: np.ndarray,
+                 candidates: list[tuple[np.ndarray, np.ndarray]] | None = None, threshold: float = 1.0) -> None:
         self.R, self.t, self.P0, self.P1 = R, t, P0, P1
+        self._candidates = candidates if candidates and len(candidates) > 1 else None
+        self._threshold = threshold
 
     @classmethod
     def for_cameras(cls, cam0_local: LinearCamera, cam1_local: LinearCamera, *,
-                    rotations: tuple[np.ndarray, ...] = (np.eye(3),), tol: float = 1e-9) -> Any:
+                    rotations: tuple[np.ndarray, ...] = (np.eye(3),), tol: float = 1e-9,
+                    threshold: float = 1.0) -> Any:
         P0 = cam0_local.inverse_projection_matrix()
         P1 = cam1_local.inverse_projection_matrix()
+        R0s = np.stack([np.asarray(R, dtype=np.float64) for R in rotations])
 
         class Bound(cls):
             @classmethod
             def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
                               o1: np.ndarray, d1: np.ndarray) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
-                best = None
-                for R0 in rotations:
-                    R, t, rms, ok = solve_generalized_epipolar(o0, d0, o1, d1, R0=R0)
+                roots: list[tuple[np.ndarray, np.ndarray, float]] = []
+                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
+                for R, t, rms, ok in zip(Rs, ts, rmss, oks):
                     if ok and np.all(np.isfinite(t)) and (len(o0) > 6 or rms <= tol * scale):
-                        if best is None or rms < best[2]:
-                            best = (R, t, rms)
-                if best is None:
+                        if not any(np.abs(R - Q).max() < 1e-7 and np.abs(t - u).max() < 1e-7 * scale
+                                   for Q, u, _ in roots):
+                            roots.append((R, t, rms))
+                if not roots:
                     return EstimationFailure(f"Newton's method on the generalized epipolar constraint of "
                                              f"{len(o0)} matches did not converge")
-                return klass(best[0], best[1], P0, P1)
+                roots.sort(key=lambda r: r[2])
+                return klass(roots[0][0], roots[0][1], P0, P1, [(R, t) for R, t, _ in roots], threshold)
 
         return Bound
 
@@ -324,6 +369,16 @@ class GeneralizedEpipolarModel:
 
     def residuals(self, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray,
                   d1: np.ndarray) -> np.ndarray:
+        if self._candidates is not None:
+            Rs = np.stack([R for R, _ in self._candidates])
+            ts = np.stack([t for _, t in self._candidates])
+            L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
+            r = np.abs(_sampson_batch(_pose_fundamentals(self.P0, self.P1, Rs, ts), L0, px1))
+            for k in range(len(Rs)):
+                r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k])] = np.inf
+            k = int(np.argmin(np.sum(np.minimum(r, self._threshold) ** 2, axis=1)))
+            self.R, self.t, self._candidates = Rs[k], ts[k], None
+            return r[k]
         r = self.sampson(px0, px1)
         return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t), r, np.inf)
 
@@ -432,8 +487,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     max_rounds : int
         Refinement rounds at most.
     rotations : tuple of (3, 3) ndarray, optional
-        Starting rotations of the 6-match solver (default: the identity; give more, e.g. a rough prior, for
-        cameras rotated by more than some tens of degrees: every sample then tries each).
+        Starting rotations of the 6-match solver (default :data:`DEFAULT_ROTATIONS`: the identity and
+        10 degrees about each axis, for cameras that look roughly the same way; give others, e.g. a rough
+        prior, for cameras rotated by more than some tens of degrees: every sample tries each).
 
     Returns
     -------
@@ -492,8 +548,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     P1 = cam1_local.inverse_projection_matrix()
     data = (p0, p1, o0, d0, o1, d1)
     thr = float(residual_threshold)
-    Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local,
-                                                 rotations=(np.eye(3),) if rotations is None else tuple(rotations))
+    if rotations is None:
+        rotations = DEFAULT_ROTATIONS
+    Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
     trials_box = [0]
 
     def polish(model: GeneralizedEpipolarModel, inl: np.ndarray) -> GeneralizedEpipolarModel:

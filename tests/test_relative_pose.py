@@ -1,0 +1,209 @@
+"""estimate_relative_pose: the robust one-call pipeline, its 6-match solver, cheirality and bad input."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from conftest import make_camera
+from scipy.spatial.transform import Rotation
+
+import cameras
+from cameras.epipolar import (
+    EstimationFailure,
+    GeneralizedEpipolarModel,
+    RelativePose,
+    estimate_relative_pose,
+    ransac,
+    relative_pose,
+    solve_generalized_epipolar,
+)
+from cameras.relpose import DEFAULT_ROTATIONS
+
+
+def _motion(rng: np.random.Generator) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
+    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
+    return T
+
+
+def _matches(k0: str, k1: str, seed: int, n: int = 150, sigma: float = 0.0, frac: float = 0.0,
+             size: tuple[int, int] = (640, 480)):
+    """Camera 0 at the origin, camera 1 moved by T (X1 = R X0 + t); noisy image 1 with uniform outliers."""
+    rng = np.random.default_rng(seed)
+    w, h = size
+    c0 = make_camera(k0, 10 + seed, world=False, width=w, height=h)
+    c1l = make_camera(k1, 20 + seed, world=False, width=w, height=h)
+    T = _motion(rng)
+    c1 = c1l.transformed(np.linalg.inv(T))
+    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (3 * n, 3))
+    u0, u1 = c0.project(X), c1.project(X)
+    ok = c0.in_image(u0) & c1.in_image(u1)
+    u0, u1 = u0[ok], u1[ok]
+    m = min(n, len(u0) // 2)
+    p0, p1, h0, h1 = u0[:m], u1[:m].copy(), u0[m:2 * m], u1[m:2 * m]
+    p1 += rng.normal(0, sigma, p1.shape)
+    bad = rng.random(m) < frac
+    p1[bad] = rng.uniform([0, 0], [w, h], (int(bad.sum()), 2))
+    return c0, c1l, T, p0, p1, h0, h1, ~bad
+
+
+def _rot_err(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec())))
+
+
+def _front_fraction(c0, c1l, R, t, px0, px1) -> float:
+    """Independent triangulation: closest points of the two rays, parameters > 0 on both."""
+    o0, d0 = c0.rays(px0)
+    o1, d1 = c1l.rays(px1)
+    fr = 0
+    for a, u, b, v in zip(o0 @ R.T + t, d0 @ R.T, o1, d1):
+        M = np.array([u, -v]).T
+        s, w = np.linalg.lstsq(M, b - a, rcond=None)[0]
+        fr += (s > 0) and (w > 0)
+    return fr / len(o0)
+
+
+PAIRS = [("two-slit", "two-slit"), ("two-slit", "pencil"), ("pencil", "oblique"), ("pushbroom", "two-slit")]
+
+
+@pytest.mark.parametrize("k0, k1", PAIRS + [("pinhole", "two-slit"), ("oblique", "pushbroom")])
+def test_exact_matches_give_the_motion_with_its_metric_scale(k0, k1):
+    c0, c1l, T, p0, p1, h0, h1, _ = _matches(k0, k1, 3, n=80)
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=0)
+    assert res, getattr(res, "message", "")
+    np.testing.assert_allclose(res.R, T[:3, :3], atol=1e-7)
+    np.testing.assert_allclose(res.t, T[:3, 3], atol=1e-7)  # |t| included: metric, not up to scale
+    assert res.inliers.all() and res.in_front.all()
+    assert res.residuals.shape == (len(p0),) and res.residuals.max() < 1e-6
+    np.testing.assert_allclose(res.matrix[:3, :3], res.R)
+
+
+# one seeded run per pair kind: noise 1 px and 30 % outliers; success is judged against an oracle (the refinement
+# `relative_pose` started at the true motion on the true inliers), as in benchmarks/bench_epipolar.py
+@pytest.mark.parametrize("k0, k1, max_failures", [(k0, k1, 1) for k0, k1 in PAIRS])
+def test_noise_and_outliers_failure_rate(k0, k1, max_failures):
+    failures, trials = [], 5
+    for seed in range(trials):
+        c0, c1l, T, p0, p1, h0, h1, good = _matches(k0, k1, seed, n=120, sigma=1.0, frac=0.3)
+        res = estimate_relative_pose(c0, c1l, p0, p1, rng=seed, residual_threshold=3.0)
+        orc = relative_pose(c0, c1l, p0[good], p1[good], starts=0, init=RelativePose(T[:3, :3], T[:3, 3], 0.0))
+        o_rot, o_t = _rot_err(orc.R, T[:3, :3]), np.linalg.norm(orc.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+        if not res:
+            failures.append((seed, res.message))
+            continue
+        # never a pose looking backwards: the exact held-out points lie in front of both cameras under it
+        assert _front_fraction(c0, c1l, res.R, res.t, h0[:40], h1[:40]) >= 0.5, seed
+        rot = _rot_err(res.R, T[:3, :3])
+        terr = np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+        if rot > 2 * o_rot + 0.25 or terr > 2 * o_t + 0.05:
+            failures.append((seed, rot, o_rot, terr, o_t))
+        # outliers are (mostly) rejected, inliers (mostly) kept
+        assert (res.inliers & ~good).sum() <= 0.1 * (~good).sum() + 2, seed
+        assert (res.inliers & good).sum() >= 0.8 * good.sum(), seed
+    assert len(failures) <= max_failures, failures
+
+
+@pytest.mark.parametrize("k0, k1, at_least", [("two-slit", "pencil", 10), ("pencil", "oblique", 12)])
+def test_the_six_match_solver_finds_the_exact_motion_from_minimal_samples(k0, k1, at_least):
+    """A local solver: from the default starting rotations, most exact 6-match samples give the motion to 1e-8;
+    every root it reports solves the 6 equations (another root of the minimal problem is not an error)."""
+    c0, c1l, T, p0, p1, *_ = _matches(k0, k1, 4, n=200)
+    exact = 0
+    for k in range(20):
+        o0, d0 = c0.rays(p0[6 * k:6 * k + 6])
+        o1, d1 = c1l.rays(p1[6 * k:6 * k + 6])
+        hit = False
+        for R0 in DEFAULT_ROTATIONS:
+            R, t, rms, ok = solve_generalized_epipolar(o0, d0, o1, d1, R0=R0)
+            if ok and rms < 1e-12:
+                # a root: the generalized epipolar constraint holds for the 6 rays
+                f = np.einsum("ij,ij->i", o0 @ R.T + t - o1, np.cross(d0 @ R.T, d1))
+                assert np.abs(f).max() < 1e-10
+                hit |= np.abs(R - T[:3, :3]).max() < 1e-8 and np.abs(t - T[:3, 3]).max() < 1e-8
+        exact += hit
+    assert exact >= at_least, exact
+
+
+def test_the_model_scores_a_backwards_pose_as_all_outliers():
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "two-slit", 5, n=60)
+    Model = GeneralizedEpipolarModel.for_cameras(c0, c1l)
+    o0, d0 = c0.rays(p0)
+    o1, d1 = c1l.rays(p1)
+    data = (p0, p1, o0, d0, o1, d1)
+    good = Model(T[:3, :3], T[:3, 3], c0.inverse_projection_matrix(), c1l.inverse_projection_matrix())
+    assert np.all(good.residuals(*data) < 1e-6)
+    # camera 0 pushed 20 units forward along its z (X1 = R (X0 - 20 ez) + t): the scene (depth 3-7) is behind it
+    flip = Model(T[:3, :3], T[:3, 3] - 20 * T[:3, :3] @ np.array([0, 0, 1.0]), good.P0, good.P1)
+    r = flip.residuals(*data)
+    behind = ~cameras.epipolar.front_of_both(o0, d0, o1, d1, flip.R, flip.t)
+    assert behind.any() and np.all(np.isinf(r[behind]))
+
+
+def test_ransac_with_the_six_match_model_and_adaptive_stopping():
+    c0, c1l, T, p0, p1, _, _, good = _matches("pencil", "oblique", 6, n=120, sigma=0.5, frac=0.2)
+    Model = GeneralizedEpipolarModel.for_cameras(c0, c1l)
+    o0, d0 = c0.rays(p0)
+    o1, d1 = c1l.rays(p1)
+    calls = []
+
+    def counted(*subset):
+        calls.append(1)
+        return Model.from_estimate(*subset)
+
+    model, inl = ransac(Model, (p0, p1, o0, d0, o1, d1), min_samples=6, residual_threshold=2.0, max_trials=5000,
+                        rng=0, fit=counted)
+    assert model
+    # 20 % outliers: log(0.001) / log(1 - 0.8^6) ~ 23 samples suffice; the adaptive stop is far below the cap
+    assert len(calls) < 500
+    assert (inl & good).sum() >= 0.8 * good.sum() and (inl & ~good).sum() <= 0.2 * (~good).sum() + 2
+
+
+@pytest.mark.parametrize("make_input, match", [
+    (lambda p0, p1: (p0[:5], p1[:5]), "at least 6"),
+    (lambda p0, p1: (np.repeat(p0[:1], 30, 0), np.repeat(p1[:1], 30, 0)), "distinct"),
+    (lambda p0, p1: (np.where(np.arange(len(p0))[:, None] == 3, np.nan, p0), p1), "px0.*not finite"),
+    (lambda p0, p1: (p0, np.where(np.arange(len(p1))[:, None] == 0, np.inf, p1)), "px1.*not finite"),
+    (lambda p0, p1: (p0[:30], p1[:31]), "same number"),
+    (lambda p0, p1: (p0[:, :1], p1), r"px0.*\(N, 2\)"),
+    (lambda p0, p1: ("abc", p1), "px0"),
+])
+def test_bad_input_is_a_falsy_result_with_a_message(make_input, match):
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 1, n=40)
+    res = estimate_relative_pose(c0, c1l, *make_input(p0, p1))
+    assert isinstance(res, EstimationFailure) and not res
+    assert re.search(match, res.message), res.message
+
+
+@pytest.mark.parametrize("k1", ["pinhole", "orthographic"])
+def test_two_central_cameras_are_refused(k1):
+    c0, c1 = make_camera("pinhole", 1, world=False), make_camera(k1, 2, world=False)
+    res = estimate_relative_pose(c0, c1, np.random.default_rng(0).uniform(0, 40, (20, 2)),
+                                 np.random.default_rng(1).uniform(0, 40, (20, 2)))
+    assert not res and "central" in res.message
+
+
+def test_bad_options_are_refused_with_the_choices():
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 1, n=40)
+    assert "'6pt', 'essential'" in estimate_relative_pose(c0, c1l, p0, p1, solver="7pt").message
+    assert "residual_threshold" in estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=-1).message
+    assert "cam1_local" in estimate_relative_pose(c0, "cam", p0, p1).message
+    with pytest.raises(ValueError, match="'count' or 'msac'"):
+        ransac(None, (p0,), min_samples=6, residual_threshold=1.0, score="l2")
+
+
+def test_the_essential_solver_option_is_kept():
+    c0, c1l, T, p0, p1, *_ = _matches("pencil", "oblique", 2, n=80, sigma=0.3, frac=0.1)
+    res = estimate_relative_pose(c0, c1l, p0, p1, solver="essential", residual_threshold=1.0)
+    assert res, getattr(res, "message", "")
+    assert _rot_err(res.R, T[:3, :3]) < 1.0
+
+
+def test_the_result_is_reproducible_from_the_seed():
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 2, n=80, sigma=1.0, frac=0.3)
+    a = estimate_relative_pose(c0, c1l, p0, p1, rng=7, residual_threshold=3.0)
+    b = estimate_relative_pose(c0, c1l, p0, p1, rng=7, residual_threshold=3.0)
+    np.testing.assert_array_equal(a.R, b.R)
+    np.testing.assert_array_equal(a.inliers, b.inliers)
