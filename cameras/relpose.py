@@ -131,12 +131,13 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
         fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
         cn = np.einsum("kn,kn->k", fn, fn)
         ok = active & np.isfinite(cn) & (cn <= cost)
-        small = ok & (np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
+        small = ok & ((np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
+                      | (cost - cn <= 1e-12 * cost) | (cn <= 1e-30 * f.shape[1]))
         R, t, f, J, cost = (np.where(ok[:, None, None], Rn, R), np.where(ok[:, None], tn, t),
                             np.where(ok[:, None], fn, f), np.where(ok[:, None, None], Jn, J), np.where(ok, cn, cost))
         mu = np.where(ok, np.maximum(mu / 10, 1e-12), mu * 10)
         # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
-        done = small | (active & ~ok & (mu > 1e8)) | (cost == 0)
+        done = small | (active & ~ok & (mu > 1e3)) | (cost == 0)
         converged |= done
         active &= ~done
         if not active.any():
@@ -227,7 +228,7 @@ def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndar
 
 
 def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
-                   max_iter: int = 50, tol: float = 1e-10, max_growth: float = 2.0,
+                   max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
                    t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
     """Levenberg-Marquardt on the Sampson distances in pixels of image 1 over the motion (6 parameters).
 
@@ -344,7 +345,7 @@ class GeneralizedEpipolarModel:
                               o1: np.ndarray, d1: np.ndarray) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
                 roots: list[tuple[np.ndarray, np.ndarray, float]] = []
-                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
+                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 15, 1e-12)
                 for R, t, rms, ok in zip(Rs, ts, rmss, oks):
                     if ok and np.all(np.isfinite(t)) and (len(o0) > 6 or rms <= tol * scale):
                         if not any(np.abs(R - Q).max() < 1e-7 and np.abs(t - u).max() < 1e-7 * scale
@@ -447,7 +448,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
-                           local_top: int = 5) -> RelativePoseEstimate | Any:
+                           local_top: int = 3) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -490,6 +491,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         Starting rotations of the 6-match solver (default :data:`DEFAULT_ROTATIONS`: the identity and
         10 degrees about each axis, for cameras that look roughly the same way; give others, e.g. a rough
         prior, for cameras rotated by more than some tens of degrees: every sample tries each).
+    local_top : int
+        LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
+        6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
 
     Returns
     -------
