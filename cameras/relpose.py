@@ -401,7 +401,7 @@ class RelativePoseEstimate:
     in_front : (N,) bool ndarray
         Matches whose rays meet in front of both retinas.
     trials : int
-        RANSAC samples drawn.
+        6-match samples drawn (0 with ``solver="essential"``).
     iterations : int
         Refinement rounds until the inlier set stopped changing.
     """
@@ -454,18 +454,21 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
     frame to ``R X0 + t`` in camera 1's (as :func:`relative_pose`). The pipeline:
 
-    1. **RANSAC** (:func:`cameras.epipolar.ransac`, adaptive stopping on the inlier ratio:
-       ``log(1 - p) / log(1 - w^6)`` samples): each sample of 6 matches gives a motion by
-       :func:`solve_generalized_epipolar` (linearized generalized epipolar constraint, then Newton; see its
-       derivation), scored by the Sampson distances in pixels of image 1 below ``residual_threshold``
-       counting only matches whose rays meet in front of both retinas (:func:`front_of_both`). The best
-       consensus set is refitted by Gauss-Newton from the best sample's motion. With ``solver="essential"``
-       the samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found
-       by :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
+    1. **LO-RANSAC** (:func:`cameras.epipolar.ransac`, adaptive stopping on the inlier ratio ``w``:
+       ``log(1 - p) / log(1 - w^6)`` samples): each sample of 6 matches gives up to ``len(rotations)``
+       roots of :func:`solve_generalized_epipolar` (linearized generalized epipolar constraint, then Newton;
+       see its derivation), and the root kept is the one with the lowest MSAC score: the truncated sum
+       ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels of image 1, where a match whose rays
+       meet behind either retina counts as an outlier (:func:`front_of_both`: cheirality in every score).
+       Every sample among the ``local_top`` best so far is locally optimized (two rounds of Sampson least
+       squares on its inliers, re-selected), and the best optimum is kept. With ``solver="essential"`` the
+       samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
+       :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
     2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
-       re-selected at the current motion and :func:`relative_pose` (least squares on the inliers only:
-       ray incidence, then Sampson distances) is restarted from it, until the inlier set no longer changes
-       (at most ``max_rounds``); outliers never enter a cost.
+       re-selected at the current motion and :func:`relative_pose` with ``ray_stage=False`` (Levenberg-
+       Marquardt on the Sampson distances of the inliers only, :func:`refine_sampson`) is restarted from
+       it, until the inlier set no longer changes (at most ``max_rounds``; the best MSAC score is kept);
+       outliers never enter a cost.
     3. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned.
 
