@@ -7,6 +7,7 @@ from .admissible import (
                          MinimalPolynomial,
                          classify,
                          classify_nd,
+                         conditioning_frame,
                          minimal_polynomial,
 )
 from .camera import CAMERA_TYPES, LinearCamera
@@ -39,7 +40,7 @@ from .epipolar import (
                          ransac,
                          relative_pose,
 )
-from .errors import CameraError, CameraFileError, NotAdmissibleError
+from .errors import CameraError, CameraFileError, IllConditionedWarning, NotAdmissibleError
 from .lines import (
                          homogeneous,
                          is_line,
@@ -61,7 +62,9 @@ __all__ = [
     "AmbiguityLocus", "CAMERA_TYPES", "CameraError", "CameraFileError", "Classification", "ClassificationND",
     "EssentialModel", "EssentialSetup", "EstimationFailure", "FundamentalModel", "LinearCamera", "LinearCongruence",
     "MinimalPolynomial", "NotAdmissibleError", "RelativePose", "VIEW_KINDS", "camera_from_dict", "classify",
-    "classify_nd", "direct_projection", "essential_matrix", "from_glc", "from_lines", "from_map", "from_perspective",
+    "classify_nd", "conditioning_frame",
+    "IllConditionedWarning", "direct_projection", "essential_matrix", "from_glc", "from_lines", "from_map",
+    "from_perspective",
     "fundamental_matrix", "glc_congruence", "glc_rays", "homogeneous", "inverse_projection",
     "inverse_projection_matrix", "is_line", "join", "lift", "line_distance", "line_from_point_direction", "line_map",
     "load_camera", "look_at", "look_at_retina", "meet_plane", "meets", "minimal_polynomial", "oblique",

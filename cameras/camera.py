@@ -75,7 +75,11 @@ class LinearCamera:
         self._n = n / np.linalg.norm(n)
         self._A = A
         self._rtol = rtol
-        self._cls = classify(A, rtol)
+        self._cls = classify(A, rtol, frame=self.retina_frame)
+        # sA is the same camera: compute with A / 2^e (largest entry in [0.5, 1), exact), whatever A's scale
+        e = int(np.frexp(np.max(np.abs(A)))[1])
+        self._An = np.ldexp(A, -e)
+        self._map_scale = float(np.ldexp(1.0, e))
         if self._cls.kind == "degenerate":
             raise NotAdmissibleError(
                 "`map`: degenerate admissible map (minimal polynomial (X-a)^2 with a 3-dimensional eigenspace): "
@@ -92,54 +96,97 @@ class LinearCamera:
             # the lines through C: x v C. Effective map C w^T with w . C != 0 and w constant on the retina
             w = np.array([0.0, 0, 0, 1]) if abs(C[3]) > 0 else np.append(self._n, 1.0 - self._n @ self._o)
             self._A_eff = np.outer(C, w)
-            # u = L ((C.R) X - (X.R) C): linear, a 3x4 camera matrix (also right on the map's eigen-plane)
-            self._W = (self._L @ ((self._R @ C) * np.eye(4) - np.outer(C, self._R))).T  # (4, 3)
         else:
-            self._A_eff = A
-            # u = (R.AX) L X - (R.X) L A X (Eq. 1-2): one (4, 8) product, then 6 multiply-adds per point
-            self._W = np.concatenate([self._L.T, (self._L @ A).T, (A.T @ self._R)[:, None], self._R[:, None]],
-                                     axis=1)
-        self._Wt = np.ascontiguousarray(self._W.T)
-        self._ray_poly = self._ray_polynomial()
-        self._Wt3 = np.ascontiguousarray(self._Wt[:, :3])
-        self._wt_bias = np.ascontiguousarray(self._Wt[:, 3:4])
+            self._A_eff = self._An
+        self._local_kernels()
 
-    def _ray_polynomial(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Ray direction as a quadratic in (px, py): ``d = (A y)_xyz - (A y)_w y`` with ``y = o + px ex + py ey``.
+    def _local_kernels(self) -> None:
+        """Projection and ray coefficients computed in the retina frame (float64 to the last step).
 
-        Returns ``C`` (6, 3) for the monomials ``(1, px, py, px^2, px py, py^2)``, its transpose, ``C n``
-        (the side of the retina) and the (3, 3) rows ``(o, ex, ey)`` of the retina points.
+        A world point enters as ``x - c`` (``c`` the retina's centre) and a world direction leaves as
+        ``G d_local``, so the only rounding that grows with the distance from the origin is that of the
+        positions themselves (``eps |x|``), not of products of large coordinates (``eps |x|^2``).
         """
-        A = self._A_eff
+        F = self.retina_frame
+        G, c = F[:3, :3], F[:3, 3]
+        Gi = np.linalg.inv(G)
+        o, ex, ey = Gi @ (self._o - c), Gi @ self._ex, Gi @ self._ey
+        n = np.array([0.0, 0.0, 1.0])  # the retina normal in its own frame
+        R = np.append(n, -n @ o)
+        ex_d = np.cross(ey, n) / np.dot(ex, np.cross(ey, n))
+        ey_d = np.cross(n, ex) / np.dot(ey, np.cross(n, ex))
+        L = np.array([np.append(ex_d, -ex_d @ o), np.append(ey_d, -ey_d @ o), [0, 0, 0, 1.0]])
+        Fi = np.eye(4)
+        Fi[:3, :3], Fi[:3, 3] = Gi, -Gi @ c
+        if self._cls.kind == "pinhole":
+            C = self.centre
+            w = np.array([0.0, 0, 0, 1]) if abs(C[3]) > 0 else np.append(self._n, 1.0 - self._n @ self._o)
+            Cl, wl = Fi @ C, F.T @ w
+            A = np.outer(Cl, wl)
+            # u = L ((C.R) X - (X.R) C): linear, a 3x4 camera matrix (also right on the map's eigen-plane)
+            W = (L @ ((R @ Cl) * np.eye(4) - np.outer(Cl, R))).T  # (4, 3)
+        else:
+            A = Fi @ self._An @ F
+            A = np.ldexp(A, -int(np.frexp(np.max(np.abs(A)))[1]))
+            # u = (R.AX) L X - (R.X) L A X (Eq. 1-2): one (4, 8) product, then 6 multiply-adds per point
+            W = np.concatenate([L.T, (L @ A).T, (A.T @ R)[:, None], R[:, None]], axis=1)
+        Wt = W.T
+        self._frame_c = c
+        self._Wt3 = np.ascontiguousarray(Wt[:, :3] @ Gi)
+        self._wt_bias = np.ascontiguousarray(Wt[:, 3:4])
+        # ray directions: d_local = (A y)_xyz - (A y)_w y, quadratic in (px, py); d_world = G d_local
         A3, a3, aw, aww = A[:3, :3], A[:3, 3], A[3, :3], A[3, 3]
-        o, ex, ey = self._o, self._ex, self._ey
         L0, Lx, Ly = A3 @ o + a3, A3 @ ex, A3 @ ey
         q0, qx, qy = aw @ o + aww, aw @ ex, aw @ ey
-        C = np.stack([L0 - q0 * o, Lx - q0 * ex - qx * o, Ly - q0 * ey - qy * o, -qx * ex,
-                      -(qx * ey + qy * ex), -qy * ey])
-        return C, np.ascontiguousarray(C.T), C @ self._n, np.stack([o, ex, ey])
+        Cl = np.stack([L0 - q0 * o, Lx - q0 * ex - qx * o, Ly - q0 * ey - qy * o, -qx * ex,
+                       -(qx * ey + qy * ex), -qy * ey])
+        Cw = Cl @ G.T
+        Cw = np.ldexp(Cw, -int(np.frexp(np.max(np.abs(Cw)))[1]))
+        self._ray_poly = (Cw, np.ascontiguousarray(Cw.T), Cw @ self._n, np.stack([self._o, self._ex, self._ey]))
 
     # ------------------------------------------------------------------ validation
+    @cached_property
+    def retina_frame(self) -> np.ndarray:
+        """The retina's own frame (4x4 affine): origin at the retina's centre, orthonormal axes along ``ex``,
+        ``n x ex`` and ``n``, unit length the retina's size (the larger of its width and height).
+
+        World point ``F x`` for frame point ``x``. The map is classified in this frame (then balanced, see
+        :func:`cameras.conditioning_frame`), so that a camera's kind does not depend on its placement.
+        """
+        size = max(np.linalg.norm(self._ex) * self._width, np.linalg.norm(self._ey) * self._height)
+        e1 = self._ex / np.linalg.norm(self._ex)
+        e2 = np.cross(self._n, e1)
+        F = np.eye(4)
+        F[:3, :3] = np.stack([e1, e2, self._n], axis=1) * size
+        F[:3, 3] = self._o + 0.5 * self._width * self._ex + 0.5 * self._height * self._ey
+        return F
+
     def _check_retina(self) -> None:
         cls = self._cls
         R = self._R
-        scale = max(np.linalg.norm(self._o), np.linalg.norm(self._ex) * self._width,
-                    np.linalg.norm(self._ey) * self._height, 1.0)
+        # distances are judged against the retina's size, plus the float64 rounding of the positions
+        size = max(np.linalg.norm(self._ex) * self._width, np.linalg.norm(self._ey) * self._height)
+        eps = np.finfo(np.float64).eps
+
+        def on_retina(p: np.ndarray) -> bool:
+            if abs(p[3]) > 0:  # finite point (w = 1): signed distance to the retina plane
+                q = p / p[3]
+                return abs(R @ q) <= 1e-10 * size + 64 * eps * max(np.linalg.norm(q[:3]), np.linalg.norm(self._o))
+            return abs(self._n @ p[:3]) <= 1e-10 * np.linalg.norm(p[:3])  # a direction parallel to the plane
+
         if cls.kind == "pinhole":
             C = cls.locus.point
             if abs(C[3]) > 0:
-                if abs(R @ C) <= 1e-10 * scale:
+                if on_retina(C):
                     raise CameraError(f"`retina`: the retina plane contains the pinhole centre {C[:3].tolist()}; "
                                       "move the retina off the centre")
-            elif abs(self._n @ C[:3]) <= 1e-10:
+            elif on_retina(C):
                 raise CameraError(f"`retina`: the retina is parallel to all rays (orthographic direction "
                                   f"{C[:3].tolist()} lies in the retina plane)")
         elif cls.kind in ("two-slit", "pencil"):
             name = "slit" if cls.kind == "two-slit" else "axis"
             for comp in cls.locus.components:
-                vals = comp @ R
-                norms = np.linalg.norm(comp, axis=1) * max(np.linalg.norm(R), 1.0)
-                if np.all(np.abs(vals) <= 1e-10 * norms * scale):
+                if all(on_retina(p) for p in comp):
                     raise CameraError(f"`retina`: the retina plane contains the {name} "
                                       f"({cls.locus.describe()}); the image would be undefined")
 
@@ -264,10 +311,11 @@ class LinearCamera:
     def _project_block(self, xc: np.ndarray, homogeneous_out: bool = False,
                        out: np.ndarray | None = None) -> np.ndarray:
         if xc.shape[1] == 3:
-            G = self._Wt3 @ xc.T  # (3 or 8, c)
+            G = self._Wt3 @ (xc - self._frame_c).T  # (3 or 8, c), retina frame
             G += self._wt_bias
         else:
-            G = self._Wt @ xc.T
+            G = self._Wt3 @ (xc[:, :3] - xc[:, 3:4] * self._frame_c).T
+            G += self._wt_bias * xc[:, 3]
         if G.shape[0] == 3:
             u0, u1, u2 = G[0], G[1], G[2]
         else:
@@ -408,7 +456,7 @@ class LinearCamera:
     @cached_property
     def _normalized(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         kind = self.kind
-        A, R, I4 = self._A, self._R, np.eye(4)
+        A, R, I4 = self._An, self._R, np.eye(4)
         if kind == "pinhole":
             C = self.centre
             n = self._n
@@ -426,7 +474,7 @@ class LinearCamera:
             K = (np.linalg.solve(M, self._Y))[:3]
             return M, K, M[:, :3]
         best = None
-        a, b = self._cls.eigenvalues[0], self._cls.eigenvalues[1]
+        a, b = (v / self._map_scale for v in self._cls.eigenvalues[:2])
         for y2 in self._generic_retina_points():
             if kind == "two-slit":
                 Ap = (A - a.real * I4) / (b.real - a.real)

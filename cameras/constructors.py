@@ -11,7 +11,6 @@ from ._validate import as_float_array, as_positive_int, as_vector, describe
 from .camera import LinearCamera
 from .congruence import LinearCongruence, glc_congruence
 from .errors import CameraError
-from .lines import reciprocal_product
 
 __all__ = [
     "look_at_retina",
@@ -224,13 +223,44 @@ def _slit(name: str, slit: Any) -> tuple[np.ndarray, np.ndarray]:
     return as_vector(f"{name}.point", slit[0]), as_vector(f"{name}.direction", slit[1], nonzero=True)
 
 
-def _two_slit_map(S1: np.ndarray, S2: np.ndarray, names: tuple[str, str]) -> np.ndarray:
-    """Projector with kernel span(S1) and fixed space span(S2) (columns: homogeneous points)."""
+def _local_similarity(points: np.ndarray, size: float) -> np.ndarray:
+    """Affine frame (4x4) at the first finite homogeneous column of ``points``, unit length ``size``."""
+    F = np.eye(4)
+    F[:3, :3] *= size
+    finite = [p for p in points.T if abs(p[3]) > 0]
+    if finite:
+        F[:3, 3] = finite[0][:3] / finite[0][3]
+    return F
+
+
+def _conjugate(F: np.ndarray, A_local: np.ndarray) -> np.ndarray:
+    """``F A F^-1`` for an affine ``F``: a map built in a local frame, expressed in the world."""
+    Fi = np.eye(4)
+    Fi[:3, :3] = np.linalg.inv(F[:3, :3])
+    Fi[:3, 3] = -Fi[:3, :3] @ F[:3, 3]
+    return F @ A_local @ Fi
+
+
+def _two_slit_map(S1: np.ndarray, S2: np.ndarray, names: tuple[str, str], size: float | None = None) -> np.ndarray:
+    """Projector with kernel span(S1) and fixed space span(S2) (columns: homogeneous points).
+
+    Built in a frame at the first slit's point (unit length ``size``, default the distance between the
+    slits' points), so that the skewness test and the inverse do not depend on where the slits are.
+    """
     B = np.concatenate([S1, S2], axis=1)
-    Bn = B / np.linalg.norm(B, axis=0)
+    if size is None:
+        fin = [p[:3] / p[3] for p in B.T if abs(p[3]) > 0]
+        size = float(np.linalg.norm(fin[1] - fin[0])) if len(fin) == 2 else 1.0
+        size = size if size > 0 else 1.0
+    F = _local_similarity(B, size)
+    Fi = np.eye(4)
+    Fi[:3, :3] = np.eye(3) / size
+    Fi[:3, 3] = -F[:3, 3] / size
+    Bl = Fi @ B
+    Bn = Bl / np.linalg.norm(Bl, axis=0)
     if abs(np.linalg.det(Bn)) <= 1e-10:
         raise CameraError(f"`{names[0]}`, `{names[1]}`: the two slits meet or are parallel (they must be skew)")
-    return B @ np.diag([0.0, 0, 1, 1]) @ np.linalg.inv(B)
+    return _conjugate(F, Bl @ np.diag([0.0, 0, 1, 1]) @ np.linalg.inv(Bl))
 
 
 def two_slit(slit1: Any, slit2: Any, *, retina: Any, width: int, height: int) -> LinearCamera:
@@ -258,14 +288,17 @@ def two_slit(slit1: Any, slit2: Any, *, retina: Any, width: int, height: int) ->
     if np.linalg.norm(np.cross(d1, d2)) <= 1e-9 * np.linalg.norm(d1) * np.linalg.norm(d2):
         raise CameraError(f"`slit1`, `slit2`: the slits are parallel (directions {d1.tolist()} and "
                           f"{d2.tolist()}); they must be skew")
-    xi1 = np.concatenate([d1, np.cross(p1, d1)])
-    xi2 = np.concatenate([d2, np.cross(p2, d2)])
-    if abs(reciprocal_product(xi1, xi2)) <= 1e-9 * np.linalg.norm(xi1) * np.linalg.norm(xi2):
-        raise CameraError(f"`slit1`, `slit2`: the slits meet (through {p1.tolist()} and {p2.tolist()}); they "
-                          "must be skew")
+    o, ex, ey = _retina(retina)
+    # skew: the distance between the slits, against the size of the set-up (not the Plücker moments, which
+    # grow with the distance from the origin)
+    n12 = np.cross(d1, d2)
+    gap = abs((p2 - p1) @ n12) / np.linalg.norm(n12)
+    size = max(np.linalg.norm(p2 - p1), np.linalg.norm(ex) * width, np.linalg.norm(ey) * height)
+    if gap <= 1e-9 * size:
+        raise CameraError(f"`slit1`, `slit2`: the slits meet (through {p1.tolist()} and {p2.tolist()}, {gap:.3g} "
+                          "apart); they must be skew")
     S1 = np.stack([np.append(p1, 1.0), np.append(d1, 0.0)], axis=1)
     S2 = np.stack([np.append(p2, 1.0), np.append(d2, 0.0)], axis=1)
-    o, ex, ey = _retina(retina)
     return LinearCamera(_two_slit_map(S1, S2, ("slit1", "slit2")), o, ex, ey, width, height)
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CameraError", "NotAdmissibleError", "CameraFileError"]
+__all__ = ["CameraError", "NotAdmissibleError", "CameraFileError", "IllConditionedWarning"]
 
 
 class CameraError(ValueError):
@@ -15,3 +15,7 @@ class NotAdmissibleError(CameraError):
 
 class CameraFileError(CameraError):
     """A camera file (JSON/TOML/dict) is malformed or inconsistent."""
+
+
+class IllConditionedWarning(UserWarning):
+    """A map or camera is close to a degenerate one: its kind is decided, but a small change could alter it."""
