@@ -8,10 +8,13 @@ import numpy as np
 
 from cameras import LinearCamera
 
-__all__ = ["CheckResult", "check_scene", "cast_pixel_centres", "DEFAULT_TOLERANCE"]
+__all__ = ["CheckResult", "check_scene", "cast_pixel_centres", "float32_bound", "DEFAULT_TOLERANCE", "U32"]
 
 #: Default pass threshold on the largest reprojection error, in pixels (float32 rendering).
 DEFAULT_TOLERANCE = 1e-3
+
+#: Unit roundoff of float32 (2^-24, about 6e-8): the relative rounding of every float32 coordinate.
+U32 = 2.0 ** -24
 
 
 @dataclass(frozen=True)
@@ -24,14 +27,27 @@ class CheckResult:
     hits: int
     pixels: int
     tolerance: float
+    #: What float32 rendering can promise for this camera and scene (pixels), see :func:`float32_bound`.
+    bound: float = 0.0
 
     @property
     def ok(self) -> bool:
         return self.hits > 0 and self.max <= self.tolerance
 
+    @property
+    def below_float32(self) -> bool:
+        """True when the requested tolerance is below what float32 can give for this camera and scene."""
+        return self.tolerance < self.bound
+
     def row(self) -> str:
-        return (f"max {self.max:.2e} px  median {self.median:.2e}  p99 {self.p99:.2e}  "
-                f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}")
+        text = (f"max {self.max:.2e} px  median {self.median:.2e}  p99 {self.p99:.2e}  "
+                f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}  "
+                f"(float32 bound {self.bound:.1e} px)")
+        if self.below_float32:
+            text += (f"  note: the tolerance {self.tolerance:g} px is below what float32 can give for this camera "
+                     f"here ({self.bound:.1e} px: 6e-8 x distance from the origin x px per unit; "
+                     "see docs/precision.md)")
+        return text
 
 
 def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,12 +81,55 @@ def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray,
     return centres, p, valid
 
 
+def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray | None = None) -> float:
+    """Largest reprojection error that float32 rendering allows for ``camera`` seeing ``points`` (pixels).
+
+    A float32 sensor that computes its rays at its retina and places them last (lincam's sensors) and
+    Mitsuba's float32 intersection round each world position ``x`` to about ``u |x|`` (``u = 2^-24``, about
+    6e-8), so a hit point ``p`` seen along the ray from the retina point ``y`` is off by
+    ``u (|p| + |y|)`` world units across the ray, which the camera turns into
+    ``u (|p| + |y|) |J(p)|`` pixels (``|J(p)|``: the local magnification, pixels per world unit, the
+    spectral norm of the 2x3 Jacobian of the direct projection at ``p``). On top, the rounding of the
+    retina-frame coordinates themselves costs about ``u (W + H)`` pixels. The bound is the largest of
+    ``u ((|p| + |y|) |J(p)| + W + H)`` over the points.
+
+    Parameters
+    ----------
+    camera : LinearCamera
+    points : (N, 3) ndarray
+        World points seen by the camera (e.g. pixel-centre hit points).
+    pixels : (N, 2) ndarray, optional
+        Their pixel coordinates (default: their projections).
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if p.shape[0] == 0:
+        return 0.0
+    px = camera.project(p) if pixels is None else np.asarray(pixels, dtype=np.float64)
+    y = camera.retina_points(px)
+    size = np.linalg.norm(camera.ex) * camera.width
+    h = 1e-6 * np.maximum(np.linalg.norm(p - y, axis=1), size)[:, None]
+    J = np.empty((p.shape[0], 2, 3))
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        J[:, :, k] = (camera.project(p + h * e) - camera.project(p - h * e)) / (2 * h)
+    mag = np.linalg.norm(J, ord=2, axis=(1, 2))
+    b = U32 * ((np.linalg.norm(p, axis=1) + np.linalg.norm(y, axis=1)) * mag + camera.width + camera.height)
+    b = b[np.isfinite(b)]
+    return float(b.max()) if b.size else 0.0
+
+
 def check_scene(scene: object, camera: LinearCamera, tolerance: float = DEFAULT_TOLERANCE) -> CheckResult:
-    """Max / median / 99th percentile of ``|project(hit) - pixel centre|`` over all pixels that hit."""
+    """Max / median / 99th percentile of ``|project(hit) - pixel centre|`` over all pixels that hit.
+
+    The result also carries :func:`float32_bound` for these hit points (``bound``), and says when the
+    tolerance asked for is below it (``below_float32``, and in :meth:`CheckResult.row`).
+    """
     centres, p, valid = cast_pixel_centres(scene, camera)
     if not np.any(valid):
         return CheckResult(float("nan"), float("nan"), float("nan"), 0, len(centres), tolerance)
     err = np.linalg.norm(camera.project(p[valid]) - centres[valid], axis=1)
     err = np.where(np.isfinite(err), err, np.inf)
+    bound = float32_bound(camera, p[valid], centres[valid])
     return CheckResult(float(err.max()), float(np.median(err)), float(np.percentile(err, 99)), int(valid.sum()),
-                       len(centres), tolerance)
+                       len(centres), tolerance, bound)

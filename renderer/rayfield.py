@@ -39,7 +39,8 @@ def register_mixin(name: str, mixin: type, variant: str | None = None) -> None:
 class RayFieldSensor:
     """Mixin for sensors defined by a local ray field ``_ray(px, py) -> (origin, direction)`` in film pixels.
 
-    Provides ``sample_ray``/``sample_ray_differential`` (one-pixel differentials, ``to_world`` on top,
+    Provides ``sample_ray``/``sample_ray_differential`` (one-pixel differentials, :meth:`_ray_transform`
+    (``to_world`` by default) on top,
     ``m_near`` as the start distance, :meth:`_maxt` as the ray length) and the crop-window bookkeeping
     (:meth:`_init_film`).
     """
@@ -47,6 +48,14 @@ class RayFieldSensor:
     def _maxt(self) -> mi.Float | None:
         """Ray length (None: unbounded)."""
         return None
+
+    def _ray_transform(self) -> mi.Transform4f:
+        """The transform that places the rays of :meth:`_ray` in the world (default ``to_world``).
+
+        A sensor may compute its rays in a frame of its own (e.g. at its retina, where float32 rounds only
+        small coordinates) and return that frame's transform to the world here, multiplied in float64.
+        """
+        return self.m_to_world
 
     def _film_pixel(self, sample2: mi.Point2f) -> tuple[mi.Float, mi.Float]:
         return (self.m_crop_offset.x + sample2.x * self.m_crop_size.x,
@@ -67,7 +76,7 @@ class RayFieldSensor:
         """The ray of film position ``sample2`` (crop-relative) and its one-pixel neighbours."""
         wav, weight = self.sample_wavelengths(dr.zeros(mi.SurfaceInteraction3f), sample1, active)
         px, py = self._film_pixel(sample2)
-        T = self.m_to_world
+        T = self._ray_transform()
         o, d = self._ray(px, py)
         ox, dx = self._ray(px + 1.0, py)
         oy, dy = self._ray(px, py + 1.0)

@@ -206,20 +206,33 @@ class LinearSensor(RayFieldSensor):
             self.m_o = mi.Point3f(*_fl(cam.retina_origin))
             self.m_ex = mi.Vector3f(*_fl(cam.ex))
             self.m_ey = mi.Vector3f(*_fl(cam.ey))
-            self.m_map = _mat(cam.map)
+            M = cam.map
+            self.m_map = _mat(np.ldexp(M, -int(np.frexp(np.max(np.abs(M)))[1])))  # sA: same camera, no overflow
         self._update()
 
     def _update(self) -> None:
-        """Refresh the derived, non-differentiable arrays from ``self._camera`` (kept opaque)."""
+        """Refresh the derived, non-differentiable arrays from ``self._camera`` (kept opaque).
+
+        Every kernel quantity is that of the camera in its retina frame ``F`` (``LinearCamera.retina_frame``:
+        origin at the retina's centre, unit length its size), computed in float64; the rays are placed by
+        ``m_frame_to_world = to_world F`` (multiplied in float64, rounded to float32 once). So the float32
+        kernel only rounds quantities of the retina's own size, and the world position last (``T @ p``).
+        """
         cam = self._camera
-        A = cam.effective_map
+        F = cam.retina_frame
+        Fi = np.eye(4)
+        Fi[:3, :3] = np.linalg.inv(F[:3, :3])
+        Fi[:3, 3] = -Fi[:3, :3] @ F[:3, 3]
+        loc = cam.transformed(Fi)  # retina centred at 0, size 1, normal +z
+        A = loc.effective_map
+        A = np.ldexp(A, -int(np.frexp(np.max(np.abs(A)))[1]))  # sA is the same camera: entries in [-1, 1]
         self.m_A = _mat(A)
-        R = cam.retina_plane
-        L = np.array(cam._L)  # left inverse of the retina basis (3x4)
+        R = loc.retina_plane
+        L = np.array(loc._L)  # left inverse of the retina basis (3x4)
         Lg = np.vstack([L, np.zeros(4)])
         Lh = np.vstack([L @ A, np.zeros(4)])
-        if cam.kind == "pinhole":
-            C = cam.centre
+        if loc.kind == "pinhole":
+            C = loc.centre
             Lg = np.vstack([L @ ((R @ C) * np.eye(4) - np.outer(C, R)), np.zeros(4)])
             Lh = np.zeros((4, 4))
             ar, r = np.array([0.0, 0, 0, 1]), np.zeros(4)
@@ -229,18 +242,52 @@ class LinearSensor(RayFieldSensor):
         self.m_Lh = _mat(Lh)
         self.m_ar = mi.Vector4f(*_fl(ar))
         self.m_r = mi.Vector4f(*_fl(r))
-        self.m_n = mi.Vector3f(*_fl(cam.normal))
+        self.m_n = mi.Vector3f(*_fl(loc.normal))
+        self.m_lo = mi.Point3f(*_fl(loc.retina_origin))
+        self.m_lex = mi.Vector3f(*_fl(loc.ex))
+        self.m_ley = mi.Vector3f(*_fl(loc.ey))
+        self.m_to_frame = _mat(Fi)  # sensor-local -> retina frame (the gradients of m_o, m_ex, m_ey go through)
+        T = np.array(self.m_to_world.matrix, dtype=np.float64).reshape(4, 4) @ F
+        M, Mit = _mat(T), _mat(np.linalg.inv(T).T)
+        dr.make_opaque(M, Mit)  # evaluated before the transform is built from them: never a kernel literal
+        self.m_frame_to_world = mi.Transform4f(M, Mit)
+        size = float(np.linalg.norm(F[:3, 0]))
+        self.m_frame_size = mi.Float(size)
+        self.m_near = mi.Float(float(_np(self.m_near_clip)[0]) / size)  # ray start in frame units
         crop_size = self.film().crop_size()
         crop_offset = self.film().crop_offset()
         self.m_crop_size = mi.Vector2f(float(crop_size[0]), float(crop_size[1]))
         self.m_crop_offset = mi.Vector2f(float(crop_offset[0]), float(crop_offset[1]))
         dr.make_opaque(self.m_o, self.m_ex, self.m_ey, self.m_A, self.m_Lg, self.m_Lh, self.m_ar, self.m_r,
                        self.m_n, self.m_near_clip, self.m_far_clip, self.m_crop_size, self.m_crop_offset,
-                       self.m_map)
+                       self.m_map, self.m_lo, self.m_lex, self.m_ley, self.m_to_frame, self.m_frame_to_world,
+                       self.m_frame_size, self.m_near)
 
     # ------------------------------------------------------------------ rays
+    def _ray_transform(self) -> mi.Transform4f:
+        """Retina frame -> world: the rays of :meth:`_ray` are in the retina frame."""
+        return self.m_frame_to_world
+
+    def _retina_point(self, px: mi.Float, py: mi.Float) -> mi.Point3f:
+        """Retina point of film position (px, py), in the retina frame.
+
+        The value is that of the float64-derived frame coordinates; when the retina parameters carry
+        gradients, their (value-zero) differences from their detached selves are carried into the frame,
+        so that derivatives with respect to ``retina_origin``, ``retina_ex`` and ``retina_ey`` are exact.
+        """
+        y = self.m_lo + self.m_lex * px + self.m_ley * py
+        if dr.grad_enabled(self.m_o) or dr.grad_enabled(self.m_ex) or dr.grad_enabled(self.m_ey):
+            G = self.m_to_frame
+            dv = (self.m_o - dr.detach(self.m_o)) + (self.m_ex - dr.detach(self.m_ex)) * px \
+                + (self.m_ey - dr.detach(self.m_ey)) * py
+            y = y + mi.Vector3f(G[0, 0] * dv.x + G[0, 1] * dv.y + G[0, 2] * dv.z,
+                                G[1, 0] * dv.x + G[1, 1] * dv.y + G[1, 2] * dv.z,
+                                G[2, 0] * dv.x + G[2, 1] * dv.y + G[2, 2] * dv.z)
+        return mi.Point3f(y)
+
     def _local_ray(self, px: mi.Float, py: mi.Float) -> tuple[mi.Point3f, mi.Vector3f]:
-        y = mi.Point3f(self.m_o + self.m_ex * px + self.m_ey * py)
+        """Ray of film position (px, py) in the retina frame: ``y`` and the direction of ``y v Ay``."""
+        y = self._retina_point(px, py)
         A = self.m_A
         zx = A[0, 0] * y.x + A[0, 1] * y.y + A[0, 2] * y.z + A[0, 3]
         zy = A[1, 0] * y.x + A[1, 1] * y.y + A[1, 2] * y.z + A[1, 3]
@@ -287,11 +334,11 @@ class LinearSensor(RayFieldSensor):
         film position restricted to the plane through ``x`` normal to the ray (SPEC-math section 9).
         Zero behind the retina, before ``near_clip``, beyond ``far_clip`` or outside the crop window.
         """
-        T = self.m_to_world
+        T = self.m_frame_to_world
         Tinv = T.inverse()
-        x = Tinv @ it.p
+        x = Tinv @ it.p  # retina frame
         px, py, _, gpx, gpy = self._project_local(x)
-        y = mi.Point3f(self.m_o + self.m_ex * px + self.m_ey * py)
+        y = self._retina_point(px, py)
         ds = mi.DirectionSample3f()
         ds.p = T @ y
         v = ds.p - it.p
@@ -302,8 +349,8 @@ class LinearSensor(RayFieldSensor):
         ds.time = it.time
         ds.delta = True
         ds.uv = mi.Point2f(px - self.m_crop_offset.x, py - self.m_crop_offset.y)
-        local_dist = dr.norm(y - x)
-        ok = active & (dr.dot(x - self.m_o, self.m_n) > 0)
+        local_dist = dr.norm(y - x) * self.m_frame_size
+        ok = active & (dr.dot(x - self.m_lo, self.m_n) > 0)
         ok &= (local_dist >= self.m_near_clip) & (local_dist <= self.m_far_clip)
         ok &= (ds.uv.x >= 0) & (ds.uv.x <= self.m_crop_size.x) & (ds.uv.y >= 0) & (ds.uv.y <= self.m_crop_size.y)
         ok &= dr.isfinite(px) & dr.isfinite(py)
@@ -347,9 +394,18 @@ class LinearSensor(RayFieldSensor):
     def parameters_changed(self, keys: list[str]) -> None:
         """Re-validate the camera and refresh the derived arrays; the kernel is reused (opaque values)."""
         mi.Sensor.parameters_changed(self, keys)
-        A = np.array(dr.detach(self.m_map), dtype=np.float64).reshape(4, 4)
+
+        def changed(name: str) -> bool:
+            return not keys or any(k == name or k.endswith("." + name) for k in keys)
+
+        # what did not change keeps its float64 value (the float32 parameter is only its rounding)
+        old = self._camera
+        A = np.array(dr.detach(self.m_map), dtype=np.float64).reshape(4, 4) if changed("map") else old.map
+        o = _np(self.m_o) if changed("retina_origin") else old.retina_origin
+        ex = _np(self.m_ex) if changed("retina_ex") else old.ex
+        ey = _np(self.m_ey) if changed("retina_ey") else old.ey
         try:
-            cam = LinearCamera(A, _np(self.m_o), _np(self.m_ex), _np(self.m_ey), self._width, self._height)
+            cam = LinearCamera(A, o, ex, ey, self._width, self._height)
         except CameraError as e:
             raise PropertyError(f"{self.PLUGIN_NAME}: parameters {sorted(keys)} give an invalid camera: {e}") \
                 from None
