@@ -172,7 +172,9 @@ SUITE = load_suite(REFS / "suite.toml")
 def test_render_regression(case, lincam_image_regression):
     """4. z-test (Sidak, any pixel) against tests/references via the lincam pytest plugin."""
     ref = load_image(case.reference)
-    assert json.loads(ref.meta["camera"])["map"] == case.camera_object().to_dict()["map"], "reference of another camera"
+    # the same camera (to rounding: the constructors build maps in a local frame, see docs/precision.md)
+    np.testing.assert_allclose(json.loads(ref.meta["camera"])["map"], case.camera_object().to_dict()["map"],
+                               rtol=1e-12, atol=1e-12, err_msg="reference of another camera")
     lincam_image_regression(case.scene, case.camera, case.reference,
                             **{k: case.settings[k] for k in ("spp", "ref_spp", "width", "height", "alpha")})
 
