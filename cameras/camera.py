@@ -103,9 +103,10 @@ class LinearCamera:
     def _local_kernels(self) -> None:
         """Projection and ray coefficients computed in the retina frame (float64 to the last step).
 
-        A world point enters as ``x - c`` (``c`` the retina's centre) and a world direction leaves as
-        ``G d_local``, so the only rounding that grows with the distance from the origin is that of the
-        positions themselves (``eps |x|``), not of products of large coordinates (``eps |x|^2``).
+        The coefficients are those of the camera in its retina frame ``F`` (float64), folded back to the world
+        (``W F^-1``, directions ``G d_local``): the only rounding that grows with the distance from the origin
+        is then that of the positions themselves (``eps |x|``), not that of the world map's products of
+        large coordinates (``eps |x|^2``).
         """
         F = self.retina_frame
         G, c = F[:3, :3], F[:3, 3]
@@ -130,10 +131,11 @@ class LinearCamera:
             A = np.ldexp(A, -int(np.frexp(np.max(np.abs(A)))[1]))
             # u = (R.AX) L X - (R.X) L A X (Eq. 1-2): one (4, 8) product, then 6 multiply-adds per point
             W = np.concatenate([L.T, (L @ A).T, (A.T @ R)[:, None], R[:, None]], axis=1)
-        Wt = W.T
-        self._frame_c = c
-        self._Wt3 = np.ascontiguousarray(Wt[:, :3] @ Gi)
-        self._wt_bias = np.ascontiguousarray(Wt[:, 3:4])
+        # folded back to world coordinates: each linear form is then off by eps |x| / size relative, the
+        # rounding of the position itself (the world map's own products would cost eps (|x| / size)^2)
+        self._Wt = np.ascontiguousarray(W.T @ Fi)
+        self._Wt3 = np.ascontiguousarray(self._Wt[:, :3])
+        self._wt_bias = np.ascontiguousarray(self._Wt[:, 3:4])
         # ray directions: d_local = (A y)_xyz - (A y)_w y, quadratic in (px, py); d_world = G d_local
         A3, a3, aw, aww = A[:3, :3], A[:3, 3], A[3, :3], A[3, 3]
         L0, Lx, Ly = A3 @ o + a3, A3 @ ex, A3 @ ey
@@ -311,11 +313,10 @@ class LinearCamera:
     def _project_block(self, xc: np.ndarray, homogeneous_out: bool = False,
                        out: np.ndarray | None = None) -> np.ndarray:
         if xc.shape[1] == 3:
-            G = self._Wt3 @ (xc - self._frame_c).T  # (3 or 8, c), retina frame
+            G = self._Wt3 @ xc.T  # (3 or 8, c)
             G += self._wt_bias
         else:
-            G = self._Wt3 @ (xc[:, :3] - xc[:, 3:4] * self._frame_c).T
-            G += self._wt_bias * xc[:, 3]
+            G = self._Wt @ xc.T
         if G.shape[0] == 3:
             u0, u1, u2 = G[0], G[1], G[2]
         else:
