@@ -26,6 +26,7 @@ __all__ = [
     "plugin_class",
     "register",
     "sensor_dict",
+    "set_camera",
 ]
 
 
@@ -87,6 +88,11 @@ def _fl(v: Any) -> list[float]:
 
 def _mat(A: np.ndarray) -> mi.Matrix4f:
     return mi.Matrix4f([_fl(row) for row in np.asarray(A, dtype=np.float64)])
+
+
+def _first(v: Any) -> float:
+    """A single-value Dr.Jit array (or, in scalar variants, a plain float) as a float."""
+    return float(v) if isinstance(v, (int, float)) else float(dr.ravel(v)[0])
 
 
 def _np(v: Any) -> np.ndarray:
@@ -253,7 +259,7 @@ class LinearSensor(RayFieldSensor):
         self.m_frame_to_world = mi.Transform4f(M, Mit)
         size = float(np.linalg.norm(F[:3, 0]))
         self.m_frame_size = mi.Float(size)
-        self.m_near = mi.Float(float(_np(self.m_near_clip)[0]) / size)  # ray start in frame units
+        self.m_near = mi.Float(_first(self.m_near_clip) / size)  # ray start in frame units
         crop_size = self.film().crop_size()
         crop_offset = self.film().crop_offset()
         self.m_crop_size = mi.Vector2f(float(crop_size[0]), float(crop_size[1]))
@@ -374,9 +380,11 @@ class LinearSensor(RayFieldSensor):
     def bbox(self) -> mi.ScalarBoundingBox3f:
         """Bounding box of the retina rectangle (world)."""
         cam = self.world_camera()
-        bb = mi.ScalarBoundingBox3f()
+        # in scalar variants the scalar types have no `Scalar` prefix
+        bb = getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)()
+        point = getattr(mi, "ScalarPoint3f", mi.Point3f)
         for px, py in ((0, 0), (cam.width, 0), (0, cam.height), (cam.width, cam.height)):
-            bb.expand(mi.ScalarPoint3f(*cam.retina_points(np.array([[px, py]], dtype=float))[0]))
+            bb.expand(point(*cam.retina_points(np.array([[px, py]], dtype=float))[0]))
         return bb
 
     # ------------------------------------------------------------------ parameters
@@ -398,6 +406,10 @@ class LinearSensor(RayFieldSensor):
         def changed(name: str) -> bool:
             return not keys or any(k == name or k.endswith("." + name) for k in keys)
 
+        pending, self._next_camera = getattr(self, "_next_camera", None), None
+        if pending is not None:  # `set_camera`: the float64 camera whose float32 rounding was just written
+            self._set_camera(pending, reset_frame=False)
+            return
         # what did not change keeps its float64 value (the float32 parameter is only its rounding)
         old = self._camera
         A = np.array(dr.detach(self.m_map), dtype=np.float64).reshape(4, 4) if changed("map") else old.map
@@ -415,8 +427,8 @@ class LinearSensor(RayFieldSensor):
         cam = self._camera
         return (f"{type(self).__name__}[\n  type = {cam.type},\n  map = {format_map(cam.map)},\n"
                 f"  retina_origin = {cam.retina_origin.tolist()},\n  retina_ex = {cam.ex.tolist()},\n"
-                f"  retina_ey = {cam.ey.tolist()},\n  near_clip = {float(dr.ravel(self.m_near_clip)[0])},\n"
-                f"  far_clip = {float(dr.ravel(self.m_far_clip)[0])},\n"
+                f"  retina_ey = {cam.ey.tolist()},\n  near_clip = {_first(self.m_near_clip)},\n"
+                f"  far_clip = {_first(self.m_far_clip)},\n"
                 f"  to_world = {np.array(self.m_to_world.matrix).reshape(4, 4).tolist()},\n"
                 f"  film = {self.film()},\n  sampler = {self.sampler()}\n]")
 
@@ -692,6 +704,48 @@ def sensor_dict(camera: LinearCamera, *, spp: int = 16, seed: int = 0, film: dic
     if far_clip is not None:
         d["far_clip"] = float(far_clip)
     return d
+
+
+def _param_value(current: Any, value: Any) -> Any:
+    """``value`` (as written in a :func:`sensor_dict`) converted to the type of the traversed parameter."""
+    if isinstance(value, str):  # the map
+        value = parse_map(value)
+    elif hasattr(value, "matrix"):  # a transform
+        return type(current)(dr.opaque(mi.Matrix4f, np.array(value.matrix, dtype=np.float64).reshape(4, 4).tolist()))
+    # opaque from the start: a literal would put the camera's numbers into the kernel that evaluates it
+    return dr.opaque(type(current), np.asarray(value, dtype=np.float64).tolist())
+
+
+def set_camera(sensor: mi.Sensor, camera: LinearCamera) -> None:
+    """Move a ``linear`` sensor to ``camera`` through its :func:`mitsuba.traverse` parameters.
+
+    The camera parameters are opaque Dr.Jit values, so the next render reuses the compiled kernel
+    (loading a second scene for the new camera costs a scene load and, while the first scene is
+    alive, a compilation: see ``docs/kernel-reuse.md``). The film size must stay the same.
+
+    Parameters
+    ----------
+    sensor : mitsuba.Sensor
+        A sensor of plugin ``linear`` (e.g. ``scene.sensors()[0]`` of a scene made by
+        :func:`renderer.load_scene`).
+    camera : LinearCamera
+        The new camera, in world coordinates, of the sensor's film size.
+    """
+    if getattr(sensor, "PLUGIN_NAME", None) != "linear":  # the classes are assembled per variant
+        raise TypeError(f"`sensor`: expected a sensor of plugin `linear`, got {type(sensor).__name__} "
+                        f"({getattr(sensor, 'PLUGIN_NAME', 'not a lincam plugin')})")
+    size = (sensor._width, sensor._height)
+    if (camera.width, camera.height) != size:
+        raise ValueError(f"`camera`: expected the sensor's film size {size[0]}x{size[1]}, "
+                         f"got {camera.width}x{camera.height}")
+    params = mi.traverse(sensor)
+    d = sensor_dict(camera)
+    d.setdefault("to_world", mi.ScalarTransform4f())
+    for key in ("map", "retina_origin", "retina_ex", "retina_ey", "to_world"):
+        if key in d:
+            params[key] = _param_value(params[key], d[key])
+    sensor._next_camera = camera  # the kernel's quantities come from the float64 camera, not its float32 rounding
+    params.update()
 
 
 def plugin_class(name: str) -> type:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Scene", "SCENES", "get", "names"]
+__all__ = ["Scene", "SCENES", "get", "names", "is_standard", "random_scene"]
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,8 @@ class Scene:
     points: np.ndarray | None = None
     marker_radius: float = 0.0
     view: dict[str, Any] = field(default_factory=dict)
+    #: ``(low, high)`` corners of the box of eye positions that see the scene well (random viewpoints).
+    eye_region: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 def _T():  # noqa: ANN202 - a Mitsuba type; the import is deferred so `scenes` imports without a variant
@@ -49,6 +52,29 @@ def _checker(c0: tuple, c1: tuple, scale: tuple[float, float]) -> dict[str, Any]
 
 def _rect(to_world: Any, bsdf: dict[str, Any]) -> dict[str, Any]:
     return {"type": "rectangle", "to_world": to_world, "bsdf": bsdf}
+
+
+def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: dict[str, Any] | None = None) -> Any:
+    """One triangle mesh made of Mitsuba ``rectangle`` shapes (the square [-1, 1]^2 at z = 0, facing +z)
+    placed by ``to_worlds``: the same surfaces and normals as the rectangles, but a single shape (and a
+    single emitter), so the scene's shape and emitter order cannot change between loads."""
+    import mitsuba as mi
+
+    corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+    V = np.array([list(t @ mi.ScalarPoint3f(x, y, 0.0)) for t in to_worlds for x, y in corners], dtype=np.float32)
+    F = np.array([[4 * i + a, 4 * i + b, 4 * i + c] for i in range(len(to_worlds)) for a, b, c in ((0, 1, 2),
+                                                                                                   (0, 2, 3))],
+                 dtype=np.uint32)
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    if emitter is not None:
+        props["emitter"] = mi.load_dict(emitter)
+    mesh = mi.Mesh(name, len(V), len(F), props)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = type(params["vertex_positions"])(V.ravel())  # flat x, y, z: any variant
+    params["faces"] = type(params["faces"])(F.ravel())
+    params.update()
+    return mesh
 
 
 def cornell_box() -> dict[str, Any]:
@@ -74,10 +100,11 @@ def checker_room() -> dict[str, Any]:
                        _diffuse(_checker((0.2, 0.4, 0.8), (0.95, 0.9, 0.85), (24, 4))))
     d["back"] = _rect(T.translate([0, 0, -10]).scale([1, 1, 1]),
                       _diffuse(_checker((0.2, 0.7, 0.3), (0.95, 0.95, 0.9), (4, 4))))
-    for i, z in enumerate((0.0, -3.5, -7.0)):
-        d[f"light{i}"] = {"type": "rectangle", "to_world": T.translate([0, 0.999, z]).rotate([1, 0, 0], 90)
-                          .scale([0.25, 0.6, 1]), "bsdf": _diffuse((0.0, 0.0, 0.0)),
-                          "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [6.0] * 3}}}
+    # the three ceiling lights are one emitting mesh: with three emitting shapes the scene's emitter list
+    # follows Mitsuba's shape order, which changes from load to load, and so would the image for one seed
+    lights = [T.translate([0, 0.999, z]).rotate([1, 0, 0], 90).scale([0.25, 0.6, 1]) for z in (0.0, -3.5, -7.0)]
+    d["lights"] = _rectangles_mesh("lights", lights, _diffuse((0.0, 0.0, 0.0)),
+                                   {"type": "area", "radiance": {"type": "rgb", "value": [6.0] * 3}})
     d["ambient"] = {"type": "constant", "radiance": {"type": "rgb", "value": [0.15] * 3}}
     return d
 
@@ -129,14 +156,22 @@ def street() -> dict[str, Any]:
     return d
 
 
+from .procedural import EYE_REGION, random_scene  # noqa: E402 - after the helpers it uses
+
 SCENES: dict[str, Scene] = {
-    "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077),
+    "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077,
+                         eye_region=((-0.4, -0.4, 3.0), (0.4, 0.4, 4.5))),
     "checker-room": Scene("checker-room", "checkered corridor: straight lines show multiperspective bending",
-                          checker_room, (0, 0, 1.9), (0, 0, -4), fov=60, view={"extent": 1.9}),
+                          checker_room, (0, 0, 1.9), (0, 0, -4), fov=60, view={"extent": 1.9},
+                          eye_region=((-0.5, -0.5, -1.0), (0.5, 0.5, 1.9))),
     "markers": Scene("markers", "emissive markers at known 3D points", markers, (0, 0, 5.0), (0, 0, 0), fov=40,
-                     points=MARKER_POINTS, marker_radius=MARKER_RADIUS, view={"extent": 3.4}),
+                     points=MARKER_POINTS, marker_radius=MARKER_RADIUS, view={"extent": 3.4},
+                     eye_region=((-0.7, -0.7, 4.0), (0.7, 0.7, 6.0))),
     "street": Scene("street", "a long street facade for panoramas", street, (0, 1.2, 5.0), (0, 1.2, -4), fov=50,
-                    view={"extent": 8.0}),
+                    view={"extent": 8.0}, eye_region=((-12.0, 0.2, 3.0), (12.0, 2.5, 7.0))),
+    "random": Scene("random", "random textured primitives and meshes; `random:SEED` for another scene",
+                    random_scene, (0, 0, 3.0), (0, 0, -4), fov=55, view={"extent": 4.0},
+                    eye_region=(tuple(EYE_REGION[0]), tuple(EYE_REGION[1]))),
 }
 
 
@@ -146,8 +181,24 @@ def names() -> list[str]:
 
 
 def get(name: str) -> Scene:
-    """The standard scene ``name``; raises KeyError listing the valid names."""
+    """The standard scene ``name`` (``random:SEED`` for the random scene of that seed); raises KeyError
+    listing the valid names."""
+    if isinstance(name, str) and name.startswith("random:"):
+        try:
+            seed = int(name.split(":", 1)[1])
+        except ValueError:
+            raise KeyError(f"unknown scene {name!r}: expected `random:SEED` with an integer seed") from None
+        return replace(SCENES["random"], name=name, build=partial(random_scene, seed))
     try:
         return SCENES[name]
+    except (KeyError, TypeError):
+        raise KeyError(f"unknown scene {name!r}; standard scenes: {', '.join(SCENES)} (and random:SEED)") from None
+
+
+def is_standard(name: str) -> bool:
+    """True for a standard scene name, including ``random:SEED``."""
+    try:
+        get(name)
     except KeyError:
-        raise KeyError(f"unknown scene {name!r}; standard scenes: {', '.join(SCENES)}") from None
+        return False
+    return True
