@@ -401,12 +401,20 @@ class LinearSensor(RayFieldSensor):
 
     def parameters_changed(self, keys: list[str]) -> None:
         """Re-validate the camera and refresh the derived arrays; the kernel is reused (opaque values)."""
-        mi.Sensor.parameters_changed(self, keys)
+        if getattr(self, "_in_base_call", False):
+            # nanobind routes the base call below back into this override once; pass it on to C++
+            mi.Sensor.parameters_changed(self, keys)
+            return
+        pending, self._next_camera = getattr(self, "_next_camera", None), None
+        self._in_base_call = True
+        try:
+            mi.Sensor.parameters_changed(self, keys)
+        finally:
+            self._in_base_call = False
 
         def changed(name: str) -> bool:
             return not keys or any(k == name or k.endswith("." + name) for k in keys)
 
-        pending, self._next_camera = getattr(self, "_next_camera", None), None
         if pending is not None:  # `set_camera`: the float64 camera whose float32 rounding was just written
             self._set_camera(pending, reset_frame=False)
             return

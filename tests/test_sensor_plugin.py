@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import KINDS, make_camera
 
+import cameras
 import renderer
 from renderer.check import check_scene
 from renderer.render import default_camera, load_scene
@@ -311,3 +312,20 @@ def test_plugins_follow_variant_changes():
     finally:
         mi.set_variant("llvm_ad_rgb")
     assert mi.load_dict({"type": "two_slit", "film": film()}).camera.kind == "two-slit"
+
+
+def test_set_camera_keeps_the_float64_camera_whose_float32_rounding_is_not_admissible():
+    """A street two-slit camera 5 units out: its map rounded to float32 has a minimal polynomial of degree
+    4, so the sensor must take the float64 camera from `set_camera`, also through the nested base call that
+    nanobind makes into `parameters_changed` (found by the stereo tests)."""
+    from renderer import stereo
+    from renderer.sensors import set_camera
+
+    cam0, cam1, _ = stereo.pair_cameras("street", ("two-slit", "oblique"), 48, 36, np.random.default_rng([5, 2]))
+    f32 = np.array(cam0.map, dtype=np.float32).astype(np.float64)
+    with pytest.raises(cameras.CameraError):  # the premise: the float32 map alone is no camera
+        cameras.LinearCamera(f32, cam0.retina_origin, cam0.ex, cam0.ey, 48, 36)
+    sc = load_scene("street", cam1, spp=1)
+    set_camera(sc.sensors()[0], cam0)
+    np.testing.assert_array_equal(sc.sensors()[0].camera.map, cam0.map)
+    assert check_scene(sc, cam0).ok
