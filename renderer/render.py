@@ -7,7 +7,6 @@ import os
 import sys
 import threading
 import time
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,10 +19,10 @@ from cameras import LinearCamera
 
 from .errors import RendererError, UnknownSceneError
 from .imageio import write_exr, write_png
-from .sensors import format_map, sensor_dict
+from .sensors import sensor_dict
 
-__all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "render", "save_result", "default_camera",
-           "resolve_camera", "Ticker"]
+__all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "load_scene_settings", "render", "save_result",
+           "default_camera", "scene_viewpoint", "resolve_camera", "Ticker"]
 
 #: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
 AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
@@ -44,21 +43,48 @@ class RenderResult:
         return self.channels["rgb"]
 
 
-def default_camera(scene: str, kind: str, width: int = 256, height: int = 192, **kw: Any) -> LinearCamera:
-    """A camera of ``kind`` at the standard scene's default viewpoint (see :func:`cameras.look_at`)."""
+def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
+                   sensor_index: int = 0, **kw: Any) -> LinearCamera:
+    """A camera of ``kind`` at the scene's default viewpoint.
+
+    A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
+    file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
+    ``width``/``height`` of None keep the sensor's film size).
+    """
+    from .xmlscene import camera_from_sensor, is_xml_scene, scene_view
+
+    if is_xml_scene(scene):
+        return camera_from_sensor(kind, scene_view(scene, sensor_index), width, height)
     sc = scenes.get(scene)
     args = dict(sc.view)
     args.update(kw)
-    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
+    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width or 256, height=height or 192,
+                           **args)
 
 
-def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None) -> LinearCamera:
-    """A camera from a camera file, or from a kind name placed at the standard scene's default viewpoint
-    (320x240 unless ``width``/``height`` are given); a file camera is resampled when a size is given."""
+def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
+    """The standard scene ``scene``, or a Mitsuba XML file's sensor view as a :class:`scenes.Scene` (eye,
+    target at the median depth, up, horizontal fov, view extent) for placing cameras around it."""
+    from .xmlscene import is_xml_scene, scene_view
+
+    if is_xml_scene(scene):
+        return scene_view(scene, sensor_index).as_scene()
+    try:
+        return scenes.get(scene)
+    except KeyError as e:
+        raise UnknownSceneError(str(e.args[0])) from None
+
+
+def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None,
+                   sensor_index: int = 0) -> LinearCamera:
+    """A camera from a camera file, or from a kind name: placed at a standard scene's default viewpoint
+    (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
+    (its film size unless given); a file camera is resampled when a size is given."""
+    from .xmlscene import is_xml_scene
+
     if spec in cameras.VIEW_KINDS and not Path(spec).exists():
-        if scene not in scenes.SCENES:
-            raise RendererError(f"camera {spec!r}: a kind name needs a standard scene ({', '.join(scenes.SCENES)}); "
-                                "give a camera file for other scenes (see `lincam camera`)")
+        if is_xml_scene(scene):
+            return default_camera(scene, spec, width, height, sensor_index=sensor_index)
         return default_camera(scene, spec, width or 320, height or 240)
     cam = cameras.load_camera(spec)
     if width or height:
@@ -100,61 +126,69 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     return d
 
 
-def _sensor_xml(camera: LinearCamera, spp: int, seed: int, crop: tuple | None) -> ET.Element:
-    s = ET.Element("sensor", type="linear")
-    ET.SubElement(s, "string", name="map", value=format_map(camera.map))
-    for name, v in (("retina_origin", camera.retina_origin), ("retina_ex", camera.ex), ("retina_ey", camera.ey)):
-        ET.SubElement(s, "point" if name == "retina_origin" else "vector", name=name,
-                      x=repr(float(v[0])), y=repr(float(v[1])), z=repr(float(v[2])))
-    f = ET.SubElement(s, "film", type="hdrfilm")
-    ET.SubElement(f, "integer", name="width", value=str(camera.width))
-    ET.SubElement(f, "integer", name="height", value=str(camera.height))
-    ET.SubElement(f, "string", name="component_format", value="float32")
-    if crop is not None:
-        for n, v in zip(("crop_offset_x", "crop_offset_y", "crop_width", "crop_height"), crop):
-            ET.SubElement(f, "integer", name=n, value=str(int(v)))
-    smp = ET.SubElement(s, "sampler", type="independent")
-    ET.SubElement(smp, "integer", name="sample_count", value=str(int(spp)))
-    ET.SubElement(smp, "integer", name="seed", value=str(int(seed)))
-    return s
+def load_scene(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+               aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+               crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
+               sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
+               params: dict[str, Any] | None = None) -> Any:
+    """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s.
+
+    See :func:`load_scene_settings` (which also returns what was used).
+    """
+    return load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
+                               rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
+                               sensor_index=sensor_index, params=params)[0]
 
 
-def load_scene(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
-               integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None, sampler: str = "independent", sampler_dict: dict | None = None) -> Any:
-    """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s."""
+def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+                        aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+                        crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
+                        sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
+                        params: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+    """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``.
+
+    A standard scene: its dict with lincam's film (Gaussian filter unless ``rfilter``), an ``independent``
+    sampler (unless ``sampler``) of ``spp`` (default 16) samples and the scene's integrator (unless
+    ``integrator``).
+
+    A Mitsuba XML file (:func:`renderer.xmlscene.load_xml`): the scene's own integrator, film type and pixel
+    format, reconstruction filter and sampler of its sensor ``sensor_index``; the camera gives the film size;
+    ``spp`` (default: the scene's sample count), ``integrator``, ``rfilter``, ``sampler`` override.
+    ``params`` are ``$name`` substitutions. ``settings`` records the integrator, film, filter and sampler used.
+    """
     import mitsuba as mi
 
-    if scene in scenes.SCENES:
-        return mi.load_dict(scene_dict(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator,
-                                       crop=crop, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict))
-    p = Path(scene)
-    if not p.is_file():
-        raise UnknownSceneError(f"unknown scene {scene!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
-                                "and not a Mitsuba XML file")
-    try:
-        tree = ET.parse(p)
-    except ET.ParseError as e:
-        raise UnknownSceneError(f"scene file {scene!r} is not valid XML: {e}") from None
-    root = tree.getroot()
-    for s in root.findall("sensor"):
-        root.remove(s)
-    if root.find("integrator") is None:
-        ET.SubElement(root, "integrator", type="path")
+    from .xmlscene import is_xml_scene, load_xml
+
     if aovs:
-        old = root.find("integrator")
-        if old is not None:
-            root.remove(old)
-        integ = ET.SubElement(root, "integrator", type="aov")
-        ET.SubElement(integ, "string", name="aovs", value=",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs))
-        if old is not None:
-            integ.append(old)
-    root.append(_sensor_xml(camera, spp, seed, crop))
-    mi.Thread.thread().file_resolver().prepend(str(p.parent.resolve()))
-    try:
-        return mi.load_string(ET.tostring(root, encoding="unicode"))
-    except RuntimeError as e:
-        raise RendererError(f"Mitsuba could not load {scene!r}: {str(e).splitlines()[-1][:400]}") from None
+        bad = [a for a in aovs if a not in AOV_TYPES]
+        if bad:
+            raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
+    if not is_xml_scene(scene):
+        n = 16 if spp is None else int(spp)
+        d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
+                       rfilter=rfilter, sampler=sampler or "independent", sampler_dict=sampler_dict)
+        sens = d["sensor"]
+        settings = {"integrator": _plain(d.get("integrator", {"type": "path"})),
+                    "film": _plain(sens["film"]), "sampler": _plain(sens["sampler"]), "spp": n}
+        return mi.load_dict(d), settings
+    sd = sensor_dict(camera, spp=spp or 4, seed=seed, crop=crop)
+    aov = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else None
+    sc, st = load_xml(scene, sd, sensor_index=sensor_index, spp=spp, seed=seed, integrator=integrator,
+                      aov_integrator=aov, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
+                      params=params)
+    return sc, dict(st.to_dict(), spp=st.spp)
+
+
+def _plain(d: Any) -> Any:
+    """A ``mi.load_dict`` dict as JSON-able values (transforms and other objects as text)."""
+    if isinstance(d, dict):
+        return {k: _plain(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_plain(v) for v in d]
+    if isinstance(d, (bool, int, float, str)) or d is None:
+        return d
+    return str(d)
 
 
 def film_channels(film: Any) -> dict[str, np.ndarray]:
@@ -209,41 +243,64 @@ class Ticker:
             sys.stderr.flush()
 
 
-def render(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, variant: str | None = None,
+def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
            aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
-           crop: tuple[int, int, int, int] | None = None, progress: bool | None = None) -> RenderResult:
+           crop: tuple[int, int, int, int] | None = None, progress: bool | None = None,
+           rfilter: dict[str, Any] | None = None, sampler: str | None = None, sensor_index: int = 0,
+           params: dict[str, Any] | None = None) -> RenderResult:
     """Render ``scene`` through ``camera`` (world coordinates) and return the named planes.
+
+    Every argument applies to standard scenes and XML files alike (see :func:`load_scene_settings` for
+    what an XML scene keeps of its own); ``result.settings`` records what was rendered.
 
     Parameters
     ----------
     scene : str
         A standard scene name (``scenes.names()``) or a Mitsuba XML file.
     camera : LinearCamera
-    spp, seed : int
+    spp : int, optional
+        Samples per pixel (default: 16 for a standard scene, the scene's sample count for an XML file).
+    seed : int
     variant : str, optional
         Mitsuba variant (default: :func:`renderer.choose_variant`).
     aovs : tuple of str
         Any of :data:`AOV_TYPES` (depth is the distance along the ray from the retina).
+    integrator : dict, optional
+        A ``mi.load_dict`` integrator dict replacing the scene's.
     crop : (x, y, w, h), optional
         Film crop window in pixels.
+    rfilter : dict, optional
+        Reconstruction filter dict (e.g. ``{"type": "box"}``) replacing the scene's (or lincam's Gaussian).
+    sampler : str, optional
+        Sampler plugin name replacing the scene's (or ``independent``).
+    sensor_index : int
+        XML scenes: which of the scene's sensors gives the film, filter and sampler.
+    params : dict, optional
+        XML scenes: ``$name`` substitutions (as ``mi.load_file(path, **params)``).
     """
     import mitsuba as mi
 
     from .variants import set_variant
 
-    if spp <= 0:
-        raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp}")
+    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
+        raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
     v = set_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
-    sc = load_scene(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator, crop=crop)
-    label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {spp} spp"
+    sc, used = load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator,
+                                   crop=crop, rfilter=rfilter, sampler=sampler, sensor_index=sensor_index,
+                                   params=params)
+    n = int(used["spp"])
+    label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {n} spp"
     with Ticker(label, progress) as tk:
         try:
-            mi.render(sc, spp=spp, seed=seed)
+            mi.render(sc, spp=n, seed=seed)
         except RuntimeError as e:
             raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
         chans = film_channels(sc.sensors()[0].film())
-    settings = {"scene": scene, "spp": spp, "seed": seed, "variant": v, "aovs": list(aovs),
+    settings = {"scene": scene, "spp": n, "seed": seed, "variant": v, "aovs": list(aovs),
                 "crop": list(crop) if crop else None, "lincam": cameras.__version__}
+    settings.update({k: val for k, val in used.items() if k != "spp"})
+    if params:
+        settings["params"] = {k: str(x) for k, x in params.items()}
     return RenderResult(chans, camera, settings, tk.seconds)
 
 
