@@ -18,7 +18,7 @@ _KEYS = {"scene", "camera", "out", "spp", "seed", "width", "height", "variant"}
 def load_batch(path: str | Path) -> list[dict[str, Any]]:
     """Read a batch: a JSON list of jobs, or TOML ``[[render]]`` tables; relative paths are resolved
     against the batch file's folder. Each job: ``scene``, ``camera`` (file or kind), ``out``; optional
-    ``spp`` (64), ``seed`` (0), ``width``/``height``."""
+    ``spp`` (64; an XML scene: its sampler's count), ``seed`` (0), ``width``/``height``."""
     p = Path(path)
     try:
         text = p.read_text()
@@ -61,6 +61,7 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
 
     from .render import render, resolve_camera, save_result
     from .variants import set_variant
+    from .xmlscene import is_xml_scene
 
     out = Path(job["out"])
     if out.exists():
@@ -69,7 +70,9 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
         set_variant(job.get("variant"))
     cam = resolve_camera(job["camera"], job["scene"], job.get("width"), job.get("height"))
     t0 = time.perf_counter()
-    res = render(job["scene"], cam, spp=int(job.get("spp", 64)), seed=int(job.get("seed", 0)), progress=False)
+    spp = job.get("spp", None if is_xml_scene(job["scene"]) else 64)  # an XML scene: its own sample count
+    res = render(job["scene"], cam, spp=None if spp is None else int(spp), seed=int(job.get("seed", 0)),
+                 progress=False)
     save_result(res, out)
     return {"out": str(out), "skipped": False, "seconds": round(time.perf_counter() - t0, 3)}
 

@@ -36,11 +36,43 @@ def _positive(text: str) -> int:
     return v
 
 
-def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None) -> cameras.LinearCamera:
-    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint)."""
+def _nonneg(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
+    return v
+
+
+def _param(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (a $NAME of the XML scene), got {text!r}")
+    return name.strip(), value
+
+
+def _params(args: argparse.Namespace) -> dict[str, str] | None:
+    return dict(args.param) if getattr(args, "param", None) else None
+
+
+def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None,
+                sensor_index: int = 0, params: dict | None = None) -> cameras.LinearCamera:
+    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint, or matched to
+    an XML scene's sensor)."""
     from .render import resolve_camera
 
-    return resolve_camera(value, scene or "", width, height)
+    return resolve_camera(value, scene or "", width, height, sensor_index=sensor_index, params=params)
+
+
+def _scene_args(sp: argparse.ArgumentParser) -> None:
+    """--sensor-index and --param, for commands that take a Mitsuba XML scene."""
+    sp.add_argument("--sensor-index", type=_nonneg, default=0, metavar="N",
+                    help="XML scenes: which of the scene's sensors gives the view, film, filter and sampler "
+                         "(default 0, as mi.render)")
+    sp.add_argument("--param", "-D", type=_param, action="append", default=None, metavar="NAME=VALUE",
+                    help="XML scenes: a $NAME substitution (as mi.load_file's keyword arguments); repeatable")
 
 
 def cmd_classify(args: argparse.Namespace) -> int:
@@ -95,41 +127,76 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 def cmd_camera(args: argparse.Namespace) -> int:
     from .render import default_camera
+    from .xmlscene import camera_note, is_xml_scene, scene_view
 
-    cam = default_camera(args.scene, args.kind, args.width, args.height)
+    if is_xml_scene(args.scene):
+        view = scene_view(args.scene, args.sensor_index)
+        cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index)
+        d = dict(cam.to_dict(), comment=camera_note(args.kind, view))
+    else:
+        cam = default_camera(args.scene, args.kind, args.width or 320, args.height or 240)
+        d = cam.to_dict()
     if args.out:
-        cam.save(args.out)
+        from cameras.camfile import write_text_atomic
+
+        write_text_atomic(args.out, json.dumps(d, indent=2) + "\n")
         print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height})")
     else:
-        print(json.dumps(cam.to_dict(), indent=2))
+        print(json.dumps(d, indent=2))
     return 0
+
+
+def _render_overrides(args: argparse.Namespace) -> dict:
+    """The integrator / filter / sampler overrides of `lincam render` as render() keyword arguments."""
+    kw: dict = {}
+    if args.integrator:
+        kw["integrator"] = {"type": args.integrator}
+        if args.max_depth is not None:
+            kw["integrator"]["max_depth"] = args.max_depth
+    elif args.max_depth is not None:
+        raise CLIError("--max-depth: give it with --integrator (the scene's own integrator is kept otherwise)")
+    if args.filter:
+        kw["rfilter"] = {"type": args.filter}
+    return kw
 
 
 def cmd_render(args: argparse.Namespace) -> int:
     from .render import render, save_result
+    from .xmlscene import is_xml_scene, scene_settings
 
-    cam = _camera_arg(args.camera, args.scene, args.width, args.height)
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args))
+    xml = is_xml_scene(args.scene)
+    overrides = _render_overrides(args)
+    spp = args.spp if args.spp is not None else (None if xml else 64)
     if args.tile:
         from .tiled import render_tiled
         from .variants import set_variant
 
         if args.aov:
             raise CLIError("--tile: AOVs are not supported in tiled renders; render them untiled")
+        if overrides or args.sensor_index or args.param:
+            raise CLIError("--tile: renders with the scene's own integrator, a box filter and sensor 0; "
+                           "--integrator/--filter/--sensor-index/--param are not supported with it")
+        if spp is None:
+            spp = scene_settings(args.scene)["spp"]
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
         set_variant(args.variant)
         import time as _time
 
         t0 = _time.perf_counter()
-        render_tiled(args.scene, cam, args.out, tile=args.tile, spp=args.spp, seed=args.seed)
-        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height}, {args.spp} spp, tiles of {args.tile}, "
+        render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed)
+        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
               f"{_time.perf_counter() - t0:.2f} s)")
         return 0
-    res = render(args.scene, cam, spp=args.spp, seed=args.seed, variant=args.variant, aovs=args.aov,
-                 progress=not args.quiet)
+    res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
+                 progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), **overrides)
     paths = save_result(res, args.out)
-    print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {args.spp} spp, "
-          f"{res.settings['variant']}, {res.seconds:.2f} s)")
+    st = res.settings
+    print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {st['spp']} spp, "
+          f"{st['integrator']['type']}, {st['sampler']['type']} sampler, "
+          f"{(st['film'].get('rfilter') or {'type': 'gaussian'})['type']} filter, {st['variant']}, "
+          f"{res.seconds:.2f} s)")
     return 0
 
 
@@ -140,9 +207,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     from .render import load_scene
     from .variants import set_variant
 
-    cam = _camera_arg(args.camera, args.scene, args.width, args.height)
     set_variant(args.variant) if args.variant or mi.variant() is None else None
-    sc = load_scene(args.scene, cam, spp=1)
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args))
+    sc = load_scene(args.scene, cam, spp=1, sensor_index=args.sensor_index, params=_params(args))
     res = check_scene(sc, cam, args.tol)
     print(f"{args.scene} / {cam.type}: {res.row()}  (tolerance {args.tol:g} px)")
     return 0 if res.ok else 1
@@ -215,17 +282,39 @@ def _vec(text: str) -> tuple[float, float, float]:
 
 
 def cmd_panorama(args: argparse.Namespace) -> int:
+    import math
     from dataclasses import replace
 
     from .gallery import ods_pair, save_panorama
     from .imageio import write_png
     from .panorama import PanoramaSpec, render_panorama
     from .variants import set_variant
+    from .xmlscene import RETINA_DISTANCE, is_xml_scene, scene_view
 
     set_variant(args.variant)
     out = Path(args.out)
+    xml = is_xml_scene(args.scene)
+    spec = PanoramaSpec()
+    vfov, depth, radius, centre = args.vfov or 60.0, args.depth or 7.0, args.radius or 0.032, args.centre
+    if xml:  # the path runs along the scene sensor's right vector, centred on its eye, in the scene's units
+        view = scene_view(args.scene, args.sensor_index)
+        length = args.length or view.extent
+        a, b = view.eye - 0.5 * length * view.right, view.eye + 0.5 * length * view.right
+        spec = PanoramaSpec(start=tuple(a), end=tuple(b), look=tuple(view.forward), up=tuple(view.up),
+                            retina_distance=RETINA_DISTANCE * view.depth[1])
+        tx = math.tan(math.radians(view.fov) / 2)
+        vfov = args.vfov or math.degrees(2 * math.atan(tx * view.height / view.width))
+        depth = args.depth or view.depth[1]
+        radius = args.radius or 0.0065 * view.depth[1]
+        centre = centre or tuple(view.eye)
+        if not args.stereo:
+            print(f"path: {length:.6g} scene units along the view's right vector {np.round(view.right, 6).tolist()}, "
+                  f"centred on the eye {np.round(view.eye, 6).tolist()}, looking along "
+                  f"{np.round(view.forward, 6).tolist()}; vertical fov {vfov:.4g} deg")
+    elif args.length is not None:
+        raise CLIError("--length: only for XML scenes (give --start/--end for a standard scene)")
     if args.stereo:
-        res = ods_pair(args.scene, args.width, args.height, args.radius, centre=args.centre, spp=args.spp)
+        res = ods_pair(args.scene, args.width, args.height, radius, centre=centre or (0.0, 1.2, 2.0), spp=args.spp)
         left, right = out.with_name(out.stem + "_left.png"), out.with_name(out.stem + "_right.png")
         write_png(left, res["left"])
         write_png(right, res["right"])
@@ -235,13 +324,12 @@ def cmd_panorama(args: argparse.Namespace) -> int:
                   f"{res[eye + '_vertical_disparity_max_px']:.2e} px, points inside the viewing circle "
                   f"{res[eye + '_unseen_fraction']:.2%}")
         return 0
-    spec = PanoramaSpec()
     for k in ("start", "end", "look", "up"):
         if getattr(args, k) is not None:
             spec = replace(spec, **{k: getattr(args, k)})
-    spec = replace(spec, vfov=args.vfov, slit_distance=args.slit_distance)
+    spec = replace(spec, vfov=vfov, slit_distance=args.slit_distance)
     res = render_panorama(args.scene, spec, args.width, args.height, spp=args.spp, seed=args.seed,
-                          method=args.method, strips=args.strips, depth=args.depth)
+                          method=args.method, strips=args.strips, depth=depth)
     paths = save_panorama(res, out)
     kind = "crossed-slits" if args.slit_distance else "pushbroom"
     print(f"wrote {', '.join(map(str, paths))} ({kind}, {args.method}, {res['seconds']:.2f} s)")
@@ -260,9 +348,14 @@ def cmd_mosaic(args: argparse.Namespace) -> int:
 
     set_variant(args.variant)
     out = Path(args.out)
-    sc = scenes.get(args.scene) if args.scene in scenes.SCENES else None
-    if sc is None:
-        raise CLIError(f"--scene: unknown scene {args.scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
+    from .render import scene_viewpoint
+    from .xmlscene import is_xml_scene, scene_view
+
+    if args.scene not in scenes.SCENES and not Path(args.scene).is_file():
+        raise CLIError(f"--scene: unknown scene {args.scene!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
+                       "and not a Mitsuba XML file")
+    sc = scene_viewpoint(args.scene)  # an XML scene: tiles around its sensor's view
+    unit = scene_view(args.scene).depth[1] / 4.0 if is_xml_scene(args.scene) else 1.0
     grid = (args.grid[0], args.grid[1])
     if args.mosaic == "faux-animation":
         out.mkdir(parents=True, exist_ok=True)
@@ -271,7 +364,7 @@ def cmd_mosaic(args: argparse.Namespace) -> int:
         return 0
     if args.mosaic in PRESETS:
         m = preset(args.mosaic, args.width, args.height, grid=grid, strength=args.strength, seed=args.seed,
-                   eye=sc.eye, target=sc.target, fov=sc.fov)
+                   eye=sc.eye, target=sc.target, fov=sc.fov, unit=unit)
     else:
         m = Mosaic.load(args.mosaic)
     if args.save_mosaic:
@@ -325,11 +418,21 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--width", type=_positive, default=None, help="resample the camera to this width")
         sp.add_argument("--height", type=_positive, default=None)
         sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
+        _scene_args(sp)
 
     r = sub.add_parser("render", help="render a scene through a linear camera to EXR/PNG")
     scene_camera(r)
     r.add_argument("--out", required=True, help="output file, .exr (all channels + PNG preview) or .png")
-    r.add_argument("--spp", type=_positive, default=64)
+    r.add_argument("--spp", type=_positive, default=None,
+                   help="samples per pixel (default: 64; an XML scene: its sampler's sample_count)")
+    r.add_argument("--integrator", default=None, metavar="TYPE",
+                   help="Mitsuba integrator plugin replacing the scene's (path, ptracer, volpath, direct, ...)")
+    r.add_argument("--max-depth", type=int, default=None, help="max_depth of --integrator")
+    from .xmlscene import FILTERS
+
+    r.add_argument("--filter", choices=FILTERS, default=None,
+                   help="reconstruction filter replacing the scene's (default: the scene film's; lincam's "
+                        "gaussian for standard scenes)")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
@@ -349,11 +452,14 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--json", action="store_true")
     k.set_defaults(func=cmd_classify)
 
-    m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view")
+    m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view, or "
+                       "matched to an XML scene's sensor")
     m.add_argument("kind", choices=cameras.VIEW_KINDS)
-    m.add_argument("--scene", default="cornell-box")
-    m.add_argument("--width", type=_positive, default=320)
-    m.add_argument("--height", type=_positive, default=240)
+    m.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file")
+    m.add_argument("--width", type=_positive, default=None, help="default 320 (an XML scene: its film's)")
+    m.add_argument("--height", type=_positive, default=None, help="default 240 (an XML scene: its film's)")
+    m.add_argument("--sensor-index", type=_nonneg, default=0, metavar="N",
+                   help="XML scenes: the sensor to match (default 0)")
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
 
@@ -409,7 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "
                         "ODS stereo) or as a slit-scan")
-    pa.add_argument("--scene", default="street")
+    pa.add_argument("--scene", default="street", help="standard scene name or Mitsuba XML file (the path then "
+                    "runs along its sensor's right vector)")
     pa.add_argument("--out", required=True, help="output .png or .exr (with --stereo: NAME_left/right.png)")
     pa.add_argument("--width", type=_positive, default=1024)
     pa.add_argument("--height", type=_positive, default=160)
@@ -419,22 +526,31 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--end", type=_vec, default=None, help="path end x,y,z (default 16,1.2,3)")
     pa.add_argument("--look", type=_vec, default=None, help="viewing direction (default 0,0,-1)")
     pa.add_argument("--up", type=_vec, default=None)
-    pa.add_argument("--vfov", type=float, default=60.0, help="vertical field of view, degrees")
+    pa.add_argument("--vfov", type=float, default=None,
+                    help="vertical field of view, degrees (default 60; an XML scene: its sensor's)")
+    pa.add_argument("--length", type=float, default=None, help="XML scenes: the path's length in scene units "
+                    "(default: the width the scene's sensor sees at the scene's median depth)")
+    pa.add_argument("--sensor-index", type=_nonneg, default=0, metavar="N",
+                    help="XML scenes: the sensor whose view places the path (default 0)")
     pa.add_argument("--slit-distance", type=float, default=None,
                     help="crossed-slits: the vertical slit's distance behind the path (default: pushbroom)")
     pa.add_argument("--method", choices=("linear", "slit-scan"), default="linear")
     pa.add_argument("--strips", type=_positive, default=64, help="slit-scan: number of pinhole strips")
-    pa.add_argument("--depth", type=float, default=7.0, help="slit-scan: depth at which strips join")
+    pa.add_argument("--depth", type=float, default=None,
+                    help="slit-scan: depth at which strips join (default 7; an XML scene: its median depth)")
     pa.add_argument("--stereo", action="store_true", help="omnidirectional stereo (ODS) left/right panoramas")
-    pa.add_argument("--radius", type=float, default=0.032, help="ODS viewing circle radius (half the IPD)")
-    pa.add_argument("--centre", type=_vec, default=(0.0, 1.2, 2.0), help="ODS circle centre")
+    pa.add_argument("--radius", type=float, default=None, help="ODS viewing circle radius (half the IPD; "
+                    "default 0.032, an XML scene: 0.0065 x its median depth)")
+    pa.add_argument("--centre", type=_vec, default=None, help="ODS circle centre (default 0,1.2,2; an XML "
+                    "scene: its sensor's eye)")
     pa.add_argument("--variant", default=None)
     pa.set_defaults(func=cmd_panorama)
 
     mo = sub.add_parser("mosaic", help="a cubist mosaic of General Linear Cameras rendered in one pass")
     mo.add_argument("mosaic", metavar="PRESET_OR_FILE", help="cubist, multi-center, faux-animation, pinhole, or a "
                     "mosaic JSON file")
-    mo.add_argument("--scene", default="cornell-box")
+    mo.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file (tiles "
+                    "around its sensor's view)")
     mo.add_argument("--out", required=True, help="PNG (a folder for faux-animation frames)")
     mo.add_argument("--width", type=_positive, default=320)
     mo.add_argument("--height", type=_positive, default=240)

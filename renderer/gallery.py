@@ -23,17 +23,29 @@ from .panorama import PanoramaSpec, render_panorama
 __all__ = ["render_mosaic", "mosaic_frames", "ods_pair", "make_gallery"]
 
 
+def _load_with_sensor(scene: str, sensor: dict[str, Any], spp: int, seed: int) -> Any:
+    """A standard scene's dict, or a Mitsuba XML file as Mitsuba reads it, with ``sensor`` as its only sensor
+    (an XML scene keeps its integrator and its sensor's film type, filter and sampler type)."""
+    import mitsuba as mi
+
+    from .xmlscene import is_xml_scene, load_xml
+
+    if is_xml_scene(scene):
+        return load_xml(scene, sensor, spp=spp, seed=seed)[0]
+    if scene not in scenes.SCENES:
+        raise RendererError(f"unknown scene {scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
+    d = scenes.get(scene).build()
+    d["sensor"] = sensor
+    return mi.load_dict(d)
+
+
 def render_mosaic(scene: str, m: Mosaic, *, spp: int = 64, seed: int = 0) -> np.ndarray:
     """One render of a whole mosaic through the ``glc_mosaic`` sensor."""
     import mitsuba as mi
 
     from .render import film_channels
 
-    if scene not in scenes.SCENES:
-        raise RendererError(f"unknown scene {scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
-    d = scenes.get(scene).build()
-    d["sensor"] = mosaic_sensor_dict(m, spp=spp, seed=seed)
-    sc = mi.load_dict(d)
+    sc = _load_with_sensor(scene, mosaic_sensor_dict(m, spp=spp, seed=seed), spp, seed)
     mi.render(sc, spp=spp, seed=seed)
     return film_channels(sc.sensors()[0].film())["rgb"]
 
@@ -41,8 +53,10 @@ def render_mosaic(scene: str, m: Mosaic, *, spp: int = 64, seed: int = 0) -> np.
 def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *, spp: int, strength: float,
                   seed: int, grid: tuple[int, int], stream: Any = None) -> list[Path]:
     """Faux-animation: ``frames`` numbered PNGs whose ray field turns smoothly, and an MP4 when ffmpeg exists."""
+    from .render import scene_viewpoint
+
     stream = stream or sys.stdout
-    sc = scenes.get(scene)
+    sc = scene_viewpoint(scene)
     paths = []
     for f in range(frames):
         m = preset("faux-animation", width, height, grid=grid, strength=strength, seed=seed, t=f / frames,
@@ -74,9 +88,7 @@ def ods_pair(scene: str, width: int, height: int, radius: float, *, centre: tupl
 
     out: dict[str, Any] = {}
     for eye in ("left", "right"):
-        d = scenes.get(scene).build()
-        d["sensor"] = ods_sensor_dict(width, height, radius, eye, centre=centre, spp=spp)
-        sc = mi.load_dict(d)
+        sc = _load_with_sensor(scene, ods_sensor_dict(width, height, radius, eye, centre=centre, spp=spp), spp, 0)
         mi.render(sc, spp=spp)
         out[eye] = film_channels(sc.sensors()[0].film())["rgb"]
         c, pts, valid = cast_pixel_centres(sc, None)

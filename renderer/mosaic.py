@@ -114,7 +114,7 @@ def tile_cameras(m: Mosaic) -> list[tuple[LinearCamera | None, str]]:
 
 def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6), strength: float = 0.15,
            seed: int = 0, eye: tuple = (0, 0, 3.9), target: tuple = (0, 0, 0), fov: float = 40.0,
-           t: float = 0.0) -> Mosaic:
+           t: float = 0.0, unit: float = 1.0) -> Mosaic:
     """Mosaic presets around a pinhole view (GLC frame: the pinhole's retina plane at z = 0, z = 1 one unit
     further, so a vertex ray is its pinhole ray's crossings of the two planes):
 
@@ -124,6 +124,9 @@ def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6)
     * ``multi-center``: the centre of projection slides sideways across the image by ``strength`` x 8 units,
       so each column of tiles sees from its own viewpoint;
     * ``faux-animation``: ``cubist`` whose random field rotates with the phase ``t`` in [0, 1).
+
+    ``unit`` is the scene's length scale (the standard scenes: 1; an XML scene: a quarter of its median
+    depth): the multi-center slide is ``strength x 8 x unit``.
     """
     if name not in PRESETS:
         raise CameraError(f"`preset`: expected one of {', '.join(PRESETS)}, got {name!r}")
@@ -150,7 +153,7 @@ def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6)
             y = o + px[0] * ex + px[1] * ey
             centre = C.copy()
             if name == "multi-center":
-                centre = C + (i / nx - 0.5) * strength * 8 * (ex / np.linalg.norm(ex))
+                centre = C + (i / nx - 0.5) * strength * 8 * unit * (ex / np.linalg.norm(ex))
             d = y - centre
             a = Tinv @ np.append(y, 1.0)
             dl = Tinv[:3, :3] @ d

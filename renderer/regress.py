@@ -81,11 +81,17 @@ def render_moments(scene: str, camera: object, spp: int, seed: int = 0) -> tuple
     import mitsuba as mi
 
     from .render import film_channels, scene_dict
+    from .sensors import sensor_dict
+    from .xmlscene import is_xml_scene, load_xml
 
-    d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": "box"})
-    base = d.pop("integrator", {"type": "path"})
-    d["integrator"] = {"type": "moment", "integrator": base}
-    sc = mi.load_dict(d)
+    if is_xml_scene(scene):  # the scene's own integrator inside the moment integrator
+        sc, _ = load_xml(scene, sensor_dict(camera, spp=spp, seed=seed), spp=spp, seed=seed,
+                         rfilter={"type": "box"}, wrap_integrator={"type": "moment"})
+    else:
+        d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": "box"})
+        base = d.pop("integrator", {"type": "path"})
+        d["integrator"] = {"type": "moment", "integrator": base}
+        sc = mi.load_dict(d)
     mi.render(sc, spp=spp, seed=seed)
     ch = film_channels(sc.sensors()[0].film())
     m1 = ch["integrator"].astype(np.float64)  # first moment, XYZ

@@ -44,7 +44,7 @@ class RenderResult:
 
 
 def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
-                   sensor_index: int = 0, **kw: Any) -> LinearCamera:
+                   sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:
     """A camera of ``kind`` at the scene's default viewpoint.
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
@@ -54,7 +54,7 @@ def default_camera(scene: str, kind: str, width: int | None = 256, height: int |
     from .xmlscene import camera_from_sensor, is_xml_scene, scene_view
 
     if is_xml_scene(scene):
-        return camera_from_sensor(kind, scene_view(scene, sensor_index), width, height)
+        return camera_from_sensor(kind, scene_view(scene, sensor_index, params), width, height)
     sc = scenes.get(scene)
     args = dict(sc.view)
     args.update(kw)
@@ -76,7 +76,7 @@ def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
 
 
 def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None,
-                   sensor_index: int = 0) -> LinearCamera:
+                   sensor_index: int = 0, params: dict[str, Any] | None = None) -> LinearCamera:
     """A camera from a camera file, or from a kind name: placed at a standard scene's default viewpoint
     (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
     (its film size unless given); a file camera is resampled when a size is given."""
@@ -84,7 +84,7 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
 
     if spec in cameras.VIEW_KINDS and not Path(spec).exists():
         if is_xml_scene(scene):
-            return default_camera(scene, spec, width, height, sensor_index=sensor_index)
+            return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
         return default_camera(scene, spec, width or 320, height or 240)
     cam = cameras.load_camera(spec)
     if width or height:
@@ -175,7 +175,7 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
     sd = sensor_dict(camera, spp=spp or 4, seed=seed, crop=crop)
     aov = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else None
     sc, st = load_xml(scene, sd, sensor_index=sensor_index, spp=spp, seed=seed, integrator=integrator,
-                      aov_integrator=aov, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
+                      wrap_integrator=aov, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
                       params=params)
     return sc, dict(st.to_dict(), spp=st.spp)
 

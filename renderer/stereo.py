@@ -50,20 +50,28 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int,
     """
     from scipy.spatial.transform import Rotation
 
-    sc = scenes.get(scene)
+    from .render import scene_viewpoint
+
+    sc = scene_viewpoint(scene)  # a standard scene, or an XML file's sensor view (target at its median depth)
     eye, target = np.array(sc.eye, dtype=float), np.array(sc.target, dtype=float)
     dist = np.linalg.norm(target - eye)
     jitter = rng.uniform(-0.02, 0.02, 3) * dist
     view = dict(sc.view)
-    cam0 = cameras.look_at(kinds[0], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+    from .xmlscene import is_xml_scene, look_at_units
+
+    if is_xml_scene(scene):  # in the scene's units: a quarter of the viewing distance, as the standard scenes'
+        def look_at(kind: str, *a: Any, **kw: Any) -> LinearCamera:
+            return look_at_units(kind, *a, unit=dist / 4.0, **kw)
+    else:
+        look_at = cameras.look_at
+    cam0 = look_at(kinds[0], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     base_dir = rng.normal(size=3)
     base_dir[2] *= 0.2
     base_dir /= np.linalg.norm(base_dir)
     baseline = rng.uniform(0.03, 0.08) * dist
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
     # camera 1 in world: its own kind's look-at camera, moved by the world motion W about the eye
-    cam1_nominal = cameras.look_at(kinds[1], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height,
-                                   **view)
+    cam1_nominal = look_at(kinds[1], eye + jitter, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     Wm = np.eye(4)
     Wm[:3, :3] = rot
     Wm[:3, 3] = (eye + jitter) - rot @ (eye + jitter) + baseline * base_dir
@@ -325,9 +333,11 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     if bad:
         raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
     scene_names = list(scene_names or DEFAULT_SCENES)
-    bad = [s for s in scene_names if s not in scenes.SCENES]
+    bad = [s for s in scene_names if s not in scenes.SCENES and not Path(s).is_file()]
     if bad:
-        raise RendererError(f"`scenes`: unknown scene {bad[0]!r}; standard scenes: {', '.join(scenes.SCENES)}")
+        raise RendererError(f"`scenes`: unknown scene {bad[0]!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
+                            "and not a Mitsuba XML file")
+    scene_names = [s if s in scenes.SCENES else str(Path(s).resolve()) for s in scene_names]
     if pairs <= 0:
         raise RendererError(f"`pairs`: expected a positive number, got {pairs}")
     if executor not in (None, "ray"):

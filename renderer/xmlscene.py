@@ -33,7 +33,8 @@ from cameras import LinearCamera
 from .errors import RendererError, UnknownSceneError
 
 __all__ = ["XMLSettings", "SensorView", "is_xml_scene", "load_xml", "scene_view", "camera_from_sensor",
-           "camera_note", "sensor_count", "LINEAR_SOURCES", "FILTERS", "TWO_SLIT_SEPARATION",
+           "camera_note", "sensor_count", "scene_settings", "look_at_units", "LINEAR_SOURCES", "FILTERS",
+           "TWO_SLIT_SEPARATION",
            "RETINA_DISTANCE"]
 
 #: Scene sensor types a linear camera of any kind can be matched to (``--camera KIND``).
@@ -166,6 +167,9 @@ def _value(v: Any) -> Any:
         return str(v)
 
 
+_NAMES = {"reconstructionfilter": "rfilter"}
+
+
 def _describe(st: Any, index: int, depth: int = 0) -> dict[str, Any]:
     """The plugin name and simple properties of node ``index`` and its children (for headers/messages)."""
     node = st.nodes[index]
@@ -174,8 +178,8 @@ def _describe(st: Any, index: int, depth: int = 0) -> dict[str, Any]:
         i = _ref_index(st, node.props[k])
         if i is not None:
             if depth < 3:
-                d[k if not k.startswith("_arg_") else str(st.nodes[i].type).split(".")[-1].lower()] = \
-                    _describe(st, i, depth + 1)
+                name = str(st.nodes[i].type).split(".")[-1].lower()
+                d[k if not k.startswith("_arg_") else _NAMES.get(name, name)] = _describe(st, i, depth + 1)
         else:
             v = _value(node.props[k])
             if isinstance(v, (bool, int, float, str, list)):
@@ -234,7 +238,7 @@ def _check_index(path: Path, n: int, sensor_index: int) -> None:
 
 
 def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: int = 0, spp: int | None = None,
-             seed: int = 0, integrator: dict[str, Any] | None = None, aov_integrator: dict[str, Any] | None = None,
+             seed: int = 0, integrator: dict[str, Any] | None = None, wrap_integrator: dict[str, Any] | None = None,
              rfilter: dict[str, Any] | None = None, sampler: str | None = None,
              sampler_dict: dict[str, Any] | None = None, params: dict[str, Any] | None = None,
              keep_sensors: bool = False) -> tuple[Any, XMLSettings]:
@@ -252,8 +256,8 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     spp : int, optional
         Samples per pixel (default: the scene's sampler's ``sample_count``, Mitsuba's 4 when it has none).
     integrator : dict, optional
-        Replaces the scene's integrator. ``aov_integrator``: an ``aov`` integrator dict without a nested
-        integrator; it wraps the integrator used.
+        Replaces the scene's integrator. ``wrap_integrator``: an integrator dict that nests another (``aov``,
+        ``moment``) given without it; it wraps the integrator used (as its ``integrator`` child).
     rfilter : dict, optional
         Replaces the scene film's reconstruction filter.
     sampler, sampler_dict : optional
@@ -353,12 +357,12 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
             del root[k]
         integ_i = _graft(st, cfg, integrator)
         root["lincam_integrator"] = mi.Properties.ResolvedReference(integ_i)
-    if aov_integrator is not None:
+    if wrap_integrator is not None:
         for k, _ in [(k, i) for k, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]:
             del root[k]
         if integ_i is None:
             integ_i = _graft(st, cfg, {"type": "path"})  # Mitsuba's default integrator
-        aov_i = _graft(st, cfg, aov_integrator)
+        aov_i = _graft(st, cfg, wrap_integrator)
         st.nodes[aov_i].props["integrator"] = mi.Properties.ResolvedReference(integ_i)
         root["lincam_integrator"] = mi.Properties.ResolvedReference(aov_i)
         integ_i = aov_i
@@ -635,3 +639,42 @@ def camera_note(kind: str, view: SensorView) -> str:
                    f"{view.extent:.6g}).",
     }[kind]
     return base + " " + extra
+
+
+def scene_settings(scene: str | os.PathLike, sensor_index: int = 0,
+                   params: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What a render of the XML scene would keep (parsed, not loaded): the sensor, its film, sampler, and the
+    integrator, each as ``{"type": ..., properties}``; ``spp`` is the sampler's count (Mitsuba's default 4)."""
+    mi = _mi()
+    path = _path(scene)
+    _, st = _parse(path, params)
+    sens = _sensor_nodes(st)
+    _check_index(path, len(sens), sensor_index)
+    out: dict[str, Any] = {"sensors": len(sens), "sensor": None, "film": None, "sampler": None}
+    if sens:
+        s_i = sens[sensor_index][1]
+        d = _describe(st, s_i)
+        out["film"] = d.pop("film", None)
+        out["sampler"] = d.pop("sampler", None)
+        out["sensor"] = d
+    integ = [i for _, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]
+    out["integrator"] = _describe(st, integ[0]) if integ else {"type": "path"}
+    out["spp"] = int((out["sampler"] or {}).get("sample_count", 4))
+    return out
+
+
+def look_at_units(kind: str, eye: Any, target: Any, up: Any, *, fov: float, width: int, height: int,
+                  unit: float, **kw: Any) -> LinearCamera:
+    """:func:`cameras.look_at` in a scene whose length unit is ``unit``: the camera look_at makes in the
+    scene scaled down by ``unit``, scaled back up (so the pinhole's centre and the two-slit's slits sit
+    ``unit`` x 1 and x 2.5 behind the retina instead of 1 and 2.5 scene units; ``extent`` is in scene units)."""
+    if not (np.isfinite(unit) and unit > 0):
+        raise RendererError(f"`unit`: expected a positive length, got {unit!r}")
+    if kw.get("extent") is not None:
+        kw["extent"] = float(kw["extent"]) / unit
+    if kw.get("twist") is not None:
+        kw["twist"] = float(kw["twist"]) * unit
+    S = np.diag([unit, unit, unit, 1.0])
+    cam = cameras.look_at(kind, np.asarray(eye, float) / unit, np.asarray(target, float) / unit, up, fov=fov,
+                          width=width, height=height, **kw)
+    return cam.transformed(S)
