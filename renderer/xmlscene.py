@@ -298,21 +298,25 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     else:
         st.nodes.append(mi.parser.SceneNode(st.nodes[film_i]))
         film_i = len(st.nodes) - 1
-    fp = st.nodes[film_i].props
+    # (props are fetched afresh after each append: st.nodes may move in memory when it grows)
+    def P(i: int) -> Any:
+        return st.nodes[i].props
+
     for k in ("crop_offset_x", "crop_offset_y", "crop_width", "crop_height"):
-        if k in fp.keys():
-            del fp[k]
-    fp["component_format"] = "float32"
+        if k in P(film_i).keys():
+            del P(film_i)[k]
+    P(film_i)["component_format"] = "float32"
     for k, v in film_over.items():
         if k in ("type", "rfilter", "pixel_format", "component_format"):
             continue  # the scene's film type and pixel format are kept; float32 always
-        fp[k] = int(v) if isinstance(v, (int, np.integer)) and not isinstance(v, bool) else v
+        P(film_i)[k] = int(v) if isinstance(v, (int, np.integer)) and not isinstance(v, bool) else v
     rf = rfilter or film_over.get("rfilter")
     if rf is not None:
         old = _child_of_type(st, film_i, mi.ObjectType.ReconstructionFilter)
         if old is not None:
-            del fp[old[0]]
-        fp["rfilter"] = mi.Properties.ResolvedReference(_graft(st, cfg, rf))
+            del P(film_i)[old[0]]
+        rf_i = _graft(st, cfg, rf)
+        P(film_i)["rfilter"] = mi.Properties.ResolvedReference(rf_i)
     # the sampler
     if sampler_dict is not None:
         smp_i = _graft(st, cfg, sampler_dict)
@@ -321,51 +325,49 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     else:
         st.nodes.append(mi.parser.SceneNode(st.nodes[smp_i]))
         smp_i = len(st.nodes) - 1
-        if sampler is not None and sampler != st.nodes[smp_i].props.plugin_name():
-            st.nodes[smp_i].props.set_plugin_name(sampler)
-            for k in list(st.nodes[smp_i].props.keys()):
+        if sampler is not None and sampler != P(smp_i).plugin_name():
+            P(smp_i).set_plugin_name(sampler)
+            for k in list(P(smp_i).keys()):
                 if k not in ("sample_count", "seed"):
-                    del st.nodes[smp_i].props[k]
-    sp = st.nodes[smp_i].props
+                    del P(smp_i)[k]
     if sampler_dict is None:
         if spp is not None:
-            sp["sample_count"] = int(spp)
-        elif "sample_count" not in sp.keys():
-            sp["sample_count"] = 4  # Mitsuba's default
-        sp["seed"] = int(seed)
-    used_spp = int(sp["sample_count"]) if "sample_count" in sp.keys() else int(spp or 4)
+            P(smp_i)["sample_count"] = int(spp)
+        elif "sample_count" not in P(smp_i).keys():
+            P(smp_i)["sample_count"] = 4  # Mitsuba's default
+        P(smp_i)["seed"] = int(seed)
+    used_spp = int(P(smp_i)["sample_count"]) if "sample_count" in P(smp_i).keys() else int(spp or 4)
     # the sensors
     if not keep_sensors:
         for k, _ in sens:
-            del st.nodes[0].props[k]
+            del P(0)[k]
     s_new = _graft(st, cfg, sensor)
-    st.nodes[s_new].props["film"] = mi.Properties.ResolvedReference(film_i)
-    st.nodes[s_new].props["sampler"] = mi.Properties.ResolvedReference(smp_i)
+    P(s_new)["film"] = mi.Properties.ResolvedReference(film_i)
+    P(s_new)["sampler"] = mi.Properties.ResolvedReference(smp_i)
     # put the lincam sensor first: rebuild the root's children with it in front
-    root = st.nodes[0].props
-    items = [(k, root[k]) for k in root.keys()]
+    items = [(k, P(0)[k]) for k in P(0).keys()]
     for k, _ in items:
-        del root[k]
-    root["lincam_sensor"] = mi.Properties.ResolvedReference(s_new)
+        del P(0)[k]
+    P(0)["lincam_sensor"] = mi.Properties.ResolvedReference(s_new)
     for k, v in items:
-        root[k] = v
+        P(0)[k] = v
     # the integrator
     integ = [(k, i) for k, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]
     integ_i = integ[0][1] if integ else None
     if integrator is not None:
         for k, _ in integ:
-            del root[k]
+            del P(0)[k]
         integ_i = _graft(st, cfg, integrator)
-        root["lincam_integrator"] = mi.Properties.ResolvedReference(integ_i)
+        P(0)["lincam_integrator"] = mi.Properties.ResolvedReference(integ_i)
     if wrap_integrator is not None:
         for k, _ in [(k, i) for k, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]:
-            del root[k]
+            del P(0)[k]
         if integ_i is None:
             integ_i = _graft(st, cfg, {"type": "path"})  # Mitsuba's default integrator
-        aov_i = _graft(st, cfg, wrap_integrator)
-        st.nodes[aov_i].props["integrator"] = mi.Properties.ResolvedReference(integ_i)
-        root["lincam_integrator"] = mi.Properties.ResolvedReference(aov_i)
-        integ_i = aov_i
+        wrap_i = _graft(st, cfg, wrap_integrator)
+        P(wrap_i)["integrator"] = mi.Properties.ResolvedReference(integ_i)
+        P(0)["lincam_integrator"] = mi.Properties.ResolvedReference(wrap_i)
+        integ_i = wrap_i
     settings = XMLSettings(sensor_index=int(sensor_index), sensors=len(sens), scene_sensor=scene_sensor,
                            film=_describe(st, film_i), sampler=_describe(st, smp_i),
                            integrator=_describe(st, integ_i) if integ_i is not None else {"type": "path"},
