@@ -74,7 +74,8 @@ def rgb_to_xyz(rgb: np.ndarray) -> np.ndarray:
 
 
 def render_moments(scene: str, camera: object, spp: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Per-pixel mean and per-sample variance (CIE XYZ) from Mitsuba's ``moment`` integrator (box filter).
+    """Per-pixel mean and per-sample variance (CIE XYZ) from Mitsuba's ``moment`` integrator (box filter,
+    independent sampler; an XML scene keeps its integrator, nested in the moment integrator).
 
     Compare an RGB render with :func:`rgb_to_xyz` of it.
     """
@@ -86,7 +87,7 @@ def render_moments(scene: str, camera: object, spp: int, seed: int = 0) -> tuple
 
     if is_xml_scene(scene):  # the scene's own integrator inside the moment integrator
         sc, _ = load_xml(scene, sensor_dict(camera, spp=spp, seed=seed), spp=spp, seed=seed,
-                         rfilter={"type": "box"}, wrap_integrator={"type": "moment"})
+                         rfilter={"type": "box"}, sampler="independent", wrap_integrator={"type": "moment"})
     else:
         d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": "box"})
         base = d.pop("integrator", {"type": "path"})

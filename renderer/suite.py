@@ -92,7 +92,8 @@ def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> 
     cam = case.camera_object()
     n = int(spp or case.settings["spp"])
     s = int(case.settings["seed"] if seed is None else seed)
-    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": "box"})
+    # box filter and independent samples: the z-test's assumptions (an XML scene's own sampler is replaced)
+    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": "box"}, sampler="independent")
     mi.render(sc, spp=n, seed=s)
     return film_channels(sc.sensors()[0].film())["rgb"]
 

@@ -85,13 +85,13 @@ class _Resolver:
 
     def __enter__(self) -> None:
         mi = _mi()
-        self.old = mi.Thread.thread().file_resolver()
+        self.old = mi.file_resolver()
         fr = mi.FileResolver(self.old)
         fr.prepend(str(self.folder))
-        mi.Thread.thread().set_file_resolver(fr)
+        mi.set_file_resolver(fr)
 
     def __exit__(self, *exc: Any) -> None:
-        _mi().Thread.thread().set_file_resolver(self.old)
+        _mi().set_file_resolver(self.old)
 
 
 def _path(scene: str | os.PathLike) -> Path:
@@ -335,7 +335,8 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
             P(smp_i)["sample_count"] = int(spp)
         elif "sample_count" not in P(smp_i).keys():
             P(smp_i)["sample_count"] = 4  # Mitsuba's default
-        P(smp_i)["seed"] = int(seed)
+        # the sampler's own `seed` property stays as the scene has it: mi.render(seed=...) adds to it, so the
+        # render seed means what it means to Mitsuba (and `seed` here is only recorded)
     used_spp = int(P(smp_i)["sample_count"]) if "sample_count" in P(smp_i).keys() else int(spp or 4)
     # the sensors
     if not keep_sensors:
@@ -359,18 +360,19 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
             del P(0)[k]
         integ_i = _graft(st, cfg, integrator)
         P(0)["lincam_integrator"] = mi.Properties.ResolvedReference(integ_i)
+    if integ_i is None:  # none in the scene: a path tracer, as lincam renders the standard scenes
+        integ_i = _graft(st, cfg, {"type": "path"})
+        P(0)["lincam_integrator"] = mi.Properties.ResolvedReference(integ_i)
     if wrap_integrator is not None:
         for k, _ in [(k, i) for k, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]:
             del P(0)[k]
-        if integ_i is None:
-            integ_i = _graft(st, cfg, {"type": "path"})  # Mitsuba's default integrator
         wrap_i = _graft(st, cfg, wrap_integrator)
         P(wrap_i)["integrator"] = mi.Properties.ResolvedReference(integ_i)
         P(0)["lincam_integrator"] = mi.Properties.ResolvedReference(wrap_i)
         integ_i = wrap_i
     settings = XMLSettings(sensor_index=int(sensor_index), sensors=len(sens), scene_sensor=scene_sensor,
                            film=_describe(st, film_i), sampler=_describe(st, smp_i),
-                           integrator=_describe(st, integ_i) if integ_i is not None else {"type": "path"},
+                           integrator=_describe(st, integ_i),
                            spp=used_spp)
     try:
         with _Resolver(path.parent):
@@ -495,8 +497,9 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     def rays(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s2 = mi.Point2f(mi.Float(uv[:, 0].astype(np.float32)), mi.Float(uv[:, 1].astype(np.float32)))
         ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
-        d = _np(ray.d)
-        return _np(ray.o), d / np.linalg.norm(d, axis=1, keepdims=True)
+        d = np.broadcast_to(_np(ray.d), (len(uv), 3))
+        o = np.broadcast_to(_np(ray.o), (len(uv), 3))  # one origin for all (perspective) comes back once
+        return o, d / np.linalg.norm(d, axis=1, keepdims=True)
 
     corners = np.array([[0, 0], [1, 0], [0, 1], [0.5, 0.5], [1, 1]], dtype=float)
     o, d = rays(corners)

@@ -139,7 +139,7 @@ def write_room(folder: Path, *, sensor: str = "perspective", extra_sensors: str 
     <shape type="ply"><string name="filename" value="meshes/ball.ply"/><ref id="metal"/></shape>
     <shape type="rectangle">
         <transform name="to_world">
-            <scale x="65" y="52"/><rotate x="1" angle="90"/><translate x="278" y="548" z="280"/>
+            <scale x="65" y="52"/><rotate x="1" angle="90"/><translate x="278" y="546" z="280"/>
         </transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
         <emitter type="area"><rgb name="radiance" value="18, 15, 10"/></emitter>
