@@ -22,8 +22,9 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
     """Assert that a render matches its reference beyond Monte Carlo noise (per-pixel z-test, Sidak).
 
     Call it as ``lincam_image_regression(scene, camera, reference, spp=1024, ref_spp=16384, seed=7,
-    width=40, height=30, alpha=0.01, criterion="fwer")``; ``camera`` is a camera file, a kind name (the
-    standard scene's default view) or a ``cameras.LinearCamera``. With ``--lincam-update-refs`` the
+    width=40, height=30, alpha=0.01, criterion="fwer")``; ``scene`` is a standard scene name or a Mitsuba XML
+    file; ``camera`` is a camera file, a kind name (the standard scene's default view, or matched to the XML
+    scene's sensor) or a ``cameras.LinearCamera``. With ``--lincam-update-refs`` the
     reference is re-rendered (moment integrator, ``ref_spp``) and written atomically instead. On failure
     the message gives the verdict and the path of a test | reference | difference picture.
     """

@@ -39,7 +39,8 @@ def test_classify_file_and_json(tmp_path, capsys):
     (["classify", "1", "2", "3"], "expected 16 numbers"),
     (["classify", *["1" if i % 5 == 0 else "0" for i in range(16)]], "multiple of the identity"),
     (["classify", "nosuchfile.json"], "no such file"),
-    (["render", "no-such-scene", "--camera", "pinhole", "--out", "x.png"], "a kind name needs a standard scene"),
+    (["render", "no-such-scene", "--camera", "pinhole", "--out", "x.png"],
+     "unknown scene 'no-such-scene': not a standard scene"),
     (["check", "cornell-box", "--camera", "missing.json"], "cannot read"),
 ])
 def test_bad_input_one_line(args, msg, capsys):

@@ -387,3 +387,18 @@ def test_view_depth_and_units(room):
     near, med, far = v.depth
     assert 795 < near < med < far < 1365  # the room's front opening is 800 units out, its back wall 1359
     assert abs(v.extent - 2 * math.tan(math.radians(v.fov) / 2) * med) < 1e-6 * med
+
+
+@GEOM  # the same tiles near the origin: 18 two-slit, 6 oblique; 800 units out all are called "degenerate"
+def test_mosaic_tiles_classify_as_at_the_origin():
+    from collections import Counter
+
+    from renderer.mosaic import preset, tile_cameras
+
+    def kinds(eye, target):
+        m = preset("cubist", 48, 36, grid=(4, 3), strength=0.04, eye=eye, target=target, fov=39.3)
+        return Counter(k for _, k in tile_cameras(m))
+
+    near = kinds((0, 0, 3.9), (0, 0, 0))
+    assert set(near) <= set(KINDS) and sum(near.values()) == 24
+    assert kinds(EYE, (278, 273, 183)) == near
