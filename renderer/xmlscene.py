@@ -397,7 +397,9 @@ class SensorView:
     steps ``ex``, ``ey``; it is the sensor's near-plane rectangle for an orthographic sensor); ``fov``: the
     horizontal field of view in degrees (an orthographic sensor: the angle its width subtends at
     ``depth``); ``depth``: (5th percentile, median, 95th percentile) of the distances along ``forward`` of
-    the points the sensor's rays hit; ``extent``: the width the view covers at the median depth.
+    the points the sensor's rays hit; ``extent``: the width the view covers at the median depth;
+    ``mirrored``: the sensor's ``to_world`` mirrors its image (``right``, ``down``, ``retina`` then describe
+    the unmirrored view: a linear camera's image frame is right-handed).
     """
 
     scene: str
@@ -415,6 +417,7 @@ class SensorView:
     depth: tuple[float, float, float]
     extent: float
     bbox: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(3), np.zeros(3)))
+    mirrored: bool = False
 
     @property
     def up(self) -> np.ndarray:
@@ -522,23 +525,34 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     else:
         forward = d[3]
         eye = o[3]
-    right = o[1] + d[1] - (o[0] + d[0]) if typ == "orthographic" else d[1] - d[0]
+    ortho = typ == "orthographic"
+    right = o[1] + d[1] - (o[0] + d[0]) if ortho else d[1] - d[0]
     right = right - (right @ forward) * forward
     right /= np.linalg.norm(right)
+    down_rays = o[2] + d[2] - (o[0] + d[0]) if ortho else d[2] - d[0]
+    # a to_world with a negative determinant (e.g. <scale x="-1"/>) mirrors the image; a linear camera's rays
+    # leave its retina on the side of ex x ey, so its image frame is right-handed: the camera made from such
+    # a sensor is the unmirrored one (stated in its note)
+    mirrored = bool(np.cross(right, down_rays) @ forward < 0)
+    if mirrored:
+        right = -right
     down = np.cross(forward, right)
-    if typ == "orthographic":
+    if ortho:
         # the near-plane rectangle of the rays
-        ro = o[0] - ((o[0] - eye) @ forward) * forward
-        ex = (o[1] - o[0]) / W
-        ey = (o[2] - o[0]) / H
-        ex -= (ex @ forward) * forward
-        ey -= (ey @ forward) * forward
-        retina = (ro, ex, ey)
-        rdist = 0.0
+        corners = o
     else:
         rdist = 1.0
-        p = eye + d * (rdist / (d @ forward))[:, None]
-        retina = (p[0], (p[1] - p[0]) / W, (p[2] - p[0]) / H)
+        corners = eye + d * (rdist / (d @ forward))[:, None]
+    # pixel (0, 0), one pixel along x, one down y; mirrored: from the other end of the rows
+    c0, cx = (corners[1], corners[0]) if mirrored else (corners[0], corners[1])
+    cy = corners[2] + (corners[1] - corners[0] if mirrored else 0.0)
+    ex, ey = (cx - c0) / W, (cy - c0) / H
+    if ortho:
+        c0 = c0 - ((c0 - eye) @ forward) * forward
+        ex -= (ex @ forward) * forward
+        ey -= (ey @ forward) * forward
+        rdist = 0.0
+    retina = (c0, ex, ey)
     si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*[mi.Float(go[:, k].astype(np.float32)) for k in range(3)]),
                                    mi.Vector3f(*[mi.Float(gd[:, k].astype(np.float32)) for k in range(3)])))
     valid = np.array(si.is_valid(), dtype=bool)
@@ -570,7 +584,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         retina = (eye + (retina[0] - eye) * rdist, retina[1] * rdist, retina[2] * rdist)
     return SensorView(scene=str(path), sensor_index=sensor_index, sensor_type=typ, width=W, height=H, eye=eye,
                       right=right, down=down, forward=forward, fov=fov, retina=retina, retina_distance=rdist,
-                      depth=depth, extent=extent, bbox=(lo, hi))
+                      depth=depth, extent=extent, bbox=(lo, hi), mirrored=mirrored)
 
 
 def camera_from_sensor(kind: str, view: SensorView, width: int | None = None,
@@ -643,6 +657,9 @@ def camera_note(kind: str, view: SensorView) -> str:
         "oblique": f"Twist {0.5 / view.extent:.6g} rad/unit about the viewing axis (0.5 / the view's width "
                    f"{view.extent:.6g}).",
     }[kind]
+    if view.mirrored:
+        extra += (" The scene's sensor mirrors its image (to_world with a negative determinant); this camera "
+                  "does not, so its image is the mirror image of the scene's render.")
     return base + " " + extra
 
 

@@ -20,7 +20,7 @@ from renderer.check import check_scene
 from renderer.cli import main
 from renderer.imageio import read_exr
 from renderer.render import default_camera, load_scene, render
-from renderer.xmlscene import camera_from_sensor, scene_settings, scene_view
+from renderer.xmlscene import camera_from_sensor, camera_note, scene_settings, scene_view
 
 KINDS = cameras.VIEW_KINDS
 
@@ -402,3 +402,46 @@ def test_mosaic_tiles_classify_as_at_the_origin():
     near = kinds((0, 0, 3.9), (0, 0, 0))
     assert set(near) <= set(KINDS) and sum(near.values()) == 24
     assert kinds(EYE, (278, 273, 183)) == near
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_pinhole_has_the_sensors_rays_with_offset_principal_point_and_fov_axis(tmp_path, mirror):
+    """fov_axis="y", a principal point offset, a 4:3 film and (optionally) a mirroring to_world: the pinhole's
+    ray through every pixel position is the sensor's (mirrored sensors: the unmirrored image, stated)."""
+    import mitsuba as mi
+
+    write_obj_box(tmp_path / "b.obj", (-50, -50, -50), (50, 50, 50))
+    scale = '<scale x="-1"/>' if mirror else ""
+    (tmp_path / "s.xml").write_text(f"""<scene version="3.0.0">
+  <sensor type="perspective"><float name="fov" value="30"/><string name="fov_axis" value="y"/>
+    <float name="principal_point_offset_x" value="0.1"/><float name="principal_point_offset_y" value="-0.05"/>
+    <transform name="to_world">{scale}<lookat origin="120, 80, -300" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="48"/><integer name="height" value="36"/></film>
+  </sensor>
+  <shape type="obj"><string name="filename" value="b.obj"/></shape>
+</scene>""")
+    v = scene_view(tmp_path / "s.xml")
+    assert v.mirrored == mirror
+    cam = camera_from_sensor("pinhole", v)
+    assert (cam.width, cam.height) == (48, 36)
+    sensor = mi.load_file(str(tmp_path / "s.xml")).sensors()[0]
+    rng = np.random.default_rng(4)
+    uv = rng.uniform(0, 1, (200, 2))
+    s2 = mi.Point2f(mi.Float(uv[:, 0].astype(np.float32)), mi.Float(uv[:, 1].astype(np.float32)))
+    ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
+    d_mi = np.array(ray.d, dtype=np.float64).reshape(3, -1).T
+    px = uv * [48, 36]
+    if mirror:
+        px[:, 0] = 48 - px[:, 0]
+    _, d = cam.rays(px)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d_mi /= np.linalg.norm(d_mi, axis=1, keepdims=True)
+    ang = np.linalg.norm(np.cross(d, d_mi), axis=1)  # sin of the angle (arccos of a float32 dot is too coarse)
+    assert ang.max() < 3e-6 and np.all(np.sum(d * d_mi, axis=1) > 0), ang.max()
+    for kind in ("orthographic", "two-slit", "oblique", "pushbroom"):  # the same image frame as the pinhole
+        c = camera_from_sensor(kind, v)
+        assert c.ex @ v.right > 0 and c.ey @ v.down > 0 and np.cross(c.ex, c.ey) @ v.forward > 0
+        _, dk = c.rays(np.array([[24.0, 18.0]]))
+        assert dk[0] @ v.forward > 0.9 * np.linalg.norm(dk[0])
+    if mirror:
+        assert "mirror image" in camera_note("pinhole", v)
