@@ -30,8 +30,9 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
     scene_names = list(scene_names or scenes.names())
     kinds = list(kinds or cameras.VIEW_KINDS)
     for s in scene_names:
-        if s not in scenes.SCENES:
-            raise RendererError(f"`--scenes`: unknown scene {s!r}; standard scenes: {', '.join(scenes.SCENES)}")
+        if s not in scenes.SCENES and not Path(s).is_file():
+            raise RendererError(f"`--scenes`: unknown scene {s!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
+                                "and not a Mitsuba XML file")
     for k in kinds:
         if k not in cameras.VIEW_KINDS:
             raise RendererError(f"`--kinds`: unknown kind {k!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
@@ -52,14 +53,14 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
             res = RenderResult(film_channels(sc.sensors()[0].film()), cam,
                                {"scene": s, "spp": spp, "seed": 0, "variant": v})
             res.seconds = time.perf_counter() - t1
-            base = out / s / k
+            base = out / (s if s in scenes.SCENES else Path(s).stem) / k  # an XML scene: cameras from its sensor
             save_result(res, base.with_suffix(".exr"))
             cam.save(base.with_suffix(".json"))
             chk = check_scene(sc, cam)
             failed += not chk.ok
             rows.append((s, k, chk, res.seconds))
             images.append(res.rgb)
-            labels.append(f"{s.split('-')[0]} {k} {chk.max:.0e}px")
+            labels.append(f"{(s if s in scenes.SCENES else Path(s).stem).split('-')[0]} {k} {chk.max:.0e}px")
             print(f"[{i:2d}/{n}] {s:13s} {k:13s} {res.seconds:5.2f} s  check {chk.row()}", file=stream,
                   flush=True)
     sheet = out / "contact_sheet.png"

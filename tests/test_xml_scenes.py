@@ -319,6 +319,19 @@ def test_panorama_on_the_users_scene(room, tmp_path, capsys):
     assert res.ok and res.hits > 1000, res.row()
     assert main(["panorama", "--scene", str(room), "--out", str(tmp_path / "ss.png"), "--width", "64",
                  "--height", "16", "--spp", "2", "--method", "slit-scan", "--strips", "8"]) == 0
+    capsys.readouterr()
+    assert main(["panorama", "--scene", str(room), "--out", str(tmp_path / "ods.png"), "--width", "64",
+                 "--height", "32", "--spp", "2", "--stereo"]) == 0  # ODS circle at the eye, radius in scene units
+    text = capsys.readouterr().out
+    assert (tmp_path / "ods_left.png").exists() and "left: reprojection max" in text
+    rep = [float(t.split("reprojection max ")[1].split(" px")[0]) for t in text.splitlines() if "reprojection" in t]
+    assert len(rep) == 2 and max(rep) < 1e-3
+
+
+def test_demo_on_the_users_scene(room, tmp_path, capsys):
+    assert main(["demo", "--scenes", str(room), "--kinds", "oblique,pushbroom", "--width", "32", "--height", "24",
+                 "--spp", "2", "--out", str(tmp_path / "d")]) == 0
+    assert (tmp_path / "d" / "scene" / "oblique.exr").exists() and "2/2 checks passed" in capsys.readouterr().out
 
 
 def test_mosaic_on_the_users_scene(room, tmp_path, capsys):
