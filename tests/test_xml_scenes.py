@@ -294,6 +294,9 @@ def test_bad_xml_inputs(tmp_path, capsys):
         assert main(["render", str(tmp_path / f"{typ}.xml"), "--camera", str(cam), "--out",
                      str(tmp_path / f"{typ}.png"), "--quiet", "--spp", "1"]) == 0
     (tmp_path / "nosensor.xml").write_text('<scene version="3.0.0"><shape type="sphere"/></scene>')
+    msg = one_line_error(capsys, ["camera", "oblique", "--scene", tmp_path / "broken.xml", "--out",
+                                  tmp_path / "c.json"])
+    assert "cannot parse" in msg and not (tmp_path / "c.json").exists()
     msg = one_line_error(capsys, ["check", tmp_path / "nosensor.xml", "--camera", "pinhole"])
     assert "has no <sensor>" in msg
     msg = one_line_error(capsys, ["check", tmp_path / "nosensor.xml", "--camera", cam, "--sensor-index", "1"])
@@ -458,3 +461,29 @@ def test_pinhole_has_the_sensors_rays_with_offset_principal_point_and_fov_axis(t
         assert dk[0] @ v.forward > 0.9 * np.linalg.norm(dk[0])
     if mirror:
         assert "mirror image" in camera_note("pinhole", v)
+
+
+def test_a_sensor_alone_in_an_include_is_replaced(tmp_path, capsys):
+    """The case of the issue: the scene's sensor alone in an include, the integrator at the top: the render is
+    the camera file's (its size, its rays: the check passes), not the included perspective sensor's."""
+    write_obj_box(tmp_path / "m" / "box.obj", (100, 0, 100), (400, 300, 400), rot_deg=20)
+    (tmp_path / "cam.xml").write_text("""<scene version="3.0.0"><sensor type="perspective">
+        <float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="250, 150, -600" target="250, 150, 250" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="64"/><integer name="height" value="64"/></film>
+    </sensor></scene>""")
+    (tmp_path / "s.xml").write_text("""<scene version="3.0.0">
+        <integrator type="direct"/>
+        <include filename="cam.xml"/>
+        <shape type="obj"><string name="filename" value="m/box.obj"/></shape>
+        <emitter type="constant"/>
+    </scene>""")
+    cam = cameras.look_at("oblique", [250, 160, -500], [250, 150, 250], width=40, height=30)
+    cam.save(tmp_path / "c.json")
+    out = tmp_path / "o.exr"
+    assert main(["render", str(tmp_path / "s.xml"), "--camera", str(tmp_path / "c.json"), "--out", str(out),
+                 "--quiet", "--spp", "2"]) == 0
+    ch, meta = read_exr(out)
+    assert ch["R"].shape == (30, 40) and json.loads(meta["settings"])["integrator"] == {"type": "direct"}
+    assert main(["check", str(tmp_path / "s.xml"), "--camera", str(tmp_path / "c.json")]) == 0
+    assert " ok " in capsys.readouterr().out
