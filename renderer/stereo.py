@@ -78,11 +78,19 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
     """
     from scipy.spatial.transform import Rotation
 
-    sc = scenes.get(scene)
+    from .render import scene_viewpoint
+    from .xmlscene import is_xml_scene, look_at_units
+
+    sc = scene_viewpoint(scene)  # a standard scene, or an XML file's sensor view (target at its median depth)
     eye, target = _viewpoint(sc, rng, viewpoints)
     dist = np.linalg.norm(target - eye)
     view = dict(sc.view)
-    cam0 = cameras.look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+    if is_xml_scene(scene):  # in the scene's units: a quarter of the viewing distance, as the standard scenes'
+        def look_at(kind: str, *a: Any, **kw: Any) -> LinearCamera:
+            return look_at_units(kind, *a, unit=dist / 4.0, **kw)
+    else:
+        look_at = cameras.look_at
+    cam0 = look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     base_dir = rng.normal(size=3)
     base_dir[2] *= 0.2
     base_dir /= np.linalg.norm(base_dir)
@@ -93,7 +101,7 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
         Wm[:3, 3] = b * cam0.ex / np.linalg.norm(cam0.ex)
         return cam0, cam0.transformed(Wm), np.linalg.inv(Wm)
     # camera 1 in world: its own kind's look-at camera, moved by the world motion W about the eye
-    cam1_nominal = cameras.look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+    cam1_nominal = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     Wm[:3, :3] = rot
     Wm[:3, 3] = eye - rot @ eye + b * base_dir
     return cam0, cam1_nominal.transformed(Wm), np.linalg.inv(Wm)
@@ -616,9 +624,11 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     split = tuple(float(x) for x in split) if split is not None else None
     _check_options(kinds, kp, baseline, baseline_in, viewpoints, rectified, split, kind_sampling)
     scene_names = list(scene_names or DEFAULT_SCENES)
-    bad = [s for s in scene_names if not scenes.is_standard(s)]
+    bad = [s for s in scene_names if not scenes.is_standard(s) and not Path(s).is_file()]
     if bad:
-        raise RendererError(f"`scenes`: unknown scene {bad[0]!r}; standard scenes: {', '.join(scenes.SCENES)}")
+        raise RendererError(f"`scenes`: unknown scene {bad[0]!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
+                            "and not a Mitsuba XML file")
+    scene_names = [s if scenes.is_standard(s) else str(Path(s).resolve()) for s in scene_names]
     if pairs <= 0:
         raise RendererError(f"`pairs`: expected a positive number, got {pairs}")
     if executor not in (None, "ray"):
