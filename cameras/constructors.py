@@ -437,9 +437,16 @@ def from_glc(rays: ArrayLike, *, retina: Any, width: int, height: int,
     retina, width, height
         As for the other constructors (world coordinates).
     """
-    cong = glc_congruence(rays, world_from_glc)
     o, ex, ey = _retina(retina)
-    return LinearCamera(cong.to_map(), o, ex, ey, width, height)
+    if world_from_glc is None:
+        return LinearCamera(glc_congruence(rays).to_map(), o, ex, ey, width, height)
+    # the map is solved in the GLC frame (unit-sized) and then moved: solving it from world Plücker
+    # coordinates far from the origin loses the precision the classification needs
+    T = as_float_array("world_from_glc", world_from_glc, (4, 4))
+    Ti = np.linalg.inv(T)
+    local = LinearCamera(glc_congruence(rays).to_map(), Ti[:3, :3] @ o + Ti[:3, 3], Ti[:3, :3] @ ex,
+                         Ti[:3, :3] @ ey, width, height)
+    return local.transformed(T)
 
 
 

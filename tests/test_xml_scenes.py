@@ -24,17 +24,6 @@ from renderer.xmlscene import camera_from_sensor, camera_note, scene_settings, s
 
 KINDS = cameras.VIEW_KINDS
 
-#: Kinds whose reprojection on the 800-units-out scene fails today only because of issue 11 items 1-2
-#: (placement-invariant classification: pencil is refused as "degenerate"; float32 world-space rays: pinhole
-#: and two-slit are off by 4e-3 / 2e-2 px, the same cameras in a local frame + to_world give 1e-5 px).
-NEEDS_GEOM = {"pinhole", "two-slit", "pencil"}
-GEOM = pytest.mark.xfail(strict=False, reason="needs issue-11 items 1-2 (branch geom)")
-
-
-def kind_param(kinds=KINDS, needs=NEEDS_GEOM):
-    return [pytest.param(k, marks=GEOM) if k in needs else k for k in kinds]
-
-
 @pytest.fixture(scope="module", autouse=True)
 def variant():
     renderer.set_variant("llvm_ad_rgb")
@@ -178,8 +167,6 @@ def test_sensor_index_picks_the_sensor(tmp_path, capsys):
 # ------------------------------------------------------------------ cameras matched to the scene's sensor
 def test_camera_file_from_the_scenes_sensor(room, tmp_path, capsys):
     for kind in KINDS:
-        if kind == "pencil":
-            continue  # pencil at 800 units: issue 11 item 1 (test_every_kind_reprojects covers it)
         out = tmp_path / f"{kind}.json"
         assert main(["camera", kind, "--scene", str(room), "--out", str(out)]) == 0
         d = json.loads(out.read_text())
@@ -196,8 +183,6 @@ def test_camera_file_from_the_scenes_sensor(room, tmp_path, capsys):
     assert 800 < D < 1200  # the back wall is 1359 units away, the boxes nearer
 
 
-@GEOM  # 2e-3 today: the world-space rays are off by 2e-5 rad at 800 units; the same camera as linear_pinhole with
-# to_world (a local frame) renders exactly the scene's image (measured: 0.0)
 def test_pinhole_renders_equal_to_the_scenes_own_sensor(room):
     """Same seed, same film, box filter, stratified sampler and integrator as the scene's perspective sensor."""
     import mitsuba as mi
@@ -225,8 +210,7 @@ def test_orthographic_sensor(tmp_path):
 
 
 @pytest.mark.parametrize("scene, kind", [
-    pytest.param(s, k, marks=GEOM) if k in NEEDS_GEOM or (s, k) == ("mixed", "orthographic") else (s, k)
-    for s in ("room", "mixed") for k in KINDS])  # mixed/orthographic: 1.1e-3 px world-space, 4.5e-5 local
+    (s, k) for s in ("room", "mixed") for k in KINDS])
 def test_every_kind_reprojects_within_a_thousandth_px(kind, scene, request, capsys):
     path = request.getfixturevalue(scene)
     rc = main(["check", str(path), "--camera", kind])
@@ -235,7 +219,7 @@ def test_every_kind_reprojects_within_a_thousandth_px(kind, scene, request, caps
     assert "ok" in out.out
 
 
-@pytest.mark.parametrize("kind", kind_param(needs={"pencil"}))
+@pytest.mark.parametrize("kind", KINDS)
 def test_mixed_emitters_under_ptracer_agree_with_path(mixed, kind):
     """Spot, point, area and environment lights: the scene's own light tracer through a linear camera agrees
     with the path tracer over the pixels that see the scene (mean within 3 %, 8x8 blocks within 15 %).
@@ -405,7 +389,6 @@ def test_view_depth_and_units(room):
     assert abs(v.extent - 2 * math.tan(math.radians(v.fov) / 2) * med) < 1e-6 * med
 
 
-@GEOM  # the same tiles near the origin: 18 two-slit, 6 oblique; 800 units out all are called "degenerate"
 def test_mosaic_tiles_classify_as_at_the_origin():
     from collections import Counter
 
