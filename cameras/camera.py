@@ -560,7 +560,7 @@ class LinearCamera:
 
     # ------------------------------------------------------------------ camera file
     def to_dict(self) -> dict[str, Any]:
-        """The canonical camera file (see SPEC): ``type``, ``width``, ``height``, ``map``, ``retina``."""
+        """The canonical camera file (see the README, "Camera files"): ``type``, ``width``, ``height``, ``map``, ``retina``."""
         return {"type": self.type, "width": self._width, "height": self._height,
                 "map": self._A.tolist(),
                 "retina": {"origin": self._o.tolist(), "ex": self._ex.tolist(), "ey": self._ey.tolist()}}

@@ -189,7 +189,7 @@ def orthographic(direction: ArrayLike, *, retina: Any, width: int, height: int) 
 
     The image has no perspective: parallel lines stay parallel and sizes do not shrink with distance.
     The map is ``C w^T`` with ``C = (direction, 0)`` and ``w`` a plane parallel to the retina, one unit
-    behind it (SPEC-math section 2, pinhole caveat).
+    behind it (docs/camera-model.md, section 2, the pinhole caveat).
 
     Parameters
     ----------

@@ -48,7 +48,7 @@ def retina_plane(Y: ArrayLike) -> np.ndarray:
 
 
 def projection_quadrics(A: ArrayLike, R: ArrayLike, Y: ArrayLike, L: ArrayLike | None = None) -> np.ndarray:
-    """The three symmetric 4x4 forms ``Q_k`` with ``u_k = X^T Q_k X`` (SPEC-math section 8).
+    """The three symmetric 4x4 forms ``Q_k`` with ``u_k = X^T Q_k X`` (docs/camera-model.md, section 4).
 
     ``y_m = sum_ij X_i X_j B_m[i, j]`` with ``B_m[i, j] = delta_mi (A^T R)_j - A_mi R_j`` is Eq. 1-2,
     ``y = ((AX).R) X - (X.R) AX``; then ``u = L y`` with ``L`` a left inverse of ``Y``.

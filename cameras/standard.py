@@ -1,4 +1,4 @@
-"""The standard cameras of Table 3 (corrected in SPEC-math section 5): maps, retinas, lines, mu^s, pi_d^s."""
+"""The standard cameras of Table 3 (corrected in docs/camera-model.md, section 5): maps, retinas, lines, mu^s, pi_d^s."""
 
 from __future__ import annotations
 

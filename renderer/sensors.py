@@ -144,7 +144,7 @@ class LinearSensor(RayFieldSensor):
          -
 
     Light tracing (``ptracer``) works: :meth:`sample_direction` projects the reference point with the
-    closed-form direct projection and returns the exact importance ``|det J_perp|`` (SPEC-math section 9).
+    closed-form direct projection and returns the exact importance ``|det J_perp|`` (docs/camera-model.md, section 8).
 
     Examples
     --------
@@ -337,7 +337,7 @@ class LinearSensor(RayFieldSensor):
 
         ``ds.uv`` is the crop-relative film position of ``pi_d(x)``; ``ds.p`` the retina point, ``ds.d``
         from the point towards it. The weight is ``|det J_perp(x)| / (crop_w crop_h)``: the Jacobian of the
-        film position restricted to the plane through ``x`` normal to the ray (SPEC-math section 9).
+        film position restricted to the plane through ``x`` normal to the ray (docs/camera-model.md, section 8).
         Zero behind the retina, before ``near_clip``, beyond ``far_clip`` or outside the crop window.
         """
         T = self.m_frame_to_world

@@ -10,7 +10,7 @@ from cameras.lines import join, point_on_line
 
 U = np.array([[2.0, 0], [1, 2.0]])
 Z = np.zeros((2, 2))
-# one reduced form per row of Table 2 (SPEC-math section 2), eigenvalues a = 2, b = 5
+# one reduced form per row of Table 2 (docs/camera-model.md, section 2), eigenvalues a = 2, b = 5
 TABLE2 = {
     "pinhole": np.diag([2.0, 2, 2, 5]),
     "two-slit": np.diag([2.0, 2, 5, 5]),

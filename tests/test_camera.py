@@ -155,7 +155,7 @@ def test_table3_reproduced_by_the_general_formulas(kind):
     rng = np.random.default_rng(0)
     X = rng.standard_normal((100, 4))
     if kind == "pinhole":
-        # the standard pinhole's retina is its eigen-plane: use the lines y v e3 (SPEC-math section 5)
+        # the standard pinhole's retina is its eigen-plane: use the lines y v e3 (docs/camera-model.md, section 5)
         C = np.array([0, 0, 0, 1.0])
         y = (R @ C) * X - (X @ R)[:, None] * C
         u = y @ np.linalg.pinv(Y).T

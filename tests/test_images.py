@@ -133,7 +133,7 @@ def test_sample_direction_matches_ray_geometry():
 
 
 def test_pinhole_importance_equals_perspective():
-    """SPEC-math 9: for a pinhole |det J_perp| is perspective's 1 / (A cos^3 theta dist^2)."""
+    """docs/camera-model.md section 8: for a pinhole |det J_perp| is perspective's 1 / (A cos^3 theta dist^2)."""
     W, H = 64, 48
     T = mi.ScalarTransform4f().look_at([0.0, 0.0, 3.9], [0, 0, 0], [0, 1, 0])
     base = {"to_world": T, "fov": 40.0, "film": {"type": "hdrfilm", "width": W, "height": H}}
