@@ -425,8 +425,10 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default="outputs/demo", help="output folder (default: outputs/demo)")
     d.add_argument("--width", type=_positive, default=192)
     d.add_argument("--height", type=_positive, default=144)
-    d.add_argument("--spp", type=_positive, default=64)
-    d.add_argument("--scenes", type=_csv, default=None, help="comma-separated scene names (default: all)")
+    d.add_argument("--spp", type=_positive, default=256,
+                   help="samples per pixel (default: 256, enough for a clean contact sheet)")
+    d.add_argument("--scenes", type=_csv, default=None,
+                   help="comma-separated scene names (default: cornell-box, checker-room, markers, street)")
     d.add_argument("--kinds", type=_csv, default=None, help="comma-separated camera kinds (default: all)")
     d.add_argument("--variant", default=None,
                    help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")

@@ -17,17 +17,20 @@ from .errors import RendererError
 from .render import RenderResult, default_camera, film_channels, load_scene, save_result
 from .variants import set_variant
 
-__all__ = ["run_demo"]
+__all__ = ["run_demo", "DEMO_SCENES"]
+
+#: The demo's scenes (the standard ones but `random`, which `lincam stereo --scenes random` shows off).
+DEMO_SCENES = ("cornell-box", "checker-room", "markers", "street")
 
 
-def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 144, spp: int = 64,
+def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 144, spp: int = 256,
              scene_names: Sequence[str] | None = None, kinds: Sequence[str] | None = None,
              variant: str | None = None, stream=None) -> int:  # noqa: ANN001 - a text stream
     """Render, check and tile; returns 0 when every check passes, 1 otherwise."""
     import mitsuba as mi
 
     stream = stream or sys.stdout
-    scene_names = list(scene_names or scenes.names())
+    scene_names = list(scene_names or DEMO_SCENES)
     kinds = list(kinds or cameras.VIEW_KINDS)
     for s in scene_names:
         if s not in scenes.SCENES and not Path(s).is_file():
