@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .admissible import classify
+from .atomic import write_text_atomic
 from .camera import CAMERA_TYPES, LinearCamera
 from .errors import CameraError, CameraFileError, NotAdmissibleError
 
@@ -128,21 +128,6 @@ def load_camera(path: str | os.PathLike) -> LinearCamera:
         return camera_from_dict(d)
     except CameraFileError as e:
         raise CameraFileError(f"{p}: {e}") from None
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write a text file through a temporary file in the same folder and a rename."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def save_camera(camera: LinearCamera, path: str | os.PathLike) -> None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,7 +17,12 @@ from cameras import CameraError
 
 __all__ = ["main", "build_parser"]
 
-EXIT_USAGE = 2
+EXIT_FAILED = 1  # an output could not be written (full disk, read-only folder, ...), or a verdict "no"
+EXIT_USAGE = 2  # bad input: invalid arguments or files; also every error of the verdict commands below
+EXIT_INTERNAL = 70  # a bug in lincam (EX_SOFTWARE); LINCAM_DEBUG=1 shows the traceback
+EXIT_INTERRUPTED = 130
+#: Commands whose exit status 1 is a verdict (different, check failed): any error there exits 2.
+VERDICT_COMMANDS = ("compare", "regress", "check")
 
 
 class CLIError(Exception):
@@ -36,11 +43,63 @@ def _positive(text: str) -> int:
     return v
 
 
-def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None) -> cameras.LinearCamera:
-    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint)."""
+def _csv_nonempty(text: str) -> tuple[str, ...]:
+    v = _csv(text)
+    if not v:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return v
+
+
+def _seed(text: str) -> int:
+    from .limits import SEED_MAX
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, {SEED_MAX}], got {text!r}") from None
+    if not 0 <= v <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, {SEED_MAX}], got {v}")
+    return v
+
+
+def _number(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False, hi_open: bool = False,
+            nonzero: bool = False):  # noqa: ANN202 - an argparse type factory
+    """An argparse type: a finite float in the interval [lo, hi] (ends open when asked)."""
+    lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
+    what = f"a finite number in {lb}{lo:g}, {hi:g}{rb}" + (", not 0" if nonzero else "")
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if (not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi)
+                or (nonzero and v == 0)):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return v
+
+    return parse
+
+
+_UNIT = _number(0.0, 1.0, lo_open=True, hi_open=True)
+_POSITIVE_NUMBER = _number(0.0, lo_open=True)
+_NONNEGATIVE = _number(0.0)
+_FINITE = _number()
+_ANGLE = _number(0.0, 180.0, lo_open=True, hi_open=True)
+
+
+def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None,
+                spp: int = 1) -> cameras.LinearCamera:
+    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint); its size is
+    checked against memory before anything is rendered."""
+    from .limits import check_render_size
     from .render import resolve_camera
 
-    return resolve_camera(value, scene or "", width, height)
+    if width and height:
+        check_render_size(width, height, spp, what="--width/--height")
+    cam = resolve_camera(value, scene or "", width, height)
+    check_render_size(cam.width, cam.height, spp, what=f"camera {value!r}")
+    return cam
 
 
 def cmd_classify(args: argparse.Namespace) -> int:
@@ -68,6 +127,12 @@ def cmd_classify(args: argparse.Namespace) -> int:
         raise CLIError(f"MATRIX: expected 16 numbers, got {' '.join(map(str, vals))[:80]!r}") from None
     if A.size != 16:
         raise CLIError(f"MATRIX: expected 16 numbers (a row-major 4x4), got {A.size}")
+    if not np.all(np.isfinite(A)):
+        raise CLIError("MATRIX: expected finite numbers, got " + ", ".join(str(x) for x in A.ravel()
+                                                                       if not np.isfinite(x))[:80])
+    if np.abs(A).max() > 1e150:
+        raise CLIError(f"MATRIX: entries of magnitude up to {np.abs(A).max():.3g} overflow in the classification; "
+                       "scale the matrix (a camera map is defined up to scale) below 1e150")
     c = cameras.classify(A.reshape(4, 4), rtol=args.rtol)
     ev = ", ".join(f"{e.real:.6g}" if abs(e.imag) < 1e-15 else f"{e.real:.6g}{e.imag:+.6g}i" for e in c.eigenvalues)
     if args.json:
@@ -94,8 +159,14 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def cmd_camera(args: argparse.Namespace) -> int:
+    import scenes
+
+    from .limits import check_render_size
     from .render import default_camera
 
+    if args.scene not in scenes.SCENES:
+        raise CLIError(f"--scene: unknown scene {args.scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
+    check_render_size(args.width, args.height, what="camera")
     cam = default_camera(args.scene, args.kind, args.width, args.height)
     if args.out:
         cam.save(args.out)
@@ -108,7 +179,7 @@ def cmd_camera(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from .render import render, save_result
 
-    cam = _camera_arg(args.camera, args.scene, args.width, args.height)
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height, 1 if args.tile else args.spp)
     if args.tile:
         from .tiled import render_tiled
         from .variants import set_variant
@@ -209,8 +280,8 @@ def _vec(text: str) -> tuple[float, float, float]:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected x,y,z, got {text!r}") from None
-    if len(v) != 3:
-        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"expected three comma-separated finite numbers, got {text!r}")
     return v  # type: ignore[return-value]
 
 
@@ -312,8 +383,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--width", type=_positive, default=192)
     d.add_argument("--height", type=_positive, default=144)
     d.add_argument("--spp", type=_positive, default=64)
-    d.add_argument("--scenes", type=_csv, default=None, help="comma-separated scene names (default: all)")
-    d.add_argument("--kinds", type=_csv, default=None, help="comma-separated camera kinds (default: all)")
+    d.add_argument("--scenes", type=_csv_nonempty, default=None, help="comma-separated scene names (default: all)")
+    d.add_argument("--kinds", type=_csv_nonempty, default=None, help="comma-separated camera kinds (default: all)")
     d.add_argument("--variant", default=None,
                    help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")
     d.set_defaults(func=cmd_demo)
@@ -330,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene_camera(r)
     r.add_argument("--out", required=True, help="output file, .exr (all channels + PNG preview) or .png")
     r.add_argument("--spp", type=_positive, default=64)
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=_seed, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
@@ -340,12 +411,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")
     scene_camera(c)
-    c.add_argument("--tol", type=float, default=1e-3, help="largest allowed error in pixels (default 1e-3)")
+    c.add_argument("--tol", type=_NONNEGATIVE, default=1e-3, help="largest allowed error in pixels (default 1e-3)")
     c.set_defaults(func=cmd_check)
 
     k = sub.add_parser("classify", help="type of a 4x4 map: kind, eigenvalues, ambiguity locus")
     k.add_argument("matrix", nargs="+", metavar="MATRIX", help="16 numbers (row-major) or a file")
-    k.add_argument("--rtol", type=float, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
+    k.add_argument("--rtol", type=_UNIT, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
     k.add_argument("--json", action="store_true")
     k.set_defaults(func=cmd_classify)
 
@@ -365,11 +436,12 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("ref", metavar="REF", help="reference: EXR (lincam references carry mean and variance)")
     q.add_argument("--ref-var", metavar="VAR", default=None, help="per-sample variance image of the reference")
     q.add_argument("--spp", type=_positive, default=None, help="samples per pixel of TEST (default: its header)")
-    q.add_argument("--alpha", type=float, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
+    q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
     q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
                    help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
-    q.add_argument("--psnr-min", type=float, default=DEFAULT_PSNR, help="without variance: least PSNR in dB")
-    q.add_argument("--rel-mse-max", type=float, default=DEFAULT_REL_MSE, help="without variance: largest relMSE")
+    q.add_argument("--psnr-min", type=_FINITE, default=DEFAULT_PSNR, help="without variance: least PSNR in dB")
+    q.add_argument("--rel-mse-max", type=_POSITIVE_NUMBER, default=DEFAULT_REL_MSE,
+                   help="without variance: largest relMSE")
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
     q.set_defaults(func=cmd_compare)
 
@@ -383,12 +455,13 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("config", metavar="CONFIG", nargs="?", default=None, help="TOML with the same keys (optional)")
     st.add_argument("--out", default=None, help="dataset folder (resumable: finished pairs are kept)")
     st.add_argument("--pairs", type=_positive, default=None, help="number of pairs (default 4)")
-    st.add_argument("--kinds", type=_csv, default=None, help="camera kinds, comma-separated (default: all)")
-    st.add_argument("--scenes", type=_csv, default=None, help="scenes (default: checker-room,cornell-box,street)")
+    st.add_argument("--kinds", type=_csv_nonempty, default=None, help="camera kinds, comma-separated (default: all)")
+    st.add_argument("--scenes", type=_csv_nonempty, default=None,
+                    help="scenes (default: checker-room,cornell-box,street)")
     st.add_argument("--width", type=_positive, default=None)
     st.add_argument("--height", type=_positive, default=None)
     st.add_argument("--spp", type=_positive, default=None)
-    st.add_argument("--seed", type=int, default=None)
+    st.add_argument("--seed", type=_seed, default=None)
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
     st.add_argument("--variant", default=None)
 
@@ -397,7 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="run one Ray task per pair/render (default: in this process)")
         sp.add_argument("--address", default=None, help="Ray cluster: auto, HOST:PORT (default: start a local one)")
         sp.add_argument("--workers", type=_positive, default=None, help="CPUs of the local Ray cluster")
-        sp.add_argument("--gpus", type=float, default=0.0, help="GPUs per task (a Ray resource; default 0)")
+        sp.add_argument("--gpus", type=_NONNEGATIVE, default=0.0, help="GPUs per task (a Ray resource; default 0)")
 
     executor_args(st)
     st.set_defaults(func=cmd_stereo)
@@ -414,19 +487,19 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--width", type=_positive, default=1024)
     pa.add_argument("--height", type=_positive, default=160)
     pa.add_argument("--spp", type=_positive, default=64)
-    pa.add_argument("--seed", type=int, default=0)
+    pa.add_argument("--seed", type=_seed, default=0)
     pa.add_argument("--start", type=_vec, default=None, help="path start x,y,z (default -16,1.2,3)")
     pa.add_argument("--end", type=_vec, default=None, help="path end x,y,z (default 16,1.2,3)")
     pa.add_argument("--look", type=_vec, default=None, help="viewing direction (default 0,0,-1)")
     pa.add_argument("--up", type=_vec, default=None)
-    pa.add_argument("--vfov", type=float, default=60.0, help="vertical field of view, degrees")
-    pa.add_argument("--slit-distance", type=float, default=None,
+    pa.add_argument("--vfov", type=_ANGLE, default=60.0, help="vertical field of view, degrees")
+    pa.add_argument("--slit-distance", type=_number(nonzero=True), default=None,
                     help="crossed-slits: the vertical slit's distance behind the path (default: pushbroom)")
     pa.add_argument("--method", choices=("linear", "slit-scan"), default="linear")
     pa.add_argument("--strips", type=_positive, default=64, help="slit-scan: number of pinhole strips")
-    pa.add_argument("--depth", type=float, default=7.0, help="slit-scan: depth at which strips join")
+    pa.add_argument("--depth", type=_POSITIVE_NUMBER, default=7.0, help="slit-scan: depth at which strips join")
     pa.add_argument("--stereo", action="store_true", help="omnidirectional stereo (ODS) left/right panoramas")
-    pa.add_argument("--radius", type=float, default=0.032, help="ODS viewing circle radius (half the IPD)")
+    pa.add_argument("--radius", type=_POSITIVE_NUMBER, default=0.032, help="ODS viewing circle radius (half the IPD)")
     pa.add_argument("--centre", type=_vec, default=(0.0, 1.2, 2.0), help="ODS circle centre")
     pa.add_argument("--variant", default=None)
     pa.set_defaults(func=cmd_panorama)
@@ -439,10 +512,10 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--width", type=_positive, default=320)
     mo.add_argument("--height", type=_positive, default=240)
     mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))
-    mo.add_argument("--strength", type=float, default=0.04, help="ray-field perturbation (default 0.04)")
+    mo.add_argument("--strength", type=_FINITE, default=0.04, help="ray-field perturbation (default 0.04)")
     mo.add_argument("--frames", type=_positive, default=24, help="faux-animation frames")
     mo.add_argument("--spp", type=_positive, default=64)
-    mo.add_argument("--seed", type=int, default=0)
+    mo.add_argument("--seed", type=_seed, default=0)
     mo.add_argument("--save-mosaic", default=None, help="also write the mosaic JSON (to edit and re-render)")
     mo.add_argument("--variant", default=None)
     mo.set_defaults(func=cmd_mosaic)
@@ -458,29 +531,66 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _message(e: BaseException) -> str:
+    """One line for the user: the exception's own message (never empty, never a traceback)."""
+    if isinstance(e, KeyError) and e.args:
+        msg = str(e.args[0])
+    elif isinstance(e, OSError) and e.strerror and not str(e.strerror).startswith("cannot "):
+        from cameras.atomic import os_reason
+
+        msg = f"{e.filename}: {os_reason(e)}" if e.filename else os_reason(e)
+    elif isinstance(e, OSError) and e.strerror:
+        msg = str(e.strerror)
+    else:
+        msg = str(e) or type(e).__name__
+    return " ".join(msg.split()) if "\n" in msg else msg
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, run, and turn user errors into one-line messages (exit status 2)."""
-    from .errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError
+    """Entry point: parse, run, and turn every failure into one line ``lincam: error: ...`` and an exit status.
+
+    Exit status: 0 success; 1 an output could not be written (the previous file stays intact) or, for
+    ``compare``/``regress``/``check``, the verdict "different"/"failed"; 2 bad input (and any error of those
+    three commands); 70 an internal error (``LINCAM_DEBUG=1`` shows its traceback); 130 interrupted (Ctrl-C).
+    """
+    from .errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
     from .sensors import PropertyError
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    verdict = args.command in VERDICT_COMMANDS
     try:
         return int(args.func(args) or 0)
-    except (CLIError, CameraError, RendererError, UnknownSceneError, UnknownVariantError, ImageIOError,
-            PropertyError, FileNotFoundError) as e:
-        msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
-        print(f"lincam: error: {msg}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         print("lincam: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `lincam classify ... | head`: the reader left, no traceback
-        import os
-
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except WriteError as e:
+        print(f"lincam: error: {_message(e)}", file=sys.stderr)
+        return EXIT_USAGE if verdict else EXIT_FAILED
+    except (CLIError, CameraError, RendererError, UnknownSceneError, UnknownVariantError, ImageIOError,
+            PropertyError, FileNotFoundError, UnicodeError) as e:
+        print(f"lincam: error: {_message(e)}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as e:  # writing: read-only folder, full disk, a folder in the way, ...
+        print(f"lincam: error: {_message(e)}", file=sys.stderr)
+        return EXIT_USAGE if verdict else EXIT_FAILED
+    except MemoryError:
+        print("lincam: error: out of memory (lower the size, --spp or the number of parallel workers)",
+              file=sys.stderr)
+        return EXIT_USAGE if verdict else EXIT_FAILED
+    except RecursionError:
+        print("lincam: error: an input is nested too deeply", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as e:
+        if os.environ.get("LINCAM_DEBUG"):
+            raise
+        print(f"lincam: internal error: {type(e).__name__}: {_message(e)[:300]} (a bug in lincam; "
+              "LINCAM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["RendererError", "LLVMUnavailableError", "UnknownSceneError", "UnknownVariantError", "ImageIOError"]
+__all__ = ["RendererError", "LLVMUnavailableError", "UnknownSceneError", "UnknownVariantError", "ImageIOError",
+           "WriteError", "UnusableInputError", "DatasetBusyError"]
 
 
 class RendererError(RuntimeError):
@@ -23,3 +24,15 @@ class UnknownVariantError(ValueError):
 
 class ImageIOError(RendererError):
     """An image could not be read or written, or lacks the expected channels."""
+
+
+class WriteError(ImageIOError):
+    """An output file could not be written (full disk, read-only folder, ...); the previous file is intact."""
+
+
+class UnusableInputError(ImageIOError):
+    """An input that cannot be judged (non-finite pixels, unreadable or mismatched images, invalid options)."""
+
+
+class DatasetBusyError(RendererError):
+    """A dataset folder is being written by another live process."""

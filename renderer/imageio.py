@@ -2,37 +2,59 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import ImageIOError
+from cameras.atomic import atomic_path
+
+from .errors import ImageIOError, WriteError
 
 __all__ = ["write_exr", "read_exr", "write_png", "to_srgb8", "atomic_path"]
 
 
-class atomic_path:  # noqa: N801 - used as a context manager like open()
-    """Context manager yielding a temporary path beside ``path`` (same suffix); renamed into place on success."""
+def _reason(path: Path, oiio_msg: str) -> str:
+    """The OS reason for a failed image write (OpenImageIO's messages do not carry errno)."""
+    try:
+        st = os.statvfs(path.parent)
+        if st.f_bavail == 0 or st.f_favail == 0:
+            return os.strerror(errno.ENOSPC) + (f" ({oiio_msg.strip().splitlines()[0]})" if oiio_msg.strip() else "")
+    except OSError:
+        pass
+    return oiio_msg.strip().splitlines()[0] if oiio_msg.strip() else "the image library reported a failure"
 
-    def __init__(self, path: str | os.PathLike) -> None:
-        self.path = Path(path)
 
-    def __enter__(self) -> Path:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=self.path.suffix, dir=self.path.parent)
-        os.close(fd)
-        self.tmp = Path(tmp)
-        return self.tmp
+def _write_image(path: str | os.PathLike, spec: Any, data: np.ndarray, *, verify: bool = True) -> None:
+    """Write one image through OpenImageIO atomically; every step checked (see :func:`atomic_path`)."""
+    oiio = _oiio()
+    path = Path(path)
 
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
-        if exc_type is None:
-            os.replace(self.tmp, self.path)
-        elif self.tmp.exists():
-            self.tmp.unlink()
+    def check(tmp: Path) -> None:
+        if not verify:
+            return
+        inp = oiio.ImageInput.open(str(tmp))
+        back = inp.read_image() if inp is not None else None
+        if inp is not None:
+            inp.close()
+        if back is None or np.asarray(back).size != data.size:
+            raise WriteError(f"cannot write {path}: {_reason(path, oiio.geterror())} (read-back failed)")
+
+    with atomic_path(path, check=check) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None:
+            raise WriteError(f"cannot write {path}: {_reason(path, oiio.geterror())}")
+        if not out.open(str(tmp), spec):
+            raise WriteError(f"cannot write {path}: {_reason(path, out.geterror() or oiio.geterror())}")
+        ok = out.write_image(data)
+        msg = out.geterror() if (not ok or out.has_error) else ""
+        closed = out.close()
+        if not ok or msg or not closed or out.has_error:
+            msg = (msg or out.geterror() or oiio.geterror()).replace(str(tmp), str(path))
+            raise WriteError(f"cannot write {path}: {_reason(path, msg)}")
 
 
 def _oiio():  # noqa: ANN202
@@ -84,14 +106,7 @@ def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata
     spec.attribute("compression", "zip")
     for k, v in (metadata or {}).items():
         spec.attribute(f"lincam:{k}", v if isinstance(v, str) else json.dumps(v))
-    with atomic_path(path) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None or not out.open(str(tmp), spec):
-            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
-        ok = out.write_image(data)
-        out.close()
-        if not ok:
-            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
+    _write_image(path, spec, data)
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
@@ -130,9 +145,4 @@ def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True
     data = to_srgb8(img) if linear else np.asarray(img, dtype=np.uint8)
     data = np.ascontiguousarray(data)
     spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "uint8")
-    with atomic_path(path) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None or not out.open(str(tmp), spec):
-            raise ImageIOError(f"cannot write {path}: {oiio.geterror()}")
-        out.write_image(data)
-        out.close()
+    _write_image(path, spec, data)

@@ -1,0 +1,206 @@
+"""Atomic, checked file output: temporary file beside the target, flushed and renamed; umask-honouring modes."""
+
+from __future__ import annotations
+
+import errno
+import os
+import secrets
+import socket
+from pathlib import Path
+from typing import Any
+
+__all__ = ["TMP_TAG", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
+           "pid_alive", "is_stale_tmp", "remove_stale_tmps", "mkdir_mode", "fsync_dir", "os_reason"]
+
+#: Every temporary file or folder lincam writes has this in its name, followed by ``-<host>-<pid>-<random>``,
+#: so a later run can tell its own stale temporaries (same host, dead process) from another writer's live ones.
+TMP_TAG = ".lincam-tmp"
+
+
+def _host() -> str:
+    return "".join(c if c.isalnum() else "_" for c in socket.gethostname())[:64] or "host"
+
+
+def owner_tag() -> str:
+    """``<host>-<pid>``: who writes a temporary (host name with only letters, digits and ``_``)."""
+    return f"{_host()}-{os.getpid()}"
+
+
+def tmp_name(name: str, suffix: str = "") -> str:
+    """A temporary name for ``name``: ``.<name>.lincam-tmp-<host>-<pid>-<random><suffix>``."""
+    return f".{name}{TMP_TAG}-{owner_tag()}-{secrets.token_hex(4)}{suffix}"
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this id exists on this machine."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, belongs to someone else
+        return True
+    return True
+
+
+def is_stale_tmp(name: str) -> bool:
+    """Whether ``name`` is a lincam temporary written on this host by a process that no longer runs."""
+    i = name.find(TMP_TAG + "-")
+    if i < 0:
+        return False
+    rest = name[i + len(TMP_TAG) + 1:]
+    host = _host()
+    if not rest.startswith(host + "-"):
+        return False  # another machine's (or an older lincam's): never ours to judge
+    pid_text = rest[len(host) + 1:].split("-", 1)[0]
+    return pid_text.isdigit() and not pid_alive(int(pid_text))
+
+
+def remove_stale_tmps(folder: str | os.PathLike, prefix: str = ".") -> list[Path]:
+    """Remove the stale lincam temporaries (files or folders) in ``folder`` whose names start with ``prefix``.
+
+    Only temporaries of this host whose writing process is gone are removed (see :func:`is_stale_tmp`);
+    another live writer's temporaries are left alone. Returns the paths removed.
+    """
+    import shutil
+
+    removed = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for n in names:
+        if n.startswith(prefix) and is_stale_tmp(n):
+            p = Path(folder) / n
+            try:
+                if p.is_dir() and not p.is_symlink():
+                    shutil.rmtree(p)
+                else:
+                    p.unlink()
+            except FileNotFoundError:
+                pass  # another process removed it meanwhile
+            except OSError:
+                continue
+            removed.append(p)
+    return removed
+
+
+def os_reason(e: OSError) -> str:
+    """The OS reason of an error in words (``strerror``; never empty)."""
+    return e.strerror or (os.strerror(e.errno) if e.errno else "") or str(e) or type(e).__name__
+
+
+def _raise_write_error(path: Path, e: OSError) -> None:
+    raise type(e)(e.errno or errno.EIO, f"cannot write {path}: {os_reason(e)}", str(path)) from None
+
+
+def mkdir_mode(path: str | os.PathLike, *, parents: bool = True) -> None:
+    """``mkdir -p`` with the umask-honouring mode (``0o777 & ~umask``); a clear error for a file in the way."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=parents, exist_ok=True)
+    except FileExistsError:
+        raise NotADirectoryError(errno.ENOTDIR, f"cannot create folder {p}: a file of that name is in the way",
+                                 str(p)) from None
+    except NotADirectoryError:
+        raise NotADirectoryError(errno.ENOTDIR, f"cannot create folder {p}: a parent is a regular file",
+                                 str(p)) from None
+    except OSError as e:
+        raise type(e)(e.errno, f"cannot create folder {p}: {os_reason(e)}", str(p)) from None
+
+
+def fsync_dir(folder: str | os.PathLike) -> None:
+    """Flush a folder's entries (after a rename) where the file system allows it."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _check_target(path: Path) -> None:
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, f"cannot write {path}: it is a folder", str(path))
+
+
+class atomic_path:  # noqa: N801 - used as a context manager like open()
+    """Context manager yielding a temporary path beside ``path`` (same suffix, created empty with the mode a
+    plain ``open()`` gives); on success it is flushed to disk and renamed over ``path``, on any error removed.
+
+    The previous ``path`` stays intact until the rename. Stale temporaries of the same target left by a dead
+    process of this host are removed on entry. ``check`` (a callable of the temporary path) runs before the
+    rename and may raise to refuse the result.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, parents: bool = True, check: Any = None) -> None:
+        self.path = Path(path)
+        self.parents = parents
+        self.check = check
+
+    def __enter__(self) -> Path:
+        _check_target(self.path)
+        if self.parents:
+            mkdir_mode(self.path.parent)
+        remove_stale_tmps(self.path.parent, prefix=f".{self.path.stem}{TMP_TAG}-")
+        self.tmp = self.path.parent / tmp_name(self.path.stem, self.path.suffix)
+        try:
+            fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+        except OSError as e:
+            _raise_write_error(self.path, e)
+        os.close(fd)
+        return self.tmp
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            try:
+                if self.check is not None:
+                    self.check(self.tmp)
+                fd = os.open(self.tmp, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+                os.replace(self.tmp, self.path)
+            except BaseException as e:
+                self._discard()
+                if isinstance(e, OSError) and not str(e).startswith("cannot write"):
+                    _raise_write_error(self.path, e)
+                raise
+            fsync_dir(self.path.parent)
+        else:
+            self._discard()
+
+    def _discard(self) -> None:
+        try:
+            self.tmp.unlink()
+        except FileNotFoundError:
+            pass
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes, *, parents: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically: every write checked, flushed before the rename.
+
+    Raises
+    ------
+    OSError
+        With the message ``cannot write <path>: <OS reason>``; ``path`` is left as it was and no temporary
+        file remains.
+    """
+    with atomic_path(path, parents=parents) as tmp:
+        try:
+            with open(tmp, "wb") as f:
+                f.write(data)
+                f.flush()
+        except OSError as e:
+            _raise_write_error(Path(path), e)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str, *, parents: bool = True) -> None:
+    """Write a UTF-8 text file atomically (see :func:`write_bytes_atomic`)."""
+    write_bytes_atomic(path, text.encode("utf-8"), parents=parents)
