@@ -9,7 +9,7 @@ import socket
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TMP_TAG", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
+__all__ = ["TMP_TAG", "host_tag", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
            "pid_alive", "is_stale_tmp", "remove_stale_tmps", "mkdir_mode", "fsync_dir", "os_reason"]
 
 #: Every temporary file or folder lincam writes has this in its name, followed by ``-<host>-<pid>-<random>``,
@@ -17,13 +17,13 @@ __all__ = ["TMP_TAG", "atomic_path", "write_text_atomic", "write_bytes_atomic", 
 TMP_TAG = ".lincam-tmp"
 
 
-def _host() -> str:
+def host_tag() -> str:
     return "".join(c if c.isalnum() else "_" for c in socket.gethostname())[:64] or "host"
 
 
 def owner_tag() -> str:
     """``<host>-<pid>``: who writes a temporary (host name with only letters, digits and ``_``)."""
-    return f"{_host()}-{os.getpid()}"
+    return f"{host_tag()}-{os.getpid()}"
 
 
 def tmp_name(name: str, suffix: str = "") -> str:
@@ -50,7 +50,7 @@ def is_stale_tmp(name: str) -> bool:
     if i < 0:
         return False
     rest = name[i + len(TMP_TAG) + 1:]
-    host = _host()
+    host = host_tag()
     if not rest.startswith(host + "-"):
         return False  # another machine's (or an older lincam's): never ours to judge
     pid_text = rest[len(host) + 1:].split("-", 1)[0]

@@ -14,7 +14,7 @@ from .atomic import write_text_atomic
 from .camera import CAMERA_TYPES, LinearCamera
 from .errors import CameraError, CameraFileError, NotAdmissibleError
 
-__all__ = ["camera_from_dict", "load_camera", "save_camera", "write_text_atomic"]
+__all__ = ["camera_from_dict", "load_camera", "save_camera", "write_text_atomic", "read_data_file"]
 
 _GENERAL = {"orthographic": "pinhole", "pushbroom": "two-slit"}
 _KEYS = {"type", "width", "height", "map", "retina", "name", "comment"}
@@ -58,6 +58,10 @@ def camera_from_dict(d: dict[str, Any]) -> LinearCamera:
             if not isinstance(retina, dict):
                 raise CameraFileError(f"camera file: `retina` must be an object with origin, ex, ey; got "
                                       f"{type(retina).__name__}")
+            extra = set(retina) - {"origin", "ex", "ey"}
+            if extra:
+                raise CameraFileError(f"camera file: `retina`: unknown key(s) {sorted(extra)}; valid keys are "
+                                      "['ex', 'ey', 'origin']")
             o = _get(retina, "origin", "camera file `retina`")
             ex = _get(retina, "ex", "camera file `retina`")
             ey = _get(retina, "ey", "camera file `retina`")
@@ -107,23 +111,45 @@ def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:
                           "orthographic with direction, two-slit with slits)")
 
 
+#: Largest settings file (camera, batch, suite, mosaic, config) read, in bytes.
+MAX_DATA_FILE = 64 * 2**20
+
+
+def read_data_file(path: str | os.PathLike, what: str = "camera file", error: type[Exception] = CameraFileError,
+                   max_bytes: int = MAX_DATA_FILE) -> Any:
+    """Parse a JSON file (TOML when the name ends in ``.toml``), every failure as one ``error`` message.
+
+    Unreadable, too large (> ``max_bytes``), not UTF-8 text (binary, UTF-16), not valid JSON/TOML, or nested
+    too deeply: ``error("<what> '<path>': ...")``.
+    """
+    p = Path(path)
+    lang = "TOML" if p.suffix.lower() == ".toml" else "JSON"
+    try:
+        size = p.stat().st_size
+        if size > max_bytes:
+            raise error(f"{what} {str(p)!r}: {size} bytes, more than a {what} can be ({max_bytes})")
+        text = p.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise error(f"{what} {str(p)!r}: cannot read it ({e.strerror or e})") from None
+    except UnicodeDecodeError as e:
+        raise error(f"{what} {str(p)!r}: not UTF-8 text (byte {e.start}: {e.reason}); save it as UTF-8 "
+                    f"{lang}") from None
+    try:
+        if lang == "TOML":
+            import tomllib
+
+            return tomllib.loads(text)
+        return json.loads(text)
+    except ValueError as e:
+        raise error(f"{what} {str(p)!r}: not valid {lang}: {e}") from None
+    except RecursionError:
+        raise error(f"{what} {str(p)!r}: nested too deeply to be a {what}") from None
+
+
 def load_camera(path: str | os.PathLike) -> LinearCamera:
     """Read a camera file: JSON, or TOML when the name ends in ``.toml``."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise CameraFileError(f"camera file {str(p)!r}: cannot read it ({e.strerror})") from None
-    try:
-        if p.suffix.lower() == ".toml":
-            import tomllib
-
-            d = tomllib.loads(text)
-        else:
-            d = json.loads(text)
-    except (ValueError, json.JSONDecodeError) as e:
-        raise CameraFileError(f"camera file {str(p)!r}: not valid {'TOML' if p.suffix == '.toml' else 'JSON'}: "
-                              f"{e}") from None
+    d = read_data_file(p)
     try:
         return camera_from_dict(d)
     except CameraFileError as e:

@@ -68,10 +68,15 @@ def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None 
     stream = stream or sys.stderr
     started = False
     if not ray.is_initialized():
-        if address in (None, "local"):
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+        try:
+            if address in (None, "local"):
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except (ConnectionError, ValueError, RuntimeError) as e:
+            where = "a local Ray cluster" if address in (None, "local") else f"the Ray cluster at {address!r}"
+            first = (str(e).strip().splitlines() or [type(e).__name__])[0][:300]
+            raise RendererError(f"--address: cannot start or reach {where}: {first}") from None
         started = True
     try:
         task = _Task(fn)

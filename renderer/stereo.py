@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -20,7 +20,8 @@ import numpy as np
 import cameras
 import scenes
 from cameras import LinearCamera
-from cameras.camfile import write_text_atomic
+from cameras.atomic import TMP_TAG, fsync_dir, is_stale_tmp, mkdir_mode, owner_tag, remove_stale_tmps
+from cameras.camfile import read_data_file, write_text_atomic
 from cameras.epipolar import (
     algebraic_residuals,
     epipolar_curve,
@@ -29,15 +30,26 @@ from cameras.epipolar import (
     sampson_residuals,
 )
 
-from .errors import RendererError
+from .errors import DatasetBusyError, RendererError
 from .imageio import read_exr, to_srgb8, write_exr, write_png
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
-           "Dataset", "Pair", "pair_cameras", "ground_truth_matches"]
+           "Dataset", "Pair", "pair_cameras", "ground_truth_matches", "pair_state", "DatasetLock", "LOCK_NAME",
+           "COMPLETE_NAME", "PAIR_FILES"]
 
 FORMAT = "lincam-stereo"
 FORMAT_VERSION = 1
 DEFAULT_SCENES = ("checker-room", "cornell-box", "street")
+#: The writer's lock file in a dataset folder (holds the owner's pid, host, start time and command).
+LOCK_NAME = "dataset.lock"
+#: Written last into a pair's temporary folder, before the rename: its manifest entry, the settings that made
+#: it and every file's size. A pair folder without it (or whose files disagree with it) is not complete.
+COMPLETE_NAME = "complete.json"
+#: The files of every pair (``epipolar.png`` too when the pair has matches).
+PAIR_FILES = ("im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.json", "matches.npz",
+              "epipolar.json", "mask0nocc.png")
+#: The settings a rerun must repeat to extend or complete a dataset.
+_SAME_SETTINGS = ("kinds", "scenes", "width", "height", "spp", "seed", "stride", "variant")
 
 
 def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int,
@@ -96,6 +108,9 @@ def ground_truth_matches(scene_obj0: Any, scene_obj1: Any, cam0: LinearCamera, c
     # occlusion: cast view 1's ray through px1 and compare the hit point
     sensor = scene_obj1.sensors()[0]
     q = px1[inside]
+    if len(q) == 0:  # nothing of view 0's sampled pixels is in view 1's image (Dr.Jit wants non-empty arrays)
+        empty = np.zeros((0, 2))
+        return {"px0": empty, "px1": empty.copy(), "points": np.zeros((0, 3)), "mask": np.zeros((H, W), bool)}
     s2 = mi.Point2f(mi.Float((q[:, 0] / W).astype(np.float32)), mi.Float((q[:, 1] / H).astype(np.float32)))
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
     si = scene_obj1.ray_intersect(ray)
@@ -207,7 +222,8 @@ class Dataset:
 
     @property
     def pairs(self) -> list[Pair]:
-        return [Pair(self.path / p["id"], p) for p in self.manifest["pairs"] if (self.path / p["id"]).is_dir()]
+        return [Pair(self.path / p["id"], p) for p in self.manifest["pairs"]
+                if pair_state(self.path / p["id"])[0] in ("complete", "legacy")]
 
     def __len__(self) -> int:
         return len(self.pairs)
@@ -243,6 +259,157 @@ def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
             "seed": [settings["seed"], i]}
 
 
+def _pair_tmpdir(outp: Path, pid: str) -> Path:
+    """A new temporary folder for pair ``pid`` (umask-honouring mode), named after its writer (host, pid)."""
+    for _ in range(100):
+        tmp = outp / f".tmp-{pid}{TMP_TAG}-{owner_tag()}-{os.urandom(4).hex()}"
+        try:
+            tmp.mkdir(0o777)
+        except FileExistsError:
+            continue
+        except OSError as e:
+            raise type(e)(e.errno, f"cannot create a folder in {outp}: {e.strerror}", str(outp)) from None
+        return tmp
+    raise RendererError(f"{outp}: cannot create a temporary pair folder")  # pragma: no cover
+
+
+def _finalize_pair(tmp: Path, final: Path, entry: dict[str, Any], settings: dict[str, Any]) -> bool:
+    """Check that ``tmp`` holds a whole pair, write its complete-marker, flush and rename it to ``final``.
+
+    Returns False (and removes ``tmp``) when another writer's pair is already in place.
+
+    Raises
+    ------
+    RendererError
+        A file is missing or empty (e.g. the temporary folder was removed under this writer).
+    """
+    need = PAIR_FILES + (("epipolar.png",) if entry.get("matches") else ())
+    files = {}
+    for name in need:
+        try:
+            files[name] = (tmp / name).stat().st_size
+        except OSError:
+            files[name] = 0
+    bad = sorted(n for n, size in files.items() if size == 0)
+    if bad:
+        raise RendererError(f"{final.name}: the temporary folder {tmp.name} lost files ({', '.join(bad)}); "
+                            "was it removed by another program?")
+    for name in files:
+        fd = os.open(tmp / name, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    record = {"entry": entry, "settings": {k: settings.get(k) for k in _SAME_SETTINGS}, "files": files}
+    write_text_atomic(tmp / COMPLETE_NAME, json.dumps(record, indent=1) + "\n", parents=False)
+    fsync_dir(tmp)
+    if final.is_dir():
+        shutil.rmtree(tmp, ignore_errors=True)
+        return False
+    try:
+        os.rename(tmp, final)
+    except OSError as e:
+        if e.errno in (errno.EEXIST, errno.ENOTEMPTY):
+            shutil.rmtree(tmp, ignore_errors=True)
+            return False
+        raise
+    fsync_dir(final.parent)
+    return True
+
+
+def pair_state(folder: str | os.PathLike) -> tuple[str, Any]:
+    """Whether a pair folder is whole: ``("complete", record)``, ``("legacy", None)`` (all files, written by
+    a lincam without complete-markers), ``("absent", None)`` or ``("incomplete", reason)``."""
+    f = Path(folder)
+    if not f.is_dir():
+        return "absent", None
+    marker = f / COMPLETE_NAME
+    if marker.is_file():
+        try:
+            rec = json.loads(marker.read_text())
+            files = rec["files"]
+            wrong = [n for n, size in files.items() if not (f / n).is_file() or (f / n).stat().st_size != size]
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            return "incomplete", f"unreadable {COMPLETE_NAME}"
+        if wrong:
+            return "incomplete", f"missing or changed: {', '.join(sorted(wrong))}"
+        return "complete", rec
+    missing = [n for n in PAIR_FILES if not (f / n).is_file() or (f / n).stat().st_size == 0]
+    if missing:
+        return "incomplete", f"missing: {', '.join(missing)}"
+    return "legacy", None
+
+
+class DatasetLock:
+    """The one-writer lock of a dataset folder: an exclusive ``flock`` on ``dataset.lock``.
+
+    The kernel drops the lock when its owner dies (kill -9, crash, reboot), so a dead owner's dataset is
+    taken over without any guessing; a live owner's is refused with a :class:`DatasetBusyError` naming its
+    pid, host, start time and command. The file keeps the owner's description while it holds the lock.
+    """
+
+    def __init__(self, folder: str | os.PathLike, command: str = "") -> None:
+        self.path = Path(folder) / LOCK_NAME
+        self.command = command
+        self.fd: int | None = None
+
+    def __enter__(self) -> DatasetLock:
+        import fcntl
+        import socket
+
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as e:
+            raise type(e)(e.errno, f"cannot create {self.path}: {e.strerror}", str(self.path)) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as e:
+            owner = b""
+            try:
+                owner = os.pread(fd, 4096, 0)
+            except OSError:
+                pass
+            os.close(fd)
+            if e.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise type(e)(e.errno, f"cannot lock {self.path}: {e.strerror}", str(self.path)) from None
+            try:
+                o = json.loads(owner.decode() or "{}")
+                who = (f"pid {o.get('pid')} on {o.get('host')} since {o.get('started')}"
+                       + (f" ({o['command']})" if o.get("command") else ""))
+            except (ValueError, UnicodeDecodeError, AttributeError):
+                who = "another process"
+            raise DatasetBusyError(f"{self.path.parent}: dataset is being written by {who}; wait for it to "
+                                   "finish (or stop it) and rerun, or use another --out") from None
+        info = {"pid": os.getpid(), "host": socket.gethostname(),
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": self.command}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.fd is not None:
+            try:
+                os.ftruncate(self.fd, 0)
+            except OSError:
+                pass
+            os.close(self.fd)  # releases the lock
+            self.fd = None
+
+
+def _remove_leftovers(outp: Path) -> None:
+    """Remove stale temporary pair folders: this host's, of processes that are gone (never a live writer's);
+    folders of an older lincam (no writer in the name) when untouched for a day."""
+    remove_stale_tmps(outp, prefix=".tmp-")
+    for p in outp.glob(".tmp-*"):
+        if TMP_TAG not in p.name and not is_stale_tmp(p.name):
+            try:
+                if time.time() - p.stat().st_mtime > 86400:
+                    shutil.rmtree(p, ignore_errors=True)
+            except OSError:
+                pass
+
+
 def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> dict[str, Any]:
     """Render pair ``i`` of a dataset into a temporary folder and rename it into place (one task).
 
@@ -267,7 +434,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     t0 = time.perf_counter()
     rng = np.random.default_rng([seed, i])
     cam0, cam1, T = pair_cameras(scene, (k0, k1), width, height, rng)
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{pid}-", dir=outp))
+    tmp = _pair_tmpdir(outp, pid)
     try:
         scene_objs, rgbs = [], []
         for view, cam in enumerate((cam0, cam1)):
@@ -292,10 +459,8 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
             pick = np.random.default_rng([seed, i, 1]).choice(len(m["px0"]), min(6, len(m["px0"])), replace=False)
             pic = epipolar_picture(rgbs[0], rgbs[1], cam0, cam1, m["px0"][pick], m["px1"][pick])
             write_png(tmp / "epipolar.png", pic, linear=False)
-        if final.is_dir():  # another worker finished the same pair meanwhile (a retried task)
-            shutil.rmtree(tmp, ignore_errors=True)
-            return dict(entry, skipped=True)
-        os.rename(tmp, final)
+        if not _finalize_pair(tmp, final, dict(entry, matches=int(len(m["px0"]))), settings):
+            return dict(entry, skipped=True)  # another worker finished the same pair meanwhile (a retried task)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -313,9 +478,12 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
 
     Pair ``i`` uses the RNG seeded by ``(seed, i)``; its kinds cycle through all ordered pairs of ``kinds``
     and its scene through ``scene_names``. A finished pair folder is skipped on a rerun; each pair is
-    written into a temporary folder and renamed into place, and ``dataset.json`` is rewritten atomically
-    after each pair, so an interrupted run leaves no half pair. ``executor="ray"`` runs one Ray task per
-    pair (see :mod:`renderer.distributed`); otherwise the pairs are made in this process.
+    written into a temporary folder, given a complete-marker (``complete.json``) and renamed into place, and
+    ``dataset.json`` is rebuilt from the complete pair folders and rewritten atomically after each pair, so an
+    interrupted run leaves no half pair. One writer at a time: the run holds :class:`DatasetLock` (a second
+    run on the same folder gets :class:`~renderer.errors.DatasetBusyError`; a killed run's lock is released by
+    the kernel). Other settings, or fewer ``pairs`` than the dataset has, are refused. ``executor="ray"``
+    runs one Ray task per pair (see :mod:`renderer.distributed`); otherwise the pairs are made in this process.
     """
     from .variants import set_variant
 
@@ -332,62 +500,122 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
         raise RendererError(f"`pairs`: expected a positive number, got {pairs}")
     if executor not in (None, "ray"):
         raise RendererError(f"`executor`: expected 'ray' (or none for this process), got {executor!r}")
+    from .limits import check_render_size, check_seed
+
+    check_seed(seed, "`seed`")
+    check_render_size(width, height, spp, what="stereo view")
+    if not isinstance(stride, int) or not 1 <= stride <= min(width, height):
+        raise RendererError(f"`stride`: expected an integer in [1, {min(width, height)}] (at most the image's "
+                            f"smaller side, {width}x{height}), got {stride!r}")
     v = set_variant(variant) if executor is None else (variant or "per-worker")
     outp = Path(out)
-    outp.mkdir(parents=True, exist_ok=True)
-    for leftover in outp.glob(".tmp-*"):  # an interrupted earlier run
-        shutil.rmtree(leftover, ignore_errors=True)
+    mkdir_mode(outp)
     settings = {"pairs": pairs, "kinds": kinds, "scenes": scene_names, "width": width, "height": height, "spp": spp,
                 "seed": seed, "stride": stride, "variant": v}
-    mpath = outp / "dataset.json"
-    entries: dict[str, dict] = {}
-    if mpath.exists():
-        old = json.loads(mpath.read_text())
-        entries = {p["id"]: p for p in old.get("pairs", []) if (outp / p["id"]).is_dir()}
-        prev = {k: old.get("settings", {}).get(k) for k in ("kinds", "scenes", "width", "height", "spp", "seed",
-                                                           "stride")}
-        now = {k: settings[k] for k in prev}
-        if prev != now:
-            raise RendererError(f"{outp}: an existing dataset with other settings ({prev}); use a new --out")
-    manifest = {"format": FORMAT, "version": FORMAT_VERSION, "generator": command or "renderer.stereo.generate",
-                "lincam_version": cameras.__version__, "settings": settings, "pairs": []}
+    with DatasetLock(outp, command or "renderer.stereo.generate"):
+        _remove_leftovers(outp)
+        entries = _resume(outp, settings, stream)
+        manifest = {"format": FORMAT, "version": FORMAT_VERSION, "generator": command or "renderer.stereo.generate",
+                    "lincam_version": cameras.__version__, "settings": settings, "pairs": []}
+        mpath = outp / "dataset.json"
 
-    def write_manifest() -> None:
-        manifest["pairs"] = [entries[k] for k in sorted(entries)]
-        write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
+        def write_manifest() -> None:
+            manifest["pairs"] = [entries[k] for k in sorted(entries)]
+            write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
 
-    todo = []
-    for i in range(pairs):
-        e = pair_plan(settings, i)
-        if (outp / e["id"]).is_dir():
-            entries.setdefault(e["id"], e)
-            print(f"[{i + 1}/{pairs}] {e['id']} exists, skipped", file=stream, flush=True)
+        todo = []
+        for i in range(pairs):
+            e = pair_plan(settings, i)
+            if e["id"] in entries:
+                print(f"[{i + 1}/{pairs}] {e['id']} exists, skipped", file=stream, flush=True)
+            else:
+                todo.append(i)
+        t_start = time.perf_counter()
+        done = 0
+        worker_settings = dict(settings, worker_variant=variant)
+        if executor == "ray":
+            from .distributed import run_tasks
+
+            results = run_tasks(generate_pair, [(str(outp), i, worker_settings) for i in todo], address=address,
+                                workers=workers, gpus_per_task=gpus_per_task, stream=stream)
         else:
-            todo.append(i)
-    t_start = time.perf_counter()
-    done = 0
-    worker_settings = dict(settings, worker_variant=variant)
-    if executor == "ray":
-        from .distributed import run_tasks
-
-        results = run_tasks(generate_pair, [(str(outp), i, worker_settings) for i in todo], address=address,
-                            workers=workers, gpus_per_task=gpus_per_task, stream=stream)
-    else:
-        results = (generate_pair(outp, i, worker_settings) for i in todo)
-    for entry in results:
-        skipped = entry.pop("skipped", False)
-        entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "matches") if k in entry}
+            results = (generate_pair(outp, i, worker_settings) for i in todo)
+        try:
+            for entry in results:
+                skipped = entry.pop("skipped", False)
+                if skipped:  # finished by another worker: take its record
+                    state, rec = pair_state(outp / entry["id"])
+                    if state == "complete":
+                        entry = dict(rec["entry"])
+                entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "matches")
+                                        if k in entry}
+                write_manifest()
+                done += not skipped
+                i = int(entry["id"].split("_")[1])
+                if not skipped:
+                    print(f"[{i + 1}/{pairs}] {entry['id']} {entry['scene']} {entry['kinds'][0]}/"
+                          f"{entry['kinds'][1]}: {entry['matches']} matches, F residual "
+                          f"{entry.get('F_residual') or float('nan'):.1e}, {entry['seconds']:.1f} s", file=stream,
+                          flush=True)
+        except BaseException:
+            try:  # keep the manifest of the pairs made so far (it can be rebuilt from the folders anyway)
+                write_manifest()
+            except OSError:
+                pass
+            raise
         write_manifest()
-        done += not skipped
-        i = int(entry["id"].split("_")[1])
-        if not skipped:
-            print(f"[{i + 1}/{pairs}] {entry['id']} {entry['scene']} {entry['kinds'][0]}/{entry['kinds'][1]}: "
-                  f"{entry['matches']} matches, F residual {entry.get('F_residual') or float('nan'):.1e}, "
-                  f"{entry['seconds']:.1f} s", file=stream, flush=True)
-    write_manifest()
-    for leftover in outp.glob(".tmp-*"):  # left by a worker that died mid-pair (its task was retried)
-        shutil.rmtree(leftover, ignore_errors=True)
+        _remove_leftovers(outp)  # left by a worker that died mid-pair (its task was retried)
     total = time.perf_counter() - t_start
     if done:
         print(f"{done} pairs in {total:.1f} s ({60 * done / total:.1f} pairs/min)", file=stream)
     return load(outp)
+
+
+def _resume(outp: Path, settings: dict[str, Any], stream: Any) -> dict[str, dict]:
+    """The manifest entries of the complete pairs already in ``outp``, rebuilt from the pair folders.
+
+    Refuses other settings than those of the existing dataset (from ``dataset.json`` or, without it, the
+    pairs' complete-markers), and ``pairs`` fewer than the dataset has. Incomplete pair folders are removed
+    (the caller holds the dataset lock; other writers only ever rename complete folders into place).
+    """
+    mpath = outp / "dataset.json"
+    now = {k: settings[k] for k in _SAME_SETTINGS}
+    old_entries: dict[str, dict] = {}
+    if mpath.exists():
+        old = read_data_file(mpath, "dataset manifest", RendererError)
+        if not isinstance(old, dict) or old.get("format") != FORMAT or not isinstance(old.get("settings"), dict):
+            raise RendererError(f"{mpath}: not a lincam stereo manifest (expected format {FORMAT!r}); remove it "
+                                "to rebuild it from the pair folders, or use a new --out")
+        prev = {k: old["settings"].get(k) for k in _SAME_SETTINGS}
+        if prev != now:
+            diff = {k: prev[k] for k in _SAME_SETTINGS if prev[k] != now[k]}
+            raise RendererError(f"{outp}: an existing dataset with other settings ({diff}, now "
+                                f"{ {k: now[k] for k in diff} }); use a new --out")
+        old_entries = {p["id"]: p for p in old.get("pairs", []) if isinstance(p, dict) and "id" in p}
+    entries: dict[str, dict] = {}
+    ids = set()
+    for f in sorted(outp.glob("pair_*")):
+        if not f.is_dir() or not f.name[5:].isdigit():
+            continue
+        state, info = pair_state(f)
+        if state == "incomplete":
+            print(f"{f.name}: incomplete ({info}), removed to be made again", file=stream, flush=True)
+            shutil.rmtree(f)
+            continue
+        if state == "complete":
+            prev = {k: info.get("settings", {}).get(k) for k in _SAME_SETTINGS}
+            if prev != now:
+                raise RendererError(f"{f}: a pair made with other settings ({prev}); use a new --out")
+            entries[f.name] = dict(info["entry"])
+        else:  # legacy: complete files, no marker (an older lincam); take the entry from the manifest
+            i = int(f.name[5:])
+            e = old_entries.get(f.name) or pair_plan(settings, i)
+            if "matches" not in e:
+                with np.load(f / "matches.npz") as z:
+                    e = dict(e, matches=int(len(z["px0"])))
+            entries[f.name] = e
+        ids.add(int(f.name[5:]))
+    if ids and max(ids) >= settings["pairs"]:
+        raise RendererError(f"{outp}: the dataset has {max(ids) + 1} pairs, more than --pairs {settings['pairs']}; "
+                            f"pass --pairs {max(ids) + 1} or more, or use a new --out")
+    return entries

@@ -78,7 +78,8 @@ def test_resume_skips_and_regenerates_deterministically(dataset, tmp_path):
     before = np.load(copy / "pair_0001" / "matches.npz")["px1"].copy()
     cam_before = (copy / "pair_0001" / "cam1.json").read_text()
     shutil.rmtree(copy / "pair_0001")
-    (copy / ".tmp-pair_0002-junk").mkdir()  # what an interrupted run leaves
+    from cameras.atomic import TMP_TAG, host_tag
+    (copy / f".tmp-pair_0002{TMP_TAG}-{host_tag()}-999999999-junk").mkdir()  # what a killed run leaves
     lines = []
 
     class S:
