@@ -233,37 +233,47 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_regress(args: argparse.Namespace) -> int:
     from .suite import run_suite
 
-    return run_suite(args.suite, update=args.update, report_dir=args.report)
+    return run_suite(args.suite, update=args.update, report_dir=args.report, allow_outside=args.allow_outside)
 
 
 def cmd_stereo(args: argparse.Namespace) -> int:
+    from cameras.camfile import read_data_file
+
+    from .limits import SEED_MAX, check_int
     from .stereo import generate
 
     cfg: dict = {}
     if args.config:
-        import tomllib
-
-        try:
-            cfg = tomllib.loads(Path(args.config).read_text())
-        except (OSError, ValueError) as e:
-            raise CLIError(f"CONFIG {args.config}: cannot read it: {e}") from None
+        if Path(args.config).suffix.lower() != ".toml":
+            raise CLIError(f"CONFIG: expected a .toml file, got {args.config!r}")
+        cfg = read_data_file(args.config, "CONFIG", CLIError)
         unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride"}
         if unknown:
             raise CLIError(f"CONFIG {args.config}: unknown key(s) {sorted(unknown)}")
 
-    def opt(name: str, default: object) -> object:
+    def opt(name: str, default: object, lo: int = 1, hi: int | None = None) -> object:
         v = getattr(args, name)
-        return v if v is not None else cfg.get(name, default)
+        if v is not None:
+            return v
+        v = cfg.get(name, default)
+        if name in cfg and name in ("pairs", "width", "height", "spp", "seed", "stride"):
+            check_int(v, f"CONFIG {args.config}: `{name}`", lo, hi)
+        if name in cfg and name in ("kinds", "scenes") and (
+                not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v)):
+            raise CLIError(f"CONFIG {args.config}: `{name}`: expected a non-empty list of names, got {v!r}")
+        if name in cfg and name == "out" and (not isinstance(v, str) or not v.strip()):
+            raise CLIError(f"CONFIG {args.config}: `out`: expected a folder name, got {v!r}")
+        return v
 
     out = opt("out", None)
     if out is None:
         raise CLIError("--out: a dataset folder is required (or `out` in CONFIG)")
     kinds = opt("kinds", None)
     scenes_ = opt("scenes", None)
-    generate(out, pairs=int(opt("pairs", 4)), kinds=list(kinds) if kinds else None,
-             scene_names=list(scenes_) if scenes_ else None, width=int(opt("width", 320)),
-             height=int(opt("height", 240)), spp=int(opt("spp", 64)), seed=int(opt("seed", 0)),
-             stride=int(opt("stride", 1)), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant,
+    generate(out, pairs=opt("pairs", 4), kinds=list(kinds) if kinds else None,
+             scene_names=list(scenes_) if scenes_ else None, width=opt("width", 320),
+             height=opt("height", 240), spp=opt("spp", 64), seed=opt("seed", 0, 0, SEED_MAX),
+             stride=opt("stride", 1), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant,
              executor=args.executor, address=args.address, workers=args.workers, gpus_per_task=args.gpus)
     return 0
 
@@ -272,7 +282,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     from .batch import run_batch
 
     return run_batch(args.file, executor=args.executor, address=args.address, workers=args.workers,
-                     gpus_per_task=args.gpus)
+                     gpus_per_task=args.gpus, allow_outside=args.allow_outside)
 
 
 def _vec(text: str) -> tuple[float, float, float]:
@@ -445,10 +455,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
     q.set_defaults(func=cmd_compare)
 
+    def allow_outside(sp: argparse.ArgumentParser, what: str) -> None:
+        sp.add_argument("--allow-outside", action="store_true", help=what)
+
     g = sub.add_parser("regress", help="render a suite of cases and compare each with its reference")
     g.add_argument("suite", metavar="SUITE.toml")
     g.add_argument("--update", action="store_true", help="rewrite the references (explicitly; nothing else does)")
     g.add_argument("--report", default=None, help="HTML report folder (default: beside the suite)")
+    allow_outside(g, "--update: write references outside the suite's folder (.., absolute paths)")
     g.set_defaults(func=cmd_regress)
 
     st = sub.add_parser("stereo", help="synthetic stereo pairs with exact ground truth (matches, depth, F, E)")
@@ -478,6 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     bt = sub.add_parser("batch", help="run a list of renders (JSON list or TOML [[render]]), optionally on Ray")
     bt.add_argument("file", metavar="FILE")
     executor_args(bt)
+    allow_outside(bt, "write outputs outside the batch file's folder (.., absolute paths)")
     bt.set_defaults(func=cmd_batch)
 
     pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "
@@ -531,6 +546,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _preflight(args: argparse.Namespace) -> None:
+    """Checks common to every command, before any work: the image size and samples of commands that take
+    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits."""
+    from .limits import check_render_size
+
+    w, h = getattr(args, "width", None), getattr(args, "height", None)
+    if isinstance(w, int) and isinstance(h, int):
+        spp = getattr(args, "spp", None)
+        check_render_size(w, h, spp if isinstance(spp, int) else 1, what="--width/--height")
+
+
 def _message(e: BaseException) -> str:
     """One line for the user: the exception's own message (never empty, never a traceback)."""
     if isinstance(e, KeyError) and e.args:
@@ -560,6 +586,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     verdict = args.command in VERDICT_COMMANDS
     try:
+        _preflight(args)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("lincam: interrupted", file=sys.stderr)

@@ -10,12 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ImageIOError
+from cameras.atomic import write_text_atomic
+
+from .errors import ImageIOError, UnusableInputError
 from .imageio import read_exr, to_srgb8, write_png
 from .regress import rgb_to_xyz
 
 __all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
-           "DEFAULT_PSNR", "DEFAULT_REL_MSE"]
+           "DEFAULT_PSNR", "DEFAULT_REL_MSE", "REPORT_TOOL", "report_paths"]
 
 DEFAULT_ALPHA = 0.01
 #: Without variance: the images count as the same when PSNR >= this (dB, peak = the reference's 99.9th
@@ -63,14 +65,23 @@ def load_image(path: str | Path) -> Image:
 
         inp = oiio.ImageInput.open(str(p))
         if inp is None:
-            raise ImageIOError(f"{p}: cannot read it: {oiio.geterror()}")
-        data = np.asarray(inp.read_image("uint8"), dtype=np.float64)
+            raise UnusableInputError(f"{p}: cannot read it: {oiio.geterror().strip()[:300]}")
+        spec = inp.spec()
+        pix = inp.read_image("uint8")
+        err = inp.geterror() if pix is None else ""
         inp.close()
+        if pix is None or np.asarray(pix).size != spec.width * spec.height * spec.nchannels:
+            raise UnusableInputError(f"{p}: cannot read its pixels (truncated or corrupt?): "
+                                     f"{(err or oiio.geterror()).strip()[:300]}")
+        data = np.asarray(pix, dtype=np.float64).reshape(spec.height, spec.width, spec.nchannels)
         if data.ndim == 2:
             data = data[:, :, None]
         data = data[:, :, :3] if data.shape[2] >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
         return Image(_srgb_to_linear(data), None, "rgb", {})
-    ch, meta = read_exr(p)
+    try:
+        ch, meta = read_exr(p)
+    except ImageIOError as e:
+        raise UnusableInputError(str(e)) from None
     if all(f"mean.{c}" in ch for c in "RGB"):
         mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
         var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
@@ -81,7 +92,7 @@ def load_image(path: str | Path) -> Image:
     if "Y" in ch:
         y = ch["Y"].astype(np.float64)
         return Image(np.repeat(y[:, :, None], 3, axis=2), None, "rgb", meta)
-    raise ImageIOError(f"{p}: missing channels: expected R, G, B (or mean.R/G/B); found {', '.join(sorted(ch))}")
+    raise UnusableInputError(f"{p}: missing channels: expected R, G, B (or mean.R/G/B); found {', '.join(sorted(ch))}")
 
 
 @dataclass
@@ -146,14 +157,25 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
 
     Raises
     ------
-    ImageIOError
-        Different sizes, or a z-test without the test image's sample count.
+    UnusableInputError
+        Different sizes, non-finite pixels (NaN or inf in the test image, the reference or its variance), a
+        negative variance, an invalid option, or a z-test without the test image's sample count: no verdict.
     """
+    _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
     if test.rgb.shape != ref.rgb.shape:
-        raise ImageIOError(f"images differ in size: test {test.rgb.shape[1]}x{test.rgb.shape[0]}, reference "
-                           f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
-    if criterion not in ("fwer", "mitsuba"):
-        raise ValueError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+        raise UnusableInputError(f"images differ in size: test {test.rgb.shape[1]}x{test.rgb.shape[0]}, "
+                                 f"reference {ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+    for what, a in (("test image", test.rgb), ("reference", ref.rgb), ("reference variance", ref.var)):
+        if a is None:
+            continue
+        bad = ~np.isfinite(a)
+        if bad.any():
+            y, x = np.argwhere(bad)[0][:2]
+            raise UnusableInputError(f"{what}: {int(bad.any(axis=-1).sum())} pixel(s) are not finite (NaN or inf; "
+                                     f"first at x={x} y={y}); no verdict on such an image")
+    if ref.var is not None and (ref.var < 0).any():
+        raise UnusableInputError(f"reference variance: {int((ref.var < 0).any(axis=-1).sum())} pixel(s) are "
+                                 "negative; a variance is >= 0")
     t = test.rgb
     if ref.space == "xyz" and test.space == "rgb":
         t = rgb_to_xyz(t)
@@ -161,8 +183,8 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
     if ref.var is not None:
         n_spp = spp or test.spp
         if not n_spp:
-            raise ImageIOError("z-test: the test image's samples per pixel are unknown (no lincam:settings in its "
-                               "header): pass --spp")
+            raise UnusableInputError("z-test: the test image's samples per pixel are unknown (no lincam:settings in "
+                                     "its header): pass --spp")
         z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
         n = z.size
         alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
@@ -188,6 +210,31 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
     return res, score
 
 
+def _check_options(alpha: Any, criterion: Any, psnr_min: Any, rel_mse_max: Any, spp: Any) -> None:
+    """Refuse invalid comparison options (:class:`UnusableInputError` naming the option)."""
+    def num(x: Any) -> float | None:
+        if isinstance(x, bool):
+            return None
+        try:
+            v = float(x)
+        except (TypeError, ValueError):
+            return None
+        return v if math.isfinite(v) else None
+
+    a = num(alpha)
+    if a is None or not 0 < a < 1:
+        raise UnusableInputError(f"`alpha`: expected a significance level in (0, 1), got {alpha!r}")
+    if criterion not in ("fwer", "mitsuba"):
+        raise UnusableInputError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+    if num(psnr_min) is None:
+        raise UnusableInputError(f"`psnr_min`: expected a finite number of dB, got {psnr_min!r}")
+    r = num(rel_mse_max)
+    if r is None or r <= 0:
+        raise UnusableInputError(f"`rel_mse_max`: expected a finite number > 0, got {rel_mse_max!r}")
+    if spp is not None and (isinstance(spp, bool) or not isinstance(spp, int | np.integer) or spp <= 0):
+        raise UnusableInputError(f"`spp`: expected a positive integer, got {spp!r}")
+
+
 def _z_from_p(p: float) -> float:
     """The z with 2 (1 - Phi(z)) = p (two-sided), by bisection on erfc."""
     lo, hi = 0.0, 40.0
@@ -209,31 +256,80 @@ def heatmap(score: np.ndarray, vmax: float) -> np.ndarray:
     return (np.stack([r, g, b], axis=2) * 255).astype(np.uint8)
 
 
+#: Written into every report (JSON key ``tool``, PNG attribute ``Software``): a file without it was not written
+#: by ``compare`` and is never overwritten.
+REPORT_TOOL = "lincam compare"
+
+
+def report_paths(test_path: str | Path, out: str | Path | None = None) -> tuple[Path, Path]:
+    """``(<base>.compare.png, <base>.compare.json)``: ``base`` is ``out`` or TEST without its suffix, so a
+    report never takes the name of an input (``shot.exr`` -> ``shot.compare.json``, not ``shot.json``)."""
+    base = Path(out) if out is not None else Path(test_path).with_suffix("")
+    return base.with_name(base.name + ".compare.png"), base.with_name(base.name + ".compare.json")
+
+
+def _written_by_us(p: Path) -> bool:
+    if p.suffix == ".json":
+        try:
+            return json.loads(p.read_text()).get("tool") == REPORT_TOOL
+        except (OSError, ValueError, AttributeError, UnicodeDecodeError):
+            return False
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        oiio.geterror()
+        return False
+    ok = inp.spec().getattribute("Software") == REPORT_TOOL
+    inp.close()
+    return ok
+
+
+def _check_report_path(p: Path, inputs: list[Path]) -> None:
+    for q in inputs:
+        try:
+            same = p.exists() and q.exists() and p.samefile(q)
+        except OSError:
+            same = False
+        if same or p.resolve() == q.resolve():
+            raise UnusableInputError(f"report {p} would overwrite the input {q}; pass another --out")
+    if p.is_dir():
+        raise UnusableInputError(f"report {p} is a folder; pass another --out")
+    if p.exists() and not _written_by_us(p):
+        raise UnusableInputError(f"report {p} exists and was not written by lincam compare; not overwriting it "
+                                 "(remove it or pass another --out)")
+
+
 def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
                   spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = "fwer",
                   psnr_min: float = DEFAULT_PSNR, rel_mse_max: float = DEFAULT_REL_MSE,
                   out: str | Path | None = None) -> tuple[CompareResult, Path, Path]:
-    """Compare two image files; write ``<out>.diff.png`` (heat map) and ``<out>.json`` (report).
+    """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
 
     ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.
+    ``out`` defaults to TEST without its suffix. A report never replaces an input, nor a file that ``compare``
+    did not write (:class:`UnusableInputError`); both are written atomically.
     """
+    _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
+    diff_png, report = report_paths(test_path, out)
+    inputs = [Path(test_path), Path(ref_path)] + ([Path(ref_var)] if ref_var is not None else [])
+    for p in (diff_png, report):
+        _check_report_path(p, inputs)
     test = load_image(test_path)
     ref = load_image(ref_path)
     if ref_var is not None:
         v = load_image(ref_var)
         if v.rgb.shape != ref.rgb.shape:
-            raise ImageIOError(f"variance image {ref_var} is {v.rgb.shape[1]}x{v.rgb.shape[0]}, reference "
-                               f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+            raise UnusableInputError(f"variance image {ref_var} is {v.rgb.shape[1]}x{v.rgb.shape[0]}, reference "
+                                     f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
         ref.var = v.var if v.var is not None else v.rgb
     res, score = compare(test, ref, spp=spp, alpha=alpha, criterion=criterion, psnr_min=psnr_min,
                          rel_mse_max=rel_mse_max)
-    base = Path(out) if out is not None else Path(test_path).with_suffix("")
     vmax = 2 * res.thresholds["z"] if res.method == "z-test" else max(float(np.percentile(ref.rgb, 99.9)), 1e-6)
-    diff_png = base.with_name(base.name + ".diff.png")
-    write_png(diff_png, heatmap(score, vmax), linear=False)
-    report = base.with_name(base.name + ".json")
-    report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text(res.to_json() + "\n")
+    write_png(diff_png, heatmap(score, vmax), linear=False, metadata={"Software": REPORT_TOOL})
+    d = json.loads(res.to_json())
+    d = {"tool": REPORT_TOOL, "test": str(test_path), "reference": str(ref_path), **d}
+    write_text_atomic(report, json.dumps(d, indent=2) + "\n")
     return res, diff_png, report
 
 

@@ -90,7 +90,16 @@ def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None 
               flush=True)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(ready[0])
+            try:
+                result = ray.get(ready[0])
+            except ray.exceptions.RayTaskError as e:  # the task's own error, as if it had run here
+                cause = getattr(e, "cause", None)
+                if isinstance(cause, Exception):
+                    raise cause from None
+                raise RendererError(f"a Ray task failed: {str(e).strip().splitlines()[-1][:300]}") from None
+            except ray.exceptions.RayError as e:  # a worker or node died more often than max_retries
+                raise RendererError(f"a Ray task failed: {str(e).strip().splitlines()[0][:300]}") from None
+            yield result
     finally:
         if started:
             ray.shutdown()

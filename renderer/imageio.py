@@ -117,10 +117,15 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, 
         raise ImageIOError(f"cannot read {path}: {oiio.geterror()}")
     spec = inp.spec()
     data = inp.read_image("float")
+    err = inp.geterror() if data is None else ""
     inp.close()
     if data is None:
-        raise ImageIOError(f"cannot read pixels of {path}")
-    data = np.asarray(data).reshape(spec.height, spec.width, spec.nchannels)
+        raise ImageIOError(f"cannot read pixels of {path}: {(err or oiio.geterror()).strip()[:300] or 'truncated?'}")
+    data = np.asarray(data)
+    if data.size != spec.height * spec.width * spec.nchannels:
+        raise ImageIOError(f"cannot read pixels of {path}: got {data.size} values for {spec.width}x{spec.height}"
+                           f"x{spec.nchannels}")
+    data = data.reshape(spec.height, spec.width, spec.nchannels)
     chans = {n: data[:, :, i] for i, n in enumerate(spec.channelnames)}
     meta = {}
     for a in spec.extra_attribs:
@@ -136,8 +141,10 @@ def to_srgb8(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
     return np.round(s * 255.0).astype(np.uint8)
 
 
-def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True) -> None:
-    """Write an (H, W, 3) image as PNG atomically (linear RGB converted to sRGB unless ``linear=False``)."""
+def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True,
+              metadata: dict[str, str] | None = None) -> None:
+    """Write an (H, W, 3) image as PNG atomically (linear RGB converted to sRGB unless ``linear=False``);
+    ``metadata`` become PNG text attributes (e.g. ``Software``)."""
     oiio = _oiio()
     img = np.asarray(image)
     if img.ndim == 2:
@@ -145,4 +152,6 @@ def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True
     data = to_srgb8(img) if linear else np.asarray(img, dtype=np.uint8)
     data = np.ascontiguousarray(data)
     spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "uint8")
+    for k, v in (metadata or {}).items():
+        spec.attribute(k, str(v))
     _write_image(path, spec, data)

@@ -1,14 +1,18 @@
-"""Checks before allocating: image sizes, sample counts and seeds against memory and Mitsuba's limits."""
+"""Checks before work starts: sizes, sample counts and seeds against memory and Mitsuba's limits; output paths
+against the folder they belong in."""
 
 from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 from .errors import RendererError
 
 __all__ = ["SEED_MAX", "MAX_SAMPLES", "BYTES_PER_PIXEL", "BYTES_PER_SAMPLE", "available_memory", "check_seed",
-           "check_render_size", "format_bytes"]
+           "check_render_size", "format_bytes", "check_inside", "check_int", "check_choice", "OUTSIDE_HINT"]
+
+OUTSIDE_HINT = "pass --allow-outside to write there anyway"
 
 #: Mitsuba seeds are 32-bit unsigned integers.
 SEED_MAX = 2**32 - 1
@@ -90,3 +94,42 @@ def check_render_size(width: int, height: int, spp: int = 1, *, what: str = "ima
                             f"{format_bytes(have)} available")
     if not math.isfinite(need):  # pragma: no cover - int arithmetic
         raise RendererError(f"{what} {W}x{H}: size out of range")
+
+
+def check_inside(base: str | os.PathLike, path: str | os.PathLike, what: str, *, allow_outside: bool = False) -> Path:
+    """``path`` (relative paths are taken relative to ``base``) as a path that stays inside ``base``.
+
+    ``..`` components, absolute paths and symbolic links that lead out of ``base`` are refused (after
+    resolving them) unless ``allow_outside``.
+
+    Raises
+    ------
+    RendererError
+        Naming ``what``, the path and the folder it must stay in.
+    """
+    b = Path(base)
+    p = b / Path(path)
+    if allow_outside:
+        return p
+    rb, rp = b.resolve(), p.resolve()
+    if rp != rb and rb not in rp.parents:
+        raise RendererError(f"{what}: {str(path)!r} leads outside {str(b) or '.'!r} (to {str(rp)!r}); "
+                            f"{OUTSIDE_HINT}")
+    return p
+
+
+def check_int(value: object, what: str, lo: int = 1, hi: int | None = None) -> int:
+    """``value`` as an int in ``[lo, hi]``; ``bool``, floats (even 2.0) and strings are refused."""
+    rng = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise RendererError(f"{what}: expected an integer {rng}, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        raise RendererError(f"{what}: expected an integer {rng}, got {value}")
+    return value
+
+
+def check_choice(value: object, what: str, choices: tuple | list) -> str:
+    """``value`` as one of ``choices`` (strings)."""
+    if not isinstance(value, str) or value not in choices:
+        raise RendererError(f"{what}: expected one of {', '.join(map(str, choices))}, got {value!r}")
+    return value

@@ -6,7 +6,6 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import drjit as dr
@@ -19,9 +18,30 @@ from cameras.camfile import write_text_atomic
 
 from .rayfield import RayFieldSensor, register_mixin
 
-__all__ = ["Mosaic", "MosaicSensor", "preset", "PRESETS", "mosaic_sensor_dict", "tile_cameras", "register_mosaic"]
+__all__ = ["Mosaic", "MosaicSensor", "preset", "PRESETS", "mosaic_sensor_dict", "tile_cameras", "register_mosaic",
+           "MAX_CELLS", "check_grid"]
 
 PRESETS = ("pinhole", "cubist", "multi-center", "faux-animation")
+#: Most grid cells a mosaic may have (classifying its 2 x cells tiles takes about 1 ms each), and the least
+#: cell size in pixels.
+MAX_CELLS = 4096
+MIN_CELL_PX = 2
+
+
+def check_grid(nx: Any, ny: Any, width: int, height: int) -> tuple[int, int]:
+    """A mosaic grid of ``nx x ny`` cells: positive integers, at most :data:`MAX_CELLS` cells, each cell at least
+    :data:`MIN_CELL_PX` pixels wide and high (:class:`CameraError` otherwise)."""
+    for v in (nx, ny):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            raise CameraError(f"`grid`: expected two positive integers, got {nx!r} x {ny!r}")
+    nx, ny = int(nx), int(ny)
+    if nx * ny > MAX_CELLS:
+        raise CameraError(f"`grid`: {nx}x{ny} = {nx * ny} cells, more than {MAX_CELLS} (each of its 2 triangles "
+                          "is a camera of its own; 64x64 takes about 10 s to set up)")
+    if nx > width // MIN_CELL_PX or ny > height // MIN_CELL_PX:
+        raise CameraError(f"`grid`: {nx}x{ny} cells on a {width}x{height} image leave less than {MIN_CELL_PX} "
+                          f"pixels per cell; at most {max(width // MIN_CELL_PX, 1)}x{max(height // MIN_CELL_PX, 1)}")
+    return nx, ny
 
 
 @dataclass
@@ -50,17 +70,23 @@ class Mosaic:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Mosaic:
+        if not isinstance(d, dict) or d.get("format", "lincam-mosaic") != "lincam-mosaic":
+            raise CameraError("mosaic file: expected a JSON object with format 'lincam-mosaic'")
         try:
-            rays = np.asarray(d["rays"], dtype=np.float64)
             nx, ny = d["grid"]
+            W, H = d["width"], d["height"]
+            for k, v in (("width", W), ("height", H)):
+                if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 2**16:
+                    raise CameraError(f"mosaic file: `{k}`: expected an integer in [1, 65536], got {v!r}")
+            nx, ny = check_grid(nx, ny, W, H)
+            rays = np.asarray(d["rays"], dtype=np.float64)
             T = np.asarray(d.get("world_from_glc", np.eye(4)), dtype=np.float64)
-            W, H = int(d["width"]), int(d["height"])
         except (KeyError, TypeError, ValueError) as e:
-            raise CameraError(f"mosaic file: missing or malformed key ({e})") from None
+            raise CameraError(f"mosaic file: missing or malformed key ({type(e).__name__}: {e})") from None
         if rays.shape != (ny + 1, nx + 1, 4):
             raise CameraError(f"mosaic file: `rays` must have shape ({ny + 1}, {nx + 1}, 4) for grid {nx}x{ny}, got "
                               f"{rays.shape}")
-        if T.shape != (4, 4) or not np.all(np.isfinite(rays)):
+        if T.shape != (4, 4) or not np.all(np.isfinite(rays)) or not np.all(np.isfinite(T)):
             raise CameraError("mosaic file: `world_from_glc` must be 4x4 and `rays` finite")
         return cls(W, H, rays, T)
 
@@ -69,10 +95,13 @@ class Mosaic:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Mosaic:
+        from cameras.camfile import read_data_file
+
+        d = read_data_file(path, "mosaic file", CameraError)
         try:
-            return cls.from_dict(json.loads(Path(path).read_text()))
-        except (OSError, ValueError) as e:
-            raise CameraError(f"mosaic file {path}: cannot read it ({e})") from None
+            return cls.from_dict(d)
+        except CameraError as e:
+            raise CameraError(f"{path}: {e}") from None
 
     def triangles(self) -> list[tuple[tuple[int, int], tuple[int, int], tuple[int, int]]]:
         """Vertex indices ((j, i) triples) of every triangle, in the sensor's order."""
@@ -127,9 +156,7 @@ def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6)
     """
     if name not in PRESETS:
         raise CameraError(f"`preset`: expected one of {', '.join(PRESETS)}, got {name!r}")
-    nx, ny = grid
-    if nx < 1 or ny < 1:
-        raise CameraError(f"`grid`: expected positive tile counts, got {grid}")
+    nx, ny = check_grid(*grid, width, height)
     pin = cameras.look_at("pinhole", eye, target, fov=fov, width=width, height=height)
     # GLC frame: origin at the retina's top-left, x along ex, y along ey, z along the normal (unit steps)
     o, ex, ey, n = pin.retina_origin, pin.ex, pin.ey, pin.normal

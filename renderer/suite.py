@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import html
 import json
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,22 @@ __all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference",
 DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
                             "alpha": DEFAULT_ALPHA, "criterion": "fwer"}
 _CASE_KEYS = {"name", "scene", "camera", "reference"} | set(DEFAULTS)
+_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
+
+
+def _check_settings(s: dict[str, Any], where: str) -> None:
+    """Types and ranges of a case's settings (refused before anything renders)."""
+    from .limits import SEED_MAX, check_choice, check_int, check_render_size
+
+    for k in ("spp", "ref_spp", "width", "height"):
+        check_int(s[k], f"{where}: `{k}`")
+    for k in ("seed", "ref_seed"):
+        check_int(s[k], f"{where}: `{k}`", 0, SEED_MAX)
+    a = s["alpha"]
+    if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
+        raise RendererError(f"{where}: `alpha`: expected a significance level in (0, 1), got {a!r}")
+    check_choice(s["criterion"], f"{where}: `criterion`", ("fwer", "mitsuba"))
+    check_render_size(s["width"], s["height"], max(s["spp"], s["ref_spp"]), what=f"{where}:")
 
 
 @dataclass
@@ -47,30 +64,46 @@ class Case:
 def load_suite(path: str | Path) -> list[Case]:
     """Read a suite TOML: an optional ``[defaults]`` table and ``[[case]]`` entries (name, scene, camera,
     reference; paths relative to the suite file)."""
-    import tomllib
+    from cameras.camfile import read_data_file
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except OSError as e:
-        raise RendererError(f"suite {str(p)!r}: cannot read it ({e.strerror})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise RendererError(f"suite {str(p)!r}: not valid TOML: {e}") from None
+    if p.suffix.lower() != ".toml":
+        raise RendererError(f"suite {str(p)!r}: expected a .toml file")
+    data = read_data_file(p, "suite", RendererError)
+    if not isinstance(data.get("defaults", {}), dict) or not isinstance(data.get("case", []), list):
+        raise RendererError(f"suite {p}: expected a [defaults] table and [[case]] tables")
     defaults = dict(DEFAULTS)
     unknown = set(data.get("defaults", {})) - set(DEFAULTS)
     if unknown:
         raise RendererError(f"suite {p}: unknown key(s) {sorted(unknown)} in [defaults]; valid: {sorted(DEFAULTS)}")
     defaults.update(data.get("defaults", {}))
+    _check_settings(defaults, f"suite {p}: [defaults]")
     cases = []
+    names: set[str] = set()
     for i, c in enumerate(data.get("case", [])):
+        if not isinstance(c, dict):
+            raise RendererError(f"suite {p}: case #{i + 1} is not a table")
         missing = [k for k in ("name", "scene", "camera", "reference") if k not in c]
         if missing:
             raise RendererError(f"suite {p}: case #{i + 1} lacks {', '.join(missing)}")
+        for k in ("name", "scene", "camera", "reference"):
+            if not isinstance(c[k], str) or not c[k].strip():
+                raise RendererError(f"suite {p}: case #{i + 1}: `{k}`: expected a non-empty string, got {c[k]!r}")
         unknown = set(c) - _CASE_KEYS
         if unknown:
             raise RendererError(f"suite {p}: case {c['name']!r}: unknown key(s) {sorted(unknown)}")
+        if not _NAME.fullmatch(c["name"]):
+            raise RendererError(f"suite {p}: case #{i + 1}: `name`: expected letters, digits, '.', '_' or '-' (not "
+                                f"starting with '.'; it names the report image), got {c['name']!r}")
+        if c["name"] in names:
+            raise RendererError(f"suite {p}: case #{i + 1}: `name` {c['name']!r} is used twice")
+        names.add(c["name"])
+        if Path(c["reference"]).suffix.lower() != ".exr":
+            raise RendererError(f"suite {p}: case {c['name']!r}: `reference`: expected an .exr file, got "
+                                f"{c['reference']!r}")
         settings = dict(defaults)
         settings.update({k: v for k, v in c.items() if k in DEFAULTS})
+        _check_settings(settings, f"suite {p}: case {c['name']!r}")
         scene = c["scene"]
         if (p.parent / scene).exists():
             scene = str(p.parent / scene)
@@ -109,14 +142,23 @@ def update_reference(case: Case) -> Path:
 
 
 def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path | None = None,
-              stream: Any = None) -> int:
+              stream: Any = None, allow_outside: bool = False) -> int:
     """Run (or, with ``update``, regenerate) a suite. Exit status: 0 all same, 1 some different,
-    2 unusable input (a missing reference, a size mismatch)."""
+    2 unusable input (a missing or unreadable reference, a size mismatch).
+
+    With ``update`` every reference must lie inside the suite's folder (no ``..``, absolute paths or links
+    leading out) unless ``allow_outside``; report images are named after the (validated) case names.
+    """
     from .compare import load_image
+    from .limits import check_inside
     from .variants import set_variant
 
     stream = stream or sys.stdout
     cases = load_suite(path)
+    if update:
+        for c in cases:
+            check_inside(Path(path).parent, c.reference, f"suite {path}: case {c.name!r}: `reference`",
+                         allow_outside=allow_outside)
     set_variant(None)
     if update:
         for c in cases:
@@ -130,7 +172,12 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
             rows.append((c, None, f"missing reference {c.reference} (run with --update)"))
             status = max(status, 2)
             continue
-        ref = load_image(c.reference)
+        try:
+            ref = load_image(c.reference)
+        except ImageIOError as e:
+            rows.append((c, None, str(e)))
+            status = max(status, 2)
+            continue
         img = render_case(c)
         try:
             res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),

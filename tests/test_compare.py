@@ -113,7 +113,7 @@ def test_compare_files_cli_exit_codes(tmp_path):
     r = subprocess.run(lincam + ["compare", str(tmp_path / "test.exr"), str(tmp_path / "ref.exr")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert (tmp_path / "test.diff.png").exists() and json.loads((tmp_path / "test.json").read_text())["same"]
+    assert (tmp_path / "test.compare.png").exists() and json.loads((tmp_path / "test.compare.json").read_text())["same"]
     write_exr(tmp_path / "dark.exr", {"rgb": img * 0.9}, {"settings": json.dumps({"spp": SPP})})
     r = subprocess.run(lincam + ["compare", str(tmp_path / "dark.exr"), str(tmp_path / "ref.exr")],
                        capture_output=True, text=True)
