@@ -3,27 +3,26 @@ against the folder they belong in."""
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
 from .errors import RendererError
 
-__all__ = ["SEED_MAX", "MAX_SAMPLES", "BYTES_PER_PIXEL", "BYTES_PER_SAMPLE", "available_memory", "check_seed",
+__all__ = ["SEED_MAX", "MAX_SAMPLES", "BYTES_PER_PIXEL", "available_memory", "check_seed",
            "check_render_size", "format_bytes", "check_inside", "check_int", "check_choice", "OUTSIDE_HINT"]
 
 OUTSIDE_HINT = "pass --allow-outside to write there anyway"
 
 #: Mitsuba seeds are 32-bit unsigned integers.
 SEED_MAX = 2**32 - 1
-#: Mitsuba refuses more than 2^32 samples in one pass (``spp * width * height``).
+#: More than 2^32 samples (``spp * width * height``) make Mitsuba split the render into passes, which fails in
+#: the AD variants lincam uses (a ``RuntimeError`` after the warning "exceeds the upper limit of 2^32").
 MAX_SAMPLES = 2**32
-#: A lower bound of the memory one pixel costs in a render (film with AOVs, developed bitmap, the
-#: NumPy copies): 3 colour + weight + up to 10 AOV channels in float32, twice, plus float64 copies.
+#: An estimate of the memory one pixel costs in a render or a check (film with AOVs, the developed bitmap,
+#: the NumPy copies, the hit points of ``check``): 3 colour + weight + up to 10 AOV channels in float32,
+#: twice, plus float64 copies. The samples themselves cost no memory per sample (measured: a 320x240 render
+#: peaks at the same resident size at 16 and 256 spp), so only their count is bounded.
 BYTES_PER_PIXEL = 256
-#: A lower bound of the memory one sample lane costs in a JIT variant's wavefront (ray, sampler state,
-#: throughput, a few registers; measured well above this with the path integrator).
-BYTES_PER_SAMPLE = 64
 
 
 def format_bytes(n: float) -> str:
@@ -74,8 +73,8 @@ def check_render_size(width: int, height: int, spp: int = 1, *, what: str = "ima
                       factor: float = 1.0) -> None:
     """Refuse a render whose size cannot work before anything is allocated.
 
-    Needs ``spp * W * H <= 2^32`` (Mitsuba's one-pass limit) and the lower-bound memory estimate
-    ``factor * W * H * (BYTES_PER_PIXEL + spp * BYTES_PER_SAMPLE)`` bytes below :func:`available_memory`.
+    Needs ``spp * W * H <= 2^32`` (:data:`MAX_SAMPLES`) and the memory estimate
+    ``factor * W * H * BYTES_PER_PIXEL`` bytes below :func:`available_memory`.
 
     Raises
     ------
@@ -87,13 +86,11 @@ def check_render_size(width: int, height: int, spp: int = 1, *, what: str = "ima
     if samples > MAX_SAMPLES:
         raise RendererError(f"{what} {W}x{H} at {n} spp: {samples:.3g} samples in one pass, more than Mitsuba's "
                             f"limit of 2^32 ({MAX_SAMPLES}); lower --spp or the size")
-    need = factor * W * H * (BYTES_PER_PIXEL + n * BYTES_PER_SAMPLE)
+    need = factor * W * H * BYTES_PER_PIXEL
     have = available_memory()
     if need > have:
-        raise RendererError(f"{what} {W}x{H} at {n} spp needs at least {format_bytes(need)} of memory; "
-                            f"{format_bytes(have)} available")
-    if not math.isfinite(need):  # pragma: no cover - int arithmetic
-        raise RendererError(f"{what} {W}x{H}: size out of range")
+        raise RendererError(f"{what} {W}x{H} needs about {format_bytes(need)} of memory; {format_bytes(have)} "
+                            "available")
 
 
 def check_inside(base: str | os.PathLike, path: str | os.PathLike, what: str, *, allow_outside: bool = False) -> Path:
