@@ -557,6 +557,22 @@ def _preflight(args: argparse.Namespace) -> None:
         check_render_size(w, h, spp if isinstance(spp, int) else 1, what="--width/--height")
 
 
+def _interrupted(e: BaseException) -> bool:
+    """Whether ``e`` is, or was caused by, a Ctrl-C (Dr.Jit wraps a ``KeyboardInterrupt`` raised inside a
+    custom operation, such as ``mi.render``, in a ``RuntimeError``; error translations keep it as context)."""
+    seen: set[int] = set()
+    stack: list[BaseException | None] = [e]
+    while stack:
+        x = stack.pop()
+        if x is None or id(x) in seen:
+            continue
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        stack += [x.__cause__, x.__context__]
+    return False
+
+
 def _message(e: BaseException) -> str:
     """One line for the user: the exception's own message (never empty, never a traceback)."""
     if isinstance(e, KeyError) and e.args:
@@ -582,12 +598,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
     from .sensors import PropertyError
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:
+        print("lincam: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     verdict = args.command in VERDICT_COMMANDS
     try:
-        _preflight(args)
-        return int(args.func(args) or 0)
+        try:
+            _preflight(args)
+            return int(args.func(args) or 0)
+        except Exception as e:
+            if _interrupted(e):
+                raise KeyboardInterrupt from e
+            raise
     except KeyboardInterrupt:
         print("lincam: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -345,7 +345,7 @@ class DatasetLock:
 
     The kernel drops the lock when its owner dies (kill -9, crash, reboot), so a dead owner's dataset is
     taken over without any guessing; a live owner's is refused with a :class:`DatasetBusyError` naming its
-    pid, host, start time and command. The file keeps the owner's description while it holds the lock.
+    pid, host, start time and command (which the owner writes into the file when it takes the lock).
     """
 
     def __init__(self, folder: str | os.PathLike, command: str = "") -> None:
@@ -382,17 +382,18 @@ class DatasetLock:
                                    "finish (or stop it) and rerun, or use another --out") from None
         info = {"pid": os.getpid(), "host": socket.gethostname(),
                 "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": self.command}
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        data = (json.dumps(info) + "\n").encode()
+        try:  # over the previous owner's text, then cut: reuses its block (works on a full disk too)
+            os.pwrite(fd, data, 0)
+            os.ftruncate(fd, len(data))
+        except OSError as e:
+            os.close(fd)
+            raise type(e)(e.errno, f"cannot write {self.path}: {e.strerror}", str(self.path)) from None
         self.fd = fd
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        if self.fd is not None:
-            try:
-                os.ftruncate(self.fd, 0)
-            except OSError:
-                pass
+        if self.fd is not None:  # the owner text stays; it is read only while someone holds the lock
             os.close(self.fd)  # releases the lock
             self.fd = None
 
