@@ -161,12 +161,10 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 def cmd_camera(args: argparse.Namespace) -> int:
     import scenes
 
-    from .limits import check_render_size
     from .render import default_camera
 
     if args.scene not in scenes.SCENES:
         raise CLIError(f"--scene: unknown scene {args.scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
-    check_render_size(args.width, args.height, what="camera")
     cam = default_camera(args.scene, args.kind, args.width, args.height)
     if args.out:
         cam.save(args.out)
@@ -551,10 +549,9 @@ def _preflight(args: argparse.Namespace) -> None:
     ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits."""
     from .limits import check_render_size
 
-    w, h = getattr(args, "width", None), getattr(args, "height", None)
-    if isinstance(w, int) and isinstance(h, int):
-        spp = getattr(args, "spp", None)
-        check_render_size(w, h, spp if isinstance(spp, int) else 1, what="--width/--height")
+    w, h, spp = getattr(args, "width", None), getattr(args, "height", None), getattr(args, "spp", None)
+    if isinstance(w, int) and isinstance(h, int) and isinstance(spp, int):  # commands that render
+        check_render_size(w, h, spp, what="--width/--height")
 
 
 def _interrupted(e: BaseException) -> bool:

@@ -198,3 +198,131 @@ def test_typed_camera_files():
                                   "slits": [{"point": [0, 0, -1], "direction": [0, 1, 0]},
                                             {"point": [0, 0, -1], "direction": [1, 0, 0]}],
                                   "retina": {"origin": [0, 0, 0], "ex": [0.1, 0, 0], "ey": [0, 0.1, 0]}})
+
+
+# ---------------------------------------------------------------- the command line: no traceback, ever (issue 12)
+def _lincam(argv, cwd):
+    import contextlib
+    import io
+    import os
+
+    from renderer.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = main(list(argv))
+            except SystemExit as e:
+                rc = e.code
+    finally:
+        os.chdir(old)
+    return rc, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    """A folder of bad input files, named by what is wrong with them."""
+    d = tmp_path_factory.mktemp("inputs")
+    (d / "binary.json").write_bytes(bytes(range(256)) * 4)
+    (d / "utf16.json").write_text(json.dumps(good_file()), encoding="utf-16")
+    (d / "deep.json").write_text("[" * 200000 + "]" * 200000)
+    (d / "folder.png").mkdir()
+    (d / "afile").write_text("x")
+    bad_retina = good_file()
+    bad_retina["retina"]["extra"] = 1
+    (d / "retina.json").write_text(json.dumps(bad_retina))
+    batches = {"spp_many": {"spp": "many"}, "spp_float": {"spp": 1.5}, "camera5": {"camera": 5},
+               "variant": {"variant": "bogus"}, "seed": {"seed": -1}, "width0": {"width": 0}}
+    for name, over in batches.items():
+        job = {"scene": "cornell-box", "camera": "pinhole", "out": "x.png", "width": 8, "height": 6} | over
+        (d / f"batch_{name}.json").write_text(json.dumps([job]))
+    (d / "batch_toml.toml").write_text('[[render]]\nscene = "cornell-box"\ncamera = "pinhole"\nout = "x.png"\n'
+                                       'spp = "many"\n')
+    suites = {"criterion": 'criterion = "whatever"', "width0": "width = 0", "spp_float": "spp = 1.5",
+              "alpha": "alpha = 2.0"}
+    for name, line in suites.items():
+        (d / f"suite_{name}.toml").write_text(f"[defaults]\n{line}\n\n[[case]]\nname = \"a\"\nscene = "
+                                              "\"cornell-box\"\ncamera = \"pinhole\"\nreference = \"a.exr\"\n")
+    (d / "stereo_spp.toml").write_text('out = "ds"\nspp = "many"\n')
+    (d / "stereo_kinds.toml").write_text('out = "ds"\nkinds = 5\n')
+    (d / "ds").mkdir()
+    (d / "ds" / "dataset.json").write_text("{corrupt")
+    (d / "mosaic.json").write_text(json.dumps({"format": "lincam-mosaic", "grid": [1000, 1000], "width": 8,
+                                               "height": 6, "rays": []}))
+    return d
+
+
+S = ["--width", "16", "--height", "12", "--spp", "1"]
+BAD_ARGV = [  # (argv, exit status, a fragment of the message)
+    (["render", "cornell-box", "--camera", "pinhole", *S, "--out", "folder.png"], 1, "is a folder"),
+    (["render", "cornell-box", "--camera", "pinhole", *S, "--out", "afile/x.png"], 1, "afile"),
+    (["render", "cornell-box", "--camera", "binary.json", "--out", "x.png"], 2, "not UTF-8"),
+    (["render", "cornell-box", "--camera", "utf16.json", "--out", "x.png"], 2, "not UTF-8"),
+    (["render", "cornell-box", "--camera", "deep.json", "--out", "x.png"], 2, "nested too deeply"),
+    (["render", "cornell-box", "--camera", "retina.json", "--out", "x.png"], 2, "'extra'"),
+    (["render", "cornell-box", "--camera", "pinhole", "--seed", "-1", "--out", "x.png"], 2, "--seed"),
+    (["render", "cornell-box", "--camera", "pinhole", "--seed", str(2**40), "--out", "x.png"], 2, "--seed"),
+    (["render", "cornell-box", "--camera", "pinhole", "--spp", str(10**12), "--out", "x.png"], 2, "2^32"),
+    (["check", "cornell-box", "--camera", "pinhole", "--width", str(10**9)], 2, "1000000000x240"),
+    (["check", "cornell-box", "--camera", "pinhole", "--tol", "nan"], 2, "--tol"),
+    (["classify", *(["1e308", "0", "0", "0", "0"] * 3), "1"], 2, "overflow"),
+    (["classify", "nan", *["0"] * 15], 2, "finite"),
+    (["camera", "pinhole", "--scene", "nowhere"], 2, "unknown scene 'nowhere'"),
+    (["stereo", "--out", "ds2", "--stride", "1000", "--pairs", "1", *S], 2, "`stride`"),
+    (["stereo", "--out", "ds2", "--kinds", ","], 2, "--kinds"),
+    (["stereo", "stereo_spp.toml"], 2, "`spp`"),
+    (["stereo", "stereo_kinds.toml"], 2, "`kinds`"),
+    (["stereo", "--out", "ds", "--pairs", "1", *S], 2, "dataset.json"),
+    (["panorama", "--stereo", "--radius", "-1", "--out", "p.png"], 2, "--radius"),
+    (["mosaic", "cubist", "--strength", "nan", "--out", "m.png"], 2, "--strength"),
+    (["mosaic", "cubist", "--grid", "1000", "1000", "--out", "m.png"], 2, "`grid`"),
+    (["mosaic", "mosaic.json", "--out", "m.png"], 2, "`grid`"),
+    (["mosaic", "binary.json", "--out", "m.png"], 2, "not UTF-8"),
+    (["compare", "x.exr", "x.exr", "--alpha", "2"], 2, "--alpha"),
+    (["batch", "binary.json"], 2, "not UTF-8"),
+    (["batch", "deep.json"], 2, "nested too deeply"),
+    *[(["batch", f"batch_{n}.json"], 2, f) for n, f in [("spp_many", "`spp`"), ("spp_float", "`spp`"),
+                                                         ("camera5", "`camera`"), ("variant", "`variant`"),
+                                                         ("seed", "`seed`"), ("width0", "`width`")]],
+    (["batch", "batch_toml.toml"], 2, "`spp`"),
+    *[(["regress", f"suite_{n}.toml"], 2, f) for n, f in [("criterion", "`criterion`"), ("width0", "`width`"),
+                                                           ("spp_float", "`spp`"), ("alpha", "`alpha`")]],
+    (["demo", "--kinds", ",", "--out", "demo"], 2, "--kinds"),
+]
+
+
+@pytest.mark.parametrize("argv, code, fragment", BAD_ARGV, ids=[" ".join(a[0])[:60] for a in BAD_ARGV])
+def test_cli_bad_input_is_one_line(inputs, argv, code, fragment):
+    before = [n for n in sorted(p.name for p in inputs.rglob("*")) if n != "dataset.lock"]
+    rc, out, err = _lincam(argv, inputs)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert rc == code, err
+    assert "Traceback" not in err and "internal error" not in err and lines, err
+    assert "error:" in lines[-1] and fragment in lines[-1], err
+    assert "see above" not in err and not lines[-1].rstrip().endswith(":")
+    after = [n for n in sorted(p.name for p in inputs.rglob("*")) if n != "dataset.lock"]  # taken to read ds
+    assert after == before  # nothing written, no temporary left
+
+
+def test_cli_ray_without_cluster(inputs):
+    pytest.importorskip("ray")
+    import os
+
+    os.environ.pop("RAY_ADDRESS", None)
+    rc, _, err = _lincam(["stereo", "--out", "dsr", "--executor", "ray", "--address", "auto", "--pairs", "1", *S],
+                         inputs)
+    assert rc == 2 and "--address" in err and "Traceback" not in err, err
+
+
+def test_cli_size_checked_against_memory_before_allocating(inputs, monkeypatch):
+    import renderer.limits
+
+    monkeypatch.setattr(renderer.limits, "available_memory", lambda: 2**30)  # a 1 GiB machine
+    for argv in (["render", "cornell-box", "--camera", "pinhole", "--width", "4000", "--height", "4000", "--spp",
+                  "1", "--out", "x.png"], ["check", "cornell-box", "--camera", "pinhole", "--width", "4000",
+                                           "--height", "4000"]):
+        rc, _, err = _lincam(argv, inputs)
+        assert rc == 2 and "4000x4000 needs about 3.8 GiB of memory; 1.0 GiB available" in err, err
