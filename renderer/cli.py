@@ -109,21 +109,22 @@ def cmd_classify(args: argparse.Namespace) -> int:
         if not p.exists():
             raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (no such file)")
         if p.suffix.lower() in (".json", ".toml"):
-            text = p.read_text()
-            try:
-                d = json.loads(text) if p.suffix.lower() == ".json" else __import__("tomllib").loads(text)
-            except ValueError as e:
-                raise CLIError(f"{p}: cannot parse it: {e}") from None
+            from cameras.camfile import read_data_file
+
+            d = read_data_file(p, "MATRIX file", CLIError)
             if not isinstance(d, dict) or "map" not in d:
                 raise CLIError(f"{p}: expected a camera file with a `map` key")
             A = d["map"]
         else:
-            A = p.read_text().replace(",", " ").split()
+            try:
+                A = p.read_bytes().decode("utf-8").replace(",", " ").split()
+            except (OSError, UnicodeDecodeError) as e:
+                raise CLIError(f"MATRIX file {str(p)!r}: cannot read it as text: {e}") from None
     else:
         A = vals
     try:
         A = np.asarray(A, dtype=float)
-    except ValueError:
+    except (TypeError, ValueError, OverflowError):
         raise CLIError(f"MATRIX: expected 16 numbers, got {' '.join(map(str, vals))[:80]!r}") from None
     if A.size != 16:
         raise CLIError(f"MATRIX: expected 16 numbers (a row-major 4x4), got {A.size}")
