@@ -68,10 +68,15 @@ def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None 
     stream = stream or sys.stderr
     started = False
     if not ray.is_initialized():
-        if address in (None, "local"):
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+        try:
+            if address in (None, "local"):
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except (ConnectionError, ValueError, RuntimeError) as e:
+            where = "a local Ray cluster" if address in (None, "local") else f"the Ray cluster at {address!r}"
+            first = (str(e).strip().splitlines() or [type(e).__name__])[0][:300]
+            raise RendererError(f"--address: cannot start or reach {where}: {first}") from None
         started = True
     try:
         task = _Task(fn)
@@ -85,7 +90,16 @@ def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None 
               flush=True)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(ready[0])
+            try:
+                result = ray.get(ready[0])
+            except ray.exceptions.RayTaskError as e:  # the task's own error, as if it had run here
+                cause = getattr(e, "cause", None)
+                if isinstance(cause, Exception):
+                    raise cause from None
+                raise RendererError(f"a Ray task failed: {str(e).strip().splitlines()[-1][:300]}") from None
+            except ray.exceptions.RayError as e:  # a worker or node died more often than max_retries
+                raise RendererError(f"a Ray task failed: {str(e).strip().splitlines()[0][:300]}") from None
+            yield result
     finally:
         if started:
             ray.shutdown()
