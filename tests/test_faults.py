@@ -204,7 +204,7 @@ def test_full_disk_stereo_leaves_no_half_pair(small_disk):
                      "--width", "64", "--height", "48", "--spp", "1")
     assert rc == 1 and "No space left on device" in one_line_error(err)
     names = sorted(p.name for p in ds.iterdir())
-    assert names == ["dataset.json", "dataset.lock", "pair_0000"], names  # no half pair, no temporary
+    assert names == ["README.md", "dataset.json", "dataset.lock", "pair_0000"], names  # no half pair, no temporary
     assert len(stereo.load(ds)) == 1
 
 
@@ -481,8 +481,10 @@ def _suite(d, **case):
 
 
 @pytest.mark.parametrize("case", [{"name": "../../escaped"}, {"name": "sub/x"}, {"name": ".hidden"},
-                                  {"reference": "../../x.exr"}, {"reference": "/tmp/lincam-outside.exr"}])
+                                  {"reference": "../../x.exr"}, {"reference": "ABSOLUTE"}])
 def test_suite_outputs_stay_inside(tmp_path, case):
+    outside = tmp_path.parent / f"{tmp_path.name}-outside.exr"  # absolute, outside, unique to this test
+    case = {k: str(outside) if v == "ABSOLUTE" else v for k, v in case.items()}
     d = tmp_path / "a" / "b" / "suite"
     d.mkdir(parents=True)
     s = _suite(d, **case)
@@ -492,7 +494,7 @@ def test_suite_outputs_stay_inside(tmp_path, case):
     rc, out, err = cli("regress", s)  # a bad name is refused; a reference outside is only read (missing here)
     assert rc == 2, out + err
     assert [p for p in tmp_path.rglob("*") if p.is_file() and d not in p.parents] == []
-    assert not Path("/tmp/lincam-outside.exr").exists()
+    assert not outside.exists()
 
 
 def test_suite_allow_outside(tmp_path):
@@ -504,8 +506,10 @@ def test_suite_allow_outside(tmp_path):
     assert (tmp_path / "ref-outside.exr").exists()
 
 
-@pytest.mark.parametrize("out", ["../../x.png", "/tmp/lincam-outside.png", "sub/../../x.png"])
+@pytest.mark.parametrize("out", ["../../x.png", "ABSOLUTE", "sub/../../x.png"])
 def test_batch_outputs_stay_inside(tmp_path, out):
+    outside = tmp_path.parent / f"{tmp_path.name}-outside.png"  # absolute, outside, unique to this test
+    out = str(outside) if out == "ABSOLUTE" else out
     d = tmp_path / "a" / "b"
     d.mkdir(parents=True)
     (d / "batch.json").write_text(json.dumps([{"scene": "cornell-box", "camera": "pinhole", "out": out,
@@ -513,7 +517,7 @@ def test_batch_outputs_stay_inside(tmp_path, out):
     rc, _, err = cli("batch", d / "batch.json")
     assert rc == 2 and "--allow-outside" in one_line_error(err)
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["batch.json"]
-    assert not Path("/tmp/lincam-outside.png").exists()
+    assert not outside.exists()
     if not out.startswith("/"):
         rc, _, err = cli("batch", d / "batch.json", "--allow-outside")
         assert rc == 0 and (d / out).resolve().is_file(), err

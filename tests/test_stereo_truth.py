@@ -199,11 +199,14 @@ def test_loader_reads_lazily(dataset, tmp_path):
 
     copy = tmp_path / "copy"
     shutil.copytree(dataset, copy)
-    (copy / "pair_0001" / "gt0.exr").unlink()
+    gt = copy / "pair_0001" / "gt0.exr"
+    gt.write_bytes(b"\0" * gt.stat().st_size)  # same size (the pair still looks complete), unreadable content
     ds = stereo.StereoDataset(copy)  # nothing read yet
-    assert ds[0]["depth0"].shape == (H, W)
+    assert len(ds) == 4 and ds[0]["depth0"].shape == (H, W)
     with pytest.raises(Exception, match="gt0.exr"):
         ds[1]
+    (copy / "pair_0002" / "gt1.exr").unlink()  # an incomplete pair is not served at all
+    assert len(stereo.StereoDataset(copy)) == 3
 
 
 def test_random_scene_is_new_per_pair_and_reproducible(dataset):
