@@ -420,7 +420,7 @@ def conditioning_frame(A: ArrayLike, frame: ArrayLike | None = None, rtol: float
 
 
 def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL, *, frame: ArrayLike | None = None,
-             warn: bool = True) -> Classification:
+             warn: bool = True, entry_eps: float | None = None) -> Classification:
     """Classify a 4x4 admissible map (Proposition 4 and Table 2 of the seed).
 
     =========================  ==============  ==========================  ============
@@ -451,6 +451,9 @@ def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL, *, frame: ArrayLike | Non
         A first affine frame for the conditioning (a camera passes its retina frame).
     warn : bool
         Emit the :class:`IllConditionedWarning` (default True).
+    entry_eps : float, optional
+        Relative rounding of ``A``'s entries: float64's ``eps`` by default; ``2^-24`` for a map that went
+        through float32 (e.g. a Mitsuba parameter).
 
     Returns
     -------
@@ -489,7 +492,8 @@ def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL, *, frame: ArrayLike | Non
     Fi = _affine_inverse(F)
     Ac = Fi @ An @ F
     # rounding of A's entries (and of the products) carried into the frame, in absolute terms
-    err = 4 * _EPS * (np.abs(Fi) @ np.abs(An) @ np.abs(F) + np.abs(Ac))
+    eps_a = _EPS if entry_eps is None else max(float(entry_eps), _EPS)
+    err = 4 * eps_a * (np.abs(Fi) @ np.abs(An) @ np.abs(F)) + 4 * _EPS * np.abs(Ac)
     Ac, e2 = _pow2_normalize(Ac)
     if e2 is None:
         raise NotAdmissibleError("`map`: not admissible: it is zero in its own frame")
@@ -498,10 +502,12 @@ def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL, *, frame: ArrayLike | Non
     bc = np.linalg.norm(Ac - np.trace(Ac) / 4 * np.eye(4))
     nrel = noise / bc if bc > 0 else 0.0
     if 1e-2 < nrel < np.inf and bc > 1e-6:
+        digits = "float32 (7 digits)" if eps_a > 1e-10 else "16 digits"
         raise NotAdmissibleError(
-            f"`map`: cannot be classified in float64: rounding its entries to 16 digits leaves it uncertain to "
-            f"{nrel:.1e} relative in its own frame (a camera whose geometry is {np.sqrt(nrel / _EPS):.1e} times "
-            "smaller than its distance from the origin, or nearly degenerate); build it closer to the origin")
+            f"`map`: cannot be classified: rounding its entries to {digits} leaves it uncertain to {nrel:.1e} "
+            f"relative in its own frame (a camera whose geometry is roughly {np.sqrt(nrel / eps_a):.0e} times "
+            "smaller than its distance from the origin, or nearly degenerate); build it closer to the origin, "
+            "or give its map in float64")
     c = _classify_core(Ac, rtol, noise, A)
     tol = max(rtol, nrel)
     # back to A's frame and scale: A = (F basis D) (sigma reduced) (F basis D)^-1, with D keeping the

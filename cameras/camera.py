@@ -44,6 +44,9 @@ class LinearCamera:
         Image size in pixels.
     rtol : float, optional
         Tolerance of the classification (see :func:`cameras.classify`).
+    map_eps : float, optional
+        Relative rounding of the map's entries (default float64's; ``2**-24`` for a map read back from
+        float32), added to the classification's tolerance.
 
     Raises
     ------
@@ -61,7 +64,7 @@ class LinearCamera:
     """
 
     def __init__(self, map: ArrayLike, retina_origin: ArrayLike, ex: ArrayLike, ey: ArrayLike,
-                 width: int, height: int, *, rtol: float = DEFAULT_RTOL) -> None:
+                 width: int, height: int, *, rtol: float = DEFAULT_RTOL, map_eps: float | None = None) -> None:
         A = as_float_array("map", map, (4, 4))
         self._o = as_vector("retina_origin", retina_origin)
         self._ex = as_vector("ex", ex, nonzero=True)
@@ -75,7 +78,7 @@ class LinearCamera:
         self._n = n / np.linalg.norm(n)
         self._A = A
         self._rtol = rtol
-        self._cls = classify(A, rtol, frame=self.retina_frame)
+        self._cls = classify(A, rtol, frame=self.retina_frame, entry_eps=map_eps)
         # sA is the same camera: compute with A / 2^e (largest entry in [0.5, 1), exact), whatever A's scale
         e = int(np.frexp(np.max(np.abs(A)))[1])
         self._An = np.ldexp(A, -e)

@@ -401,7 +401,13 @@ class LinearSensor(RayFieldSensor):
 
     def parameters_changed(self, keys: list[str]) -> None:
         """Re-validate the camera and refresh the derived arrays; the kernel is reused (opaque values)."""
-        mi.Sensor.parameters_changed(self, keys)
+        if getattr(self, "_in_parameters_changed", False):
+            return  # the base class's method calls back into this override: the outer call does the work
+        self._in_parameters_changed = True
+        try:
+            mi.Sensor.parameters_changed(self, keys)
+        finally:
+            self._in_parameters_changed = False
 
         def changed(name: str) -> bool:
             return not keys or any(k == name or k.endswith("." + name) for k in keys)
@@ -416,8 +422,8 @@ class LinearSensor(RayFieldSensor):
         o = _np(self.m_o) if changed("retina_origin") else old.retina_origin
         ex = _np(self.m_ex) if changed("retina_ex") else old.ex
         ey = _np(self.m_ey) if changed("retina_ey") else old.ey
-        try:
-            cam = LinearCamera(A, o, ex, ey, self._width, self._height)
+        try:  # a map read back from its float32 parameter carries float32 rounding
+            cam = LinearCamera(A, o, ex, ey, self._width, self._height, map_eps=2.0 ** -24 if changed("map") else None)
         except CameraError as e:
             raise PropertyError(f"{self.PLUGIN_NAME}: parameters {sorted(keys)} give an invalid camera: {e}") \
                 from None

@@ -151,3 +151,30 @@ def test_cli_check_says_when_the_tolerance_is_below_float32(tmp_path):
     ok = subprocess.run([sys.executable, "-m", "renderer.cli", "check", "cornell-box", "--camera", str(p)],
                         capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0 and "below what float32" not in ok.stdout, ok.stdout + ok.stderr
+
+
+def test_map_written_through_traverse_is_read_with_float32_rounding():
+    """A map set through `mi.traverse` arrives rounded to float32: near the origin it is still classified
+    (its rounding is part of the tolerance); 800 units away float32 cannot hold a two-slit map with 1-unit
+    slits (uncertain to ~60 %) and it is refused, saying why; `set_camera` hands the sensor the float64
+    camera itself and works there."""
+    from renderer.sensors import set_camera
+
+    def write(scene, cam):
+        params = mi.traverse(scene)
+        params["sensor.map"] = mi.Matrix4f(cam.map.tolist())
+        params["sensor.retina_origin"] = mi.Point3f(*cam.retina_origin.tolist())
+        params["sensor.retina_ex"] = mi.Vector3f(*cam.ex.tolist())
+        params["sensor.retina_ey"] = mi.Vector3f(*cam.ey.tolist())
+        params.update()
+
+    near = cameras.look_at("two-slit", [0.5, 0.3, -3], [0, 0, 0], fov=39.3, width=32, height=32)
+    scene = box_scene(cbox_camera("pinhole", 1.0, 32))
+    write(scene, near)
+    assert scene.sensors()[0].camera.type == "two-slit"
+    far = cbox_camera("two-slit", 1.0, 32)
+    with pytest.raises(ValueError, match="float32 \\(7 digits\\)"):
+        write(scene, far)
+    set_camera(scene.sensors()[0], far)
+    np.testing.assert_array_equal(scene.sensors()[0].camera.map, far.map)
+    assert check_scene(scene, far).max < 1e-4

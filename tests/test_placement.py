@@ -223,7 +223,7 @@ def test_float64_limit_is_refused_with_a_reason():
     refusal says so instead of naming a wrong kind."""
     base = make_camera("two-slit", seed=3, world=False)
     T = similarity(np.random.default_rng(1), 1e7, 1e-4 / 2)
-    with pytest.raises(NotAdmissibleError, match="cannot be classified in float64"):
+    with pytest.raises(NotAdmissibleError, match="cannot be classified: rounding its entries to 16 digits"):
         base.transformed(T)
 
 
