@@ -345,7 +345,7 @@ class GeneralizedEpipolarModel:
                               o1: np.ndarray, d1: np.ndarray) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
                 roots: list[tuple[np.ndarray, np.ndarray, float]] = []
-                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 15, 1e-12)
+                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
                 for R, t, rms, ok in zip(Rs, ts, rmss, oks):
                     if ok and np.all(np.isfinite(t)) and (len(o0) > 6 or rms <= tol * scale):
                         if not any(np.abs(R - Q).max() < 1e-7 and np.abs(t - u).max() < 1e-7 * scale
