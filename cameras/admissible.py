@@ -634,14 +634,14 @@ def _check_degree(mp: MinimalPolynomial, A: np.ndarray) -> None:
 def classify_nd(A: ArrayLike, rtol: float = DEFAULT_RTOL) -> ClassificationND:
     """Classify an admissible map of R^{d+1}, d >= 2 (appendix B, Table 4 of the seed).
 
-    ======  ==================================  ==========================================
-    type    minimal polynomial                  dimensions of the ambiguity locus
-    ======  ==================================  ==========================================
-    A_1     (X-a)(X-b), eigenspace dims 1, d    0 (a point: the centre)
-    A_k     (X-a)(X-b), eigenspace dims k, d+1-k  k-1 and d-k
-    B_k     (X-a)^2, k Jordan blocks of size 2  d-k
-    C       no real root (d + 1 even)           -1 (empty)
-    ======  ==================================  ==========================================
+    ======  ======================================  ==========================================
+    type    minimal polynomial                      dimensions of the ambiguity locus
+    ======  ======================================  ==========================================
+    A_1     (X-a)(X-b), eigenspace dims 1, d        0 (a point: the centre)
+    A_k     (X-a)(X-b), eigenspace dims k, d+1-k    k-1 and d-k
+    B_k     (X-a)^2, k Jordan blocks of size 2      d-k
+    C       no real root (d + 1 even)               -1 (empty)
+    ======  ======================================  ==========================================
 
     Parameters
     ----------
