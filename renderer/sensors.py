@@ -424,8 +424,8 @@ class LinearSensor(RayFieldSensor):
         o = _np(self.m_o) if changed("retina_origin") else old.retina_origin
         ex = _np(self.m_ex) if changed("retina_ex") else old.ex
         ey = _np(self.m_ey) if changed("retina_ey") else old.ey
-        try:
-            cam = LinearCamera(A, o, ex, ey, self._width, self._height)
+        try:  # a map read back from its float32 parameter carries float32 rounding
+            cam = LinearCamera(A, o, ex, ey, self._width, self._height, map_eps=2.0 ** -24 if changed("map") else None)
         except CameraError as e:
             raise PropertyError(f"{self.PLUGIN_NAME}: parameters {sorted(keys)} give an invalid camera: {e}") \
                 from None
