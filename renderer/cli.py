@@ -7,8 +7,10 @@ import json
 import math
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -737,6 +739,15 @@ def _message(e: BaseException) -> str:
     return " ".join(msg.split()) if "\n" in msg else msg
 
 
+def _show_warning(message: Warning | str, category: type, filename: str, lineno: int, file: Any = None,
+                  line: str | None = None) -> None:
+    """Warnings as one line ``lincam: warning: ...`` (lincam's own, e.g. an ill-conditioned camera, name
+    their cause; where in the code they were raised does not help a user)."""
+    text = " ".join(str(message).split())
+    print(f"lincam: warning: {text}" + ("" if issubclass(category, UserWarning) else f" ({category.__name__})"),
+          file=file or sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, and turn every failure into one line ``lincam: error: ...`` and an exit status.
 
@@ -753,6 +764,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("lincam: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     verdict = args.command in VERDICT_COMMANDS
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         try:
             _preflight(args)
@@ -791,6 +803,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"lincam: internal error: {type(e).__name__}: {_message(e)[:300]} (a bug in lincam; "
               "LINCAM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover

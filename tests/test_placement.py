@@ -233,3 +233,19 @@ def test_well_conditioned_cameras_do_not_warn(kind):
         for seed in range(5):
             cam = make_camera(kind, seed)
             assert cam.classification.condition < 100
+
+
+def test_cli_shows_the_warning_as_one_line(capsys):
+    """`lincam classify` of a near-degenerate map: its kind on stdout, the warning as one line on stderr."""
+    import warnings
+
+    from renderer.cli import main
+
+    A = nearly_parallel_slits(3e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", IllConditionedWarning)
+        assert main(["classify", *map(repr, A.ravel().tolist())]) == 0
+    out, err = capsys.readouterr()
+    assert "two-slit" in out
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("lincam: warning: ") and "condition number" in lines[0], err
