@@ -46,7 +46,7 @@ class CheckResult:
                 f"(float32 bound {self.bound:.1e} px)")
         if self.below_float32:
             text += (f"  note: the tolerance {self.tolerance:g} px is below what float32 can give for this camera "
-                     f"here ({self.bound:.1e} px: 6e-8 x distance from the origin x px per unit; "
+                     f"here ({self.bound:.1e} px: 1.2e-7 x distance from the origin x px per unit; "
                      "see docs/precision.md)")
         return text
 
@@ -115,12 +115,14 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
 
     A float32 sensor that computes its rays at its retina and places them last (lincam's sensors) and
     Mitsuba's float32 intersection round each world position ``x`` to about ``u |x|`` (``u = 2^-24``, about
-    6e-8), so a hit point ``p`` seen along the ray from the retina point ``y`` is off by
-    ``u (|p| + |y|)`` world units across the ray, which the camera turns into
-    ``u (|p| + |y|) |J(p)|`` pixels (``|J(p)|``: the local magnification, pixels per world unit, the
+    6e-8): the ray's origin ``y`` by ``u |y|``, the hit point ``p`` by ``u |p|``, and the rounded direction
+    (relative error ``u``) moves the hit across the ray by ``u |p - y| <= u (|p| + |y|)``. So ``p`` is off by
+    at most ``2 u (|p| + |y|)`` world units across the ray, which the camera turns into
+    ``2 u (|p| + |y|) |J(p)|`` pixels (``|J(p)|``: the local magnification, pixels per world unit, the
     spectral norm of the 2x3 Jacobian of the direct projection at ``p``). On top, the rounding of the
     retina-frame coordinates themselves costs about ``u (W + H)`` pixels. The bound is the largest of
-    ``u ((|p| + |y|) |J(p)| + W + H)`` over the points.
+    ``u (2 (|p| + |y|) |J(p)| + W + H)`` over the points. (Without the direction term, ``u (|p| + |y|) |J|``,
+    a two-slit camera on a scene 800 units out was measured at 1.2x that.)
 
     Parameters
     ----------
@@ -143,7 +145,7 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
         e[k] = 1.0
         J[:, :, k] = (camera.project(p + h * e) - camera.project(p - h * e)) / (2 * h)
     mag = np.linalg.norm(J, ord=2, axis=(1, 2))
-    b = U32 * ((np.linalg.norm(p, axis=1) + np.linalg.norm(y, axis=1)) * mag + camera.width + camera.height)
+    b = U32 * (2 * (np.linalg.norm(p, axis=1) + np.linalg.norm(y, axis=1)) * mag + camera.width + camera.height)
     b = b[np.isfinite(b)]
     return float(b.max()) if b.size else 0.0
 

@@ -109,7 +109,7 @@ def test_bound_formula_on_a_simple_case():
     """Pinhole, point on the axis at depth z from the centre: |J| = f / z (px per unit), |p| and |y| known."""
     cam = cameras.look_at("pinhole", [0, 0, 0], [0, 0, 1], fov=90, width=100, height=100)
     p = np.array([[0.0, 0.0, 9.0]])  # centre at z = -1: depth 10, f = 50 px
-    want = U32 * ((9.0 + np.linalg.norm(cam.retina_points(cam.project(p)))) * 50 / 10 + 200)
+    want = U32 * (2 * (9.0 + np.linalg.norm(cam.retina_points(cam.project(p)))) * 50 / 10 + 200)
     assert float32_bound(cam, p) == pytest.approx(want, rel=1e-4)
 
 
