@@ -86,7 +86,7 @@ def run_check(scene: Path, cam: Path, env: dict) -> tuple[str, str]:
                          capture_output=True, text=True, env=env, cwd=scene.parent)
     text = (out.stdout + out.stderr).strip()
     m = re.search(r"max ([0-9.e+-]+|nan) px.*?\((\d+)/(\d+) pixels hit\)", text)
-    bound = re.search(r"float32 bound ([0-9.e+-]+) px", text)
+    bound = re.search(r"float32 error scale ([0-9.e+-]+) px", text)
     if not m:
         return ("ERR: " + text.splitlines()[-1][:100] if text else "ERR"), "-"
     if int(m.group(2)) < int(m.group(3)) // 2:

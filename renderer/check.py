@@ -28,7 +28,7 @@ class CheckResult:
     hits: int
     pixels: int
     tolerance: float
-    #: What float32 rendering can promise for this camera and scene (pixels), see :func:`float32_bound`.
+    #: The float32 error scale of this camera and scene (pixels; an estimate), see :func:`float32_bound`.
     bound: float = 0.0
 
     @property
@@ -43,7 +43,7 @@ class CheckResult:
     def row(self) -> str:
         text = (f"max {self.max:.2e} px  median {self.median:.2e}  p99 {self.p99:.2e}  "
                 f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}  "
-                f"(float32 bound {self.bound:.1e} px)")
+                f"(float32 error scale {self.bound:.1e} px)")
         if self.below_float32:
             text += (f"  note: the tolerance {self.tolerance:g} px is below what float32 can give for this camera "
                      f"here ({self.bound:.1e} px: 1.2e-7 x distance from the origin x px per unit; "
@@ -111,7 +111,13 @@ def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray,
 
 
 def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray | None = None) -> float:
-    """Largest reprojection error that float32 rendering allows for ``camera`` seeing ``points`` (pixels).
+    """The float32 error scale of ``camera`` seeing ``points`` (pixels): what rounding world positions to
+    float32 costs in reprojection, ``u (2 (|p| + |y|) |J(p)| + W + H)``.
+
+    It is an estimate, not a guarantee: it holds for the scenes of the test suite, but a shape's own
+    transform can multiply the rounding of its intersections (the street's 40-unit facade and ground are
+    rectangles scaled 20 x 3 and 20 x 6: a grazing view of the ground reprojects to 1.7e-4 px where this
+    says 5.7e-5). Errors of a few times this scale are float32's, not the camera's.
 
     A float32 sensor that computes its rays at its retina and places them last (lincam's sensors) and
     Mitsuba's float32 intersection round each world position ``x`` to about ``u |x|`` (``u = 2^-24``, about
@@ -120,7 +126,7 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
     at most ``2 u (|p| + |y|)`` world units across the ray, which the camera turns into
     ``2 u (|p| + |y|) |J(p)|`` pixels (``|J(p)|``: the local magnification, pixels per world unit, the
     spectral norm of the 2x3 Jacobian of the direct projection at ``p``). On top, the rounding of the
-    retina-frame coordinates themselves costs about ``u (W + H)`` pixels. The bound is the largest of
+    retina-frame coordinates themselves costs about ``u (W + H)`` pixels. The scale is the largest of
     ``u (2 (|p| + |y|) |J(p)| + W + H)`` over the points. (Without the direction term, ``u (|p| + |y|) |J|``,
     a two-slit camera on a scene 800 units out was measured at 1.2x that.)
 

@@ -147,7 +147,7 @@ def test_cli_check_says_when_the_tolerance_is_below_float32(tmp_path):
     cam.save(str(p))
     out = subprocess.run([sys.executable, "-m", "renderer.cli", "check", "cornell-box", "--camera", str(p),
                           "--tol", "1e-9"], capture_output=True, text=True, timeout=300)
-    assert "float32 bound" in out.stdout and "below what float32 can give" in out.stdout, out.stdout + out.stderr
+    assert "float32 error scale" in out.stdout and "below what float32 can give" in out.stdout, out.stdout + out.stderr
     ok = subprocess.run([sys.executable, "-m", "renderer.cli", "check", "cornell-box", "--camera", str(p)],
                         capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0 and "below what float32" not in ok.stdout, ok.stdout + ok.stderr
