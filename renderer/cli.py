@@ -245,6 +245,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     from .render import render, save_result
     from .xmlscene import is_xml_scene, scene_settings
 
+    if Path(args.out).suffix.lower() not in (".exr", ".png"):  # refused before anything renders
+        raise CLIError(f"--out: expected a file name ending in .exr or .png, got {args.out!r}")
+
     xml = is_xml_scene(args.scene)
     overrides = _render_overrides(args)
     spp = args.spp if args.spp is not None else (None if xml else 64)
@@ -343,6 +346,20 @@ def cmd_stereo(args: argparse.Namespace) -> int:
             raise CLIError(f"CONFIG {args.config}: `{name}`: expected a non-empty list of names, got {v!r}")
         if name in cfg and name == "out" and (not isinstance(v, str) or not v.strip()):
             raise CLIError(f"CONFIG {args.config}: `out`: expected a folder name, got {v!r}")
+        if name in cfg and name in ("rectified", "rays") and not isinstance(v, bool):
+            raise CLIError(f"CONFIG {args.config}: `{name}`: expected true or false, got {v!r}")
+        if name in cfg and name in ("baseline", "split") and (
+                not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                   for x in v)):
+            raise CLIError(f"CONFIG {args.config}: `{name}`: expected a list of numbers such as "
+                           f"{'[0.03, 0.08]' if name == 'baseline' else '[0.8, 0.1, 0.1]'}, got {v!r}")
+        if name in cfg and name in ("baseline_in", "viewpoints", "kind_sampling") and not isinstance(v, str):
+            raise CLIError(f"CONFIG {args.config}: `{name}`: expected a string, got {v!r}")
+        if name in cfg and name == "kind_pairs" and (
+                not isinstance(v, list) or not v or not all(isinstance(p, list) and len(p) == 2
+                                                            and all(isinstance(k, str) for k in p) for p in v)):
+            raise CLIError(f"CONFIG {args.config}: `kind_pairs`: expected a list of [KIND, KIND] pairs such as "
+                           f"[[\"two-slit\", \"pencil\"]], got {v!r}")
         return v
 
     out = opt("out", None)
@@ -492,9 +509,20 @@ def cmd_demo(args: argparse.Namespace) -> int:
                     scene_names=args.scenes, kinds=args.kinds, variant=args.variant)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with lincam's error convention: one line ``lincam: error: COMMAND: ...`` and exit 2 (the
+    usage block is one ``--help`` away, and the line says so)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        cmd = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        where = f"{cmd}: " if cmd else ""
+        help_hint = f"lincam {cmd} --help" if cmd else "lincam --help"
+        self.exit(2, f"lincam: error: {where}{message} (see `{help_hint}`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lincam", description="Multiperspective rendering with linear cameras "
-                                "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
+    p = _Parser(prog="lincam", description="Multiperspective rendering with linear cameras "
+                "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
     p.add_argument("--version", action="version", version=f"lincam {cameras.__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

@@ -405,8 +405,9 @@ def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
     """The manifest entry of pair ``i`` (id, scene, kinds, seed, split) before it is made.
 
     Kinds cycle through ``kind_pairs`` (default: every ordered pair of ``kinds``), or are drawn from them
-    with ``kind_sampling="random"``; scenes cycle through ``scenes``, and ``random`` becomes the random scene
-    of a seed drawn for the pair (``random:SEED``). With ``split = (train, val, test)`` fractions each pair
+    with ``kind_sampling="random"``; scenes cycle through ``scenes``, shifted by one after each full cycle of
+    kind pairs so that every kind pair meets every scene, and ``random`` becomes the random scene of a seed
+    drawn for the pair (``random:SEED``). With ``split = (train, val, test)`` fractions each pair
     is drawn into one split. Every draw uses its own RNG seeded by ``(seed, i, k)``.
     """
     seed = settings["seed"]
@@ -415,7 +416,9 @@ def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
         k0, k1 = kp[int(np.random.default_rng([seed, i, 3]).integers(len(kp)))]
     else:
         k0, k1 = kp[i % len(kp)]
-    scene = settings["scenes"][i % len(settings["scenes"])]
+    # scenes cycle with a shift of one per full cycle of kind pairs, so that every kind pair meets every
+    # scene (plain i % len(scenes) ties a kind pair to one scene when len(scenes) divides len(kind pairs))
+    scene = settings["scenes"][(i + i // len(kp)) % len(settings["scenes"])]
     if scene == "random":
         scene = f"random:{int(np.random.default_rng([seed, i, 4]).integers(2**31 - 1))}"
     entry = {"id": f"pair_{i:04d}", "scene": scene, "kinds": [k0, k1], "seed": [seed, i]}
@@ -654,8 +657,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
         del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
         m = ground_truth_matches(None, cam0, cam1, stride, truth=truth[0])
         rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
-        write_png(tmp / "mask0nocc.png", np.repeat((m["mask"] * 255).astype(np.uint8)[:, :, None], 3, axis=2),
-                  linear=False)
+        write_png(tmp / "mask0nocc.png", _mono8(m["mask"] * 255), linear=False)  # one grey channel, as Middlebury
         savez(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"], view1_px1=rev["px0"],
               view1_px0=rev["px1"], view1_points=rev["points"])
         if rectified:
@@ -708,7 +710,7 @@ place when complete.
 - `depth{{v}}.pfm`: `depth.Z` as PFM (Middlebury's format; `inf` = no hit). `status{{v}}.png`: the status codes.
 - `matches.npz`: sparse exact matches, float64: `px0`, `px1`, `points` from view 0's pixel centres and
   `view1_px1`, `view1_px0`, `view1_points` from view 1's (every `stride`-th pixel, visible in both).
-- `mask0nocc.png`: 255 where view 0's pixel is visible in view 1.
+- `mask0nocc.png`: single-channel 8-bit, 255 where view 0's pixel is visible in view 1, else 0.
 - `epipolar.json`: 6x6 fundamental `F` (`lift(u0)^T F lift(u1) = 0`), essential `E`, `K0`, `K1`, `M0`, `M1`,
   relative pose (`X1 = T X0`), residuals on the ground truth; `epipolar.png`: a few matches and their
   epipolar curves.{rect}{rays}
@@ -733,17 +735,21 @@ ds = StereoDataset("path/to/this/folder")   # len(ds), ds[i] -> dict of arrays, 
 """
 
 
-def _check_options(kinds: list[str], kind_pairs: list[tuple[str, str]] | None, baseline: tuple[float, float],
+def _check_options(kinds: list[str], kind_pairs: list[tuple[str, str]] | None, baseline: tuple[float, ...],
                    baseline_in: str, viewpoints: str, rectified: bool, split: tuple[float, ...] | None,
-                   kind_sampling: str) -> None:
+                   kind_sampling: str, explicit_kinds: bool = False) -> None:
     bad = [k for k in kinds + [k for p in (kind_pairs or []) for k in p] if k not in cameras.VIEW_KINDS]
     if bad:
         raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
+    if kind_pairs is not None and explicit_kinds:
+        raise RendererError("`kind_pairs` and `kinds`: give one of them (kind_pairs lists the ordered pairs itself)")
     if kind_pairs is not None and (not kind_pairs or any(len(p) != 2 for p in kind_pairs)):
         raise RendererError(f"`kind_pairs`: expected ordered pairs of kinds such as two-slit/pencil, got {kind_pairs}")
     if baseline_in not in ("depth", "scene"):
         raise RendererError(f"`baseline_in`: expected 'depth' (fractions of the viewing distance) or 'scene' "
                             f"(scene units), got {baseline_in!r}")
+    if len(baseline) != 2:
+        raise RendererError(f"`baseline`: expected MIN,MAX (two numbers), got {','.join(f'{x:g}' for x in baseline)}")
     lo, hi = baseline
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
         raise RendererError(f"`baseline`: expected MIN,MAX with 0 < MIN <= MAX, got {lo},{hi}")
@@ -794,11 +800,12 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     from .variants import set_variant
 
     stream = stream or sys.stdout
+    explicit_kinds = kinds is not None
     kinds = list(kinds or (["pinhole"] if rectified else cameras.VIEW_KINDS))
     kp = [tuple(p) for p in kind_pairs] if kind_pairs is not None else None
     baseline = tuple(float(x) for x in (baseline or DEFAULT_BASELINE))
     split = tuple(float(x) for x in split) if split is not None else None
-    _check_options(kinds, kp, baseline, baseline_in, viewpoints, rectified, split, kind_sampling)
+    _check_options(kinds, kp, baseline, baseline_in, viewpoints, rectified, split, kind_sampling, explicit_kinds)
     scene_names = list(scene_names or DEFAULT_SCENES)
     bad = [s for s in scene_names if not scenes.is_standard(s) and not Path(s).is_file()]
     if bad:
@@ -817,6 +824,16 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
         raise RendererError(f"`stride`: expected an integer in [1, {min(width, height)}] (at most the image's "
                             f"smaller side, {width}x{height}), got {stride!r}")
     v = set_variant(variant) if executor is None else (variant or "per-worker")
+    # an XML scene that Mitsuba cannot load, or whose sensor no linear camera can match, is refused here,
+    # before anything is written (each pair would fail the same way)
+    for s in scene_names:
+        if not scenes.is_standard(s):
+            if viewpoints == "random":
+                raise RendererError(f"`viewpoints`: 'random' needs a scene with an eye region (the standard scenes); "
+                                    f"the XML scene {s!r} has none: use viewpoints='default'")
+            k0, k1 = (kp or _kind_pairs(kinds))[0]
+            pair_cameras(s, (k0, k1), width, height, np.random.default_rng(0), baseline=baseline,
+                         baseline_in=baseline_in, rectified=rectified)
     outp = Path(out)
     mkdir_mode(outp)
     settings = {"pairs": pairs, "kinds": kinds, "scenes": scene_names, "width": width, "height": height, "spp": spp,

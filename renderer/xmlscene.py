@@ -499,6 +499,11 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     near = float(params_t["near_clip"]) if "near_clip" in params_t else 0.0
 
     def rays(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not str(mi.variant()).startswith(("llvm", "cuda")):  # scalar variants: one ray at a time
+            rs = [sensor.sample_ray(0.0, 0.5, mi.Point2f(float(u), float(v)), mi.Point2f(0.5, 0.5))[0] for u, v in uv]
+            o = np.array([[float(r.o[k]) for k in range(3)] for r in rs])
+            d = np.array([[float(r.d[k]) for k in range(3)] for r in rs])
+            return o, d / np.linalg.norm(d, axis=1, keepdims=True)
         s2 = mi.Point2f(mi.Float(uv[:, 0].astype(np.float32)), mi.Float(uv[:, 1].astype(np.float32)))
         ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), s2, mi.Point2f(0.5, 0.5))
         d = np.broadcast_to(_np(ray.d), (len(uv), 3))
@@ -554,10 +559,15 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         ey -= (ey @ forward) * forward
         rdist = 0.0
     retina = (c0, ex, ey)
-    si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*[mi.Float(go[:, k].astype(np.float32)) for k in range(3)]),
-                                   mi.Vector3f(*[mi.Float(gd[:, k].astype(np.float32)) for k in range(3)])))
-    valid = np.array(si.is_valid(), dtype=bool)
-    hits = _np(si.p)[valid]
+    if str(mi.variant()).startswith(("llvm", "cuda")):
+        si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*[mi.Float(go[:, k].astype(np.float32)) for k in range(3)]),
+                                       mi.Vector3f(*[mi.Float(gd[:, k].astype(np.float32)) for k in range(3)])))
+        valid = np.array(si.is_valid(), dtype=bool)
+        hits = _np(si.p)[valid]
+    else:  # scalar variants: one ray at a time
+        sis = [sc.ray_intersect(mi.Ray3f(mi.Point3f(*map(float, a)), mi.Vector3f(*map(float, b))))
+               for a, b in zip(go, gd)]
+        hits = np.array([[float(x.p[k]) for k in range(3)] for x in sis if bool(x.is_valid())]).reshape(-1, 3)
     bb = sc.bbox()
     lo, hi = np.array(bb.min, dtype=np.float64), np.array(bb.max, dtype=np.float64)
     if len(hits):

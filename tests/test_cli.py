@@ -132,3 +132,38 @@ def test_help_for_every_command():
     for cmd in ("demo", "render", "check", "classify", "camera", "scenes"):
         r = run(cmd, "--help")
         assert r.returncode == 0 and "usage: lincam" in r.stdout
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["stereo", "--width", "0"], "stereo: argument --width"),
+    (["stereo", "--split", "a,b,c"], "stereo: argument --split"),
+    (["check", "cornell-box", "--camera", "pinhole", "--tol", "-1"], "check: argument --tol"),
+    (["bogus"], "invalid choice"),
+])
+def test_argument_errors_are_one_line(args, msg, tmp_path):
+    r = run(*args)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("lincam: error: ") and msg in lines[0] and "--help" in lines[0]
+
+
+def test_render_refuses_an_unknown_output_type_before_rendering(tmp_path):
+    r = run("render", "cornell-box", "--camera", "pinhole", "--width", "16", "--height", "12", "--out",
+            str(tmp_path / "a.jpg"))
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        f"lincam: error: --out: expected a file name ending in .exr or .png, got {str(tmp_path / 'a.jpg')!r}"]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text, msg", [
+    ('rectified = "no"', "`rectified`: expected true or false"),
+    ('split = "0.8,0.1,0.1"', "`split`: expected a list of numbers"),
+    ('baseline = "0.1,0.2"', "`baseline`: expected a list of numbers"),
+    ('kind_pairs = ["two-slit/pencil"]', "`kind_pairs`: expected a list of [KIND, KIND] pairs"),
+])
+def test_stereo_config_values_of_the_wrong_type(tmp_path, text, msg):
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text(text + "\n")
+    r = run("stereo", str(cfg), "--out", str(tmp_path / "out"), "--pairs", "1", "--width", "8", "--height", "6")
+    assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "out").exists()

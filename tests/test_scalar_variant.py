@@ -4,6 +4,7 @@ what is refused in one line (tiled renders). Each runs in its own process, so th
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -78,5 +79,23 @@ def test_render_and_check_in_scalar_rgb(tmp_path):
             "--variant", "scalar_rgb", "--out", str(out), "--quiet")
     assert r.returncode == 0 and out.exists() and out.with_suffix(".png").exists(), r.stderr
     r = run(*LINCAM, "check", "cornell-box", "--camera", "pencil", "--width", "16", "--height", "12", "--variant",
+            "scalar_rgb")
+    assert r.returncode == 0 and "ok" in r.stdout, r.stdout + r.stderr
+
+
+def test_xml_scene_with_a_kind_name_in_scalar_rgb(tmp_path):
+    """A kind name on an XML scene reads the scene's sensor (rays and a depth grid): one ray at a time there."""
+    code = f"""
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+import renderer
+renderer.set_variant("scalar_rgb")
+from user_scenes import write_room
+print(write_room({str(tmp_path / 'room')!r}))
+"""
+    r = run(sys.executable, "-c", code)
+    assert r.returncode == 0, r.stderr
+    scene = r.stdout.strip().splitlines()[-1]
+    r = run(*LINCAM, "check", scene, "--camera", "two-slit", "--width", "16", "--height", "12", "--variant",
             "scalar_rgb")
     assert r.returncode == 0 and "ok" in r.stdout, r.stdout + r.stderr

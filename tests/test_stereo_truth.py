@@ -1,6 +1,7 @@
 """Stereo datasets for training: dense exact ground truth, rectified pairs, calibrations, loader, variety."""
 
 import json
+from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
@@ -282,3 +283,39 @@ def test_flow_colours():
     w = flow_wheel(33)
     np.testing.assert_array_equal(w[16, 32], [255, 0, 0])  # the rim, to the right: red
     np.testing.assert_array_equal(w[0, 0], [0, 0, 0])  # outside the disc
+
+
+def test_every_kind_pair_meets_every_scene():
+    """Scenes cycle with a shift per cycle of kind pairs: with the default 36 kind pairs and 3 scenes, plain
+    ``i % 3`` tied each kind pair to one scene (found by a fresh-eyes review)."""
+    settings = {"kinds": list(cameras.VIEW_KINDS), "scenes": list(stereo.DEFAULT_SCENES), "seed": 0}
+    seen = {}
+    for i in range(36 * 3):
+        e = stereo.pair_plan(settings, i)
+        seen.setdefault(tuple(e["kinds"]), set()).add(e["scene"])
+    assert len(seen) == 36 and all(s == set(stereo.DEFAULT_SCENES) for s in seen.values())
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"baseline": (0.1,)}, "two numbers"),
+    ({"kind_pairs": [("pinhole", "two-slit")], "kinds": ["pencil"]}, "give one of them"),
+])
+def test_more_bad_options(tmp_path, kw, msg):
+    with pytest.raises(renderer.RendererError, match=msg):
+        stereo.generate(tmp_path / "x", pairs=1, width=8, height=6, spp=1, **kw)
+    assert not (tmp_path / "x").exists()
+
+
+def test_an_xml_scene_that_cannot_be_used_is_refused_before_writing(tmp_path):
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from user_scenes import write_room
+
+    scene = write_room(tmp_path / "room")
+    broken = scene.with_name("broken.xml")
+    broken.write_text(scene.read_text().replace(".obj", "-missing.obj").replace(".ply", "-missing.ply"))
+    for path, kw, msg in ((broken, {}, "cannot load"), (scene, {"viewpoints": "random"}, "eye region")):
+        with pytest.raises(renderer.RendererError, match=msg):
+            stereo.generate(tmp_path / "out", pairs=1, scene_names=[str(path)], width=16, height=12, spp=1, **kw)
+        assert not (tmp_path / "out").exists()
