@@ -448,7 +448,8 @@ class CalibratedEssentialModel:
 def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, residual_threshold: float,
            max_trials: int = 1000, rng: Any = 0, fit: Callable | None = None,
            stop_probability: float = 0.999, refit: Callable | None = None,
-           local: Callable | None = None, local_top: int = 1, score: str = "count") -> tuple[Any, np.ndarray]:
+           local: Callable | None = None, local_top: int = 1, score: str = "count",
+           min_trials: int = 0) -> tuple[Any, np.ndarray]:
     """RANSAC for any model with ``from_estimate(*data)`` and ``residuals(*data)`` (scikit-image protocol).
 
     Returns the model refitted on the largest consensus set and the inlier mask; the model is an
@@ -473,6 +474,9 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
     local_top : int
         See ``local`` (1: the classical trigger; more optimizes more candidates, for ill-conditioned
         problems whose samples are rough).
+    min_trials : int
+        Draw at least this many samples (when not every all-inlier sample gives a good model, e.g. a local
+        minimal solver, the adaptive count is optimistic).
     score : {"count", "msac"}
         Rank models by their inlier count, or by the truncated quadratic cost ``sum(min(r^2, thr^2))``
         (MSAC: of two models with as many inliers, the one that fits them better wins).
@@ -497,7 +501,7 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
     raw_top: list[float] = []  # min-heap of the best sample scores (LO trigger)
     trials = 0
     needed = max_trials
-    while trials < min(max_trials, needed):
+    while trials < min(max_trials, max(needed, min_trials)):
         trials += 1
         idx = rng.choice(n, min_samples, replace=False)
         model = est(*(d[idx] for d in data))

@@ -448,7 +448,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
-                           local_top: int = 3) -> RelativePoseEstimate | Any:
+                           local_top: int = 3, min_trials: int = 50) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -494,6 +494,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         Starting rotations of the 6-match solver (default :data:`DEFAULT_ROTATIONS`: the identity and
         10 degrees about each axis, for cameras that look roughly the same way; give others, e.g. a rough
         prior, for cameras rotated by more than some tens of degrees: every sample tries each).
+    min_trials : int
+        At least this many samples (the local 6-match solver reaches the true root from only part of the
+        all-inlier samples, so the adaptive count alone stops too early on clean data).
     local_top : int
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
@@ -595,7 +598,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
         model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
                           fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
-                          stop_probability=stop_probability)
+                          stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
     else:
         E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
         em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
