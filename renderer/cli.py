@@ -108,6 +108,8 @@ def cmd_classify(args: argparse.Namespace) -> int:
         p = Path(vals[0])
         if not p.exists():
             raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (no such file)")
+        if not p.is_file():
+            raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (not a regular file)")
         if p.suffix.lower() in (".json", ".toml"):
             from cameras.camfile import read_data_file
 

@@ -292,7 +292,9 @@ def _complete(ds, n):
     d = stereo.load(ds)
     assert [p.path.name for p in d.pairs] == [f"pair_{i:04d}" for i in range(n)]
     for p in d.pairs:
-        assert stereo.pair_state(p.path)[0] == "complete"
+        files = {"im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.json", "matches.npz",
+                 "epipolar.json", "mask0nocc.png"}
+        assert files <= {f.name for f in p.path.iterdir()}
         assert "matches" in p.info
         assert len(p.matches["px0"]) == p.info["matches"]
         p.cameras, p.epipolar, p.view(1)  # every file loads
@@ -305,7 +307,7 @@ def test_concurrent_writer_refused_and_killed_writer_taken_over(tmp_path):
             "--width", "48", "--height", "36", "--spp", "64"]
     first = subprocess.Popen(LINCAM + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        lock = ds / stereo.LOCK_NAME
+        lock = ds / "dataset.lock"
         t0 = time.time()
         while time.time() - t0 < 120:
             if lock.exists() and lock.read_text().strip() and (ds / "pair_0000").is_dir():

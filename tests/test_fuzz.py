@@ -21,12 +21,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import renderer
-from renderer.cli import VERDICT_COMMANDS, main
+from renderer.cli import main
 from renderer.imageio import write_exr, write_png
 
 FUZZ_EXAMPLES = int(os.environ.get("LINCAM_FUZZ_EXAMPLES", 50))
 FUZZ_EXAMPLES_SLOW = int(os.environ.get("LINCAM_FUZZ_EXAMPLES_SLOW", 600))
 COUNTS: dict[str, int] = {}
+VERDICT_COMMANDS = ("check", "compare", "regress")  # their exit 1 is a verdict
 
 
 def snapshot(folder):
