@@ -10,6 +10,7 @@ from pathlib import Path
 
 import cameras
 import scenes
+from cameras.atomic import write_text_atomic
 
 from .check import check_scene
 from .contact import contact_sheet
@@ -68,7 +69,7 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
     summary = {"variant": v, "width": width, "height": height, "spp": spp, "seconds": round(total, 2),
                "checks": [{"scene": s, "camera": k, "max_px": c.max, "median_px": c.median, "p99_px": c.p99,
                            "hits": c.hits, "ok": c.ok, "render_s": round(t, 3)} for s, k, c, t in rows]}
-    (out / "checks.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(out / "checks.json", json.dumps(summary, indent=2) + "\n")
     print("", file=stream)
     print(f"{'scene':13s} {'camera':13s} {'max px':>9s} {'median px':>10s} {'p99 px':>9s}  result", file=stream)
     for s, k, c, _ in rows:

@@ -57,7 +57,9 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
         vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
         png = report_dir / f"{case.name}.png"
         write_png(png, side_by_side(img, ref_rgb, score, vmax), linear=False)
-        (report_dir / f"{case.name}.json").write_text(res.to_json() + "\n")
+        from cameras.atomic import write_text_atomic
+
+        write_text_atomic(report_dir / f"{case.name}.json", res.to_json() + "\n")
         if not res.same:
             pytest.fail(f"lincam: {case.name}: {res.summary()}\nreport: {png} (test | reference | |z|)")
         return res
