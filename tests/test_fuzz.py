@@ -78,11 +78,16 @@ class Workspace:
         COUNTS[name] = COUNTS.get(name, 0) + 1
         before_out = snapshot(self.out)
         out, err = io.StringIO(), io.StringIO()
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = main([str(a) for a in argv])
-            except SystemExit as e:  # argparse: exit 2 after one error line
-                rc = e.code
+        cwd = os.getcwd()
+        os.chdir(self.out)  # relative names an example makes up land in the output folder
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    rc = main([str(a) for a in argv])
+                except SystemExit as e:  # argparse: exit 2 after one error line
+                    rc = e.code
+        finally:
+            os.chdir(cwd)
         e = err.getvalue()
         assert "Traceback" not in e and "internal error" not in e, (argv, e)
         assert rc in (0, 1, 2), (argv, rc, e)
