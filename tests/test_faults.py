@@ -483,18 +483,19 @@ def _suite(d, **case):
 
 
 @pytest.mark.parametrize("case", [{"name": "../../escaped"}, {"name": "sub/x"}, {"name": ".hidden"},
-                                  {"reference": "../../x.exr"}, {"reference": "/tmp/lincam-outside.exr"}])
+                                  {"reference": "../../x.exr"}, {"reference": "ABSOLUTE"}])
 def test_suite_outputs_stay_inside(tmp_path, case):
     d = tmp_path / "a" / "b" / "suite"
     d.mkdir(parents=True)
-    s = _suite(d, **case)
+    outside = tmp_path / "outside.exr"
+    s = _suite(d, **{k: str(outside) if v == "ABSOLUTE" else v for k, v in case.items()})
     rc, _, err = cli("regress", s, "--update")
     assert rc == 2 and "name" in case or "--allow-outside" in one_line_error(err), err
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["suite.toml"]
     rc, out, err = cli("regress", s)  # a bad name is refused; a reference outside is only read (missing here)
     assert rc == 2, out + err
     assert [p for p in tmp_path.rglob("*") if p.is_file() and d not in p.parents] == []
-    assert not Path("/tmp/lincam-outside.exr").exists()
+    assert not outside.exists()
 
 
 def test_suite_allow_outside(tmp_path):
@@ -506,16 +507,18 @@ def test_suite_allow_outside(tmp_path):
     assert (tmp_path / "ref-outside.exr").exists()
 
 
-@pytest.mark.parametrize("out", ["../../x.png", "/tmp/lincam-outside.png", "sub/../../x.png"])
+@pytest.mark.parametrize("out", ["../../x.png", "ABSOLUTE", "sub/../../x.png"])
 def test_batch_outputs_stay_inside(tmp_path, out):
     d = tmp_path / "a" / "b"
     d.mkdir(parents=True)
+    outside = tmp_path / "outside.png"
+    out = str(outside) if out == "ABSOLUTE" else out
     (d / "batch.json").write_text(json.dumps([{"scene": "cornell-box", "camera": "pinhole", "out": out,
                                                "width": 8, "height": 6, "spp": 1}]))
     rc, _, err = cli("batch", d / "batch.json")
     assert rc == 2 and "--allow-outside" in one_line_error(err)
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["batch.json"]
-    assert not Path("/tmp/lincam-outside.png").exists()
+    assert not outside.exists()
     if not out.startswith("/"):
         rc, _, err = cli("batch", d / "batch.json", "--allow-outside")
         assert rc == 0 and (d / out).resolve().is_file(), err
