@@ -23,7 +23,7 @@ import numpy as np
 
 from cameras import LinearCamera
 
-from .errors import ImageIOError, RendererError
+from .errors import RendererError, WriteError
 from .imageio import atomic_path
 from .rayfield import variant_class
 
@@ -153,7 +153,7 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
         if tmp is not None:
             o = oiio.ImageOutput.create(str(tmp))
             if o is None or not o.open(str(tmp), spec):
-                raise ImageIOError(f"cannot write {out}: {oiio.geterror()}")
+                raise WriteError(f"cannot write {out}: {oiio.geterror()}")
         for k, (x, y, w, h) in enumerate(crops):
             sc = _scene(scene, camera, (x, y, w, h), spp, seed)
             mi.render(sc, spp=spp, seed=0)
@@ -163,13 +163,17 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
                 buf = np.zeros((tile, tile, 3), dtype=np.float32)
                 buf[:h, :w] = img
                 if not o.write_tile(x, y, 0, buf):
-                    raise ImageIOError(f"cannot write tile ({x}, {y}) of {out}: {o.geterror()}")
+                    from .imageio import _reason
+
+                    msg = o.geterror().replace(str(tmp), str(out))
+                    raise WriteError(f"cannot write tile ({x}, {y}) of {out}: {_reason(Path(out), msg)}")
             if full is not None:
                 full[y:y + h, x:x + w] = img
             print(f"\rtile {k + 1}/{len(crops)} ({time.perf_counter() - t0:.1f} s)", end="", file=stream, flush=True)
         print("", file=stream)
         if o is not None:
-            o.close()
+            if not o.close() or o.has_error:
+                raise WriteError(f"cannot write {out}: {o.geterror() or oiio.geterror() or 'closing it failed'}")
     except BaseException:
         if ctx is not None:
             ctx.__exit__(RuntimeError, None, None)

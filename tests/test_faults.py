@@ -170,6 +170,17 @@ def test_full_disk_render_exr_and_preview(small_disk):
     assert sorted(after) == ["filler", "old.exr", "old.png"]
 
 
+def test_full_disk_tiled_render(small_disk):
+    write_exr(small_disk / "old.exr", {"rgb": np.ones((2, 2, 3))})
+    before = (small_disk / "old.exr").read_bytes()
+    fill(small_disk)
+    rc, _, err = cli("render", "cornell-box", "--camera", "pinhole", "--width", "256", "--height", "192", "--spp",
+                     "1", "--tile", "64", "--out", small_disk / "old.exr")
+    assert rc == 1 and "No space left on device" in one_line_error(err)
+    assert (small_disk / "old.exr").read_bytes() == before
+    assert sorted(p.name for p in small_disk.iterdir()) == ["filler", "old.exr"]
+
+
 def test_full_disk_camera_file(small_disk):
     rc, _, _ = cli("camera", "pinhole", "--out", small_disk / "c.json")
     assert rc == 0
