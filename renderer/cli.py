@@ -549,8 +549,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _preflight(args: argparse.Namespace) -> None:
     """Checks common to every command, before any work: the image size and samples of commands that take
-    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits."""
+    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits, and an output file name that
+    cannot be written (a folder of that name, a wrong suffix) before minutes of rendering."""
+    import errno
+
     from .limits import check_render_size
+
+    out = getattr(args, "out", None)
+    if args.command in ("render", "camera", "panorama", "mosaic") and isinstance(out, str):
+        faux = args.command == "mosaic" and args.mosaic == "faux-animation"
+        if Path(out).is_dir() and not faux:
+            raise IsADirectoryError(errno.EISDIR, f"cannot write {out}: it is a folder", out)
+        if args.command == "render" and Path(out).suffix.lower() not in (".exr", ".png"):
+            raise CLIError(f"--out: expected a file name ending in .exr or .png, got {out!r}")
 
     w, h, spp = getattr(args, "width", None), getattr(args, "height", None), getattr(args, "spp", None)
     if isinstance(w, int) and isinstance(h, int) and isinstance(spp, int):  # commands that render

@@ -558,8 +558,8 @@ def test_batch_file_resolver_does_not_leak_between_jobs(tmp_path):
 def test_ctrl_c_mid_render(tmp_path):
     out = tmp_path / "old.exr"
     out.write_bytes(b"old")
-    p = subprocess.Popen(LINCAM + ["render", "cornell-box", "--camera", "pinhole", "--width", "96", "--height",
-                                   "72", "--spp", "16", "--out", str(out), "--tile", "8"],
+    p = subprocess.Popen(LINCAM + ["render", "cornell-box", "--camera", "pinhole", "--width", "256", "--height",
+                                   "192", "--spp", "16", "--out", str(out), "--tile", "8"],  # 768 tiles: seconds
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
@@ -567,7 +567,7 @@ def test_ctrl_c_mid_render(tmp_path):
         time.sleep(0.3)
         if list(tmp_path.glob(".old.lincam-tmp-*")):
             break
-    time.sleep(1.0)
+    time.sleep(0.5)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
