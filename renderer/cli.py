@@ -155,6 +155,8 @@ def cmd_classify(args: argparse.Namespace) -> int:
         p = Path(vals[0])
         if not p.exists():
             raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (no such file)")
+        if not p.is_file():
+            raise CLIError(f"MATRIX: expected 16 numbers or a file, got {vals[0]!r} (not a regular file)")
         if p.suffix.lower() in (".json", ".toml"):
             from cameras.camfile import read_data_file
 
@@ -728,8 +730,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _preflight(args: argparse.Namespace) -> None:
     """Checks common to every command, before any work: the image size and samples of commands that take
-    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits."""
+    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits, and an output file name that
+    cannot be written (a folder of that name, a wrong suffix) before minutes of rendering."""
+    import errno
+
     from .limits import check_render_size
+
+    out = getattr(args, "out", None)
+    if args.command in ("render", "camera", "panorama", "mosaic") and isinstance(out, str):
+        faux = args.command == "mosaic" and args.mosaic == "faux-animation"
+        if Path(out).is_dir() and not faux:
+            raise IsADirectoryError(errno.EISDIR, f"cannot write {out}: it is a folder", out)
+        if args.command == "render" and Path(out).suffix.lower() not in (".exr", ".png"):
+            raise CLIError(f"--out: expected a file name ending in .exr or .png, got {out!r}")
 
     w, h, spp = getattr(args, "width", None), getattr(args, "height", None), getattr(args, "spp", None)
     if isinstance(w, int) and isinstance(h, int) and isinstance(spp, int):  # commands that render

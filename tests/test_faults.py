@@ -170,6 +170,17 @@ def test_full_disk_render_exr_and_preview(small_disk):
     assert sorted(after) == ["filler", "old.exr", "old.png"]
 
 
+def test_full_disk_tiled_render(small_disk):
+    write_exr(small_disk / "old.exr", {"rgb": np.ones((2, 2, 3))})
+    before = (small_disk / "old.exr").read_bytes()
+    fill(small_disk)
+    rc, _, err = cli("render", "cornell-box", "--camera", "pinhole", "--width", "256", "--height", "192", "--spp",
+                     "1", "--tile", "64", "--out", small_disk / "old.exr")
+    assert rc == 1 and "No space left on device" in one_line_error(err)
+    assert (small_disk / "old.exr").read_bytes() == before
+    assert sorted(p.name for p in small_disk.iterdir()) == ["filler", "old.exr"]
+
+
 def test_full_disk_camera_file(small_disk):
     rc, _, _ = cli("camera", "pinhole", "--out", small_disk / "c.json")
     assert rc == 0
@@ -292,7 +303,9 @@ def _complete(ds, n):
     d = stereo.load(ds)
     assert [p.path.name for p in d.pairs] == [f"pair_{i:04d}" for i in range(n)]
     for p in d.pairs:
-        assert stereo.pair_state(p.path)[0] == "complete"
+        files = {"im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.json", "matches.npz",
+                 "epipolar.json", "mask0nocc.png"}
+        assert files <= {f.name for f in p.path.iterdir()}
         assert "matches" in p.info
         assert len(p.matches["px0"]) == p.info["matches"]
         p.cameras, p.epipolar, p.view(1)  # every file loads
@@ -305,7 +318,7 @@ def test_concurrent_writer_refused_and_killed_writer_taken_over(tmp_path):
             "--width", "48", "--height", "36", "--spp", "64"]
     first = subprocess.Popen(LINCAM + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        lock = ds / stereo.LOCK_NAME
+        lock = ds / "dataset.lock"
         t0 = time.time()
         while time.time() - t0 < 120:
             if lock.exists() and lock.read_text().strip() and (ds / "pair_0000").is_dir():
@@ -487,7 +500,8 @@ def test_suite_outputs_stay_inside(tmp_path, case):
     case = {k: str(outside) if v == "ABSOLUTE" else v for k, v in case.items()}
     d = tmp_path / "a" / "b" / "suite"
     d.mkdir(parents=True)
-    s = _suite(d, **case)
+    outside = tmp_path / "outside.exr"
+    s = _suite(d, **{k: str(outside) if v == "ABSOLUTE" else v for k, v in case.items()})
     rc, _, err = cli("regress", s, "--update")
     assert rc == 2 and "name" in case or "--allow-outside" in one_line_error(err), err
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["suite.toml"]
@@ -512,6 +526,8 @@ def test_batch_outputs_stay_inside(tmp_path, out):
     out = str(outside) if out == "ABSOLUTE" else out
     d = tmp_path / "a" / "b"
     d.mkdir(parents=True)
+    outside = tmp_path / "outside.png"
+    out = str(outside) if out == "ABSOLUTE" else out
     (d / "batch.json").write_text(json.dumps([{"scene": "cornell-box", "camera": "pinhole", "out": out,
                                                "width": 8, "height": 6, "spp": 1}]))
     rc, _, err = cli("batch", d / "batch.json")
@@ -546,8 +562,8 @@ def test_batch_file_resolver_does_not_leak_between_jobs(tmp_path):
 def test_ctrl_c_mid_render(tmp_path):
     out = tmp_path / "old.exr"
     out.write_bytes(b"old")
-    p = subprocess.Popen(LINCAM + ["render", "cornell-box", "--camera", "pinhole", "--width", "96", "--height",
-                                   "72", "--spp", "16", "--out", str(out), "--tile", "8"],
+    p = subprocess.Popen(LINCAM + ["render", "cornell-box", "--camera", "pinhole", "--width", "256", "--height",
+                                   "192", "--spp", "16", "--out", str(out), "--tile", "8"],  # 768 tiles: seconds
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
@@ -555,7 +571,7 @@ def test_ctrl_c_mid_render(tmp_path):
         time.sleep(0.3)
         if list(tmp_path.glob(".old.lincam-tmp-*")):
             break
-    time.sleep(1.0)
+    time.sleep(0.5)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
