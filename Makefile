@@ -8,7 +8,7 @@ demo: setup
 	.venv/bin/lincam demo
 
 test: setup
-	.venv/bin/ruff check cameras renderer scenes tests benchmarks
+	.venv/bin/ruff check cameras renderer scenes tests benchmarks examples scripts
 	.venv/bin/python -m pytest -q
 
 test-slow: setup

@@ -1,0 +1,45 @@
+"""The scripts in examples/ run (small), so that they never rot."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def run(tmp_path, name, *args):
+    r = subprocess.run([sys.executable, str(EXAMPLES / name), *args], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r.stdout
+
+
+def test_cubist_mosaic(tmp_path):
+    out = run(tmp_path, "cubist_mosaic.py", "--out", "c.png", "--width", "48", "--height", "36", "--spp", "2")
+    assert (tmp_path / "c.png").is_file() and "48 tiles" in out
+
+
+def test_pushbroom_panorama_of_an_xml_scene(tmp_path):
+    out = run(tmp_path, "pushbroom_panorama_xml.py", "--out", "p.png", "--width", "64", "--height", "16",
+              "--spp", "2")
+    assert (tmp_path / "p.png").is_file() and "1200 scene units" in out
+
+
+def test_stereo_loader(tmp_path):
+    out = run(tmp_path, "stereo_loader.py", "--out", "ds", "--pairs", "2", "--width", "32", "--height", "24")
+    assert "'corr0': (2, 24, 32, 2)" in out
+    err = float(out.strip().splitlines()[-1].split("max ")[1].split(" px")[0])
+    assert err < 1e-3
+    assert (tmp_path / "ds" / "README.md").is_file()
+
+
+#: example -> its test here (a new example without a test fails the check below)
+TESTED = {"cubist_mosaic.py": test_cubist_mosaic, "pushbroom_panorama_xml.py": test_pushbroom_panorama_of_an_xml_scene,
+          "stereo_loader.py": test_stereo_loader}
+
+
+def test_every_example_is_tested_and_documented():
+    names = sorted(p.name for p in EXAMPLES.glob("*.py"))
+    assert names == sorted(TESTED)
+    readme = (EXAMPLES / "README.md").read_text()
+    assert all(f"`{n}`" in readme for n in names)
