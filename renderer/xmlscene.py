@@ -375,12 +375,7 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
                            film=_describe(st, film_i), sampler=_describe(st, smp_i),
                            integrator=_describe(st, integ_i),
                            spp=used_spp)
-    try:
-        with _Resolver(path.parent):
-            mi.parser.transform_all(cfg, st)
-            obj = mi.parser.instantiate(cfg, st)
-    except RuntimeError as e:
-        raise RendererError(f"scene {str(path)!r}: Mitsuba cannot load it: {_clean(e)}") from None
+    obj = _instantiate(path, cfg, st)
     if not isinstance(obj, mi.Scene):
         raise RendererError(f"scene {str(path)!r}: the root element is not a <scene>")
     return obj, settings
@@ -442,6 +437,18 @@ class SensorView:
                             view={"extent": self.extent})
 
 
+def _instantiate(path: Path, cfg: Any, st: Any) -> Any:
+    """``transform_all`` + ``instantiate`` of a parsed scene, as ``mi.load_file`` does, with the scene's folder
+    on the file resolver; Mitsuba's failure becomes one line naming the file."""
+    mi = _mi()
+    try:
+        with _Resolver(path.parent):
+            mi.parser.transform_all(cfg, st)
+            return mi.parser.instantiate(cfg, st)
+    except RuntimeError as e:
+        raise RendererError(f"scene {str(path)!r}: Mitsuba cannot load it: {_clean(e)}") from None
+
+
 def _np(v: Any) -> np.ndarray:
     import drjit as dr
 
@@ -486,12 +493,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     for k, i in sens:  # keep the chosen sensor only
         if i != sens[sensor_index][1]:
             del st.nodes[0].props[k]
-    try:
-        with _Resolver(path.parent):
-            mi.parser.transform_all(cfg, st)
-            sc = mi.parser.instantiate(cfg, st)
-    except RuntimeError as e:
-        raise RendererError(f"scene {str(path)!r}: Mitsuba cannot load it: {_clean(e)}") from None
+    sc = _instantiate(path, cfg, st)
     sensor = sc.sensors()[0]
     size = sensor.film().size()
     W, H = int(size[0]), int(size[1])
