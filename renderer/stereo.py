@@ -169,13 +169,18 @@ def _epipolar_json(cam0: LinearCamera, cam1: LinearCamera, T: np.ndarray, m: dic
 RESIDUAL_SAMPLE = 20000
 
 
-def savez(path: str | os.PathLike, compresslevel: int = 1, **arrays: np.ndarray) -> None:
-    """``numpy.savez_compressed`` with a faster zlib level (1: about 4x faster than numpy's 6, files ~10 %
-    larger); readable by ``numpy.load``. The file is flushed and synced before it is closed."""
+def savez(path: str | os.PathLike, compresslevel: int | None = None, **arrays: np.ndarray) -> None:
+    """``numpy.savez`` (``compresslevel=None``: stored, the default) or deflated at a chosen zlib level; readable
+    by ``numpy.load``; flushed and synced before it is closed.
+
+    A pair's ``matches.npz`` is stored uncompressed: its float64 coordinates deflate only to ~65 % (23 -> 15 MB
+    at 640x480) at a cost of ~0.4 s a pair, 5 % of the pair's time (``benchmarks/bench_stereo.py``).
+    """
     import zipfile
 
+    kind = zipfile.ZIP_STORED if compresslevel is None else zipfile.ZIP_DEFLATED
     with open(path, "wb") as fh:
-        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=compresslevel) as zf:
+        with zipfile.ZipFile(fh, "w", compression=kind, compresslevel=compresslevel) as zf:
             for name, a in arrays.items():
                 with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
                     np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
