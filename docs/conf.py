@@ -17,6 +17,7 @@ exclude_patterns = ["_build", "images"]
 autosummary_generate = False
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
 autodoc_member_order = "bysource"
+autodoc_typehints = "none"  # the numpydoc sections give the types (with shapes)
 numpydoc_show_class_members = False
 numpydoc_validation_checks: set[str] = set()
 myst_heading_anchors = 3

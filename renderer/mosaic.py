@@ -198,14 +198,14 @@ def preset(name: str, width: int, height: int, *, grid: tuple[int, int] = (8, 6)
 class MosaicSensor(RayFieldSensor):
     """GLC mosaic sensor (``glc_mosaic``): one render of a whole triangulated grid of General Linear Cameras.
 
-    ============== ======= ==================================================================
-    Parameter      Type    Description
-    ============== ======= ==================================================================
-    grid_x, grid_y integer Tiles across and down (the film's width and height are split evenly)
-    rays           string  ``(grid_y+1) (grid_x+1) 4`` numbers: each vertex ray's ``s t u v``, row-major
+    ============== ========= ==================================================================
+    Parameter      Type      Description
+    ============== ========= ==================================================================
+    grid_x, grid_y integer   Tiles across and down (the film's width and height are split evenly)
+    rays           string    ``(grid_y+1) (grid_x+1) 4`` numbers: each vertex ray's ``s t u v``, row-major
     to_world       transform GLC frame -> world (planes z = 0 and z = 1 of the frame)
-    near_clip      float   Ray start, distance along the ray from the z = 0 plane (default 0)
-    ============== ======= ==================================================================
+    near_clip      float     Ray start, distance along the ray from the z = 0 plane (default 0)
+    ============== ========= ==================================================================
 
     Per sample the pixel's tile is looked up in Dr.Jit (cell from the film position, then the triangle
     from the diagonal test), its three vertex rays gathered and combined with the pixel's barycentric

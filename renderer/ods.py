@@ -52,13 +52,13 @@ def ods_project(points: np.ndarray, width: int, height: int, radius: float, eye:
 class OdsSensor(RayFieldSensor):
     """ODS panorama sensor (``ods``): one eye of a 360 x 180 degree omnidirectional stereo pair.
 
-    ============== ======= ==================================================================
-    Parameter      Type    Description
-    ============== ======= ==================================================================
-    radius         float   Viewing circle radius, half the interocular distance (default 0.032)
-    eye            string  ``left`` or ``right`` (default ``left``)
+    ============== ========= ==================================================================
+    Parameter      Type      Description
+    ============== ========= ==================================================================
+    radius         float     Viewing circle radius, half the interocular distance (default 0.032)
+    eye            string    ``left`` or ``right`` (default ``left``)
     to_world       transform Circle centre and orientation (local +y up, +z the panorama's centre)
-    ============== ======= ==================================================================
+    ============== ========= ==================================================================
 
     Each image column is the set of rays tangent to the circle at one point: locally (over a narrow
     column strip) an oblique/General Linear Camera. See :func:`ods_rays` for the formulas.

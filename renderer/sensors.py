@@ -633,13 +633,13 @@ class ObliqueSensor(_TypedSensor):
 class PinholeSensor(_TypedSensor):
     """Pinhole sensor ``linear_pinhole``: Mitsuba's ``perspective`` rebuilt as a linear camera.
 
-    ============== ====== ==================================================================
-    Parameter      Type   Description
-    ============== ====== ==================================================================
-    fov            float  Field of view in degrees (default: 40)
-    fov_axis       string x, y, diagonal, smaller or larger (default: x)
-    retina_distance float Centre-to-retina distance (default: 0.01, Mitsuba's near clip)
-    ============== ====== ==================================================================
+    =============== ====== ==================================================================
+    Parameter       Type   Description
+    =============== ====== ==================================================================
+    fov             float  Field of view in degrees (default: 40)
+    fov_axis        string x, y, diagonal, smaller or larger (default: x)
+    retina_distance float  Centre-to-retina distance (default: 0.01, Mitsuba's near clip)
+    =============== ====== ==================================================================
 
     The centre is the local origin; the retina lies at z = ``retina_distance``. Same rays, same
     random numbers and so the same image as ``perspective`` with the same ``to_world`` and ``fov``.
