@@ -180,22 +180,51 @@ reference = "refs/street.exr"
     assert "DIFFERENT" in capsys.readouterr().out
 
 
-def test_pytest_plugin(pytester):
-    pytester.makepyfile(test_img="""
+def test_pytest_plugin(pytester, monkeypatch):
+    """References next to the test file (from any working directory), created under --lincam-update-refs and
+    reported as skipped, a missing one failing with how to create it, report files named on failure."""
+    sub = pytester.mkdir("sub")
+    test = sub / "test_img.py"
+    body = """
 def test_box(lincam_image_regression):
-    lincam_image_regression("cornell-box", "oblique", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
-""")
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
-    r.assert_outcomes(failed=1)
-    assert "missing reference" in r.stdout.str() and "--lincam-update-refs" in r.stdout.str()
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "--lincam-update-refs")
+    lincam_image_regression("cornell-box", "KIND", spp=256, ref_spp=1024, width=24, height=18)
+
+
+def test_outside(lincam_image_regression):
+    lincam_image_regression("cornell-box", "oblique", "../elsewhere.exr", spp=256, width=24, height=18)
+"""
+    test.write_text(body.replace("KIND", "oblique"))
+    ref = sub / "test_img" / "test_box.exr"
+    args = ("-p", "no:cacheprovider", "-rs", str(test))
+    r = pytester.runpytest_subprocess(*args)
+    r.assert_outcomes(failed=2)
+    out = r.stdout.str()
+    assert f"missing reference {ref}" in out and "--lincam-update-refs" in out
+    assert "'../elsewhere.exr' lies outside the test's folder" in out
+    assert "Traceback" not in out and "def check(" not in out  # one clear line each, no plugin source
+    r = pytester.runpytest_subprocess(*args, "--lincam-update-refs")
+    r.assert_outcomes(skipped=1, failed=1)
+    assert f"created {ref}; rerun without --lincam-update-refs" in r.stdout.str()
+    assert ref.exists() and not (pytester.path / "elsewhere.exr").exists()
+    monkeypatch.chdir(sub)  # the reference is found from the test's own folder too
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "-k", "box")
     r.assert_outcomes(passed=1)
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
-    r.assert_outcomes(passed=1)
-    pytester.makepyfile(test_img="""
-def test_box(lincam_image_regression):
-    lincam_image_regression("cornell-box", "pinhole", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
-""")
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
+    test.write_text(body.replace("KIND", "pinhole"))
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "-k", "box")
     r.assert_outcomes(failed=1)
-    assert "DIFFERENT" in r.stdout.str() and "report:" in r.stdout.str()
+    out = r.stdout.str()
+    assert "DIFFERENT" in out and "test_box.png (test | reference | |z|)" in out and "test_box.json" in out
+
+
+def test_reference_path_rules(tmp_path):
+    from renderer.pytest_plugin import reference_path
+
+    t = tmp_path / "tests" / "test_mod.py"
+    assert reference_path(t, "test_a[pinhole-1]") == tmp_path / "tests" / "test_mod" / "test_a_pinhole-1.exr"
+    assert reference_path(t, "x", "refs/a.exr") == tmp_path / "tests" / "refs" / "a.exr"
+    assert reference_path(t, "x", tmp_path / "tests" / "b.exr") == tmp_path / "tests" / "b.exr"
+    for bad in ("../a.exr", tmp_path / "a.exr", "refs/../../a.exr"):
+        with pytest.raises(ValueError, match="lies outside the test's folder"):
+            reference_path(t, "x", bad)
+    with pytest.raises(ValueError, match="expected an .exr file"):
+        reference_path(t, "x", "a.png")

@@ -175,7 +175,8 @@ def test_render_regression(case, lincam_image_regression):
     # the same camera (to rounding: the constructors build maps in a local frame, see docs/precision.md)
     np.testing.assert_allclose(json.loads(ref.meta["camera"])["map"], case.camera_object().to_dict()["map"],
                                rtol=1e-12, atol=1e-12, err_msg="reference of another camera")
-    lincam_image_regression(case.scene, case.camera, case.reference,
+    # the suite's reference, given relative to this test file (the plugin resolves it next to the test)
+    lincam_image_regression(case.scene, case.camera, case.reference.relative_to(Path(__file__).parent),
                             **{k: case.settings[k] for k in ("spp", "ref_spp", "width", "height", "alpha")})
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ from renderer.render import default_camera, load_scene, render
 from renderer.xmlscene import camera_from_sensor, camera_note, scene_settings, scene_view
 
 KINDS = cameras.VIEW_KINDS
+pytest_plugins = ["pytester"]
+
 
 @pytest.fixture(scope="module", autouse=True)
 def variant():
@@ -347,7 +350,7 @@ def test_stereo_on_the_users_scene(room, tmp_path, capsys):
         assert np.linalg.norm(mid(c0) - np.array(EYE)) < 0.05 * D
 
 
-def test_batch_regress_and_fixture_on_the_users_scene(room, tmp_path, capsys, lincam_image_regression):
+def test_batch_regress_and_fixture_on_the_users_scene(room, tmp_path, capsys, pytester):
     batch = tmp_path / "b.json"
     batch.write_text(json.dumps([{"scene": str(room), "camera": "pushbroom", "out": "o/p.exr", "width": 24,
                                   "height": 16},
@@ -371,9 +374,15 @@ reference = "refs/room-oblique.exr"
 """)
     assert main(["regress", str(suite), "--update"]) == 0
     assert main(["regress", str(suite)]) == 0
-    res = lincam_image_regression(str(room), "oblique", tmp_path / "refs" / "room-oblique.exr", spp=64, width=16,
-                                  height=12)
+    # the pytest fixture accepts the reference regress wrote, kept next to a user's test
+    (pytester.path / "refs").mkdir()
+    shutil.copy(tmp_path / "refs" / "room-oblique.exr", pytester.path / "refs" / "room-oblique.exr")
+    pytester.makepyfile(test_room=f"""
+def test_room(lincam_image_regression):
+    res = lincam_image_regression({str(room)!r}, "oblique", "refs/room-oblique.exr", spp=64, width=16, height=12)
     assert res.same
+""")
+    pytester.runpytest_subprocess("-p", "no:cacheprovider").assert_outcomes(passed=1)
     # a wrong picture is caught: the reference against another camera kind
     bad = tmp_path / "bad.toml"
     bad.write_text(suite.read_text().replace('camera = "oblique"', 'camera = "pushbroom"'))
