@@ -240,6 +240,8 @@ def _render_overrides(args: argparse.Namespace) -> dict:
         raise CLIError("--max-depth: give it with --integrator (the scene's own integrator is kept otherwise)")
     if args.filter:
         kw["rfilter"] = {"type": args.filter}
+    if getattr(args, "sampler", None):
+        kw["sampler"] = args.sampler
     return kw
 
 
@@ -256,25 +258,31 @@ def cmd_render(args: argparse.Namespace) -> int:
     cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args),
                       spp=1 if args.tile else (spp or 1))
     if args.tile:
-        from .tiled import render_tiled
+        from .tiled import render_tiled, tile_settings
         from .variants import set_variant
 
         if args.aov:
-            raise CLIError("--tile: AOVs are not supported in tiled renders; render them untiled")
-        if overrides or args.sensor_index or args.param:
-            raise CLIError("--tile: renders with the scene's own integrator, a box filter and sensor 0; "
-                           "--integrator/--filter/--sensor-index/--param are not supported with it")
-        if spp is None:
-            spp = scene_settings(args.scene)["spp"]
+            raise CLIError("--tile: AOVs are not supported in tiled renders (the EXR is written tile by tile with "
+                           "RGB only); render them untiled")
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
+        tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
+                      params=_params(args))  # refused before anything renders
+        if spp is None:
+            spp = scene_settings(args.scene, args.sensor_index, _params(args))["spp"]
         set_variant(args.variant)
         import time as _time
 
+        from .imageio import write_png
+
         t0 = _time.perf_counter()
-        render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed)
-        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
-              f"{_time.perf_counter() - t0:.2f} s)")
+        img = render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
+                           integrator=overrides.get("integrator"), rfilter=args.filter, sampler=args.sampler,
+                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet)
+        png = Path(args.out).with_suffix(".png")
+        write_png(png, img)
+        print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
+              f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
         return 0
     res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
                  progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), **overrides)
@@ -558,17 +566,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--integrator", default=None, metavar="TYPE",
                    help="Mitsuba integrator plugin replacing the scene's (path, ptracer, volpath, direct, ...)")
     r.add_argument("--max-depth", type=int, default=None, help="max_depth of --integrator")
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER, SAMPLERS
     from .xmlscene import FILTERS
 
     r.add_argument("--filter", choices=FILTERS, default=None,
-                   help="reconstruction filter replacing the scene's (default: the scene film's; lincam's "
-                        "gaussian for standard scenes)")
+                   help=f"reconstruction filter (default: {DEFAULT_FILTER} for standard scenes, as tiles, stereo "
+                        f"and regress references; an XML scene: its film's)")
+    r.add_argument("--sampler", choices=SAMPLERS, default=None,
+                   help=f"Mitsuba sampler (default: {DEFAULT_SAMPLER} for standard scenes, as tiles, stereo and "
+                        f"regress references; an XML scene: its own)")
     r.add_argument("--seed", type=_seed, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
-                   "into a tiled EXR (peak memory bounded by the tile; identical to the untiled render of the "
-                   "same seed with the lincam_pixel sampler and box filter)")
+                   "into a tiled EXR and its PNG preview (peak render memory bounded by the tile; the same image as "
+                   "the untiled render of the same flags; box filter and independent sampler only)")
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")

@@ -282,12 +282,14 @@ def register_mosaic(variant: str | None = None) -> None:
 
 
 def mosaic_sensor_dict(m: Mosaic, *, spp: int = 16, seed: int = 0, rfilter: dict | None = None) -> dict[str, Any]:
-    """A ``mi.load_dict`` dict of the ``glc_mosaic`` sensor for a mosaic."""
+    """A ``mi.load_dict`` dict of the ``glc_mosaic`` sensor for a mosaic (``rfilter`` default: lincam's
+    :data:`renderer.render.DEFAULT_FILTER`, its sampler :data:`renderer.render.DEFAULT_SAMPLER`)."""
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER
+
     nx, ny = m.grid
-    film = {"type": "hdrfilm", "width": m.width, "height": m.height, "component_format": "float32"}
-    if rfilter is not None:
-        film["rfilter"] = rfilter
+    film = {"type": "hdrfilm", "width": m.width, "height": m.height, "component_format": "float32",
+            "rfilter": rfilter if rfilter is not None else {"type": DEFAULT_FILTER}}
     return {"type": "glc_mosaic", "grid_x": nx, "grid_y": ny,
             "rays": " ".join(repr(float(x)) for x in m.rays.ravel()),
             "to_world": mi.ScalarTransform4f(m.world_from_glc.tolist()), "film": film,
-            "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)}}
+            "sampler": {"type": DEFAULT_SAMPLER, "sample_count": int(spp), "seed": int(seed)}}

@@ -81,15 +81,15 @@ def render_moments(scene: str, camera: object, spp: int, seed: int = 0) -> tuple
     """
     import mitsuba as mi
 
-    from .render import film_channels, scene_dict
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, scene_dict
     from .sensors import sensor_dict
     from .xmlscene import is_xml_scene, load_xml
 
     if is_xml_scene(scene):  # the scene's own integrator inside the moment integrator
         sc, _ = load_xml(scene, sensor_dict(camera, spp=spp, seed=seed), spp=spp, seed=seed,
-                         rfilter={"type": "box"}, sampler="independent", wrap_integrator={"type": "moment"})
+                         rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER, wrap_integrator={"type": "moment"})
     else:
-        d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": "box"})
+        d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER)
         base = d.pop("integrator", {"type": "path"})
         d["integrator"] = {"type": "moment", "integrator": base}
         sc = mi.load_dict(d)

@@ -22,7 +22,18 @@ from .imageio import write_exr, write_png
 from .sensors import sensor_dict
 
 __all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "load_scene_settings", "render", "save_result",
-           "default_camera", "scene_viewpoint", "resolve_camera", "Ticker"]
+           "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER", "DEFAULT_SAMPLER",
+           "SAMPLERS"]
+
+#: lincam's reconstruction filter and sampler for standard scenes, the same for ``render``, ``render --tile``,
+#: ``stereo``, ``mosaic``, ``regress`` references and the pytest fixture (and recorded in each EXR header): a box
+#: filter keeps pixels independent estimates (what the z-test of ``compare`` assumes) and lets tiles stitch
+#: exactly; the independent sampler is the one a tiled render can reproduce pixel for pixel.
+DEFAULT_FILTER = "box"
+DEFAULT_SAMPLER = "independent"
+
+#: Mitsuba sampler plugin names accepted by ``--sampler``.
+SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 
 #: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
 AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
@@ -106,9 +117,10 @@ def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str,
 
 def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None, sampler: str = "independent",
+               rfilter: dict | None = None, sampler: str = DEFAULT_SAMPLER,
                sampler_dict: dict | None = None) -> dict[str, Any]:
-    """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``."""
+    """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``
+    (``rfilter`` default: :data:`DEFAULT_FILTER`)."""
     try:
         sc = scenes.get(scene)
     except KeyError as e:
@@ -119,6 +131,7 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     integ = _integrator(base, aovs)
     if integ is not None:
         d["integrator"] = integ
+    rfilter = {"type": DEFAULT_FILTER} if rfilter is None else rfilter
     d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
                               pixel_format="rgb" if not aovs else "rgba")
     if sampler_dict is not None:
@@ -147,9 +160,9 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
                         params: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
     """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``.
 
-    A standard scene: its dict with lincam's film (Gaussian filter unless ``rfilter``), an ``independent``
-    sampler (unless ``sampler``) of ``spp`` (default 16) samples and the scene's integrator (unless
-    ``integrator``).
+    A standard scene: its dict with lincam's film (:data:`DEFAULT_FILTER`, box, unless ``rfilter``), an
+    :data:`DEFAULT_SAMPLER` (independent) sampler (unless ``sampler``) of ``spp`` (default 16) samples and
+    the scene's integrator (unless ``integrator``).
 
     A Mitsuba XML file (:func:`renderer.xmlscene.load_xml`): the scene's own integrator, film type and pixel
     format, reconstruction filter and sampler of its sensor ``sensor_index``; the camera gives the film size;
@@ -167,7 +180,7 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
     if not is_xml_scene(scene):
         n = 16 if spp is None else int(spp)
         d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
-                       rfilter=rfilter, sampler=sampler or "independent", sampler_dict=sampler_dict)
+                       rfilter=rfilter, sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
         sens = d["sensor"]
         settings = {"integrator": _plain(d.get("integrator", {"type": "path"})),
                     "film": _plain(sens["film"]), "sampler": _plain(sens["sampler"]), "spp": n}
@@ -270,9 +283,10 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
     crop : (x, y, w, h), optional
         Film crop window in pixels.
     rfilter : dict, optional
-        Reconstruction filter dict (e.g. ``{"type": "box"}``) replacing the scene's (or lincam's Gaussian).
+        Reconstruction filter dict (e.g. ``{"type": "gaussian"}``) replacing the XML scene's (or
+        :data:`DEFAULT_FILTER`).
     sampler : str, optional
-        Sampler plugin name replacing the scene's (or ``independent``).
+        Sampler plugin name replacing the XML scene's (or :data:`DEFAULT_SAMPLER`).
     sensor_index : int
         XML scenes: which of the scene's sensors gives the film, filter and sampler.
     params : dict, optional

@@ -117,16 +117,18 @@ def load_suite(path: str | Path) -> list[Case]:
 
 
 def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> np.ndarray:
-    """The case's RGB image (box filter, so pixels are independent estimates)."""
+    """The case's RGB image (lincam's default box filter and independent sampler, so pixels are independent
+    estimates)."""
     import mitsuba as mi
 
-    from .render import film_channels, load_scene
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, load_scene
 
     cam = case.camera_object()
     n = int(spp or case.settings["spp"])
     s = int(case.settings["seed"] if seed is None else seed)
-    # box filter and independent samples: the z-test's assumptions (an XML scene's own sampler is replaced)
-    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": "box"}, sampler="independent")
+    # lincam's defaults, box filter and independent samples: the z-test's assumptions (an XML scene's own
+    # filter and sampler are replaced)
+    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER)
     mi.render(sc, spp=n, seed=s)
     return film_channels(sc.sensors()[0].film())["rgb"]
 
@@ -137,8 +139,16 @@ def update_reference(case: Case) -> Path:
 
     cam = case.camera_object()
     mean, var = render_moments(case.scene, cam, int(case.settings["ref_spp"]), seed=int(case.settings["ref_seed"]))
-    write_reference(case.reference, mean, var, {"camera": json.dumps(cam.to_dict()),
-                                                "spp": str(case.settings["ref_spp"]), "scene": case.scene})
+    import mitsuba as mi
+
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER
+
+    n = int(case.settings["ref_spp"])
+    settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["ref_seed"]), "variant": mi.variant(),
+                "integrator": {"type": "moment"}, "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
+                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}, "reference": "mean/variance"}
+    write_reference(case.reference, mean, var, {"camera": json.dumps(cam.to_dict()), "spp": str(n),
+                                                "scene": case.scene, "settings": json.dumps(settings)})
     return case.reference
 
 

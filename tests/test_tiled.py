@@ -1,5 +1,7 @@
 """Tiled renders: crop windows with the pixel-seeded sampler stitch into the untiled image."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -44,3 +46,53 @@ def test_cli_tile_option(tmp_path):
     assert out.exists()
     assert main(["render", "street", "--camera", "pushbroom", "--width", "80", "--height", "40", "--tile", "32",
                  "--out", str(tmp_path / "x.png")]) == 2
+
+
+def _rgb(path):
+    ch, meta = read_exr(path)
+    return np.stack([ch[c] for c in "RGB"], axis=2), json.loads(meta["settings"])
+
+
+@pytest.mark.parametrize("kind", ["two-slit", "pinhole"])
+def test_cli_tile_is_the_untiled_render_of_the_same_flags(kind, tmp_path):
+    """`render --tile` = `render` with the same flags (lincam's default box filter and independent sampler),
+    a PNG preview beside it, the same filter and sampler in both headers."""
+    from renderer.cli import main
+
+    flags = ["render", "cornell-box", "--camera", kind, "--width", "72", "--height", "40", "--spp", "8",
+             "--seed", "5", "--quiet"]
+    assert main(flags + ["--out", str(tmp_path / "u.exr")]) == 0
+    assert main(flags + ["--tile", "32", "--out", str(tmp_path / "t.exr")]) == 0
+    (u, su), (t, stt) = _rgb(tmp_path / "u.exr"), _rgb(tmp_path / "t.exr")
+    assert np.abs(u - t).max() <= 1e-5 and np.abs(u).max() > 0.1
+    assert (tmp_path / "t.png").exists() and (tmp_path / "u.png").exists()
+    for st in (su, stt):
+        assert st["film"]["rfilter"]["type"] == "box" and st["sampler"]["type"] == "independent", st
+    assert su["spp"] == stt["spp"] == 8 and su["seed"] == stt["seed"] == 5
+    # an untiled render of another seed differs (the comparison can fail)
+    assert main(flags[:-3] + ["--seed", "6", "--quiet", "--out", str(tmp_path / "v.exr")]) == 0
+    assert np.abs(_rgb(tmp_path / "v.exr")[0] - t).max() > 1e-3
+
+
+@pytest.mark.parametrize("extra, why", [(["--filter", "gaussian"], "cannot tile with the gaussian filter"),
+                                        (["--sampler", "stratified"], "cannot tile with the stratified sampler"),
+                                        (["--aov", "depth"], "AOVs are not supported in tiled renders")])
+def test_cli_tile_refuses_what_it_cannot_tile(extra, why, tmp_path, capsys):
+    from renderer.cli import main
+
+    out = tmp_path / "t.exr"
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "16", "--height", "12", "--tile", "8",
+                 "--out", str(out)] + extra) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lincam: error: --tile:") and why in err[0], err
+    assert not out.exists()
+
+
+def test_cli_unknown_filter_or_sampler_is_one_line(capsys):
+    from renderer.cli import main
+
+    for flag in ("--filter", "--sampler"):
+        with pytest.raises(SystemExit) as e:
+            main(["render", "cornell-box", "--camera", "pinhole", flag, "nope", "--out", "x.exr"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and len(err) == 1 and f"{flag}: invalid choice: 'nope'" in err[0], err

@@ -479,3 +479,17 @@ def test_a_sensor_alone_in_an_include_is_replaced(tmp_path, capsys):
     assert ch["R"].shape == (30, 40) and json.loads(meta["settings"])["integrator"] == {"type": "direct"}
     assert main(["check", str(tmp_path / "s.xml"), "--camera", str(tmp_path / "c.json")]) == 0
     assert " ok " in capsys.readouterr().out
+
+
+def test_render_tile_on_the_users_scene(room, tmp_path, capsys):
+    """`render --tile` of an XML scene: its stratified sampler is refused in one line; with `--sampler
+    independent` the tiles give the untiled render of the same flags (the scene's box filter, its sampler seed)."""
+    flags = ["render", str(room), "--camera", "two-slit", "--width", "40", "--height", "24", "--spp", "4",
+             "--seed", "3", "--quiet"]
+    line = one_line_error(capsys, flags + ["--tile", "16", "--out", tmp_path / "x.exr"])
+    assert "cannot tile with the stratified sampler" in line and "--sampler independent" in line
+    assert main(flags + ["--sampler", "independent", "--out", str(tmp_path / "u.exr")]) == 0
+    assert main(flags + ["--sampler", "independent", "--tile", "16", "--out", str(tmp_path / "t.exr")]) == 0
+    u, t = read_exr(tmp_path / "u.exr")[0], read_exr(tmp_path / "t.exr")[0]
+    diff = max(float(np.abs(u[c] - t[c]).max()) for c in "RGB")
+    assert diff <= 1e-5 * max(1.0, float(u["R"].max())) and float(u["R"].max()) > 0, diff
