@@ -315,7 +315,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     res, diff, report = compare_files(args.test, args.ref, ref_var=args.ref_var, spp=args.spp, alpha=args.alpha,
                                       criterion=args.criterion, psnr_min=args.psnr_min,
-                                      rel_mse_max=args.rel_mse_max, out=args.out)
+                                      rel_mse_max=args.rel_mse_max, out=args.out,
+                                      ignore_settings=args.ignore_settings)
     print(res.summary())
     print(f"difference map: {diff}\nreport: {report}")
     return 0 if res.same else 1
@@ -605,7 +606,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
 
-    from .compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_REL_MSE
+    from .compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_PSNR_8BIT, DEFAULT_REL_MSE
 
     q = sub.add_parser("compare", help="are two renders the same beyond Monte Carlo noise? (exit 0 same, 1 "
                        "different, 2 unusable input)")
@@ -616,10 +617,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
     q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
                    help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
-    q.add_argument("--psnr-min", type=_FINITE, default=DEFAULT_PSNR, help="without variance: least PSNR in dB")
+    q.add_argument("--psnr-min", type=_FINITE, default=None,
+                   help=f"without variance: least PSNR in dB (default {DEFAULT_PSNR}; with an 8-bit PNG/JPEG input "
+                        f"{DEFAULT_PSNR_8BIT}, on its 8-bit values with the rounding noise removed)")
     q.add_argument("--rel-mse-max", type=_POSITIVE_NUMBER, default=DEFAULT_REL_MSE,
                    help="without variance: largest relMSE")
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
+    q.add_argument("--ignore-settings", action="store_true",
+                   help="compare even when the headers say camera, filter, spp or variant differ (sizes must match)")
     q.set_defaults(func=cmd_compare)
 
     def allow_outside(sp: argparse.ArgumentParser, what: str) -> None:

@@ -2,8 +2,10 @@
 
 import json
 import math
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 import cameras
 import renderer
 from renderer.compare import Image, compare, compare_files, load_image
-from renderer.imageio import write_exr, write_png
+from renderer.imageio import read_exr, write_exr, write_png
 from renderer.regress import render_moments, write_reference
 from renderer.render import default_camera, film_channels, scene_dict
 
@@ -135,11 +137,84 @@ def test_psnr_comparison_without_variance(tmp_path):
     write_png(tmp_path / "a.png", a)
     write_png(tmp_path / "b.png", b)
     res, diff, _ = compare_files(tmp_path / "a.png", tmp_path / "b.png")
-    assert res.same and res.method == "psnr" and diff.exists(), res.summary()
+    assert res.same and res.method == "psnr-8bit" and diff.exists(), res.summary()
+    assert "8-bit input: no z-test" in res.summary()
     write_png(tmp_path / "c.png", np.roll(a, 3, axis=1))
     res, _, _ = compare_files(tmp_path / "c.png", tmp_path / "b.png")
     assert not res.same and res.region is not None
     assert load_image(tmp_path / "a.png").rgb.shape == (H, W, 3)
+    # the same float image behind both PNGs: only rounding differs, so the rule gives an infinite PSNR
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0, 1, (H, W, 3))
+    write_png(tmp_path / "x.png", x)
+    write_exr(tmp_path / "x.exr", {"rgb": x})
+    res, _, _ = compare_files(tmp_path / "x.png", tmp_path / "x.exr", out=tmp_path / "xx")
+    assert res.method == "psnr-8bit" and res.same and res.psnr == float("inf"), res.summary()
+
+
+def test_quantization_rule_by_hand():
+    """The 8-bit rule on code values computed here: MSE of the codes minus 1/6, peak 255."""
+    rng = np.random.default_rng(9)
+    c1 = rng.integers(0, 256, (12, 16, 3)).astype(np.uint8)
+    c2 = np.clip(c1.astype(int) + rng.integers(-3, 4, c1.shape), 0, 255).astype(np.uint8)
+    mse = np.mean((c1.astype(float) - c2) ** 2) - 1 / 6
+    lin = np.zeros(c1.shape)
+    res, score = compare(Image(lin, codes=c1), Image(lin, codes=c2))
+    assert res.method == "psnr-8bit" and math.isclose(res.psnr, 10 * math.log10(255 ** 2 / mse), rel_tol=1e-12)
+    assert res.same == (res.psnr >= 30.0) and score.max() == np.abs(c1.astype(int) - c2).max()
+    res, _ = compare(Image(lin, codes=c1), Image(lin, codes=c2), psnr_min=80.0)
+    assert not res.same
+
+
+def test_compare_refuses_other_settings(tmp_path, capsys):
+    """Headers of another camera, filter, spp or variant: exit 2 in one line saying what differs, unless
+    --ignore-settings; other sizes exit 2 even then; a plain render against the project's reference: SAME."""
+    from renderer.cli import main
+
+    refs = Path(__file__).parent / "references"
+    flags = ["--width", "40", "--height", "30", "--spp", "1024", "--quiet", "--seed", "3"]
+    assert main(["render", "cornell-box", "--camera", "pinhole", *flags, "--out", str(tmp_path / "p.exr")]) == 0
+    assert main(["render", "cornell-box", "--camera", "two-slit", *flags, "--out", str(tmp_path / "t.exr")]) == 0
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--filter", "gaussian", *flags,
+                 "--out", str(tmp_path / "g.exr")]) == 0
+    capsys.readouterr()
+    # lincam's defaults (box, independent) match the references: the issue's first run is now SAME
+    assert main(["compare", str(tmp_path / "p.exr"), str(refs / "cornell-box-pinhole.exr"),
+                 "--out", str(tmp_path / "r1")]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"(\d+) of 1200 pixels rejected \((\d+) of 3600 channel values\)", out)
+    assert m and int(m.group(1)) <= int(m.group(2)), out
+
+    def refused(args, *expect):
+        assert main(["compare", *map(str, args)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("lincam: error:"), err
+        for e in expect:
+            assert e in err[0], err[0]
+        return err[0]
+
+    refused([tmp_path / "t.exr", refs / "cornell-box-pinhole.exr"], "camera (test two-slit, reference pinhole)",
+            "--ignore-settings")
+    refused([tmp_path / "g.exr", refs / "cornell-box-pinhole.exr"], "filter (test gaussian, reference box)")
+    assert main(["render", "cornell-box", "--camera", "pinhole", *flags[:4], "--spp", "64", "--quiet",
+                 "--out", str(tmp_path / "p64.exr")]) == 0
+    capsys.readouterr()
+    refused([tmp_path / "p64.exr", tmp_path / "p.exr"], "spp (test 64, reference 1024)")
+    ch, meta = read_exr(tmp_path / "p.exr")
+    st = json.loads(meta["settings"])
+    write_exr(tmp_path / "v.exr", {"rgb": np.stack([ch[c] for c in "RGB"], axis=2)},
+              {"camera": meta["camera"], "settings": json.dumps(dict(st, variant="cuda_ad_rgb"))})
+    refused([tmp_path / "v.exr", tmp_path / "p.exr"], "variant (test cuda_ad_rgb, reference llvm_ad_rgb)")
+    # --ignore-settings compares anyway: the two-slit picture is DIFFERENT (exit 1), not refused
+    assert main(["compare", str(tmp_path / "t.exr"), str(refs / "cornell-box-pinhole.exr"), "--ignore-settings",
+                 "--out", str(tmp_path / "r2")]) == 1
+    assert "DIFFERENT" in capsys.readouterr().out
+    # other sizes: exit 2 even with --ignore-settings
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "20", "--height", "15", "--quiet",
+                 "--out", str(tmp_path / "s.exr")]) == 0
+    capsys.readouterr()
+    refused([tmp_path / "s.exr", refs / "cornell-box-pinhole.exr", "--ignore-settings"],
+            "images differ in size: test 20x15, reference 40x30")
 
 
 def test_regress_suite(tmp_path, capsys):
