@@ -163,9 +163,13 @@ def run_batch(path: str | Path, *, executor: str | None = None, address: str | N
         results = (render_job(j) for j in jobs)
     else:
         raise RendererError(f"`executor`: expected 'ray' (or none for this process), got {executor!r}")
+    from .progress import Progress
+
     t0 = time.perf_counter()
-    for k, r in enumerate(results):
-        what = "exists, skipped" if r["skipped"] else f"rendered in {r['seconds']:.1f} s"
-        print(f"[{k + 1}/{len(jobs)}] {r['out']} {what}", file=stream, flush=True)
+    with Progress(len(jobs), "renders", records=False) as bar:
+        for r in results:
+            what = "exists, skipped" if r["skipped"] else f"rendered in {r['seconds']:.1f} s"
+            bar.update()
+            bar.write(f"{bar.tag()} {r['out']} {what}", file=stream)
     print(f"batch: {len(jobs)} renders in {time.perf_counter() - t0:.1f} s", file=stream)
     return 0

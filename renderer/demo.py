@@ -47,6 +47,9 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
           f"-> {out}/", file=stream)
     images, labels, rows, failed = [], [], [], 0
     i = 0
+    from .progress import Progress
+
+    bar = Progress(n, "renders", records=False)
     for s in scene_names:
         for k in kinds:
             i += 1
@@ -65,9 +68,10 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
             rows.append((s, k, chk, res.seconds))
             images.append(res.rgb)
             labels.append(f"{(s if s in scenes.SCENES else Path(s).stem).split('-')[0]} {k} {chk.max:.0e}px")
-            print(f"[{i:2d}/{n}] {s:13s} {k:13s} {res.seconds:5.2f} s  check {chk.row()}", file=stream,
-                  flush=True)
+            bar.update()
+            bar.write(f"{bar.tag()} {s:13s} {k:13s} {res.seconds:5.2f} s  check {chk.row()}", file=stream)
             del sc  # released before the next load, so the next camera reuses the kernel (docs/kernel-reuse.md)
+    bar.close()
     sheet = out / "contact_sheet.png"
     contact_sheet(sheet, images, labels, columns=len(kinds))
     total = time.perf_counter() - t0

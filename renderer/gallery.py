@@ -57,15 +57,19 @@ def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *
 
     stream = stream or sys.stdout
     sc = scene_viewpoint(scene)
+    from .progress import Progress
+
     paths = []
-    for f in range(frames):
-        m = preset("faux-animation", width, height, grid=grid, strength=strength, seed=seed, t=f / frames,
-                   eye=sc.eye, target=sc.target, fov=sc.fov)
-        img = render_mosaic(scene, m, spp=spp, seed=f)
-        p = out / f"frame_{f:04d}.png"
-        write_png(p, img)
-        paths.append(p)
-        print(f"[{f + 1}/{frames}] {p}", file=stream, flush=True)
+    with Progress(frames, "frames", records=False) as bar:
+        for f in range(frames):
+            m = preset("faux-animation", width, height, grid=grid, strength=strength, seed=seed, t=f / frames,
+                       eye=sc.eye, target=sc.target, fov=sc.fov)
+            img = render_mosaic(scene, m, spp=spp, seed=f)
+            p = out / f"frame_{f:04d}.png"
+            write_png(p, img)
+            paths.append(p)
+            bar.update()
+            bar.write(f"{bar.tag()} {p}", file=stream)
     if shutil.which("ffmpeg"):
         video = out / "animation.mp4"
         subprocess.run(["ffmpeg", "-y", "-loglevel", "error", "-framerate", "12", "-i", str(out / "frame_%04d.png"),

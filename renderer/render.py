@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
-import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +16,7 @@ from cameras import LinearCamera
 
 from .errors import RendererError, UnknownSceneError
 from .imageio import write_exr, write_png
+from .progress import Ticker
 from .sensors import sensor_dict
 
 __all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "load_scene_settings", "render", "save_result",
@@ -225,35 +223,6 @@ def film_channels(film: Any) -> dict[str, np.ndarray]:
         if out[k].shape[2] == 1:
             out[k] = out[k][:, :, 0]
     return out
-
-
-class Ticker:
-    """A one-line progress display on stderr (elapsed seconds while a render runs) when stderr is a TTY."""
-
-    def __init__(self, label: str, enabled: bool | None = None) -> None:
-        self.label = label
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self._stop = threading.Event()
-
-    def __enter__(self) -> Ticker:
-        self.t0 = time.perf_counter()
-        if self.enabled:
-            self._thread = threading.Thread(target=self._run, daemon=True)
-            self._thread.start()
-        return self
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.5):
-            sys.stderr.write(f"\r{self.label} ... {time.perf_counter() - self.t0:5.1f} s")
-            sys.stderr.flush()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.seconds = time.perf_counter() - self.t0
-        self._stop.set()
-        if self.enabled:
-            self._thread.join()
-            sys.stderr.write(f"\r{self.label} ... {self.seconds:5.1f} s\n")
-            sys.stderr.flush()
 
 
 def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,

@@ -862,6 +862,9 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                 todo.append(i)
         t_start = time.perf_counter()
         done = 0
+        from .progress import Progress
+
+        bar = Progress(len(todo), "pairs", records=False)
         worker_settings = dict(settings, worker_variant=variant)
         if executor == "ray":
             from .distributed import run_tasks
@@ -881,18 +884,19 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                                         if k in entry}
                 write_manifest()
                 done += not skipped
-                i = int(entry["id"].split("_")[1])
+                bar.update()
                 if not skipped:
-                    print(f"[{i + 1}/{pairs}] {entry['id']} {entry['scene']} {entry['kinds'][0]}/"
-                          f"{entry['kinds'][1]}: {entry['matches']} matches, F residual "
-                          f"{entry.get('F_residual') or float('nan'):.1e}, {entry['seconds']:.1f} s", file=stream,
-                          flush=True)
+                    bar.write(f"{bar.tag()} {entry['id']} {entry['scene']} {entry['kinds'][0]}/"
+                              f"{entry['kinds'][1]}: {entry['matches']} matches, F residual "
+                              f"{entry.get('F_residual') or float('nan'):.1e}, {entry['seconds']:.1f} s", file=stream)
         except BaseException:
+            bar.close()
             try:  # keep the manifest of the pairs made so far (it can be rebuilt from the folders anyway)
                 write_manifest()
             except OSError:
                 pass
             raise
+        bar.close()
         write_manifest()
         _remove_leftovers(outp)  # left by a worker that died mid-pair (its task was retried)
     total = time.perf_counter() - t_start

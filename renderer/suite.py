@@ -171,14 +171,22 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
             check_inside(Path(path).parent, c.reference, f"suite {path}: case {c.name!r}: `reference`",
                          allow_outside=allow_outside)
     set_variant(None)
+    from .progress import Progress
+
     if update:
-        for c in cases:
-            print(f"updated {update_reference(c)}  ({c.name}, {c.settings['ref_spp']} spp)", file=stream)
+        with Progress(len(cases), "references", records=False) as bar:
+            for c in cases:
+                path = update_reference(c)
+                bar.update()
+                bar.write(f"{bar.tag()} updated {path}  ({c.name}, {c.settings['ref_spp']} spp)", file=stream)
         return 0
     out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
     rows: list[tuple[Case, CompareResult | None, str]] = []
     status = 0
-    for c in cases:
+    bar = Progress(len(cases), "cases")
+    for k, c in enumerate(cases):
+        if k:
+            bar.update()  # case k-1 is done
         if not c.reference.exists():
             rows.append((c, None, f"missing reference {c.reference} (run with --update)"))
             status = max(status, 2)
@@ -205,6 +213,8 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
         ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
         write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
         rows.append((c, res, res.summary()))
+    bar.update()
+    bar.close()
     print(f"{'case':24s} {'result':10s} details", file=stream)
     for c, res, msg in rows:
         verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -182,7 +181,9 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     (:func:`tile_settings`). The header's ``lincam:settings`` records what was rendered.
 
     Peak memory is bounded by one tile's render plus one tile of output: the EXR is written tile by tile.
-    With ``keep`` the stitched image is also returned (then the whole image is in memory).
+    With ``keep`` the stitched image is also returned (then the whole image is in memory). Progress
+    (:class:`renderer.progress.Progress` on ``stream``, default stderr): a bar on a terminal, a line every
+    tenth of the tiles in a log; none with ``progress=False``.
     """
     import OpenImageIO as oiio
 
@@ -208,7 +209,9 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
         settings["params"] = {k: str(x) for k, x in params.items()}
     spec.attribute("lincam:settings", json.dumps(settings))
     full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
-    t0 = time.perf_counter()
+    from .progress import Progress
+
+    bar = Progress(len(crops), "tiles", enabled=progress is not False, stream=stream)
     ctx = atomic_path(out) if out is not None else None
     tmp = ctx.__enter__() if ctx is not None else None
     try:
@@ -217,7 +220,7 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
             o = oiio.ImageOutput.create(str(tmp))
             if o is None or not o.open(str(tmp), spec):
                 raise WriteError(f"cannot write {out}: {oiio.geterror()}")
-        for k, (x, y, w, h) in enumerate(crops):
+        for x, y, w, h in crops:
             sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, sensor_index, params)
             mi.render(sc, spp=spp, seed=seed)
             img = film_channels(sc.sensors()[0].film())["rgb"].astype(np.float32)
@@ -232,12 +235,13 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
                     raise WriteError(f"cannot write tile ({x}, {y}) of {out}: {_reason(Path(out), msg)}")
             if full is not None:
                 full[y:y + h, x:x + w] = img
-            print(f"\rtile {k + 1}/{len(crops)} ({time.perf_counter() - t0:.1f} s)", end="", file=stream, flush=True)
-        print("", file=stream)
+            bar.update()
+        bar.close()
         if o is not None:
             if not o.close() or o.has_error:
                 raise WriteError(f"cannot write {out}: {o.geterror() or oiio.geterror() or 'closing it failed'}")
     except BaseException:
+        bar.close()
         if ctx is not None:
             ctx.__exit__(RuntimeError, None, None)
         raise
