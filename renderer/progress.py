@@ -86,7 +86,7 @@ class Progress:
     def tag(self) -> str:
         """``[n/total pct%, ETA t]`` for a caller's own record line."""
         pct = 100.0 * self.n / self.total if self.total else 100.0
-        eta = self.eta()
+        eta = None if self.n >= self.total else self.eta()
         return f"[{self.n}/{self.total} {pct:3.0f}%{'' if eta is None else ', ETA ' + format_seconds(eta)}]"
 
     def update(self, k: int = 1) -> None:

@@ -160,7 +160,6 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
     With ``update`` every reference must lie inside the suite's folder (no ``..``, absolute paths or links
     leading out) unless ``allow_outside``; report images are named after the (validated) case names.
     """
-    from .compare import load_image
     from .limits import check_inside
     from .variants import set_variant
 
@@ -183,60 +182,98 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
     out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
     rows: list[tuple[Case, CompareResult | None, str]] = []
     status = 0
-    bar = Progress(len(cases), "cases")
-    for k, c in enumerate(cases):
-        if k:
-            bar.update()  # case k-1 is done
-        if not c.reference.exists():
-            rows.append((c, None, f"missing reference {c.reference} (run with --update)"))
-            status = max(status, 2)
-            continue
-        try:
-            ref = load_image(c.reference)
-        except ImageIOError as e:
-            rows.append((c, None, str(e)))
-            status = max(status, 2)
-            continue
-        img = render_case(c)
-        try:
-            res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
-                                 criterion=str(c.settings["criterion"]))
-        except ImageIOError as e:
-            rows.append((c, None, str(e)))
-            status = max(status, 2)
-            continue
-        if not res.same:
-            status = max(status, 1)
-        vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
-        from .regress import RGB_TO_XYZ
-
-        ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
-        write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
-        rows.append((c, res, res.summary()))
-    bar.update()
-    bar.close()
-    print(f"{'case':24s} {'result':10s} details", file=stream)
+    with Progress(len(cases), "cases", records=False) as bar:
+        for c in cases:
+            res, msg = _run_case(c, out)
+            rows.append((c, res, msg))
+            status = max(status, 2 if res is None else (0 if res.same else 1))
+            bar.update()
+            verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
+            bar.write(f"{bar.tag()} {c.name}: {verdict}", file=stream)
+    print(f"\n{'case':24s} {'result':10s} details", file=stream)
     for c, res, msg in rows:
         verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
         print(f"{c.name:24s} {verdict:10s} {msg}", file=stream)
-    _write_html(out / "index.html", rows)
+    _write_html(out / "index.html", rows, out)
     print(f"\nreport: {out / 'index.html'}", file=stream)
     return status
 
 
-def _write_html(path: Path, rows: list) -> None:
+def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
+    """Render and compare one case; writes ``<name>.png`` (test | reference | |z|) and the test render
+    ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable."""
+    from .compare import load_image
+    from .imageio import write_exr
+    from .regress import RGB_TO_XYZ
+
+    if not c.reference.exists():
+        return None, f"missing reference {c.reference} (run with --update)"
+    try:
+        ref = load_image(c.reference)
+    except ImageIOError as e:
+        return None, str(e)
+    img = render_case(c)
+    try:
+        res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
+                             criterion=str(c.settings["criterion"]))
+    except ImageIOError as e:
+        return None, str(e)
+    vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
+    ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
+    write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
+    cam = c.camera_object()
+    write_exr(out / f"{c.name}.exr", {"rgb": img}, {"camera": json.dumps(cam.to_dict()),
+                                                   "settings": json.dumps(dict(c.settings, scene=c.scene))})
+    return res, res.summary()
+
+
+def _write_html(path: Path, rows: list, out: Path | None = None) -> None:
+    """The HTML report: a summary (how many same / different / unusable), one row per case with column
+    headers, the test | reference | |z| picture, links to the test render and the reference EXR, and a colour
+    bar of the heat map (``colorbar.png``: black 0, red, yellow, white = twice the Sidak z threshold)."""
+    import os
+
     from cameras.camfile import write_text_atomic
 
+    from .compare import heatmap
+
+    out = out or path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    n_same = sum(1 for _, r, _ in rows if r is not None and r.same)
+    n_diff = sum(1 for _, r, _ in rows if r is not None and not r.same)
+    n_bad = sum(1 for _, r, _ in rows if r is None)
+    bar = np.tile(np.linspace(0.0, 1.0, 256)[None, :], (12, 1))
+    write_png(out / "colorbar.png", heatmap(bar, 1.0), linear=False)
+    z_thr = next((r.thresholds.get("z") for _, r, _ in rows if r is not None and "z" in r.thresholds), None)
+
+    def link(target: Path, text: str) -> str:
+        try:
+            rel = os.path.relpath(Path(target).resolve(), Path(out).resolve())
+        except ValueError:
+            rel = str(Path(target).resolve())
+        return f"<a href='{html.escape(Path(rel).as_posix())}'>{html.escape(text)}</a>"
+
+    thr = f" (z = {2 * z_thr:.2f})" if z_thr else ""
     parts = ["<!doctype html><meta charset=utf-8><title>lincam regress</title>",
-             "<style>body{font-family:sans-serif;background:#222;color:#ddd}img{image-rendering:pixelated;"
-             "width:720px}td{padding:6px;vertical-align:top}.bad{color:#f66}.ok{color:#6d6}</style>",
-             "<h1>lincam regress</h1><p>Each row: test | reference | difference (|z| heat map; white = twice the "
-             "Sidak threshold)</p><table>"]
+             "<style>body{font-family:sans-serif;background:#222;color:#ddd}img.cmp{image-rendering:pixelated;"
+             "width:720px}td,th{padding:6px;vertical-align:top;text-align:left}th{border-bottom:1px solid #666}"
+             ".bad{color:#f66}.ok{color:#6d6}.cb{width:256px;height:12px;vertical-align:middle}a{color:#9cf}</style>",
+             "<h1>lincam regress</h1>",
+             f"<p class={'ok' if not (n_diff or n_bad) else 'bad'}><b>{len(rows)} case(s): {n_same} same, {n_diff} "
+             f"different, {n_bad} unusable</b></p>",
+             f"<p>Heat map of |z|: 0 <img class=cb src='colorbar.png' alt='colour bar'> twice the Sidak threshold"
+             f"{thr} and above</p>",
+             "<table><tr><th>case</th><th>result</th><th>test | reference | |z|</th><th>files</th></tr>"]
     for c, res, msg in rows:
+        verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
         cls = "bad" if res is None or not res.same else "ok"
-        img = f"<img src='{html.escape(c.name)}.png'>" if res is not None else ""
-        parts.append(f"<tr><td class={cls}><b>{html.escape(c.name)}</b><br>{html.escape(c.scene)} / "
-                     f"{html.escape(str(c.camera))}<br>{html.escape(msg)}</td><td>{img}</td></tr>")
+        img = f"<img class=cmp src='{html.escape(c.name)}.png'>" if res is not None else ""
+        files = [link(out / f"{c.name}.exr", "test EXR")] if res is not None else []
+        if Path(c.reference).exists():
+            files.append(link(Path(c.reference), "reference EXR"))
+        parts.append(f"<tr><td><b>{html.escape(c.name)}</b><br>{html.escape(c.scene)} / "
+                     f"{html.escape(str(c.camera))}</td><td class={cls}><b>{verdict}</b><br>{html.escape(msg)}</td>"
+                     f"<td>{img}</td><td>{'<br>'.join(files)}</td></tr>")
     parts.append("</table>")
     path.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, "\n".join(parts) + "\n")

@@ -252,7 +252,19 @@ reference = "refs/street.exr"
     T[0, 3] = 2 * np.linalg.norm(cam.ex)
     cam.transformed(T).save(tmp_path / "cam.json")
     assert main(["regress", str(tmp_path / "suite.toml")]) == 1
-    assert "DIFFERENT" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "DIFFERENT" in out and "[1/2  50%, ETA" in out and "[2/2 100%] street-pencil: same" in out, out
+    # the HTML report: a summary, column headers, links to both EXRs (which exist), the colour bar
+    rep = tmp_path / "regress-report"
+    page = (rep / "index.html").read_text()
+    assert "2 case(s): 1 same, 1 different, 0 unusable" in page
+    assert "<th>case</th><th>result</th><th>test | reference | |z|</th><th>files</th>" in page
+    links = re.findall(r"href='([^']+)'", page)
+    assert "box-two-slit.exr" in links and "../refs/box.exr" in links and "colorbar.png" in page
+    assert all((rep / h).is_file() for h in links), links
+    assert read_exr(rep / "box-two-slit.exr")[0]["R"].shape == (H, W)
+    bar = load_image(rep / "colorbar.png").codes
+    assert tuple(bar[0, 0]) == (0, 0, 0) and tuple(bar[0, -1]) == (255, 255, 255)
 
 
 def test_pytest_plugin(pytester, monkeypatch):
