@@ -600,6 +600,22 @@ class LinearCamera:
         sy = self._height / as_positive_int("height", height)
         return LinearCamera(self._A, self._o, self._ex * sx, self._ey * sy, width, height, rtol=self._rtol)
 
+    def reframed(self, width: int, height: int) -> LinearCamera:
+        """The same camera on a pixel grid of ``width`` x ``height`` that keeps its aspect: the retina's
+        horizontal extent and centre are kept and both pixel steps scaled by ``W0 / width``, so another aspect
+        ratio shows more (or less) above and below instead of squashing the picture (:meth:`with_size` keeps
+        both extents). For the same aspect ratio it equals :meth:`with_size`.
+
+        ``ex' = ex W0 / W``, ``ey' = ey W0 / W``, ``o' = c - (W ex' + H ey') / 2`` with the retina centre
+        ``c = o + (W0 ex + H0 ey) / 2``.
+        """
+        W = as_positive_int("width", width)
+        H = as_positive_int("height", height)
+        s = self._width / W
+        c = self._o + 0.5 * (self._width * self._ex + self._height * self._ey)
+        ex, ey = self._ex * s, self._ey * s
+        return LinearCamera(self._A, c - 0.5 * (W * ex + H * ey), ex, ey, W, H, rtol=self._rtol)
+
     def transformed(self, world_from_camera: ArrayLike) -> LinearCamera:
         """The camera moved by a 4x4 affine transform ``T``: map ``T A T^-1``, retina frame moved by ``T``."""
         T = as_float_array("world_from_camera", world_from_camera, (4, 4))

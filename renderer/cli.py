@@ -217,7 +217,9 @@ def cmd_camera(args: argparse.Namespace) -> int:
         cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index)
         d = dict(cam.to_dict(), comment=camera_note(args.kind, view))
     else:
-        cam = default_camera(args.scene, args.kind, args.width or 320, args.height or 240)
+        from .render import fit_size
+
+        cam = default_camera(args.scene, args.kind, *fit_size(args.width, args.height, 320, 240))
         d = cam.to_dict()
     if args.out:
         from cameras.camfile import write_text_atomic
@@ -531,6 +533,25 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"lincam: error: {where}{message} (see `{help_hint}`)\n")
 
 
+def _show_defaults(parser: argparse.ArgumentParser) -> None:
+    """Add "(default: X)" to the help of every option (of every command) whose default means something and whose
+    help does not say it already, as argparse.ArgumentDefaultsHelpFormatter would (it skips options without
+    help, and prints "default: None")."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for sp in a.choices.values():
+                _show_defaults(sp)
+            continue
+        d = a.default
+        if not a.option_strings or d is None or d is False or d == () or d == [] or d == argparse.SUPPRESS \
+                or a.nargs == 0:
+            continue
+        if a.help == argparse.SUPPRESS or (a.help and "default" in a.help.lower()):
+            continue
+        shown = ",".join(map(str, a.default)) if isinstance(a.default, (tuple, list)) else "%(default)s"
+        a.help = f"{a.help} (default: {shown})" if a.help else f"default: {shown}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="lincam", description="Multiperspective rendering with linear cameras "
                 "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
@@ -554,8 +575,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scene", metavar="SCENE", help="standard scene name (see `lincam scenes`) or Mitsuba XML file")
         sp.add_argument("--camera", required=True, metavar="CAMERA",
                         help="camera file (JSON/TOML), or a kind name for the scene's default view")
-        sp.add_argument("--width", type=_positive, default=None, help="resample the camera to this width")
-        sp.add_argument("--height", type=_positive, default=None)
+        sp.add_argument("--width", type=_positive, default=None,
+                        help="image width (default: 320 for a kind, the XML sensor's film or the camera file's; "
+                             "one of --width/--height alone keeps the aspect ratio; a camera file given another "
+                             "aspect is reframed: its horizontal extent kept, more or less seen above and below)")
+        sp.add_argument("--height", type=_positive, default=None, help="image height (default: 240, as --width)")
         sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
         _scene_args(sp)
 
@@ -742,6 +766,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
+    _show_defaults(p)
     return p
 
 

@@ -19,9 +19,9 @@ from .imageio import write_exr, write_png
 from .progress import Ticker
 from .sensors import sensor_dict
 
-__all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "load_scene_settings", "render", "save_result",
-           "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER", "DEFAULT_SAMPLER",
-           "SAMPLERS"]
+__all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
+           "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
+           "DEFAULT_SAMPLER", "SAMPLERS"]
 
 #: lincam's reconstruction filter and sampler for standard scenes, the same for ``render``, ``render --tile``,
 #: ``stereo``, ``mosaic``, ``regress`` references and the pytest fixture (and recorded in each EXR header): a box
@@ -52,23 +52,39 @@ class RenderResult:
         return self.channels["rgb"]
 
 
+def fit_size(width: int | None, height: int | None, base_width: int, base_height: int) -> tuple[int, int]:
+    """``(width, height)`` with a missing one derived from the other at the aspect ratio of
+    ``base_width x base_height`` (rounded, at least 1); neither given: the base size."""
+    if width and height:
+        return int(width), int(height)
+    if width:
+        return int(width), max(1, round(int(width) * base_height / base_width))
+    if height:
+        return max(1, round(int(height) * base_width / base_height)), int(height)
+    return int(base_width), int(base_height)
+
+
 def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
                    sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:
     """A camera of ``kind`` at the scene's default viewpoint.
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
     file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
-    ``width``/``height`` of None keep the sensor's film size).
+    ``width``/``height`` of None keep the sensor's film size); one of them alone keeps the aspect ratio
+    (of the film, or of 256x192: :func:`fit_size`).
     """
     from .xmlscene import camera_from_sensor, is_xml_scene, scene_view
 
     if is_xml_scene(scene):
-        return camera_from_sensor(kind, scene_view(scene, sensor_index, params), width, height)
+        view = scene_view(scene, sensor_index, params)
+        if width or height:
+            width, height = fit_size(width, height, view.width, view.height)
+        return camera_from_sensor(kind, view, width, height)
     sc = scenes.get(scene)
     args = dict(sc.view)
     args.update(kw)
-    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width or 256, height=height or 192,
-                           **args)
+    width, height = fit_size(width, height, 256, 192)
+    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
 
 
 def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
@@ -88,16 +104,18 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
                    sensor_index: int = 0, params: dict[str, Any] | None = None) -> LinearCamera:
     """A camera from a camera file, or from a kind name: placed at a standard scene's default viewpoint
     (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
-    (its film size unless given); a file camera is resampled when a size is given."""
+    (its film size unless given). One of ``width``/``height`` alone keeps the aspect ratio (of 320x240, the
+    sensor's film or the file's camera, :func:`fit_size`); a file camera given another size is
+    :meth:`~cameras.LinearCamera.reframed`: its width's extent and centre kept, never squashed."""
     from .xmlscene import is_xml_scene
 
     if spec in cameras.VIEW_KINDS and not Path(spec).exists():
         if is_xml_scene(scene):
             return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
-        return default_camera(scene, spec, width or 320, height or 240)
+        return default_camera(scene, spec, *fit_size(width, height, 320, 240))
     cam = cameras.load_camera(spec)
     if width or height:
-        cam = cam.with_size(width or cam.width, height or cam.height)
+        cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))
     return cam
 
 

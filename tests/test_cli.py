@@ -167,3 +167,52 @@ def test_stereo_config_values_of_the_wrong_type(tmp_path, text, msg):
     r = run("stereo", str(cfg), "--out", str(tmp_path / "out"), "--pairs", "1", "--width", "8", "--height", "6")
     assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+KINDS = ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_reframed_keeps_the_pixel_aspect_and_the_centre(kind):
+    """Another aspect ratio shows more or less above and below: the centre ray and the pixel pitch stay."""
+    cam = make_camera(kind, 3, width=40, height=30)
+    for w, h in ((40, 20), (80, 30), (20, 15)):
+        r = cam.reframed(w, h)
+        assert (r.width, r.height) == (w, h)
+        np.testing.assert_allclose(np.linalg.norm(r.ey) / np.linalg.norm(r.ex),
+                                   np.linalg.norm(cam.ey) / np.linalg.norm(cam.ex), rtol=1e-12)  # not squashed
+        o0, d0 = cam.rays(np.array([[20.0, 15.0]]))
+        o1, d1 = r.rays(np.array([[w / 2, h / 2]]))
+        np.testing.assert_allclose(o1, o0, atol=1e-9)
+        np.testing.assert_allclose(d1 / np.linalg.norm(d1), d0 / np.linalg.norm(d0), atol=1e-9)
+    # the same aspect: with_size
+    a, b = cam.reframed(80, 60), cam.with_size(80, 60)
+    np.testing.assert_allclose(a.retina_origin, b.retina_origin, atol=1e-12)
+    np.testing.assert_allclose(a.ex, b.ex, atol=1e-15)
+
+
+def test_width_alone_keeps_the_aspect_ratio(tmp_path, capsys):
+    from renderer.imageio import read_exr
+
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "64", "--spp", "1", "--quiet",
+                 "--out", str(tmp_path / "a.exr")]) == 0
+    assert read_exr(tmp_path / "a.exr")[0]["R"].shape == (48, 64)  # 320x240's 4:3
+    make_camera("two-slit", 1, width=40, height=20).save(tmp_path / "cam.json")
+    assert main(["render", "cornell-box", "--camera", str(tmp_path / "cam.json"), "--height", "30", "--spp", "1",
+                 "--quiet", "--out", str(tmp_path / "b.exr")]) == 0
+    assert read_exr(tmp_path / "b.exr")[0]["R"].shape == (30, 60)  # the file's 2:1
+    assert main(["camera", "oblique", "--scene", "street", "--width", "100", "--out", str(tmp_path / "c.json")]) == 0
+    c = json.loads((tmp_path / "c.json").read_text())
+    assert (c["width"], c["height"]) == (100, 75)
+
+
+def test_help_shows_defaults(capsys):
+    for cmd, expect in (("render", ["--seed SEED           default: 0", "default: 64", "default: box"]),
+                        ("compare", ["(default: 0.01)", "(default: fwer)", "(default: 0.01)"]),
+                        ("demo", ["default: 192", "default: 144"])):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        out = " ".join(capsys.readouterr().out.split())
+        for e in expect:
+            assert " ".join(e.split()) in out, (cmd, e, out)
+        assert "default: None" not in out and "(default: False)" not in out

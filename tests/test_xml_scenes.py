@@ -493,3 +493,11 @@ def test_render_tile_on_the_users_scene(room, tmp_path, capsys):
     u, t = read_exr(tmp_path / "u.exr")[0], read_exr(tmp_path / "t.exr")[0]
     diff = max(float(np.abs(u[c] - t[c]).max()) for c in "RGB")
     assert diff <= 1e-5 * max(1.0, float(u["R"].max())) and float(u["R"].max()) > 0, diff
+
+
+def test_width_alone_keeps_the_sensors_aspect(room, tmp_path):
+    cam = default_camera(str(room), "pushbroom", 32, None)
+    assert (cam.width, cam.height) == (32, 32)  # the room's 64x64 film
+    assert main(["camera", "pinhole", "--scene", str(room), "--height", "16", "--out", str(tmp_path / "c.json")]) == 0
+    c = json.loads((tmp_path / "c.json").read_text())
+    assert (c["width"], c["height"]) == (16, 16)
