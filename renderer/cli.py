@@ -486,7 +486,9 @@ def cmd_mosaic(args: argparse.Namespace) -> int:
     unit = scene_view(args.scene).depth[1] / 4.0 if is_xml_scene(args.scene) else 1.0
     grid = (args.grid[0], args.grid[1])
     if args.mosaic == "faux-animation":
-        out.mkdir(parents=True, exist_ok=True)
+        if out.suffix and out.suffix.lower() != ".png" and not out.is_dir():
+            raise CLIError(f"--out: faux-animation writes PNG frames: expected a folder or a name ending in .png "
+                           f"(x.png -> x_000.png, ...), got {args.out!r}")
         mosaic_frames(args.scene, out, args.frames, args.width, args.height, spp=args.spp, strength=args.strength,
                       seed=args.seed, grid=grid)
         return 0
@@ -746,7 +748,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "mosaic JSON file")
     mo.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file (tiles "
                     "around its sensor's view)")
-    mo.add_argument("--out", required=True, help="PNG (a folder for faux-animation frames)")
+    mo.add_argument("--out", required=True, help="PNG (faux-animation: a folder for frame_0000.png, ..., or x.png "
+                    "for x_000.png, ...)")
     mo.add_argument("--width", type=_positive, default=320)
     mo.add_argument("--height", type=_positive, default=240)
     mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))

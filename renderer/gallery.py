@@ -52,27 +52,47 @@ def render_mosaic(scene: str, m: Mosaic, *, spp: int = 64, seed: int = 0) -> np.
 
 def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *, spp: int, strength: float,
                   seed: int, grid: tuple[int, int], stream: Any = None) -> list[Path]:
-    """Faux-animation: ``frames`` numbered PNGs whose ray field turns smoothly, and an MP4 when ffmpeg exists."""
+    """Faux-animation: ``frames`` numbered PNGs whose ray field turns smoothly, and an MP4 when ffmpeg exists.
+
+    ``out`` is a folder (``out/frame_0000.png``, ..., ``out/animation.mp4``) or a ``.png`` file name
+    (``x.png`` -> ``x_000.png``, ``x_001.png``, ... and ``x.mp4``; as many digits as the frame count needs,
+    at least 3).
+    """
     from .render import scene_viewpoint
 
     stream = stream or sys.stdout
     sc = scene_viewpoint(scene)
     from .progress import Progress
 
+    out = Path(out)
+    if out.suffix.lower() == ".png":
+        digits = max(3, len(str(frames - 1)))
+        out.parent.mkdir(parents=True, exist_ok=True)
+
+        def frame_path(f: int) -> Path:
+            return out.with_name(f"{out.stem}_{f:0{digits}d}.png")
+
+        pattern, video = str(out.with_name(f"{out.stem}_%0{digits}d.png")), out.with_suffix(".mp4")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+
+        def frame_path(f: int) -> Path:
+            return out / f"frame_{f:04d}.png"
+
+        pattern, video = str(out / "frame_%04d.png"), out / "animation.mp4"
     paths = []
     with Progress(frames, "frames", records=False) as bar:
         for f in range(frames):
             m = preset("faux-animation", width, height, grid=grid, strength=strength, seed=seed, t=f / frames,
                        eye=sc.eye, target=sc.target, fov=sc.fov)
             img = render_mosaic(scene, m, spp=spp, seed=f)
-            p = out / f"frame_{f:04d}.png"
+            p = frame_path(f)
             write_png(p, img)
             paths.append(p)
             bar.update()
             bar.write(f"{bar.tag()} {p}", file=stream)
     if shutil.which("ffmpeg"):
-        video = out / "animation.mp4"
-        subprocess.run(["ffmpeg", "-y", "-loglevel", "error", "-framerate", "12", "-i", str(out / "frame_%04d.png"),
+        subprocess.run(["ffmpeg", "-y", "-loglevel", "error", "-framerate", "12", "-i", pattern,
                         "-pix_fmt", "yuv420p", str(video)], check=False)
         if video.exists():
             paths.append(video)

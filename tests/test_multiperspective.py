@@ -155,3 +155,17 @@ def test_cli_panorama_and_mosaic(tmp_path):
     assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "anim"), "--width", "32", "--height", "24",
                  "--spp", "2", "--frames", "3"]) == 0
     assert len(list((tmp_path / "anim").glob("frame_*.png"))) == 3
+
+
+def test_faux_animation_to_a_png_name_numbers_the_frames(tmp_path, capsys):
+    from renderer.cli import main
+
+    assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "x.png"), "--width", "16", "--height", "12",
+                 "--spp", "1", "--frames", "3"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("x_*.png")) == ["x_000.png", "x_001.png", "x_002.png"]
+    assert not (tmp_path / "x.png").exists()
+    out = capsys.readouterr().out
+    assert "[3/3 100%]" in out and "x_002.png" in out
+    assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "x.jpg"), "--frames", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "expected a folder or a name ending in .png" in err[0], err
