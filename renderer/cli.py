@@ -320,7 +320,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                                       rel_mse_max=args.rel_mse_max, out=args.out,
                                       ignore_settings=args.ignore_settings)
     print(res.summary())
-    print(f"difference map: {diff}\nreport: {report}")
+    print(f"difference map: {diff} ({res.message})\nreport: {report}")
     return 0 if res.same else 1
 
 

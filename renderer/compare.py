@@ -18,6 +18,7 @@ from .regress import rgb_to_xyz
 
 __all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
            "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
+           "heatmap_with_legend",
            "render_settings", "settings_differences"]
 
 DEFAULT_ALPHA = 0.01
@@ -319,6 +320,20 @@ def heatmap(score: np.ndarray, vmax: float) -> np.ndarray:
     return (np.stack([r, g, b], axis=2) * 255).astype(np.uint8)
 
 
+def heatmap_with_legend(score: np.ndarray, vmax: float, min_width: int = 256,
+                        max_scale: int = 16) -> tuple[np.ndarray, int]:
+    """The :func:`heatmap` enlarged (nearest neighbour, by an integer factor ``k`` up to ``max_scale`` so small
+    images are at least ``min_width`` pixels wide) with a colour bar below it (0 at the left, ``vmax`` at the
+    right, after a 2-pixel gap). Returns ``(image (H k + 2 + bar, W k, 3) uint8, k)``."""
+    H, W = score.shape
+    k = int(min(max_scale, max(1, -(-min_width // W))))
+    pic = np.repeat(np.repeat(heatmap(score, vmax), k, axis=0), k, axis=1)
+    bar_h = max(8, (H * k) // 12)
+    ramp = np.tile(np.linspace(0.0, vmax, W * k)[None, :], (bar_h, 1))
+    gap = np.full((2, W * k, 3), 64, dtype=np.uint8)
+    return np.concatenate([pic, gap, heatmap(ramp, vmax)], axis=0), k
+
+
 #: Written into every report (JSON key ``tool``, PNG attribute ``Software``): a file without it was not written
 #: by ``compare`` and is never overwritten.
 REPORT_TOOL = "lincam compare"
@@ -474,10 +489,17 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
         vmax = 64.0  # 8-bit steps
     else:
         vmax = max(float(np.percentile(ref.rgb, 99.9)), 1e-6)
-    write_png(diff_png, heatmap(score, vmax), linear=False, metadata={"Software": REPORT_TOOL})
+    quantity = {"z-test": "|z|", "psnr-8bit": "|difference| in 8-bit steps"}.get(res.method,
+                                                                                 "|difference| (linear)")
+    pic, scale = heatmap_with_legend(score, vmax)
+    write_png(diff_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
+    legend = (f"{quantity}: black 0, red, yellow, white >= {vmax:.4g}"
+              + (" (twice the Sidak threshold)" if res.method == "z-test" else "")
+              + f"; the strip below the map is the colour bar; pixels enlarged {scale}x")
+    res.message = legend
     d = json.loads(res.to_json())
     d = {"tool": REPORT_TOOL, "test": str(test_path), "reference": str(ref_path), **d,
-         "settings_differ": diffs}
+         "settings_differ": diffs, "heatmap": {"quantity": quantity, "vmax": vmax, "scale": scale}}
     write_text_atomic(report, json.dumps(d, indent=2) + "\n")
     return res, diff_png, report
 

@@ -315,3 +315,24 @@ def test_reference_path_rules(tmp_path):
             reference_path(t, "x", bad)
     with pytest.raises(ValueError, match="expected an .exr file"):
         reference_path(t, "x", "a.png")
+
+
+def test_heatmap_is_enlarged_with_a_colour_bar(tmp_path, capsys):
+    """A 40x30 comparison: the heat map enlarged 7x (>= 256 px wide) with a colour bar below, said in the output."""
+    from renderer.cli import main
+
+    rng = np.random.default_rng(2)
+    a = rng.uniform(0.2, 0.8, (H, W, 3))
+    write_exr(tmp_path / "a.exr", {"rgb": a})
+    write_exr(tmp_path / "b.exr", {"rgb": a * 1.5})
+    assert main(["compare", str(tmp_path / "a.exr"), str(tmp_path / "b.exr")]) == 1
+    out = capsys.readouterr().out
+    assert "colour bar" in out and "enlarged 7x" in out, out
+    pic = load_image(tmp_path / "a.compare.png").codes
+    bar_h = max(8, (H * 7) // 12)
+    assert pic.shape == (H * 7 + 2 + bar_h, W * 7, 3)
+    bar = pic[-1]
+    assert tuple(bar[0]) == (0, 0, 0) and tuple(bar[-1]) == (255, 255, 255)
+    assert np.all(np.diff(bar.astype(int).sum(axis=1)) >= 0)  # black -> red -> yellow -> white
+    rep = json.loads((tmp_path / "a.compare.json").read_text())
+    assert rep["heatmap"]["scale"] == 7 and rep["heatmap"]["quantity"] == "|difference| (linear)"
