@@ -447,10 +447,14 @@ def cmd_panorama(args: argparse.Namespace) -> int:
         write_png(left, res["left"])
         write_png(right, res["right"])
         print(f"wrote {left}, {right}")
+        tol = 1e-3  # px, as `lincam check`
         for eye in ("left", "right"):
-            print(f"{eye}: reprojection max {res[eye + '_reprojection_max_px']:.2e} px, vertical disparity max "
-                  f"{res[eye + '_vertical_disparity_max_px']:.2e} px, points inside the viewing circle "
-                  f"{res[eye + '_unseen_fraction']:.2%}")
+            rep, vd = res[eye + "_reprojection_max_px"], res[eye + "_vertical_disparity_max_px"]
+            verdict = "ok" if max(rep, vd) <= tol else "FAIL"
+            print(f"{eye}: {verdict}: reprojection max {rep:.2e} px, vertical disparity max {vd:.2e} px (tolerance "
+                  f"{tol:g} px each); {res[eye + '_unseen_fraction']:.2%} of the hit points lie inside the viewing "
+                  f"circle (radius {radius:g}): no ray of the other eye passes through them, so they have no stereo "
+                  f"match")
         return 0
     for k in ("start", "end", "look", "up"):
         if getattr(args, k) is not None:

@@ -139,7 +139,7 @@ def test_ods_has_no_vertical_disparity():
         assert res[f"{eye}_vertical_disparity_max_px"] < 1e-9
 
 
-def test_cli_panorama_and_mosaic(tmp_path):
+def test_cli_panorama_and_mosaic(tmp_path, capsys):
     from renderer.cli import main
     assert main(["panorama", "--out", str(tmp_path / "p.png"), "--width", "128", "--height", "24", "--spp", "4"]) == 0
     assert main(["panorama", "--out", str(tmp_path / "x.exr"), "--width", "128", "--height", "24", "--spp", "4",
@@ -149,6 +149,10 @@ def test_cli_panorama_and_mosaic(tmp_path):
     assert main(["panorama", "--out", str(tmp_path / "o.png"), "--width", "64", "--height", "32", "--spp", "4",
                  "--stereo"]) == 0
     assert (tmp_path / "o_left.png").exists() and (tmp_path / "o_right.png").exists()
+    printed = capsys.readouterr().out
+    assert "left: ok: reprojection max" in printed and "right: ok:" in printed
+    assert "(tolerance 0.001 px each)" in printed
+    assert "lie inside the viewing circle (radius" in printed and "no stereo match" in printed
     assert main(["mosaic", "cubist", "--out", str(tmp_path / "c.png"), "--width", "64", "--height", "48", "--spp", "4",
                  "--save-mosaic", str(tmp_path / "c.json")]) == 0
     assert main(["mosaic", str(tmp_path / "c.json"), "--out", str(tmp_path / "c2.png"), "--spp", "4"]) == 0
