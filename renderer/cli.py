@@ -465,6 +465,11 @@ def cmd_panorama(args: argparse.Namespace) -> int:
     paths = save_panorama(res, out)
     kind = "crossed-slits" if args.slit_distance else "pushbroom"
     print(f"wrote {', '.join(map(str, paths))} ({kind}, {args.method}, {res['seconds']:.2f} s)")
+    empty = float(np.mean(np.all(np.asarray(res["rgb"]) <= 1e-6, axis=-1)))
+    if empty > 0.5:
+        print(f"lincam: warning: {empty:.0%} of the panorama is black (rays that hit nothing lit): the path "
+              f"(--start/--end, --look, --up, --vfov) does not frame {args.scene!r}; give a path along it",
+              file=sys.stderr)
     return 0
 
 

@@ -173,3 +173,14 @@ def test_faux_animation_to_a_png_name_numbers_the_frames(tmp_path, capsys):
     assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "x.jpg"), "--frames", "2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "expected a folder or a name ending in .png" in err[0], err
+
+
+def test_panorama_warns_when_the_path_misses_the_scene(tmp_path, capsys):
+    from renderer.cli import main
+
+    args = ["--width", "128", "--height", "24", "--spp", "4"]
+    assert main(["panorama", "--scene", "street", "--out", str(tmp_path / "s.png"), *args]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert main(["panorama", "--scene", "cornell-box", "--out", str(tmp_path / "c.png"), *args]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lincam: warning:") and "of the panorama is black" in err[0], err
