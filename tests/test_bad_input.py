@@ -266,7 +266,8 @@ BAD_ARGV = [  # (argv, exit status, a fragment of the message)
     (["render", "cornell-box", "--camera", "pinhole", "--seed", "-1", "--out", "x.png"], 2, "--seed"),
     (["render", "cornell-box", "--camera", "pinhole", "--seed", str(2**40), "--out", "x.png"], 2, "--seed"),
     (["render", "cornell-box", "--camera", "pinhole", "--spp", str(10**12), "--out", "x.png"], 2, "2^32"),
-    (["check", "cornell-box", "--camera", "pinhole", "--width", str(10**9)], 2, "1000000000x240"),
+    # --width alone keeps the 4:3 of the default view
+    (["check", "cornell-box", "--camera", "pinhole", "--width", str(10**9)], 2, "1000000000x750000000"),
     (["check", "cornell-box", "--camera", "pinhole", "--tol", "nan"], 2, "--tol"),
     (["classify", *(["1e308", "0", "0", "0", "0"] * 3), "1"], 2, "overflow"),
     (["classify", "nan", *["0"] * 15], 2, "finite"),

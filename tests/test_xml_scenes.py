@@ -313,7 +313,7 @@ def test_panorama_on_the_users_scene(room, tmp_path, capsys):
     assert main(["panorama", "--scene", str(room), "--out", str(tmp_path / "ods.png"), "--width", "64",
                  "--height", "32", "--spp", "2", "--stereo"]) == 0  # ODS circle at the eye, radius in scene units
     text = capsys.readouterr().out
-    assert (tmp_path / "ods_left.png").exists() and "left: reprojection max" in text
+    assert (tmp_path / "ods_left.png").exists() and "left: ok: reprojection max" in text
     rep = [float(t.split("reprojection max ")[1].split(" px")[0]) for t in text.splitlines() if "reprojection" in t]
     assert len(rep) == 2 and max(rep) < 1e-3
 
