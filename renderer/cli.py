@@ -263,9 +263,6 @@ def cmd_render(args: argparse.Namespace) -> int:
         from .tiled import render_tiled, tile_settings
         from .variants import set_variant
 
-        if args.aov:
-            raise CLIError("--tile: AOVs are not supported in tiled renders (the EXR is written tile by tile with "
-                           "RGB only); render them untiled")
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
         tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
@@ -280,7 +277,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         t0 = _time.perf_counter()
         img = render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
                            integrator=overrides.get("integrator"), rfilter=args.filter, sampler=args.sampler,
-                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet)
+                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet,
+                           aovs=tuple(args.aov))
         png = Path(args.out).with_suffix(".png")
         write_png(png, img)
         print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
@@ -616,7 +614,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
                    "into a tiled EXR and its PNG preview (peak render memory bounded by the tile; the same image as "
-                   "the untiled render of the same flags; box filter and independent sampler only)")
+                   "the untiled render of the same flags, AOVs included; box filter and independent sampler only)")
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")

@@ -75,6 +75,18 @@ def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata
         Stored as string attributes ``lincam:<key>`` (dicts as JSON).
     """
     oiio = _oiio()
+    names, data = exr_planes(channels)
+    spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "float")
+    spec.channelnames = tuple(names)
+    spec.attribute("compression", "zip")
+    for k, v in (metadata or {}).items():
+        spec.attribute(f"lincam:{k}", v if isinstance(v, str) else json.dumps(v))
+    _write_image(path, spec, data)
+
+
+def exr_planes(channels: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
+    """The EXR channel names and the stacked (H, W, C) float32 data of named planes (as :func:`write_exr`
+    names them)."""
     planes, names = [], []
     shape = None
     for name, arr in channels.items():
@@ -100,13 +112,7 @@ def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata
         names.extend(sub)
     if shape is None:
         raise ImageIOError("write_exr: no channels given")
-    data = np.ascontiguousarray(np.concatenate(planes, axis=2))
-    spec = oiio.ImageSpec(shape[1], shape[0], data.shape[2], "float")
-    spec.channelnames = tuple(names)
-    spec.attribute("compression", "zip")
-    for k, v in (metadata or {}).items():
-        spec.attribute(f"lincam:{k}", v if isinstance(v, str) else json.dumps(v))
-    _write_image(path, spec, data)
+    return names, np.ascontiguousarray(np.concatenate(planes, axis=2))
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:

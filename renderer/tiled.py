@@ -25,7 +25,7 @@ import numpy as np
 from cameras import LinearCamera
 
 from .errors import RendererError, WriteError
-from .imageio import atomic_path
+from .imageio import atomic_path, exr_planes
 from .rayfield import variant_class
 
 __all__ = ["PixelSampler", "register_samplers", "render_tiled", "render_full_pixel_seeded", "tiles", "tile_settings"]
@@ -146,7 +146,7 @@ def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None
 
 def _scene(scene: str, camera: LinearCamera, crop: tuple[int, int, int, int], spp: int, base_seed: int,
            integrator: dict[str, Any] | None = None, sensor_index: int = 0,
-           params: dict[str, Any] | None = None) -> Any:
+           params: dict[str, Any] | None = None, aovs: tuple[str, ...] = ()) -> Any:
     from .render import load_scene
 
     if not str(mi.variant()).startswith(("llvm", "cuda")):
@@ -155,7 +155,8 @@ def _scene(scene: str, camera: LinearCamera, crop: tuple[int, int, int, int], sp
     sc_dict_sampler = {"type": "lincam_pixel", "sample_count": int(spp), "seed": int(base_seed),
                        "film_width": camera.width, "crop_x": crop[0], "crop_y": crop[1], "crop_w": crop[2]}
     return load_scene(scene, camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"},
-                      sampler_dict=sc_dict_sampler, integrator=integrator, sensor_index=sensor_index, params=params)
+                      sampler_dict=sc_dict_sampler, integrator=integrator, sensor_index=sensor_index, params=params,
+                      aovs=aovs)
 
 
 def render_full_pixel_seeded(scene: str, camera: LinearCamera, *, spp: int, seed: int = 0) -> np.ndarray:
@@ -171,17 +172,19 @@ def render_full_pixel_seeded(scene: str, camera: LinearCamera, *, spp: int, seed
 def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, tile: int = 1024, spp: int = 16,
                  seed: int = 0, stream: Any = None, keep: bool = False, integrator: dict[str, Any] | None = None,
                  rfilter: str | None = None, sampler: str | None = None, sensor_index: int = 0,
-                 params: dict[str, Any] | None = None, progress: bool | None = None) -> np.ndarray | None:
+                 params: dict[str, Any] | None = None, progress: bool | None = None,
+                 aovs: tuple[str, ...] = ()) -> np.ndarray | None:
     """Render ``camera``'s image tile by tile and write a tiled float EXR (atomically).
 
     The image is the untiled render of the same scene, camera, ``spp``, ``seed``, ``integrator``,
-    ``sensor_index`` and ``params`` with a box filter and the independent sampler (lincam's defaults; to float
+    ``sensor_index``, ``params`` and ``aovs`` (each a named set of EXR channels, as ``render`` writes them)
+    with a box filter and the independent sampler (lincam's defaults; to float
     rounding): each sample is seeded by its global pixel and sample index as Mitsuba's independent sampler
     seeds it by its place in the full film's wavefront. Other filters or samplers are refused
     (:func:`tile_settings`). The header's ``lincam:settings`` records what was rendered.
 
     Peak memory is bounded by one tile's render plus one tile of output: the EXR is written tile by tile.
-    With ``keep`` the stitched image is also returned (then the whole image is in memory). Progress
+    With ``keep`` the stitched RGB image is also returned (then the whole image is in memory). Progress
     (:class:`renderer.progress.Progress` on ``stream``, default stderr): a bar on a terminal, a line every
     tenth of the tiles in a log; none with ``progress=False``.
     """
@@ -194,20 +197,14 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     base = int(seed) if base is None else base
     W, H = camera.width, camera.height
     crops = tiles(W, H, tile)
-    spec = oiio.ImageSpec(W, H, 3, "float")
-    spec.channelnames = ("R", "G", "B")
-    spec.tile_width = spec.tile_height = int(tile)
-    spec.attribute("compression", "zip")
-    spec.attribute("lincam:camera", json.dumps(camera.to_dict()))
     import cameras
 
     settings = {"scene": scene, "spp": int(spp), "seed": int(seed), "variant": mi.variant(), "tile": int(tile),
                 "integrator": integrator or {"type": "scene's"}, "film": {"type": "hdrfilm", "rfilter": {"type": f}},
                 "sampler": {"type": smp, "sample_count": int(spp), "implementation": "lincam_pixel"},
-                "sensor_index": int(sensor_index), "lincam": cameras.__version__}
+                "sensor_index": int(sensor_index), "aovs": list(aovs), "lincam": cameras.__version__}
     if params:
         settings["params"] = {k: str(x) for k, x in params.items()}
-    spec.attribute("lincam:settings", json.dumps(settings))
     full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
     from .progress import Progress
 
@@ -216,18 +213,26 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     tmp = ctx.__enter__() if ctx is not None else None
     try:
         o = None
-        if tmp is not None:
-            o = oiio.ImageOutput.create(str(tmp))
-            if o is None or not o.open(str(tmp), spec):
-                raise WriteError(f"cannot write {out}: {oiio.geterror()}")
         for x, y, w, h in crops:
-            sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, sensor_index, params)
+            sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, sensor_index, params, tuple(aovs))
             mi.render(sc, spp=spp, seed=seed)
-            img = film_channels(sc.sensors()[0].film())["rgb"].astype(np.float32)
+            chans = film_channels(sc.sensors()[0].film())
             del sc
+            names, data = exr_planes(chans)
+            img = chans["rgb"].astype(np.float32)
+            if o is None and tmp is not None:  # opened after the first tile: its planes name the channels
+                spec = oiio.ImageSpec(W, H, len(names), "float")
+                spec.channelnames = tuple(names)
+                spec.tile_width = spec.tile_height = int(tile)
+                spec.attribute("compression", "zip")
+                spec.attribute("lincam:camera", json.dumps(camera.to_dict()))
+                spec.attribute("lincam:settings", json.dumps(settings))
+                o = oiio.ImageOutput.create(str(tmp))
+                if o is None or not o.open(str(tmp), spec):
+                    raise WriteError(f"cannot write {out}: {oiio.geterror()}")
             if o is not None:
-                buf = np.zeros((tile, tile, 3), dtype=np.float32)
-                buf[:h, :w] = img
+                buf = np.zeros((tile, tile, data.shape[2]), dtype=np.float32)
+                buf[:h, :w] = data
                 if not o.write_tile(x, y, 0, buf):
                     from .imageio import _reason
 

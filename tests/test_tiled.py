@@ -75,8 +75,7 @@ def test_cli_tile_is_the_untiled_render_of_the_same_flags(kind, tmp_path):
 
 
 @pytest.mark.parametrize("extra, why", [(["--filter", "gaussian"], "cannot tile with the gaussian filter"),
-                                        (["--sampler", "stratified"], "cannot tile with the stratified sampler"),
-                                        (["--aov", "depth"], "AOVs are not supported in tiled renders")])
+                                        (["--sampler", "stratified"], "cannot tile with the stratified sampler")])
 def test_cli_tile_refuses_what_it_cannot_tile(extra, why, tmp_path, capsys):
     from renderer.cli import main
 
@@ -96,3 +95,20 @@ def test_cli_unknown_filter_or_sampler_is_one_line(capsys):
             main(["render", "cornell-box", "--camera", "pinhole", flag, "nope", "--out", "x.exr"])
         err = capsys.readouterr().err.strip().splitlines()
         assert e.value.code == 2 and len(err) == 1 and f"{flag}: invalid choice: 'nope'" in err[0], err
+
+
+def test_cli_tile_with_aovs_is_the_untiled_render(tmp_path):
+    """AOVs tile too: every channel of the tiled EXR equals the untiled render's."""
+    from renderer.cli import main
+    from renderer.imageio import read_exr
+
+    flags = ["render", "street", "--camera", "pencil", "--width", "50", "--height", "30", "--spp", "4", "--seed", "2",
+             "--aov", "depth,position,normal", "--quiet"]
+    assert main(flags + ["--out", str(tmp_path / "u.exr")]) == 0
+    assert main(flags + ["--tile", "16", "--out", str(tmp_path / "t.exr")]) == 0
+    u, t = read_exr(tmp_path / "u.exr")[0], read_exr(tmp_path / "t.exr")[0]
+    assert sorted(u) == sorted(t) and {"depth.Z", "position.X", "normal.Z", "R"} <= set(u), sorted(t)
+    for c in u:
+        scale = max(1.0, float(np.abs(u[c]).max()))
+        assert np.abs(u[c] - t[c]).max() <= 1e-5 * scale, c
+    assert np.abs(u["depth.Z"]).max() > 0
