@@ -217,7 +217,9 @@ def cmd_camera(args: argparse.Namespace) -> int:
         cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index)
         d = dict(cam.to_dict(), comment=camera_note(args.kind, view))
     else:
-        cam = default_camera(args.scene, args.kind, args.width or 320, args.height or 240)
+        from .render import fit_size
+
+        cam = default_camera(args.scene, args.kind, *fit_size(args.width, args.height, 320, 240))
         d = cam.to_dict()
     if args.out:
         from cameras.camfile import write_text_atomic
@@ -240,6 +242,8 @@ def _render_overrides(args: argparse.Namespace) -> dict:
         raise CLIError("--max-depth: give it with --integrator (the scene's own integrator is kept otherwise)")
     if args.filter:
         kw["rfilter"] = {"type": args.filter}
+    if getattr(args, "sampler", None):
+        kw["sampler"] = args.sampler
     return kw
 
 
@@ -256,25 +260,29 @@ def cmd_render(args: argparse.Namespace) -> int:
     cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args),
                       spp=1 if args.tile else (spp or 1))
     if args.tile:
-        from .tiled import render_tiled
+        from .tiled import render_tiled, tile_settings
         from .variants import set_variant
 
-        if args.aov:
-            raise CLIError("--tile: AOVs are not supported in tiled renders; render them untiled")
-        if overrides or args.sensor_index or args.param:
-            raise CLIError("--tile: renders with the scene's own integrator, a box filter and sensor 0; "
-                           "--integrator/--filter/--sensor-index/--param are not supported with it")
-        if spp is None:
-            spp = scene_settings(args.scene)["spp"]
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
+        tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
+                      params=_params(args))  # refused before anything renders
+        if spp is None:
+            spp = scene_settings(args.scene, args.sensor_index, _params(args))["spp"]
         set_variant(args.variant)
         import time as _time
 
+        from .imageio import write_png
+
         t0 = _time.perf_counter()
-        render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed)
-        print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
-              f"{_time.perf_counter() - t0:.2f} s)")
+        img = render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
+                           integrator=overrides.get("integrator"), rfilter=args.filter, sampler=args.sampler,
+                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet,
+                           aovs=tuple(args.aov))
+        png = Path(args.out).with_suffix(".png")
+        write_png(png, img)
+        print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
+              f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
         return 0
     res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
                  progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), **overrides)
@@ -307,9 +315,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     res, diff, report = compare_files(args.test, args.ref, ref_var=args.ref_var, spp=args.spp, alpha=args.alpha,
                                       criterion=args.criterion, psnr_min=args.psnr_min,
-                                      rel_mse_max=args.rel_mse_max, out=args.out)
+                                      rel_mse_max=args.rel_mse_max, out=args.out,
+                                      ignore_settings=args.ignore_settings)
     print(res.summary())
-    print(f"difference map: {diff}\nreport: {report}")
+    print(f"difference map: {diff} ({res.message})\nreport: {report}")
     return 0 if res.same else 1
 
 
@@ -436,10 +445,14 @@ def cmd_panorama(args: argparse.Namespace) -> int:
         write_png(left, res["left"])
         write_png(right, res["right"])
         print(f"wrote {left}, {right}")
+        tol = 1e-3  # px, as `lincam check`
         for eye in ("left", "right"):
-            print(f"{eye}: reprojection max {res[eye + '_reprojection_max_px']:.2e} px, vertical disparity max "
-                  f"{res[eye + '_vertical_disparity_max_px']:.2e} px, points inside the viewing circle "
-                  f"{res[eye + '_unseen_fraction']:.2%}")
+            rep, vd = res[eye + "_reprojection_max_px"], res[eye + "_vertical_disparity_max_px"]
+            verdict = "ok" if max(rep, vd) <= tol else "FAIL"
+            print(f"{eye}: {verdict}: reprojection max {rep:.2e} px, vertical disparity max {vd:.2e} px (tolerance "
+                  f"{tol:g} px each); {res[eye + '_unseen_fraction']:.2%} of the hit points lie inside the viewing "
+                  f"circle (radius {radius:g}): no ray of the other eye passes through them, so they have no stereo "
+                  f"match")
         return 0
     for k in ("start", "end", "look", "up"):
         if getattr(args, k) is not None:
@@ -450,6 +463,11 @@ def cmd_panorama(args: argparse.Namespace) -> int:
     paths = save_panorama(res, out)
     kind = "crossed-slits" if args.slit_distance else "pushbroom"
     print(f"wrote {', '.join(map(str, paths))} ({kind}, {args.method}, {res['seconds']:.2f} s)")
+    empty = float(np.mean(np.all(np.asarray(res["rgb"]) <= 1e-6, axis=-1)))
+    if empty > 0.5:
+        print(f"lincam: warning: {empty:.0%} of the panorama is black (rays that hit nothing lit): the path "
+              f"(--start/--end, --look, --up, --vfov) does not frame {args.scene!r}; give a path along it",
+              file=sys.stderr)
     return 0
 
 
@@ -475,7 +493,9 @@ def cmd_mosaic(args: argparse.Namespace) -> int:
     unit = scene_view(args.scene).depth[1] / 4.0 if is_xml_scene(args.scene) else 1.0
     grid = (args.grid[0], args.grid[1])
     if args.mosaic == "faux-animation":
-        out.mkdir(parents=True, exist_ok=True)
+        if out.suffix and out.suffix.lower() != ".png" and not out.is_dir():
+            raise CLIError(f"--out: faux-animation writes PNG frames: expected a folder or a name ending in .png "
+                           f"(x.png -> x_000.png, ...), got {args.out!r}")
         mosaic_frames(args.scene, out, args.frames, args.width, args.height, spp=args.spp, strength=args.strength,
                       seed=args.seed, grid=grid)
         return 0
@@ -522,6 +542,25 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"lincam: error: {where}{message} (see `{help_hint}`)\n")
 
 
+def _show_defaults(parser: argparse.ArgumentParser) -> None:
+    """Add "(default: X)" to the help of every option (of every command) whose default means something and whose
+    help does not say it already, as argparse.ArgumentDefaultsHelpFormatter would (it skips options without
+    help, and prints "default: None")."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for sp in a.choices.values():
+                _show_defaults(sp)
+            continue
+        d = a.default
+        if not a.option_strings or d is None or d is False or d == () or d == [] or d == argparse.SUPPRESS \
+                or a.nargs == 0:
+            continue
+        if a.help == argparse.SUPPRESS or (a.help and "default" in a.help.lower()):
+            continue
+        shown = ",".join(map(str, a.default)) if isinstance(a.default, (tuple, list)) else "%(default)s"
+        a.help = f"{a.help} (default: {shown})" if a.help else f"default: {shown}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="lincam", description="Multiperspective rendering with linear cameras "
                 "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
@@ -545,8 +584,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scene", metavar="SCENE", help="standard scene name (see `lincam scenes`) or Mitsuba XML file")
         sp.add_argument("--camera", required=True, metavar="CAMERA",
                         help="camera file (JSON/TOML), or a kind name for the scene's default view")
-        sp.add_argument("--width", type=_positive, default=None, help="resample the camera to this width")
-        sp.add_argument("--height", type=_positive, default=None)
+        sp.add_argument("--width", type=_positive, default=None,
+                        help="image width (default: 320 for a kind, the XML sensor's film or the camera file's; "
+                             "one of --width/--height alone keeps the aspect ratio; a camera file given another "
+                             "aspect is reframed: its horizontal extent kept, more or less seen above and below)")
+        sp.add_argument("--height", type=_positive, default=None, help="image height (default: 240, as --width)")
         sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
         _scene_args(sp)
 
@@ -558,17 +600,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--integrator", default=None, metavar="TYPE",
                    help="Mitsuba integrator plugin replacing the scene's (path, ptracer, volpath, direct, ...)")
     r.add_argument("--max-depth", type=int, default=None, help="max_depth of --integrator")
+    from .render import DEFAULT_FILTER, DEFAULT_SAMPLER, SAMPLERS
     from .xmlscene import FILTERS
 
     r.add_argument("--filter", choices=FILTERS, default=None,
-                   help="reconstruction filter replacing the scene's (default: the scene film's; lincam's "
-                        "gaussian for standard scenes)")
+                   help=f"reconstruction filter (default: {DEFAULT_FILTER} for standard scenes, as tiles, stereo "
+                        f"and regress references; an XML scene: its film's)")
+    r.add_argument("--sampler", choices=SAMPLERS, default=None,
+                   help=f"Mitsuba sampler (default: {DEFAULT_SAMPLER} for standard scenes, as tiles, stereo and "
+                        f"regress references; an XML scene: its own)")
     r.add_argument("--seed", type=_seed, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
-                   "into a tiled EXR (peak memory bounded by the tile; identical to the untiled render of the "
-                   "same seed with the lincam_pixel sampler and box filter)")
+                   "into a tiled EXR and its PNG preview (peak render memory bounded by the tile; the same image as "
+                   "the untiled render of the same flags, AOVs included; box filter and independent sampler only)")
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("check", help="reprojection error of every pixel-centre hit point vs direct projection")
@@ -593,7 +639,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
 
-    from .compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_REL_MSE
+    from .compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_PSNR_8BIT, DEFAULT_REL_MSE
 
     q = sub.add_parser("compare", help="are two renders the same beyond Monte Carlo noise? (exit 0 same, 1 "
                        "different, 2 unusable input)")
@@ -604,10 +650,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
     q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
                    help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
-    q.add_argument("--psnr-min", type=_FINITE, default=DEFAULT_PSNR, help="without variance: least PSNR in dB")
+    q.add_argument("--psnr-min", type=_FINITE, default=None,
+                   help=f"without variance: least PSNR in dB (default {DEFAULT_PSNR}; with an 8-bit PNG/JPEG input "
+                        f"{DEFAULT_PSNR_8BIT}, on its 8-bit values with the rounding noise removed)")
     q.add_argument("--rel-mse-max", type=_POSITIVE_NUMBER, default=DEFAULT_REL_MSE,
                    help="without variance: largest relMSE")
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
+    q.add_argument("--ignore-settings", action="store_true",
+                   help="compare even when the headers say camera, filter, spp or variant differ (sizes must match)")
     q.set_defaults(func=cmd_compare)
 
     def allow_outside(sp: argparse.ArgumentParser, what: str) -> None:
@@ -705,7 +755,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "mosaic JSON file")
     mo.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file (tiles "
                     "around its sensor's view)")
-    mo.add_argument("--out", required=True, help="PNG (a folder for faux-animation frames)")
+    mo.add_argument("--out", required=True, help="PNG (faux-animation: a folder for frame_0000.png, ..., or x.png "
+                    "for x_000.png, ...)")
     mo.add_argument("--width", type=_positive, default=320)
     mo.add_argument("--height", type=_positive, default=240)
     mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))
@@ -725,6 +776,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
+    _show_defaults(p)
     return p
 
 

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
-import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,10 +16,22 @@ from cameras import LinearCamera
 
 from .errors import RendererError, UnknownSceneError
 from .imageio import write_exr, write_png
+from .progress import Ticker
 from .sensors import sensor_dict
 
-__all__ = ["AOV_TYPES", "RenderResult", "scene_dict", "load_scene", "load_scene_settings", "render", "save_result",
-           "default_camera", "scene_viewpoint", "resolve_camera", "Ticker"]
+__all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
+           "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
+           "DEFAULT_SAMPLER", "SAMPLERS"]
+
+#: lincam's reconstruction filter and sampler for standard scenes, the same for ``render``, ``render --tile``,
+#: ``stereo``, ``mosaic``, ``regress`` references and the pytest fixture (and recorded in each EXR header): a box
+#: filter keeps pixels independent estimates (what the z-test of ``compare`` assumes) and lets tiles stitch
+#: exactly; the independent sampler is the one a tiled render can reproduce pixel for pixel.
+DEFAULT_FILTER = "box"
+DEFAULT_SAMPLER = "independent"
+
+#: Mitsuba sampler plugin names accepted by ``--sampler``.
+SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 
 #: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
 AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
@@ -43,23 +52,39 @@ class RenderResult:
         return self.channels["rgb"]
 
 
+def fit_size(width: int | None, height: int | None, base_width: int, base_height: int) -> tuple[int, int]:
+    """``(width, height)`` with a missing one derived from the other at the aspect ratio of
+    ``base_width x base_height`` (rounded, at least 1); neither given: the base size."""
+    if width and height:
+        return int(width), int(height)
+    if width:
+        return int(width), max(1, round(int(width) * base_height / base_width))
+    if height:
+        return max(1, round(int(height) * base_width / base_height)), int(height)
+    return int(base_width), int(base_height)
+
+
 def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
                    sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:
     """A camera of ``kind`` at the scene's default viewpoint.
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
     file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
-    ``width``/``height`` of None keep the sensor's film size).
+    ``width``/``height`` of None keep the sensor's film size); one of them alone keeps the aspect ratio
+    (of the film, or of 256x192: :func:`fit_size`).
     """
     from .xmlscene import camera_from_sensor, is_xml_scene, scene_view
 
     if is_xml_scene(scene):
-        return camera_from_sensor(kind, scene_view(scene, sensor_index, params), width, height)
+        view = scene_view(scene, sensor_index, params)
+        if width or height:
+            width, height = fit_size(width, height, view.width, view.height)
+        return camera_from_sensor(kind, view, width, height)
     sc = scenes.get(scene)
     args = dict(sc.view)
     args.update(kw)
-    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width or 256, height=height or 192,
-                           **args)
+    width, height = fit_size(width, height, 256, 192)
+    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
 
 
 def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
@@ -79,16 +104,18 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
                    sensor_index: int = 0, params: dict[str, Any] | None = None) -> LinearCamera:
     """A camera from a camera file, or from a kind name: placed at a standard scene's default viewpoint
     (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
-    (its film size unless given); a file camera is resampled when a size is given."""
+    (its film size unless given). One of ``width``/``height`` alone keeps the aspect ratio (of 320x240, the
+    sensor's film or the file's camera, :func:`fit_size`); a file camera given another size is
+    :meth:`~cameras.LinearCamera.reframed`: its width's extent and centre kept, never squashed."""
     from .xmlscene import is_xml_scene
 
     if spec in cameras.VIEW_KINDS and not Path(spec).exists():
         if is_xml_scene(scene):
             return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
-        return default_camera(scene, spec, width or 320, height or 240)
+        return default_camera(scene, spec, *fit_size(width, height, 320, 240))
     cam = cameras.load_camera(spec)
     if width or height:
-        cam = cam.with_size(width or cam.width, height or cam.height)
+        cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))
     return cam
 
 
@@ -106,9 +133,10 @@ def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str,
 
 def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
                integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
-               rfilter: dict | None = None, sampler: str = "independent",
+               rfilter: dict | None = None, sampler: str = DEFAULT_SAMPLER,
                sampler_dict: dict | None = None) -> dict[str, Any]:
-    """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``."""
+    """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``
+    (``rfilter`` default: :data:`DEFAULT_FILTER`)."""
     try:
         sc = scenes.get(scene)
     except KeyError as e:
@@ -119,6 +147,7 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
     integ = _integrator(base, aovs)
     if integ is not None:
         d["integrator"] = integ
+    rfilter = {"type": DEFAULT_FILTER} if rfilter is None else rfilter
     d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
                               pixel_format="rgb" if not aovs else "rgba")
     if sampler_dict is not None:
@@ -147,9 +176,9 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
                         params: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
     """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``.
 
-    A standard scene: its dict with lincam's film (Gaussian filter unless ``rfilter``), an ``independent``
-    sampler (unless ``sampler``) of ``spp`` (default 16) samples and the scene's integrator (unless
-    ``integrator``).
+    A standard scene: its dict with lincam's film (:data:`DEFAULT_FILTER`, box, unless ``rfilter``), an
+    :data:`DEFAULT_SAMPLER` (independent) sampler (unless ``sampler``) of ``spp`` (default 16) samples and
+    the scene's integrator (unless ``integrator``).
 
     A Mitsuba XML file (:func:`renderer.xmlscene.load_xml`): the scene's own integrator, film type and pixel
     format, reconstruction filter and sampler of its sensor ``sensor_index``; the camera gives the film size;
@@ -167,7 +196,7 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
     if not is_xml_scene(scene):
         n = 16 if spp is None else int(spp)
         d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
-                       rfilter=rfilter, sampler=sampler or "independent", sampler_dict=sampler_dict)
+                       rfilter=rfilter, sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
         sens = d["sensor"]
         settings = {"integrator": _plain(d.get("integrator", {"type": "path"})),
                     "film": _plain(sens["film"]), "sampler": _plain(sens["sampler"]), "spp": n}
@@ -214,35 +243,6 @@ def film_channels(film: Any) -> dict[str, np.ndarray]:
     return out
 
 
-class Ticker:
-    """A one-line progress display on stderr (elapsed seconds while a render runs) when stderr is a TTY."""
-
-    def __init__(self, label: str, enabled: bool | None = None) -> None:
-        self.label = label
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self._stop = threading.Event()
-
-    def __enter__(self) -> Ticker:
-        self.t0 = time.perf_counter()
-        if self.enabled:
-            self._thread = threading.Thread(target=self._run, daemon=True)
-            self._thread.start()
-        return self
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.5):
-            sys.stderr.write(f"\r{self.label} ... {time.perf_counter() - self.t0:5.1f} s")
-            sys.stderr.flush()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.seconds = time.perf_counter() - self.t0
-        self._stop.set()
-        if self.enabled:
-            self._thread.join()
-            sys.stderr.write(f"\r{self.label} ... {self.seconds:5.1f} s\n")
-            sys.stderr.flush()
-
-
 def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
            aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
            crop: tuple[int, int, int, int] | None = None, progress: bool | None = None,
@@ -270,9 +270,10 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
     crop : (x, y, w, h), optional
         Film crop window in pixels.
     rfilter : dict, optional
-        Reconstruction filter dict (e.g. ``{"type": "box"}``) replacing the scene's (or lincam's Gaussian).
+        Reconstruction filter dict (e.g. ``{"type": "gaussian"}``) replacing the XML scene's (or
+        :data:`DEFAULT_FILTER`).
     sampler : str, optional
-        Sampler plugin name replacing the scene's (or ``independent``).
+        Sampler plugin name replacing the XML scene's (or :data:`DEFAULT_SAMPLER`).
     sensor_index : int
         XML scenes: which of the scene's sensors gives the film, filter and sampler.
     params : dict, optional

@@ -2,8 +2,10 @@
 
 import json
 import math
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import mitsuba as mi
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 import cameras
 import renderer
 from renderer.compare import Image, compare, compare_files, load_image
-from renderer.imageio import write_exr, write_png
+from renderer.imageio import read_exr, write_exr, write_png
 from renderer.regress import render_moments, write_reference
 from renderer.render import default_camera, film_channels, scene_dict
 
@@ -135,11 +137,84 @@ def test_psnr_comparison_without_variance(tmp_path):
     write_png(tmp_path / "a.png", a)
     write_png(tmp_path / "b.png", b)
     res, diff, _ = compare_files(tmp_path / "a.png", tmp_path / "b.png")
-    assert res.same and res.method == "psnr" and diff.exists(), res.summary()
+    assert res.same and res.method == "psnr-8bit" and diff.exists(), res.summary()
+    assert "8-bit input: no z-test" in res.summary()
     write_png(tmp_path / "c.png", np.roll(a, 3, axis=1))
     res, _, _ = compare_files(tmp_path / "c.png", tmp_path / "b.png")
     assert not res.same and res.region is not None
     assert load_image(tmp_path / "a.png").rgb.shape == (H, W, 3)
+    # the same float image behind both PNGs: only rounding differs, so the rule gives an infinite PSNR
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0, 1, (H, W, 3))
+    write_png(tmp_path / "x.png", x)
+    write_exr(tmp_path / "x.exr", {"rgb": x})
+    res, _, _ = compare_files(tmp_path / "x.png", tmp_path / "x.exr", out=tmp_path / "xx")
+    assert res.method == "psnr-8bit" and res.same and res.psnr == float("inf"), res.summary()
+
+
+def test_quantization_rule_by_hand():
+    """The 8-bit rule on code values computed here: MSE of the codes minus 1/6, peak 255."""
+    rng = np.random.default_rng(9)
+    c1 = rng.integers(0, 256, (12, 16, 3)).astype(np.uint8)
+    c2 = np.clip(c1.astype(int) + rng.integers(-3, 4, c1.shape), 0, 255).astype(np.uint8)
+    mse = np.mean((c1.astype(float) - c2) ** 2) - 1 / 6
+    lin = np.zeros(c1.shape)
+    res, score = compare(Image(lin, codes=c1), Image(lin, codes=c2))
+    assert res.method == "psnr-8bit" and math.isclose(res.psnr, 10 * math.log10(255 ** 2 / mse), rel_tol=1e-12)
+    assert res.same == (res.psnr >= 30.0) and score.max() == np.abs(c1.astype(int) - c2).max()
+    res, _ = compare(Image(lin, codes=c1), Image(lin, codes=c2), psnr_min=80.0)
+    assert not res.same
+
+
+def test_compare_refuses_other_settings(tmp_path, capsys):
+    """Headers of another camera, filter, spp or variant: exit 2 in one line saying what differs, unless
+    --ignore-settings; other sizes exit 2 even then; a plain render against the project's reference: SAME."""
+    from renderer.cli import main
+
+    refs = Path(__file__).parent / "references"
+    flags = ["--width", "40", "--height", "30", "--spp", "1024", "--quiet", "--seed", "3"]
+    assert main(["render", "cornell-box", "--camera", "pinhole", *flags, "--out", str(tmp_path / "p.exr")]) == 0
+    assert main(["render", "cornell-box", "--camera", "two-slit", *flags, "--out", str(tmp_path / "t.exr")]) == 0
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--filter", "gaussian", *flags,
+                 "--out", str(tmp_path / "g.exr")]) == 0
+    capsys.readouterr()
+    # lincam's defaults (box, independent) match the references: the issue's first run is now SAME
+    assert main(["compare", str(tmp_path / "p.exr"), str(refs / "cornell-box-pinhole.exr"),
+                 "--out", str(tmp_path / "r1")]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"(\d+) of 1200 pixels rejected \((\d+) of 3600 channel values\)", out)
+    assert m and int(m.group(1)) <= int(m.group(2)), out
+
+    def refused(args, *expect):
+        assert main(["compare", *map(str, args)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("lincam: error:"), err
+        for e in expect:
+            assert e in err[0], err[0]
+        return err[0]
+
+    refused([tmp_path / "t.exr", refs / "cornell-box-pinhole.exr"], "camera (test two-slit, reference pinhole)",
+            "--ignore-settings")
+    refused([tmp_path / "g.exr", refs / "cornell-box-pinhole.exr"], "filter (test gaussian, reference box)")
+    assert main(["render", "cornell-box", "--camera", "pinhole", *flags[:4], "--spp", "64", "--quiet",
+                 "--out", str(tmp_path / "p64.exr")]) == 0
+    capsys.readouterr()
+    refused([tmp_path / "p64.exr", tmp_path / "p.exr"], "spp (test 64, reference 1024)")
+    ch, meta = read_exr(tmp_path / "p.exr")
+    st = json.loads(meta["settings"])
+    write_exr(tmp_path / "v.exr", {"rgb": np.stack([ch[c] for c in "RGB"], axis=2)},
+              {"camera": meta["camera"], "settings": json.dumps(dict(st, variant="cuda_ad_rgb"))})
+    refused([tmp_path / "v.exr", tmp_path / "p.exr"], "variant (test cuda_ad_rgb, reference llvm_ad_rgb)")
+    # --ignore-settings compares anyway: the two-slit picture is DIFFERENT (exit 1), not refused
+    assert main(["compare", str(tmp_path / "t.exr"), str(refs / "cornell-box-pinhole.exr"), "--ignore-settings",
+                 "--out", str(tmp_path / "r2")]) == 1
+    assert "DIFFERENT" in capsys.readouterr().out
+    # other sizes: exit 2 even with --ignore-settings
+    assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "20", "--height", "15", "--quiet",
+                 "--out", str(tmp_path / "s.exr")]) == 0
+    capsys.readouterr()
+    refused([tmp_path / "s.exr", refs / "cornell-box-pinhole.exr", "--ignore-settings"],
+            "images differ in size: test 20x15, reference 40x30")
 
 
 def test_regress_suite(tmp_path, capsys):
@@ -177,25 +252,87 @@ reference = "refs/street.exr"
     T[0, 3] = 2 * np.linalg.norm(cam.ex)
     cam.transformed(T).save(tmp_path / "cam.json")
     assert main(["regress", str(tmp_path / "suite.toml")]) == 1
-    assert "DIFFERENT" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "DIFFERENT" in out and "[1/2  50%, ETA" in out and "[2/2 100%] street-pencil: same" in out, out
+    # the HTML report: a summary, column headers, links to both EXRs (which exist), the colour bar
+    rep = tmp_path / "regress-report"
+    page = (rep / "index.html").read_text()
+    assert "2 case(s): 1 same, 1 different, 0 unusable" in page
+    assert "<th>case</th><th>result</th><th>test | reference | |z|</th><th>files</th>" in page
+    links = re.findall(r"href='([^']+)'", page)
+    assert "box-two-slit.exr" in links and "../refs/box.exr" in links and "colorbar.png" in page
+    assert all((rep / h).is_file() for h in links), links
+    assert read_exr(rep / "box-two-slit.exr")[0]["R"].shape == (H, W)
+    bar = load_image(rep / "colorbar.png").codes
+    assert tuple(bar[0, 0]) == (0, 0, 0) and tuple(bar[0, -1]) == (255, 255, 255)
 
 
-def test_pytest_plugin(pytester):
-    pytester.makepyfile(test_img="""
+def test_pytest_plugin(pytester, monkeypatch):
+    """References next to the test file (from any working directory), created under --lincam-update-refs and
+    reported as skipped, a missing one failing with how to create it, report files named on failure."""
+    sub = pytester.mkdir("sub")
+    test = sub / "test_img.py"
+    body = """
 def test_box(lincam_image_regression):
-    lincam_image_regression("cornell-box", "oblique", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
-""")
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
-    r.assert_outcomes(failed=1)
-    assert "missing reference" in r.stdout.str() and "--lincam-update-refs" in r.stdout.str()
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "--lincam-update-refs")
+    lincam_image_regression("cornell-box", "KIND", spp=256, ref_spp=1024, width=24, height=18)
+
+
+def test_outside(lincam_image_regression):
+    lincam_image_regression("cornell-box", "oblique", "../elsewhere.exr", spp=256, width=24, height=18)
+"""
+    test.write_text(body.replace("KIND", "oblique"))
+    ref = sub / "test_img" / "test_box.exr"
+    args = ("-p", "no:cacheprovider", "-rs", str(test))
+    r = pytester.runpytest_subprocess(*args)
+    r.assert_outcomes(failed=2)
+    out = r.stdout.str()
+    assert f"missing reference {ref}" in out and "--lincam-update-refs" in out
+    assert "'../elsewhere.exr' lies outside the test's folder" in out
+    assert "Traceback" not in out and "def check(" not in out  # one clear line each, no plugin source
+    r = pytester.runpytest_subprocess(*args, "--lincam-update-refs")
+    r.assert_outcomes(skipped=1, failed=1)
+    assert f"created {ref}; rerun without --lincam-update-refs" in r.stdout.str()
+    assert ref.exists() and not (pytester.path / "elsewhere.exr").exists()
+    monkeypatch.chdir(sub)  # the reference is found from the test's own folder too
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "-k", "box")
     r.assert_outcomes(passed=1)
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
-    r.assert_outcomes(passed=1)
-    pytester.makepyfile(test_img="""
-def test_box(lincam_image_regression):
-    lincam_image_regression("cornell-box", "pinhole", "ref.exr", spp=256, ref_spp=2048, width=24, height=18)
-""")
-    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py")
+    test.write_text(body.replace("KIND", "pinhole"))
+    r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "-k", "box")
     r.assert_outcomes(failed=1)
-    assert "DIFFERENT" in r.stdout.str() and "report:" in r.stdout.str()
+    out = r.stdout.str()
+    assert "DIFFERENT" in out and "test_box.png (test | reference | |z|)" in out and "test_box.json" in out
+
+
+def test_reference_path_rules(tmp_path):
+    from renderer.pytest_plugin import reference_path
+
+    t = tmp_path / "tests" / "test_mod.py"
+    assert reference_path(t, "test_a[pinhole-1]") == tmp_path / "tests" / "test_mod" / "test_a_pinhole-1.exr"
+    assert reference_path(t, "x", "refs/a.exr") == tmp_path / "tests" / "refs" / "a.exr"
+    assert reference_path(t, "x", tmp_path / "tests" / "b.exr") == tmp_path / "tests" / "b.exr"
+    for bad in ("../a.exr", tmp_path / "a.exr", "refs/../../a.exr"):
+        with pytest.raises(ValueError, match="lies outside the test's folder"):
+            reference_path(t, "x", bad)
+    with pytest.raises(ValueError, match="expected an .exr file"):
+        reference_path(t, "x", "a.png")
+
+
+def test_heatmap_is_enlarged_with_a_colour_bar(tmp_path, capsys):
+    """A 40x30 comparison: the heat map enlarged 7x (>= 256 px wide) with a colour bar below, said in the output."""
+    from renderer.cli import main
+
+    rng = np.random.default_rng(2)
+    a = rng.uniform(0.2, 0.8, (H, W, 3))
+    write_exr(tmp_path / "a.exr", {"rgb": a})
+    write_exr(tmp_path / "b.exr", {"rgb": a * 1.5})
+    assert main(["compare", str(tmp_path / "a.exr"), str(tmp_path / "b.exr")]) == 1
+    out = capsys.readouterr().out
+    assert "colour bar" in out and "enlarged 7x" in out, out
+    pic = load_image(tmp_path / "a.compare.png").codes
+    bar_h = max(8, (H * 7) // 12)
+    assert pic.shape == (H * 7 + 2 + bar_h, W * 7, 3)
+    bar = pic[-1]
+    assert tuple(bar[0]) == (0, 0, 0) and tuple(bar[-1]) == (255, 255, 255)
+    assert np.all(np.diff(bar.astype(int).sum(axis=1)) >= 0)  # black -> red -> yellow -> white
+    rep = json.loads((tmp_path / "a.compare.json").read_text())
+    assert rep["heatmap"]["scale"] == 7 and rep["heatmap"]["quantity"] == "|difference| (linear)"

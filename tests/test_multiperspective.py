@@ -139,7 +139,7 @@ def test_ods_has_no_vertical_disparity():
         assert res[f"{eye}_vertical_disparity_max_px"] < 1e-9
 
 
-def test_cli_panorama_and_mosaic(tmp_path):
+def test_cli_panorama_and_mosaic(tmp_path, capsys):
     from renderer.cli import main
     assert main(["panorama", "--out", str(tmp_path / "p.png"), "--width", "128", "--height", "24", "--spp", "4"]) == 0
     assert main(["panorama", "--out", str(tmp_path / "x.exr"), "--width", "128", "--height", "24", "--spp", "4",
@@ -149,9 +149,38 @@ def test_cli_panorama_and_mosaic(tmp_path):
     assert main(["panorama", "--out", str(tmp_path / "o.png"), "--width", "64", "--height", "32", "--spp", "4",
                  "--stereo"]) == 0
     assert (tmp_path / "o_left.png").exists() and (tmp_path / "o_right.png").exists()
+    printed = capsys.readouterr().out
+    assert "left: ok: reprojection max" in printed and "right: ok:" in printed
+    assert "(tolerance 0.001 px each)" in printed
+    assert "lie inside the viewing circle (radius" in printed and "no stereo match" in printed
     assert main(["mosaic", "cubist", "--out", str(tmp_path / "c.png"), "--width", "64", "--height", "48", "--spp", "4",
                  "--save-mosaic", str(tmp_path / "c.json")]) == 0
     assert main(["mosaic", str(tmp_path / "c.json"), "--out", str(tmp_path / "c2.png"), "--spp", "4"]) == 0
     assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "anim"), "--width", "32", "--height", "24",
                  "--spp", "2", "--frames", "3"]) == 0
     assert len(list((tmp_path / "anim").glob("frame_*.png"))) == 3
+
+
+def test_faux_animation_to_a_png_name_numbers_the_frames(tmp_path, capsys):
+    from renderer.cli import main
+
+    assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "x.png"), "--width", "16", "--height", "12",
+                 "--spp", "1", "--frames", "3"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("x_*.png")) == ["x_000.png", "x_001.png", "x_002.png"]
+    assert not (tmp_path / "x.png").exists()
+    out = capsys.readouterr().out
+    assert "[3/3 100%]" in out and "x_002.png" in out
+    assert main(["mosaic", "faux-animation", "--out", str(tmp_path / "x.jpg"), "--frames", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "expected a folder or a name ending in .png" in err[0], err
+
+
+def test_panorama_warns_when_the_path_misses_the_scene(tmp_path, capsys):
+    from renderer.cli import main
+
+    args = ["--width", "128", "--height", "24", "--spp", "4"]
+    assert main(["panorama", "--scene", "street", "--out", str(tmp_path / "s.png"), *args]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert main(["panorama", "--scene", "cornell-box", "--out", str(tmp_path / "c.png"), *args]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lincam: warning:") and "of the panorama is black" in err[0], err

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ from renderer.render import default_camera, load_scene, render
 from renderer.xmlscene import camera_from_sensor, camera_note, scene_settings, scene_view
 
 KINDS = cameras.VIEW_KINDS
+pytest_plugins = ["pytester"]
+
 
 @pytest.fixture(scope="module", autouse=True)
 def variant():
@@ -310,7 +313,7 @@ def test_panorama_on_the_users_scene(room, tmp_path, capsys):
     assert main(["panorama", "--scene", str(room), "--out", str(tmp_path / "ods.png"), "--width", "64",
                  "--height", "32", "--spp", "2", "--stereo"]) == 0  # ODS circle at the eye, radius in scene units
     text = capsys.readouterr().out
-    assert (tmp_path / "ods_left.png").exists() and "left: reprojection max" in text
+    assert (tmp_path / "ods_left.png").exists() and "left: ok: reprojection max" in text
     rep = [float(t.split("reprojection max ")[1].split(" px")[0]) for t in text.splitlines() if "reprojection" in t]
     assert len(rep) == 2 and max(rep) < 1e-3
 
@@ -347,7 +350,7 @@ def test_stereo_on_the_users_scene(room, tmp_path, capsys):
         assert np.linalg.norm(mid(c0) - np.array(EYE)) < 0.05 * D
 
 
-def test_batch_regress_and_fixture_on_the_users_scene(room, tmp_path, capsys, lincam_image_regression):
+def test_batch_regress_and_fixture_on_the_users_scene(room, tmp_path, capsys, pytester):
     batch = tmp_path / "b.json"
     batch.write_text(json.dumps([{"scene": str(room), "camera": "pushbroom", "out": "o/p.exr", "width": 24,
                                   "height": 16},
@@ -371,9 +374,15 @@ reference = "refs/room-oblique.exr"
 """)
     assert main(["regress", str(suite), "--update"]) == 0
     assert main(["regress", str(suite)]) == 0
-    res = lincam_image_regression(str(room), "oblique", tmp_path / "refs" / "room-oblique.exr", spp=64, width=16,
-                                  height=12)
+    # the pytest fixture accepts the reference regress wrote, kept next to a user's test
+    (pytester.path / "refs").mkdir()
+    shutil.copy(tmp_path / "refs" / "room-oblique.exr", pytester.path / "refs" / "room-oblique.exr")
+    pytester.makepyfile(test_room=f"""
+def test_room(lincam_image_regression):
+    res = lincam_image_regression({str(room)!r}, "oblique", "refs/room-oblique.exr", spp=64, width=16, height=12)
     assert res.same
+""")
+    pytester.runpytest_subprocess("-p", "no:cacheprovider").assert_outcomes(passed=1)
     # a wrong picture is caught: the reference against another camera kind
     bad = tmp_path / "bad.toml"
     bad.write_text(suite.read_text().replace('camera = "oblique"', 'camera = "pushbroom"'))
@@ -470,3 +479,25 @@ def test_a_sensor_alone_in_an_include_is_replaced(tmp_path, capsys):
     assert ch["R"].shape == (30, 40) and json.loads(meta["settings"])["integrator"] == {"type": "direct"}
     assert main(["check", str(tmp_path / "s.xml"), "--camera", str(tmp_path / "c.json")]) == 0
     assert " ok " in capsys.readouterr().out
+
+
+def test_render_tile_on_the_users_scene(room, tmp_path, capsys):
+    """`render --tile` of an XML scene: its stratified sampler is refused in one line; with `--sampler
+    independent` the tiles give the untiled render of the same flags (the scene's box filter, its sampler seed)."""
+    flags = ["render", str(room), "--camera", "two-slit", "--width", "40", "--height", "24", "--spp", "4",
+             "--seed", "3", "--quiet"]
+    line = one_line_error(capsys, flags + ["--tile", "16", "--out", tmp_path / "x.exr"])
+    assert "cannot tile with the stratified sampler" in line and "--sampler independent" in line
+    assert main(flags + ["--sampler", "independent", "--out", str(tmp_path / "u.exr")]) == 0
+    assert main(flags + ["--sampler", "independent", "--tile", "16", "--out", str(tmp_path / "t.exr")]) == 0
+    u, t = read_exr(tmp_path / "u.exr")[0], read_exr(tmp_path / "t.exr")[0]
+    diff = max(float(np.abs(u[c] - t[c]).max()) for c in "RGB")
+    assert diff <= 1e-5 * max(1.0, float(u["R"].max())) and float(u["R"].max()) > 0, diff
+
+
+def test_width_alone_keeps_the_sensors_aspect(room, tmp_path):
+    cam = default_camera(str(room), "pushbroom", 32, None)
+    assert (cam.width, cam.height) == (32, 32)  # the room's 64x64 film
+    assert main(["camera", "pinhole", "--scene", str(room), "--height", "16", "--out", str(tmp_path / "c.json")]) == 0
+    c = json.loads((tmp_path / "c.json").read_text())
+    assert (c["width"], c["height"]) == (16, 16)
