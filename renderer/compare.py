@@ -167,7 +167,7 @@ def _largest_region(mask: np.ndarray) -> tuple[int, int, int, int] | None:
 def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = DEFAULT_ALPHA,
             criterion: str = "fwer", psnr_min: float | None = None,
             rel_mse_max: float = DEFAULT_REL_MSE) -> tuple[CompareResult, np.ndarray]:
-    """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (|z| or |difference|).
+    """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (``|z|`` or ``|difference|``).
 
     With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator), each pixel value gets
     ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``; the Sidak threshold is

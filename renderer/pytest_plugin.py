@@ -70,7 +70,7 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
     reference is rendered (moment integrator, ``ref_spp``, box filter, independent sampler) and written
     atomically, and the test is reported as skipped ("created/updated PATH; rerun without
     --lincam-update-refs"), never as passed. On failure the message gives the verdict and the paths of the
-    report picture (test | reference | |z|) and the JSON result.
+    report picture (``test | reference | |z|``) and the JSON result.
     """
     update = request.config.getoption("--lincam-update-refs")
     report_dir = tmp_path_factory.mktemp("lincam-report")
