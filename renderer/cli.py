@@ -445,7 +445,9 @@ def cmd_panorama(args: argparse.Namespace) -> int:
         write_png(left, res["left"])
         write_png(right, res["right"])
         print(f"wrote {left}, {right}")
-        tol = 1e-3  # px, as `lincam check`
+        # ODS is not a linear camera: its rays come from float32 trigonometry per column (measured 1-5e-3 px
+        # between the closed form and the rendered rays), so it is held to 1e-2 px, as the ODS tests are
+        tol = 1e-2
         for eye in ("left", "right"):
             rep, vd = res[eye + "_reprojection_max_px"], res[eye + "_vertical_disparity_max_px"]
             verdict = "ok" if max(rep, vd) <= tol else "FAIL"

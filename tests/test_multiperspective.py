@@ -151,7 +151,7 @@ def test_cli_panorama_and_mosaic(tmp_path, capsys):
     assert (tmp_path / "o_left.png").exists() and (tmp_path / "o_right.png").exists()
     printed = capsys.readouterr().out
     assert "left: ok: reprojection max" in printed and "right: ok:" in printed
-    assert "(tolerance 0.001 px each)" in printed
+    assert "(tolerance 0.01 px each)" in printed
     assert "lie inside the viewing circle (radius" in printed and "no stereo match" in printed
     assert main(["mosaic", "cubist", "--out", str(tmp_path / "c.png"), "--width", "64", "--height", "48", "--spp", "4",
                  "--save-mosaic", str(tmp_path / "c.json")]) == 0
