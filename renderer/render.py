@@ -70,16 +70,22 @@ def default_camera(scene: str, kind: str, width: int | None = 256, height: int |
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
     file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
-    ``width``/``height`` of None keep the sensor's film size); one of them alone keeps the aspect ratio
-    (of the film, or of 256x192: :func:`fit_size`).
+    ``width``/``height`` of None keep the sensor's film size, another size or aspect is
+    :meth:`~cameras.LinearCamera.reframed`); one of them alone keeps the aspect ratio (of the film, or of
+    256x192: :func:`fit_size`).
     """
     from .xmlscene import camera_from_sensor, is_xml_scene, scene_view
 
     if is_xml_scene(scene):
         view = scene_view(scene, sensor_index, params)
+        cam = camera_from_sensor(kind, view, view.width, view.height)
         if width or height:
             width, height = fit_size(width, height, view.width, view.height)
-        return camera_from_sensor(kind, view, width, height)
+            if (width, height) != (view.width, view.height):
+                # another size or aspect: reframed like Mitsuba's own sensor on such a film (the horizontal
+                # extent and the centre kept, square pixels kept), never squashed
+                cam = cam.reframed(width, height)
+        return cam
     sc = scenes.get(scene)
     args = dict(sc.view)
     args.update(kw)

@@ -501,3 +501,19 @@ def test_width_alone_keeps_the_sensors_aspect(room, tmp_path):
     assert main(["camera", "pinhole", "--scene", str(room), "--height", "16", "--out", str(tmp_path / "c.json")]) == 0
     c = json.loads((tmp_path / "c.json").read_text())
     assert (c["width"], c["height"]) == (16, 16)
+
+
+@pytest.mark.parametrize("kind", ["pinhole", "two-slit"])
+def test_kind_camera_at_another_aspect_is_reframed_not_squashed(room, kind):
+    """The room's sensor has a 64x64 film; a 64x32 kind camera keeps the horizontal extent, the pixel shape and
+    the centre (as Mitsuba's own sensor on a 64x32 film would: it shows less above and below), instead of
+    squashing the picture, and still reprojects within 1e-3 px."""
+    full = default_camera(str(room), kind, None, None)
+    wide = default_camera(str(room), kind, 64, 32)
+    assert (full.width, full.height) == (64, 64) and (wide.width, wide.height) == (64, 32)
+    np.testing.assert_allclose(wide.ex, full.ex, rtol=1e-12)
+    np.testing.assert_allclose(wide.ey, full.ey, rtol=1e-12)  # squashing would double it
+    centre = full.retina_points(np.array([32.0, 32.0]))
+    np.testing.assert_allclose(wide.retina_points(np.array([32.0, 16.0])), centre, atol=1e-9 * np.abs(centre).max())
+    res = check_scene(load_scene(str(room), wide, spp=1), wide)
+    assert res.ok, res.row()
