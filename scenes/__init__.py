@@ -54,6 +54,26 @@ def _rect(to_world: Any, bsdf: dict[str, Any]) -> dict[str, Any]:
     return {"type": "rectangle", "to_world": to_world, "bsdf": bsdf}
 
 
+def _triangle_mesh(name: str, V: np.ndarray, F: np.ndarray, bsdf: dict[str, Any], *,
+                   emitter: dict[str, Any] | None = None, uv: np.ndarray | None = None) -> Any:
+    """A Mitsuba triangle mesh built in code: vertices (N, 3), faces (M, 3), optional uv (N, 2), a BSDF and
+    an optional emitter (dicts, as in ``mi.load_dict``). Works in every variant."""
+    import mitsuba as mi
+
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    if emitter is not None:
+        props["emitter"] = mi.load_dict(emitter)
+    mesh = mi.Mesh(name, len(V), len(F), props, has_vertex_texcoords=uv is not None)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = type(params["vertex_positions"])(np.asarray(V, dtype=np.float32).ravel())
+    params["faces"] = type(params["faces"])(np.asarray(F, dtype=np.uint32).ravel())
+    if uv is not None:
+        params["vertex_texcoords"] = type(params["vertex_texcoords"])(np.asarray(uv, dtype=np.float32).ravel())
+    params.update()
+    return mesh
+
+
 def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: dict[str, Any] | None = None) -> Any:
     """One triangle mesh made of Mitsuba ``rectangle`` shapes (the square [-1, 1]^2 at z = 0, facing +z)
     placed by ``to_worlds``: the same surfaces and normals as the rectangles, but a single shape (and a
@@ -61,20 +81,10 @@ def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: 
     import mitsuba as mi
 
     corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-    V = np.array([list(t @ mi.ScalarPoint3f(x, y, 0.0)) for t in to_worlds for x, y in corners], dtype=np.float32)
+    V = np.array([list(t @ mi.ScalarPoint3f(x, y, 0.0)) for t in to_worlds for x, y in corners])
     F = np.array([[4 * i + a, 4 * i + b, 4 * i + c] for i in range(len(to_worlds)) for a, b, c in ((0, 1, 2),
-                                                                                                   (0, 2, 3))],
-                 dtype=np.uint32)
-    props = mi.Properties()
-    props["bsdf"] = mi.load_dict(bsdf)
-    if emitter is not None:
-        props["emitter"] = mi.load_dict(emitter)
-    mesh = mi.Mesh(name, len(V), len(F), props)
-    params = mi.traverse(mesh)
-    params["vertex_positions"] = type(params["vertex_positions"])(V.ravel())  # flat x, y, z: any variant
-    params["faces"] = type(params["faces"])(F.ravel())
-    params.update()
-    return mesh
+                                                                                                   (0, 2, 3))])
+    return _triangle_mesh(name, V, F, bsdf, emitter=emitter)
 
 
 def cornell_box() -> dict[str, Any]:

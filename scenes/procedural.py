@@ -56,21 +56,6 @@ def torus_mesh(R: float, r: float, n: int = 32, m: int = 16) -> tuple[np.ndarray
     return V.reshape(-1, 3), F, uv
 
 
-def _mesh(name: str, V: np.ndarray, F: np.ndarray, uv: np.ndarray | None, bsdf: Any) -> Any:
-    import mitsuba as mi
-
-    props = mi.Properties()
-    props["bsdf"] = bsdf
-    mesh = mi.Mesh(name, len(V), len(F), props, has_vertex_texcoords=uv is not None)
-    p = mi.traverse(mesh)
-    p["vertex_positions"] = type(p["vertex_positions"])(np.asarray(V, dtype=np.float32).ravel())
-    p["faces"] = type(p["faces"])(np.asarray(F, dtype=np.uint32).ravel())
-    if uv is not None:
-        p["vertex_texcoords"] = type(p["vertex_texcoords"])(np.asarray(uv, dtype=np.float32).ravel())
-    p.update()
-    return mesh
-
-
 def _material(rng: np.random.Generator) -> dict[str, Any]:
     import mitsuba as mi
 
@@ -108,7 +93,7 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
     """
     import mitsuba as mi
 
-    from . import _rectangles_mesh
+    from . import _rectangles_mesh, _triangle_mesh
 
     rng = np.random.default_rng([int(seed), 0x5CE])
     T = mi.ScalarTransform4f
@@ -144,7 +129,7 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
             V, F, uv = torus_mesh(s, s * rng.uniform(0.2, 0.45))
             M = np.array(place.matrix, dtype=np.float64).reshape(4, 4)
             V = V @ M[:3, :3].T + M[:3, 3]
-            obj = _mesh(f"obj{k:02d}", V, F, uv, mi.load_dict(bsdf))
+            obj = _triangle_mesh(f"obj{k:02d}", V, F, bsdf, uv=uv)
         d[f"obj{k:02d}"] = obj
     quads = [T().translate([float(rng.uniform(-2, 2)), 4.0, float(rng.uniform(-6, -1))]).rotate([1, 0, 0], 90)
              .scale([float(rng.uniform(0.5, 1.2)), float(rng.uniform(0.5, 1.2)), 1]) for _ in range(2)]
