@@ -50,24 +50,23 @@ def _kind_pairs(text: str) -> tuple[tuple[str, ...], ...]:
     return pairs
 
 
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
+def _integer(lo: int, what: str):  # noqa: ANN202 - an argparse type factory
+    """An argparse type: an integer >= ``lo``, the error saying ``expected {what}``."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {v}")
+        return v
+
+    return parse
 
 
-def _nonneg(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
-    return v
+_positive = _integer(1, "a positive integer")
+_nonneg = _integer(0, "an integer >= 0")
 
 
 def _param(text: str) -> tuple[str, str]:
