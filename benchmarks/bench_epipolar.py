@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from conftest import make_camera  # noqa: E402
 
-from cameras.epipolar import (  # noqa: E402
+from cameras.epipolar.geometry import (  # noqa: E402
     OMEGA,
     CalibratedEssentialModel,
     _conic_coeffs,

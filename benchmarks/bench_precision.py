@@ -125,7 +125,8 @@ def main() -> None:
         for kind in args.kinds.split(","):
             path = root / f"{kind}-{args.mode}-{d_text}.json"
             try:
-                cameras.look_at(kind, eye, target, fov=39.3, width=args.size, height=args.size).save(str(path))
+                cam = cameras.look_at(kind, eye, target, fov=39.3, width=args.size, height=args.size)
+                cameras.save_camera(cam, str(path))
             except cameras.CameraError as e:
                 rows.setdefault(kind, []).append(f"refused ({type(e).__name__})")
                 continue

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -525,8 +526,6 @@ def classify(A: ArrayLike, rtol: float = DEFAULT_RTOL, *, frame: ArrayLike | Non
                          _rescale_mp(c.minimal_polynomial, sigma), c.eigenspace_dims, F, c.condition, nrel,
                          max(rtol, 100 * nrel))
     if warn and c.kind != "degenerate" and c.condition ** 2 * tol > WARN_CONDITION:
-        import warnings
-
         if c.condition ** 2 * rtol > WARN_CONDITION:
             msg = (f"`map`: nearly degenerate {c.kind} map: condition number {c.condition:.3g} (a relative change "
                    f"of about {1 / c.condition ** 2:.1e} in the map, in its own frame, could change its kind; "

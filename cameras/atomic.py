@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import os
 import secrets
+import shutil
 import socket
 from pathlib import Path
 from typing import Any
@@ -63,8 +64,6 @@ def remove_stale_tmps(folder: str | os.PathLike, prefix: str = ".") -> list[Path
     Only temporaries of this host whose writing process is gone are removed (see :func:`is_stale_tmp`);
     another live writer's temporaries are left alone. Returns the paths removed.
     """
-    import shutil
-
     removed = []
     try:
         names = os.listdir(folder)

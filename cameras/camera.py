@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from functools import cached_property
 from typing import Any
 
@@ -568,31 +569,10 @@ class LinearCamera:
                 "map": self._A.tolist(),
                 "retina": {"origin": self._o.tolist(), "ex": self._ex.tolist(), "ey": self._ey.tolist()}}
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> LinearCamera:
-        """Read a camera file dict (canonical or typed form); see :func:`cameras.camfile.camera_from_dict`."""
-        from .camfile import camera_from_dict
-
-        return camera_from_dict(d)
-
     def to_json(self, **kwargs: Any) -> str:
-        """The camera file as JSON text."""
-        import json
-
+        """The camera file as JSON text (write it with :func:`cameras.save_camera`, read it back with
+        :func:`cameras.load_camera` or :func:`cameras.camera_from_dict`: files are a layer above this class)."""
         return json.dumps(self.to_dict(), **kwargs)
-
-    def save(self, path: str) -> None:
-        """Write the camera file (JSON) atomically."""
-        from .camfile import save_camera
-
-        save_camera(self, path)
-
-    @classmethod
-    def load(cls, path: str) -> LinearCamera:
-        """Read a camera file (JSON, or TOML by extension)."""
-        from .camfile import load_camera
-
-        return load_camera(path)
 
     def with_size(self, width: int, height: int) -> LinearCamera:
         """The same field of view at another resolution (the retina's extent is kept)."""

@@ -8,7 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
+from . import constructors as c
 from .admissible import classify
 from .atomic import write_text_atomic
 from .camera import CAMERA_TYPES, LinearCamera
@@ -93,8 +95,6 @@ def _is_numeric(x: Any) -> bool:
 
 
 def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:
-    from . import constructors as c
-
     if typ == "pinhole" and "centre" in d:
         if "retina" in d:
             return c.pinhole(d["centre"], retina=d["retina"], width=width, height=height)
@@ -136,8 +136,6 @@ def read_data_file(path: str | os.PathLike, what: str = "camera file", error: ty
                     f"{lang}") from None
     try:
         if lang == "TOML":
-            import tomllib
-
             return tomllib.loads(text)
         return json.loads(text)
     except ValueError as e:

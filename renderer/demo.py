@@ -62,7 +62,7 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
             res.seconds = time.perf_counter() - t1
             base = out / (s if s in scenes.SCENES else Path(s).stem) / k  # an XML scene: cameras from its sensor
             save_result(res, base.with_suffix(".exr"))
-            cam.save(base.with_suffix(".json"))
+            cameras.save_camera(cam, base.with_suffix(".json"))
             chk = check_scene(sc, cam)
             failed += not chk.ok
             rows.append((s, k, chk, res.seconds))

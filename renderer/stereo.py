@@ -642,7 +642,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
                                                               "settings": json.dumps({"spp": spp, "seed": render_seed,
                                                                                       "scene": scene})})
             write_png(tmp / f"im{view}.png", rgb)
-            cam.save(tmp / f"cam{view}.json")
+            cameras.save_camera(cam, tmp / f"cam{view}.json")
             gt = dense_ground_truth(sc, cam, other)
             truth.append(gt)
             planes = {"depth": gt["depth"], **({"zdepth": gt["zdepth"]} if "zdepth" in gt else {}),

@@ -9,6 +9,13 @@ from typing import Any
 
 import numpy as np
 
+from .builders import checker as _checker
+from .builders import diffuse as _diffuse
+from .builders import rect as _rect
+from .builders import rectangles_mesh as _rectangles_mesh
+from .builders import transforms as _T
+from .procedural import EYE_REGION, random_scene
+
 __all__ = ["Scene", "SCENES", "get", "names", "is_standard", "random_scene"]
 
 
@@ -33,63 +40,9 @@ class Scene:
     eye_region: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
-def _T():  # noqa: ANN202 - a Mitsuba type; the import is deferred so `scenes` imports without a variant
-    import mitsuba as mi
-
-    return mi.ScalarTransform4f
-
-
-def _diffuse(rgb: tuple[float, float, float] | dict) -> dict[str, Any]:
-    if isinstance(rgb, dict):
-        return {"type": "diffuse", "reflectance": rgb}
-    return {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(rgb)}}
-
-
-def _checker(c0: tuple, c1: tuple, scale: tuple[float, float]) -> dict[str, Any]:
-    return {"type": "checkerboard", "color0": {"type": "rgb", "value": list(c0)},
-            "color1": {"type": "rgb", "value": list(c1)}, "to_uv": _T().scale([scale[0], scale[1], 1.0])}
-
-
-def _rect(to_world: Any, bsdf: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "rectangle", "to_world": to_world, "bsdf": bsdf}
-
-
-def _triangle_mesh(name: str, V: np.ndarray, F: np.ndarray, bsdf: dict[str, Any], *,
-                   emitter: dict[str, Any] | None = None, uv: np.ndarray | None = None) -> Any:
-    """A Mitsuba triangle mesh built in code: vertices (N, 3), faces (M, 3), optional uv (N, 2), a BSDF and
-    an optional emitter (dicts, as in ``mi.load_dict``). Works in every variant."""
-    import mitsuba as mi
-
-    props = mi.Properties()
-    props["bsdf"] = mi.load_dict(bsdf)
-    if emitter is not None:
-        props["emitter"] = mi.load_dict(emitter)
-    mesh = mi.Mesh(name, len(V), len(F), props, has_vertex_texcoords=uv is not None)
-    params = mi.traverse(mesh)
-    params["vertex_positions"] = type(params["vertex_positions"])(np.asarray(V, dtype=np.float32).ravel())
-    params["faces"] = type(params["faces"])(np.asarray(F, dtype=np.uint32).ravel())
-    if uv is not None:
-        params["vertex_texcoords"] = type(params["vertex_texcoords"])(np.asarray(uv, dtype=np.float32).ravel())
-    params.update()
-    return mesh
-
-
-def _rectangles_mesh(name: str, to_worlds: list, bsdf: dict[str, Any], emitter: dict[str, Any] | None = None) -> Any:
-    """One triangle mesh made of Mitsuba ``rectangle`` shapes (the square [-1, 1]^2 at z = 0, facing +z)
-    placed by ``to_worlds``: the same surfaces and normals as the rectangles, but a single shape (and a
-    single emitter), so the scene's shape and emitter order cannot change between loads."""
-    import mitsuba as mi
-
-    corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-    V = np.array([list(t @ mi.ScalarPoint3f(x, y, 0.0)) for t in to_worlds for x, y in corners])
-    F = np.array([[4 * i + a, 4 * i + b, 4 * i + c] for i in range(len(to_worlds)) for a, b, c in ((0, 1, 2),
-                                                                                                   (0, 2, 3))])
-    return _triangle_mesh(name, V, F, bsdf, emitter=emitter)
-
-
 def cornell_box() -> dict[str, Any]:
     """Mitsuba's Cornell box (``mi.cornell_box()``) without its sensor."""
-    import mitsuba as mi
+    import mitsuba as mi  # deferred: `scenes` imports without a Mitsuba variant set
 
     d = dict(mi.cornell_box())
     d.pop("sensor", None)
@@ -165,8 +118,6 @@ def street() -> dict[str, Any]:
                 "irradiance": {"type": "rgb", "value": [2.5, 2.3, 2.0]}}
     return d
 
-
-from .procedural import EYE_REGION, random_scene  # noqa: E402 - after the helpers it uses
 
 SCENES: dict[str, Scene] = {
     "cornell-box": Scene("cornell-box", "Mitsuba's Cornell box", cornell_box, (0, 0, 3.9), (0, 0, 0), fov=39.3077,

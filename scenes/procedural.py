@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from .builders import rectangles_mesh, triangle_mesh
+
 __all__ = ["random_scene", "random_texture", "torus_mesh", "REGION"]
 
 #: Where the objects are: x, y in [-2.5, 2.5], z in [-7, -1]; a textured backdrop at z = -8 and a floor at
@@ -57,7 +59,7 @@ def torus_mesh(R: float, r: float, n: int = 32, m: int = 16) -> tuple[np.ndarray
 
 
 def _material(rng: np.random.Generator) -> dict[str, Any]:
-    import mitsuba as mi
+    import mitsuba as mi  # deferred: `scenes` imports without a Mitsuba variant set
 
     tex = {"type": "bitmap", "data": mi.TensorXf(random_texture(rng)), "raw": True, "filter_type": "bilinear",
            "to_uv": mi.ScalarTransform4f().scale([float(rng.uniform(1, 3)), float(rng.uniform(1, 3)), 1])}
@@ -70,7 +72,7 @@ def _material(rng: np.random.Generator) -> dict[str, Any]:
 
 
 def _rotation(rng: np.random.Generator) -> Any:
-    import mitsuba as mi
+    import mitsuba as mi  # deferred: `scenes` imports without a Mitsuba variant set
 
     axis = rng.normal(size=3)
     return mi.ScalarTransform4f().rotate((axis / np.linalg.norm(axis)).tolist(), float(rng.uniform(0, 360)))
@@ -91,9 +93,7 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
     >>> sorted(k for k in d if k.startswith("obj"))[:3]
     ['obj00', 'obj01', 'obj02']
     """
-    import mitsuba as mi
-
-    from . import _rectangles_mesh, _triangle_mesh
+    import mitsuba as mi  # deferred: `scenes` imports without a Mitsuba variant set
 
     rng = np.random.default_rng([int(seed), 0x5CE])
     T = mi.ScalarTransform4f
@@ -129,12 +129,12 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
             V, F, uv = torus_mesh(s, s * rng.uniform(0.2, 0.45))
             M = np.array(place.matrix, dtype=np.float64).reshape(4, 4)
             V = V @ M[:3, :3].T + M[:3, 3]
-            obj = _triangle_mesh(f"obj{k:02d}", V, F, bsdf, uv=uv)
+            obj = triangle_mesh(f"obj{k:02d}", V, F, bsdf, uv=uv)
         d[f"obj{k:02d}"] = obj
     quads = [T().translate([float(rng.uniform(-2, 2)), 4.0, float(rng.uniform(-6, -1))]).rotate([1, 0, 0], 90)
              .scale([float(rng.uniform(0.5, 1.2)), float(rng.uniform(0.5, 1.2)), 1]) for _ in range(2)]
     black = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0] * 3}}
-    d["lights"] = _rectangles_mesh("lights", quads, black,
+    d["lights"] = rectangles_mesh("lights", quads, black,
                                    {"type": "area", "radiance": {"type": "rgb", "value": [12.0] * 3}})
     sky = [float(x) for x in rng.uniform(0.25, 0.5, 3)]
     d["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": sky}}

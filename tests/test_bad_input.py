@@ -169,7 +169,7 @@ def test_file_bad_json_and_missing(tmp_path):
 def test_file_round_trip_json_and_toml(tmp_path, kind):
     cam = make_camera(kind, 9)
     p = tmp_path / "cam.json"
-    cam.save(p)
+    cameras.save_camera(cam, p)
     back = cameras.load_camera(p)
     assert back.type == kind == json.loads(p.read_text())["type"]
     np.testing.assert_array_equal(back.map, cam.map)

@@ -33,7 +33,7 @@ def test_reference_values():
     """Independent float64 values (shared/reference/linear-cameras.json, computed outside this code)."""
     ref = json.loads(REF.read_text())
     for r in ref["cameras"]:
-        cam = cameras.LinearCamera.from_dict({k: r[k] for k in ("type", "width", "height", "map", "retina")})
+        cam = cameras.camera_from_dict({k: r[k] for k in ("type", "width", "height", "map", "retina")})
         assert cam.kind == r["type"]
         np.testing.assert_allclose(cam.project(r["points"]), r["pixels"], atol=1e-9)
         o, d = cam.rays(r["pixels"])
@@ -41,7 +41,7 @@ def test_reference_values():
         np.testing.assert_allclose(d, r["ray_directions"], atol=1e-9)
     # the fundamental matrix of the file's two-slit and oblique cameras (6x6, pixel coordinates):
     # corresponding pixels of a common scene point satisfy lift(u0) F lift(u1) = 0
-    cams = {r["type"]: cameras.LinearCamera.from_dict({k: r[k] for k in ("width", "height", "map", "retina")})
+    cams = {r["type"]: cameras.camera_from_dict({k: r[k] for k in ("width", "height", "map", "retina")})
             for r in ref["cameras"]}
     F = np.array(ref["fundamental"]["F"])
     c0, c1 = cams["two-slit"], cams["oblique"]

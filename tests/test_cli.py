@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import make_camera
 
+import cameras
 from renderer.cli import main
 
 LINCAM = [sys.executable, "-m", "renderer.cli"]
@@ -29,7 +30,7 @@ def test_classify_numbers(capsys):
 def test_classify_file_and_json(tmp_path, capsys):
     cam = make_camera("pencil", 2)
     p = tmp_path / "cam.json"
-    cam.save(p)
+    cameras.save_camera(cam, p)
     assert main(["classify", str(p), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["kind"] == "pencil" and "axis" in d["locus"]
@@ -52,7 +53,7 @@ def test_bad_input_one_line(args, msg, capsys):
 def test_unknown_scene_and_variant(tmp_path):
     cam = make_camera("two-slit", 1)
     p = tmp_path / "cam.json"
-    cam.save(p)
+    cameras.save_camera(cam, p)
     r = run("render", "nowhere.xml", "--camera", str(p), "--out", str(tmp_path / "a.png"))
     assert r.returncode == 2 and "unknown scene 'nowhere.xml'" in r.stderr and "Traceback" not in r.stderr
     r = run("render", "cornell-box", "--camera", str(p), "--out", str(tmp_path / "a.png"), "--variant", "gpu_magic")
@@ -197,7 +198,7 @@ def test_width_alone_keeps_the_aspect_ratio(tmp_path, capsys):
     assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "64", "--spp", "1", "--quiet",
                  "--out", str(tmp_path / "a.exr")]) == 0
     assert read_exr(tmp_path / "a.exr")[0]["R"].shape == (48, 64)  # 320x240's 4:3
-    make_camera("two-slit", 1, width=40, height=20).save(tmp_path / "cam.json")
+    cameras.save_camera(make_camera("two-slit", 1, width=40, height=20), tmp_path / "cam.json")
     assert main(["render", "cornell-box", "--camera", str(tmp_path / "cam.json"), "--height", "30", "--spp", "1",
                  "--quiet", "--out", str(tmp_path / "b.exr")]) == 0
     assert read_exr(tmp_path / "b.exr")[0]["R"].shape == (30, 60)  # the file's 2:1

@@ -219,7 +219,7 @@ def test_compare_refuses_other_settings(tmp_path, capsys):
 
 def test_regress_suite(tmp_path, capsys):
     cam = default_camera("cornell-box", "two-slit", W, H)
-    cam.save(tmp_path / "cam.json")
+    cameras.save_camera(cam, tmp_path / "cam.json")
     (tmp_path / "suite.toml").write_text(f"""
 [defaults]
 spp = 256
@@ -250,7 +250,7 @@ reference = "refs/street.exr"
     # move the camera by two pixels: the suite now reports a difference
     T = np.eye(4)
     T[0, 3] = 2 * np.linalg.norm(cam.ex)
-    cam.transformed(T).save(tmp_path / "cam.json")
+    cameras.save_camera(cam.transformed(T), tmp_path / "cam.json")
     assert main(["regress", str(tmp_path / "suite.toml")]) == 1
     out = capsys.readouterr().out
     assert "DIFFERENT" in out and "[1/2  50%, ETA" in out and "[2/2 100%] street-pencil: same" in out, out

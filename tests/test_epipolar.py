@@ -177,7 +177,7 @@ def test_reference_fundamental_matrix_is_reproduced():
     from pathlib import Path
 
     ref = json.loads((Path(__file__).parent / "data" / "linear-cameras.json").read_text())
-    cams = {r["type"]: cameras.LinearCamera.from_dict({k: r[k] for k in ("width", "height", "map", "retina")})
+    cams = {r["type"]: cameras.camera_from_dict({k: r[k] for k in ("width", "height", "map", "retina")})
             for r in ref["cameras"]}
     F = fundamental_matrix(cams["two-slit"], cams["oblique"])
     Fr = np.array(ref["fundamental"]["F"])

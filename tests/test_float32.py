@@ -144,7 +144,7 @@ def test_cli_check_says_when_the_tolerance_is_below_float32(tmp_path):
     """`lincam check --tol` below the float32 bound: the output says so (and the check can fail)."""
     cam = cameras.look_at("pinhole", [0, 0.8, 3.5], [0, 0.8, 0], fov=40, width=40, height=30)
     p = tmp_path / "cam.json"
-    cam.save(str(p))
+    cameras.save_camera(cam, str(p))
     out = subprocess.run([sys.executable, "-m", "renderer.cli", "check", "cornell-box", "--camera", str(p),
                           "--tol", "1e-9"], capture_output=True, text=True, timeout=300)
     assert "float32 error scale" in out.stdout and "below what float32 can give" in out.stdout, out.stdout + out.stderr

@@ -20,6 +20,7 @@ from conftest import KINDS, make_camera
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import cameras
 import renderer
 from renderer.cli import main
 from renderer.imageio import write_exr, write_png
@@ -44,7 +45,7 @@ class Workspace:
             d.mkdir(parents=True, exist_ok=True)
         renderer.set_variant("llvm_ad_rgb")
         cam = make_camera("two-slit", 1, width=8, height=6)
-        cam.save(self.inp / "cam.json")
+        cameras.save_camera(cam, self.inp / "cam.json")
         d = cam.to_dict()
         rows = ", ".join("[" + ", ".join(repr(float(x)) for x in r) + "]" for r in d["map"])
         (self.inp / "cam.toml").write_text(

@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 import cameras
 from cameras.epipolar import (
+    DEFAULT_ROTATIONS,
     EstimationFailure,
     GeneralizedEpipolarModel,
     RelativePose,
@@ -19,7 +20,6 @@ from cameras.epipolar import (
     relative_pose,
     solve_generalized_epipolar,
 )
-from cameras.relpose import DEFAULT_ROTATIONS
 
 
 def _motion(rng: np.random.Generator) -> np.ndarray:

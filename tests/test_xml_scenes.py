@@ -260,7 +260,7 @@ def test_bad_xml_inputs(tmp_path, capsys):
                                          'value="gone.obj"/></shape></scene>')
     cam = tmp_path / "cam.json"
     make = cameras.look_at("oblique", [0, 0, -5], [0, 0, 0], width=16, height=12)
-    make.save(cam)
+    cameras.save_camera(make, cam)
     msg = one_line_error(capsys, ["render", tmp_path / "nomesh.xml", "--camera", cam, "--out", out])
     assert "gone.obj" in msg and "cannot load" in msg
     (tmp_path / "noinc.xml").write_text('<scene version="3.0.0"><include filename="parts/none.xml"/></scene>')
@@ -471,7 +471,7 @@ def test_a_sensor_alone_in_an_include_is_replaced(tmp_path, capsys):
         <emitter type="constant"/>
     </scene>""")
     cam = cameras.look_at("oblique", [250, 160, -500], [250, 150, 250], width=40, height=30)
-    cam.save(tmp_path / "c.json")
+    cameras.save_camera(cam, tmp_path / "c.json")
     out = tmp_path / "o.exr"
     assert main(["render", str(tmp_path / "s.xml"), "--camera", str(tmp_path / "c.json"), "--out", str(out),
                  "--quiet", "--spp", "2"]) == 0

@@ -1,5 +1,5 @@
 """Epipolar geometry of linear cameras (Section 5): 6x6 fundamental and <=4x4 essential matrices, residuals,
-epipolar curves, trilinear constraints, estimation from correspondences, RANSAC and relative pose."""
+epipolar curves, trilinear constraints, estimation from correspondences and RANSAC."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .camera import LinearCamera
-from .errors import CameraError
-from .lines import line_distance, line_map, plucker_matrix, reciprocal_product
-from .projection import lift
-from .standard import standard_lift, standard_lift_jacobian, standard_lines
+from ..camera import LinearCamera
+from ..errors import CameraError
+from ..lines import line_distance, plucker_matrix
+from ..projection import lift
+from ..standard import standard_lift, standard_lift_jacobian, standard_lines
 
 __all__ = [
     "OMEGA",
@@ -36,14 +36,6 @@ __all__ = [
     "EstimationFailure",
     "CalibratedEssentialModel",
     "ransac",
-    "relative_pose",
-    "RelativePose",
-    "estimate_relative_pose",
-    "RelativePoseEstimate",
-    "GeneralizedEpipolarModel",
-    "solve_generalized_epipolar",
-    "front_of_both",
-    "refine_sampson",
 ]
 
 #: The swap ``Omega = [[0, I3], [I3, 0]]``: ``xi^T Omega eta = <xi, eta*>``.
@@ -346,7 +338,7 @@ class FundamentalModel:
     def refine(self, px0: ArrayLike, px1: ArrayLike, max_nfev: int = 200) -> FundamentalModel:
         """Nonlinear refinement: minimize the Sampson distances (pixels of image 1) over the 36 entries of F
         (Hartley-normalized coordinates, Levenberg-Marquardt), starting from this model."""
-        from scipy.optimize import least_squares
+        from scipy.optimize import least_squares  # heavy: SciPy loads only when an estimator runs
 
         p0 = np.asarray(px0, dtype=np.float64)
         p1 = np.asarray(px1, dtype=np.float64)
@@ -532,139 +524,3 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
     if not model:
         return model, best_mask
     return model, model.residuals(*data) < residual_threshold
-
-
-@dataclass
-class RelativePose:
-    """Rigid motion ``X1 = R X0 + t`` from camera 0's local frame to camera 1's, the fit's residual and the
-    fraction of matches in front of both cameras."""
-
-    R: np.ndarray
-    t: np.ndarray
-    cost: float
-    #: Fraction of the fitted matches whose rays meet in front of both retinas (NaN when not computed).
-    in_front: float = float("nan")
-
-    @property
-    def matrix(self) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = self.R, self.t
-        return T
-
-
-def _rotation(r: np.ndarray) -> np.ndarray:
-    th = np.linalg.norm(r)
-    if th < 1e-12:
-        return np.eye(3)
-    k = r / th
-    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
-
-
-def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
-                  starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
-                  refine: bool = True, robust_scale: float | None = None, ray_stage: bool = True,
-                  t_floor: float = 0.1) -> RelativePose:
-    """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
-
-    Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
-    and camera 1 at ``T^-1`` of its local frame, i.e. a point ``X0`` in camera 0's frame is ``R X0 + t`` in
-    camera 1's. For non-central cameras ``t`` has a metric scale. The motion minimizes the squared
-    reciprocal products ``<Λ²T xi0, xi1*>`` of unit-direction rays (3D distance times the sine of their
-    angle), by Levenberg-Marquardt from ``starts`` random rotations (plus ``init``); the best fit is returned.
-    With ``refine`` the best fit is then polished on the Sampson distances in pixels of image 1 under
-    ``F(T) = P~0^T Omega Λ²(T^-1) P~1`` (the maximum-likelihood criterion for pixel noise in image 1).
-    Pushbroom pairs have a gauge freedom (a translation in the ray planes "at infinity"); pinhole pairs have
-    no metric scale (t is then defined up to scale).
-
-    Cheirality: among the starts, a fit that puts fewer than half of the matches in front of both retinas
-    (:func:`front_of_both`) is kept only if every start does; ``RelativePose.in_front`` is that fraction for
-    the returned motion. ``ray_stage=False`` (with ``init``) skips the ray-incidence stage and polishes
-    ``init`` on the Sampson distances directly by :func:`refine_sampson` (the local step of
-    :func:`estimate_relative_pose`; ``starts``, ``refine`` and ``robust_scale`` are then unused; ``|t|`` stays
-    below ``2 max(|init.t|, t_floor)``).
-    """
-    from scipy.optimize import least_squares
-
-    if cam0_local.kind == "pinhole" and cam1_local.kind == "pinhole":
-        raise CameraError("`cam0_local`, `cam1_local`: two central cameras (pinhole/orthographic) have no metric "
-                          "relative pose from rays (any motion that brings the centres together fits); use a "
-                          "classical essential-matrix decomposition (t up to scale)")
-    x0 = cam0_local.plucker(np.asarray(px0, dtype=np.float64))
-    x1 = cam1_local.plucker(np.asarray(px1, dtype=np.float64))
-    x0 = x0 / np.linalg.norm(x0[:, :3], axis=1, keepdims=True)
-    x1 = x1 / np.linalg.norm(x1[:, :3], axis=1, keepdims=True)
-
-    def resid(p: np.ndarray) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = _rotation(p[:3])
-        T[:3, 3] = p[3:]
-        y = x0 @ line_map(T).T
-        # the reciprocal product of unit-direction lines: distance x sin(angle), smooth everywhere
-        return reciprocal_product(y, x1) / np.linalg.norm(y[:, :3], axis=1)
-
-    r = np.random.default_rng(rng)
-    cands = [np.zeros(6)] if starts > 0 or init is None else []
-    if init is not None:
-        from scipy.spatial.transform import Rotation
-
-        p_init = np.concatenate([Rotation.from_matrix(init.R).as_rotvec(), np.asarray(init.t, dtype=np.float64)])
-        cands.append(p_init)
-    for _ in range(starts):
-        v = r.standard_normal(3)
-        cands.append(np.concatenate([v / np.linalg.norm(v) * r.uniform(0, np.pi), r.standard_normal(3)]))
-    o0, d0 = cam0_local.rays(np.asarray(px0, dtype=np.float64))
-    o1, d1 = cam1_local.rays(np.asarray(px1, dtype=np.float64))
-
-    def front(q: np.ndarray) -> float:
-        return float(np.mean(front_of_both(o0, d0, o1, d1, _rotation(q[:3]), q[3:]))) if len(o0) else 0.0
-
-    if ray_stage or init is None:
-        best, best_key = None, None
-        for c in cands:
-            sol = least_squares(resid, c, method="lm", max_nfev=400)
-            key = (front(sol.x) < 0.5, sol.cost)
-            if best is None or key < best_key:
-                best, best_key = sol, key
-        p = best.x
-        cost = float(best.cost)
-    else:
-        # the local step of estimate_relative_pose: Sampson least squares straight from init
-        Rr, tr, cost = refine_sampson(cam0_local.inverse_projection_matrix(), cam1_local.inverse_projection_matrix(),
-                                      px0, px1, init.R, init.t, t_floor=t_floor)
-        return RelativePose(Rr, tr, cost, float(np.mean(front_of_both(o0, d0, o1, d1, Rr, tr))))
-    if refine:
-        P0 = cam0_local.inverse_projection_matrix()
-        P1 = cam1_local.inverse_projection_matrix()
-        u0 = np.asarray(px0, dtype=np.float64)
-        u1 = np.asarray(px1, dtype=np.float64)
-
-        def sres(q: np.ndarray) -> np.ndarray:
-            T = np.eye(4)
-            T[:3, :3] = _rotation(q[:3])
-            T[:3, 3] = q[3:]
-            F = P0.T @ OMEGA @ line_map(np.linalg.inv(T)) @ P1
-            return _signed_sampson(_conic_coeffs(F, u0), u1)
-
-        if robust_scale:
-            sol = least_squares(sres, p, method="trf", loss="soft_l1", f_scale=robust_scale, max_nfev=300)
-        else:
-            sol = least_squares(sres, p, method="lm", max_nfev=200)
-        r0 = sres(p)
-        start = float(np.sum(2 * robust_scale**2 * (np.sqrt(1 + (r0 / robust_scale) ** 2) - 1))) / 2 \
-            if robust_scale else 0.5 * float(np.sum(r0**2))
-        # keep the polished pose unless it ran away along a gauge direction (e.g. t -> infinity)
-        if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])) and \
-                (front(sol.x) >= 0.5 or front(p) < 0.5):
-            p, cost = sol.x, float(sol.cost)
-    return RelativePose(_rotation(p[:3]), p[3:], cost, front(p))
-
-
-from .relpose import (  # noqa: E402 - the robust pipeline builds on the models above
-    GeneralizedEpipolarModel,
-    RelativePoseEstimate,
-    estimate_relative_pose,
-    front_of_both,
-    refine_sampson,
-    solve_generalized_epipolar,
-)

@@ -9,61 +9,26 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .camera import LinearCamera
-from .epipolar import (
-    CalibratedEssentialModel,
-    EstimationFailure,
+from ..camera import LinearCamera
+from ..projection import lift
+from .geometry import CalibratedEssentialModel, EstimationFailure, _conic_coeffs, _signed_sampson, ransac
+from .refine import (
     RelativePose,
-    _conic_coeffs,
+    _pose_fundamental,
+    _pose_fundamentals,
     _rotation,
-    _signed_sampson,
-    ransac,
+    _sampson_batch,
+    front_of_both,
     relative_pose,
 )
-from .projection import lift
 
 __all__ = [
     "DEFAULT_ROTATIONS",
     "GeneralizedEpipolarModel",
     "RelativePoseEstimate",
     "estimate_relative_pose",
-    "front_of_both",
-    "refine_sampson",
     "solve_generalized_epipolar",
 ]
-
-
-def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
-                  t: np.ndarray) -> np.ndarray:
-    """True where the two rays of a match, camera 0's moved by ``X -> R X + t``, meet in front of both retinas.
-
-    The rays ``o0 + s d0`` (camera 0's frame) and ``o1 + v d1`` (camera 1's frame) leave the retinas
-    (``o`` on the retina, ``d`` towards the scene, as :meth:`LinearCamera.rays` gives them). The closest
-    points of ``a + s u`` (``a = R o0 + t``, ``u = R d0``) and ``o1 + v d1`` have, with ``b = u . d1``,
-    ``w = a - o1``: ``s = (b (d1 . w) - u . w) / (1 - b^2)``, ``v = (d1 . w - b (u . w)) / (1 - b^2)``; the
-    triangulated point is in front of both when ``s > 0`` and ``v > 0``.
-
-    Parameters
-    ----------
-    o0, d0 : (N, 3) ndarray
-        Origins and unit directions of camera 0's rays in its local frame.
-    o1, d1 : (N, 3) ndarray
-        Same for camera 1.
-    R : (3, 3) ndarray
-    t : (3,) ndarray
-
-    Returns
-    -------
-    (N,) bool ndarray
-    """
-    a = o0 @ R.T + t
-    u = d0 @ R.T
-    w = a - o1
-    b = np.einsum("ij,ij->i", u, d1)
-    uw = np.einsum("ij,ij->i", u, w)
-    dw = np.einsum("ij,ij->i", d1, w)
-    den = np.maximum(1.0 - b * b, 1e-15)
-    return ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -196,118 +161,6 @@ def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: 
     t = np.zeros(3) if t0 is None else np.asarray(t0, dtype=np.float64)
     Rs, ts, rms, ok = _solve_batch(o0, d0, o1, d1, R[None], t[None], max_iter, tol)
     return Rs[0], ts[0], float(rms[0]), bool(ok[0])
-
-
-def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of motions ``X1 = R X0 + t``, (K, 3, 3), (K, 3) -> (K, 6, 6).
-
-    For Plücker ``(d; m)``, ``m = p x d``, a rigid map ``X -> Q X + s`` acts as ``[[Q, 0], [[s]x Q, Q]]``;
-    ``T^-1`` has ``Q = R^T``, ``s = -R^T t``, so ``Omega Λ²(T^-1) = [[[s]x Q, Q], [Q, 0]]``.
-    """
-    Q = np.swapaxes(R, -1, -2)
-    s = -np.einsum("kij,kj->ki", Q, t)
-    S = np.zeros(Q.shape)
-    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -s[:, 2], s[:, 1], -s[:, 0]
-    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = s[:, 2], -s[:, 1], s[:, 0]
-    W = np.zeros((len(Q), 6, 6))
-    W[:, :3, :3] = S @ Q
-    W[:, :3, 3:] = Q
-    W[:, 3:, :3] = Q
-    return P0.T @ W @ P1
-
-
-def _pose_fundamental(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of the motion ``X1 = R X0 + t`` (as :func:`relative_pose`)."""
-    return _pose_fundamentals(P0, P1, R[None], np.asarray(t, dtype=np.float64)[None])[0]
-
-
-def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndarray:
-    """Signed Sampson distances (K, N) of the matches under K fundamental matrices (K, 6, 6)."""
-    c = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)
-    return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
-
-
-def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
-                   max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
-                   t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
-    """Levenberg-Marquardt on the Sampson distances in pixels of image 1 over the motion (6 parameters).
-
-    Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
-    (the polish criterion of :func:`relative_pose`), ``R <- exp([w]x) R``, ``t <- t + dt``; the Jacobian is
-    a forward difference, its seven poses evaluated in one batch. Steps are shortened so that ``|t|`` stays
-    below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs (two-slit cameras with a short
-    baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a local refinement must stop in
-    the minimum near its start instead of sliding down it.
-
-    Parameters
-    ----------
-    P0, P1 : (6, 6) ndarray
-        ``inverse_projection_matrix()`` of the cameras in their local frames.
-    px0, px1 : (N, 2) array_like
-        Matches (``N >= 6``).
-    R, t : starting motion.
-    max_iter : int
-    tol : float
-        Stop when the relative decrease of the cost is below ``tol``.
-    max_growth, t_floor : float
-        Bound on ``|t|`` (see above; ``t_floor`` in world units lets a start at ``t = 0`` move).
-
-    Returns
-    -------
-    R : (3, 3) ndarray
-    t : (3,) ndarray
-    cost : float
-        Half the sum of squared residuals.
-    """
-    u0 = np.asarray(px0, dtype=np.float64)
-    u1 = np.asarray(px1, dtype=np.float64)
-    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
-    R = np.asarray(R, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
-    h = 1e-7
-    eye = np.eye(6) * h
-
-    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
-        return Rs, t + steps[:, 3:]
-
-    t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
-    r = _sampson_batch(_pose_fundamentals(P0, P1, R[None], t[None]), L0, u1)[0]
-    cost = float(r @ r)
-    lam = 1e-3
-    for _ in range(max_iter):
-        Rs, ts = poses(R, t, eye)
-        J = ((_sampson_batch(_pose_fundamentals(P0, P1, Rs, ts), L0, u1) - r) / h).T  # (N, 6)
-        A, g = J.T @ J, J.T @ r
-        improved = False
-        for _inner in range(10):
-            try:
-                step = np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-12)), -g)
-            except np.linalg.LinAlgError:
-                lam *= 10
-                continue
-            tnew = np.linalg.norm(t + step[3:])
-            if tnew > t_cap:  # shorten the step: stay in the nearest minimum, off the scale valley
-                dt = step[3:]
-                # largest a in (0, 1] with |t + a dt| <= t_cap
-                qa, qb, qc = dt @ dt, 2 * t @ dt, t @ t - t_cap**2
-                a = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
-                step = step * min(max(a, 0.0), 1.0)
-            Rn, tn = poses(R, t, step[None])
-            rn = _sampson_batch(_pose_fundamentals(P0, P1, Rn, tn), L0, u1)[0]
-            cn = float(rn @ rn)
-            if np.isfinite(cn) and cn < cost:
-                improved = True
-                break
-            lam *= 10
-        if not improved:
-            break
-        done = cost - cn <= tol * cost
-        R, t, r, cost = Rn[0], tn[0], rn, cn
-        lam = max(lam / 10, 1e-9)
-        if done:
-            break
-    return R, t, 0.5 * cost
 
 
 class GeneralizedEpipolarModel:

@@ -1,0 +1,288 @@
+"""The relative-pose refinement of two calibrated linear cameras: cheirality, Sampson least squares and the
+two-stage :func:`relative_pose` (the local step of :func:`cameras.epipolar.estimate_relative_pose`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..camera import LinearCamera
+from ..errors import CameraError
+from ..lines import line_map, reciprocal_product
+from ..projection import lift
+from .geometry import OMEGA, _conic_coeffs, _signed_sampson
+
+__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose"]
+
+@dataclass
+class RelativePose:
+    """Rigid motion ``X1 = R X0 + t`` from camera 0's local frame to camera 1's, the fit's residual and the
+    fraction of matches in front of both cameras."""
+
+    R: np.ndarray
+    t: np.ndarray
+    cost: float
+    #: Fraction of the fitted matches whose rays meet in front of both retinas (NaN when not computed).
+    in_front: float = float("nan")
+
+    @property
+    def matrix(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R, self.t
+        return T
+
+
+def _rotation(r: np.ndarray) -> np.ndarray:
+    th = np.linalg.norm(r)
+    if th < 1e-12:
+        return np.eye(3)
+    k = r / th
+    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
+
+
+def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
+                  starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
+                  refine: bool = True, robust_scale: float | None = None, ray_stage: bool = True,
+                  t_floor: float = 0.1) -> RelativePose:
+    """Relative pose of two calibrated linear cameras from pixel matches (the seed leaves this open).
+
+    Each camera is known in its own local frame (its intrinsics); the world has camera 0 at its local frame
+    and camera 1 at ``T^-1`` of its local frame, i.e. a point ``X0`` in camera 0's frame is ``R X0 + t`` in
+    camera 1's. For non-central cameras ``t`` has a metric scale. The motion minimizes the squared
+    reciprocal products ``<Λ²T xi0, xi1*>`` of unit-direction rays (3D distance times the sine of their
+    angle), by Levenberg-Marquardt from ``starts`` random rotations (plus ``init``); the best fit is returned.
+    With ``refine`` the best fit is then polished on the Sampson distances in pixels of image 1 under
+    ``F(T) = P~0^T Omega Λ²(T^-1) P~1`` (the maximum-likelihood criterion for pixel noise in image 1).
+    Pushbroom pairs have a gauge freedom (a translation in the ray planes "at infinity"); pinhole pairs have
+    no metric scale (t is then defined up to scale).
+
+    Cheirality: among the starts, a fit that puts fewer than half of the matches in front of both retinas
+    (:func:`front_of_both`) is kept only if every start does; ``RelativePose.in_front`` is that fraction for
+    the returned motion. ``ray_stage=False`` (with ``init``) skips the ray-incidence stage and polishes
+    ``init`` on the Sampson distances directly by :func:`refine_sampson` (the local step of
+    :func:`estimate_relative_pose`; ``starts``, ``refine`` and ``robust_scale`` are then unused; ``|t|`` stays
+    below ``2 max(|init.t|, t_floor)``).
+    """
+    from scipy.optimize import least_squares  # heavy: SciPy loads only when an estimator runs
+
+    if cam0_local.kind == "pinhole" and cam1_local.kind == "pinhole":
+        raise CameraError("`cam0_local`, `cam1_local`: two central cameras (pinhole/orthographic) have no metric "
+                          "relative pose from rays (any motion that brings the centres together fits); use a "
+                          "classical essential-matrix decomposition (t up to scale)")
+    x0 = cam0_local.plucker(np.asarray(px0, dtype=np.float64))
+    x1 = cam1_local.plucker(np.asarray(px1, dtype=np.float64))
+    x0 = x0 / np.linalg.norm(x0[:, :3], axis=1, keepdims=True)
+    x1 = x1 / np.linalg.norm(x1[:, :3], axis=1, keepdims=True)
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = _rotation(p[:3])
+        T[:3, 3] = p[3:]
+        y = x0 @ line_map(T).T
+        # the reciprocal product of unit-direction lines: distance x sin(angle), smooth everywhere
+        return reciprocal_product(y, x1) / np.linalg.norm(y[:, :3], axis=1)
+
+    r = np.random.default_rng(rng)
+    cands = [np.zeros(6)] if starts > 0 or init is None else []
+    if init is not None:
+        from scipy.spatial.transform import Rotation  # heavy: SciPy loads only when an estimator runs
+
+        p_init = np.concatenate([Rotation.from_matrix(init.R).as_rotvec(), np.asarray(init.t, dtype=np.float64)])
+        cands.append(p_init)
+    for _ in range(starts):
+        v = r.standard_normal(3)
+        cands.append(np.concatenate([v / np.linalg.norm(v) * r.uniform(0, np.pi), r.standard_normal(3)]))
+    o0, d0 = cam0_local.rays(np.asarray(px0, dtype=np.float64))
+    o1, d1 = cam1_local.rays(np.asarray(px1, dtype=np.float64))
+
+    def front(q: np.ndarray) -> float:
+        return float(np.mean(front_of_both(o0, d0, o1, d1, _rotation(q[:3]), q[3:]))) if len(o0) else 0.0
+
+    if ray_stage or init is None:
+        best, best_key = None, None
+        for c in cands:
+            sol = least_squares(resid, c, method="lm", max_nfev=400)
+            key = (front(sol.x) < 0.5, sol.cost)
+            if best is None or key < best_key:
+                best, best_key = sol, key
+        p = best.x
+        cost = float(best.cost)
+    else:
+        # the local step of estimate_relative_pose: Sampson least squares straight from init
+        Rr, tr, cost = refine_sampson(cam0_local.inverse_projection_matrix(), cam1_local.inverse_projection_matrix(),
+                                      px0, px1, init.R, init.t, t_floor=t_floor)
+        return RelativePose(Rr, tr, cost, float(np.mean(front_of_both(o0, d0, o1, d1, Rr, tr))))
+    if refine:
+        P0 = cam0_local.inverse_projection_matrix()
+        P1 = cam1_local.inverse_projection_matrix()
+        u0 = np.asarray(px0, dtype=np.float64)
+        u1 = np.asarray(px1, dtype=np.float64)
+
+        def sres(q: np.ndarray) -> np.ndarray:
+            T = np.eye(4)
+            T[:3, :3] = _rotation(q[:3])
+            T[:3, 3] = q[3:]
+            F = P0.T @ OMEGA @ line_map(np.linalg.inv(T)) @ P1
+            return _signed_sampson(_conic_coeffs(F, u0), u1)
+
+        if robust_scale:
+            sol = least_squares(sres, p, method="trf", loss="soft_l1", f_scale=robust_scale, max_nfev=300)
+        else:
+            sol = least_squares(sres, p, method="lm", max_nfev=200)
+        r0 = sres(p)
+        start = float(np.sum(2 * robust_scale**2 * (np.sqrt(1 + (r0 / robust_scale) ** 2) - 1))) / 2 \
+            if robust_scale else 0.5 * float(np.sum(r0**2))
+        # keep the polished pose unless it ran away along a gauge direction (e.g. t -> infinity)
+        if sol.cost <= start and np.linalg.norm(sol.x[3:]) <= 100 * max(1.0, np.linalg.norm(p[3:])) and \
+                (front(sol.x) >= 0.5 or front(p) < 0.5):
+            p, cost = sol.x, float(sol.cost)
+    return RelativePose(_rotation(p[:3]), p[3:], cost, front(p))
+
+
+def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
+                  t: np.ndarray) -> np.ndarray:
+    """True where the two rays of a match, camera 0's moved by ``X -> R X + t``, meet in front of both retinas.
+
+    The rays ``o0 + s d0`` (camera 0's frame) and ``o1 + v d1`` (camera 1's frame) leave the retinas
+    (``o`` on the retina, ``d`` towards the scene, as :meth:`LinearCamera.rays` gives them). The closest
+    points of ``a + s u`` (``a = R o0 + t``, ``u = R d0``) and ``o1 + v d1`` have, with ``b = u . d1``,
+    ``w = a - o1``: ``s = (b (d1 . w) - u . w) / (1 - b^2)``, ``v = (d1 . w - b (u . w)) / (1 - b^2)``; the
+    triangulated point is in front of both when ``s > 0`` and ``v > 0``.
+
+    Parameters
+    ----------
+    o0, d0 : (N, 3) ndarray
+        Origins and unit directions of camera 0's rays in its local frame.
+    o1, d1 : (N, 3) ndarray
+        Same for camera 1.
+    R : (3, 3) ndarray
+    t : (3,) ndarray
+
+    Returns
+    -------
+    (N,) bool ndarray
+    """
+    a = o0 @ R.T + t
+    u = d0 @ R.T
+    w = a - o1
+    b = np.einsum("ij,ij->i", u, d1)
+    uw = np.einsum("ij,ij->i", u, w)
+    dw = np.einsum("ij,ij->i", d1, w)
+    den = np.maximum(1.0 - b * b, 1e-15)
+    return ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
+
+
+def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of motions ``X1 = R X0 + t``, (K, 3, 3), (K, 3) -> (K, 6, 6).
+
+    For Plücker ``(d; m)``, ``m = p x d``, a rigid map ``X -> Q X + s`` acts as ``[[Q, 0], [[s]x Q, Q]]``;
+    ``T^-1`` has ``Q = R^T``, ``s = -R^T t``, so ``Omega Λ²(T^-1) = [[[s]x Q, Q], [Q, 0]]``.
+    """
+    Q = np.swapaxes(R, -1, -2)
+    s = -np.einsum("kij,kj->ki", Q, t)
+    S = np.zeros(Q.shape)
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -s[:, 2], s[:, 1], -s[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = s[:, 2], -s[:, 1], s[:, 0]
+    W = np.zeros((len(Q), 6, 6))
+    W[:, :3, :3] = S @ Q
+    W[:, :3, 3:] = Q
+    W[:, 3:, :3] = Q
+    return P0.T @ W @ P1
+
+
+def _pose_fundamental(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of the motion ``X1 = R X0 + t`` (as :func:`relative_pose`)."""
+    return _pose_fundamentals(P0, P1, R[None], np.asarray(t, dtype=np.float64)[None])[0]
+
+
+def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndarray:
+    """Signed Sampson distances (K, N) of the matches under K fundamental matrices (K, 6, 6)."""
+    c = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)
+    return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
+
+
+def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
+                   max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
+                   t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
+    """Levenberg-Marquardt on the Sampson distances in pixels of image 1 over the motion (6 parameters).
+
+    Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
+    (the polish criterion of :func:`relative_pose`), ``R <- exp([w]x) R``, ``t <- t + dt``; the Jacobian is
+    a forward difference, its seven poses evaluated in one batch. Steps are shortened so that ``|t|`` stays
+    below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs (two-slit cameras with a short
+    baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a local refinement must stop in
+    the minimum near its start instead of sliding down it.
+
+    Parameters
+    ----------
+    P0, P1 : (6, 6) ndarray
+        ``inverse_projection_matrix()`` of the cameras in their local frames.
+    px0, px1 : (N, 2) array_like
+        Matches (``N >= 6``).
+    R, t : starting motion.
+    max_iter : int
+    tol : float
+        Stop when the relative decrease of the cost is below ``tol``.
+    max_growth, t_floor : float
+        Bound on ``|t|`` (see above; ``t_floor`` in world units lets a start at ``t = 0`` move).
+
+    Returns
+    -------
+    R : (3, 3) ndarray
+    t : (3,) ndarray
+    cost : float
+        Half the sum of squared residuals.
+    """
+    u0 = np.asarray(px0, dtype=np.float64)
+    u1 = np.asarray(px1, dtype=np.float64)
+    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
+    R = np.asarray(R, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    h = 1e-7
+    eye = np.eye(6) * h
+
+    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
+        return Rs, t + steps[:, 3:]
+
+    t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
+    r = _sampson_batch(_pose_fundamentals(P0, P1, R[None], t[None]), L0, u1)[0]
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iter):
+        Rs, ts = poses(R, t, eye)
+        J = ((_sampson_batch(_pose_fundamentals(P0, P1, Rs, ts), L0, u1) - r) / h).T  # (N, 6)
+        A, g = J.T @ J, J.T @ r
+        improved = False
+        for _inner in range(10):
+            try:
+                step = np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-12)), -g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            tnew = np.linalg.norm(t + step[3:])
+            if tnew > t_cap:  # shorten the step: stay in the nearest minimum, off the scale valley
+                dt = step[3:]
+                # largest a in (0, 1] with |t + a dt| <= t_cap
+                qa, qb, qc = dt @ dt, 2 * t @ dt, t @ t - t_cap**2
+                a = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
+                step = step * min(max(a, 0.0), 1.0)
+            Rn, tn = poses(R, t, step[None])
+            rn = _sampson_batch(_pose_fundamentals(P0, P1, Rn, tn), L0, u1)[0]
+            cn = float(rn @ rn)
+            if np.isfinite(cn) and cn < cost:
+                improved = True
+                break
+            lam *= 10
+        if not improved:
+            break
+        done = cost - cn <= tol * cost
+        R, t, r, cost = Rn[0], tn[0], rn, cn
+        lam = max(lam / 10, 1e-9)
+        if done:
+            break
+    return R, t, 0.5 * cost

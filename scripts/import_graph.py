@@ -1,0 +1,187 @@
+"""Print lincam's module import graph: modules, import cycles and function-local imports.
+
+Run ``python scripts/import_graph.py`` from the project root (``--dot`` writes a Graphviz graph of the
+sub-packages). The same analysis backs ``tests/test_architecture.py``, which keeps the layering honest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Graph", "build_graph", "cycles", "with_local_imports"]
+
+PACKAGES = ("cameras", "renderer", "scenes")
+
+
+@dataclass
+class Graph:
+    """Project modules, their module-level imports (edges) and their function-local imports."""
+
+    modules: dict[str, Path] = field(default_factory=dict)
+    edges: dict[str, set[str]] = field(default_factory=dict)
+    # (module, imported module, line, the source line's comment or "") for imports inside a function
+    local: list[tuple[str, str, int, str]] = field(default_factory=list)
+
+
+def _module_name(root: Path, path: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
+    if node.level == 0:
+        return node.module or ""
+    base = module.split(".") if is_package else module.split(".")[:-1]
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _targets(module: str, is_package: bool, node: ast.AST, modules: dict[str, Path]) -> list[str]:
+    """The project modules that one import statement loads (a package's ``from . import x`` names x)."""
+    names: list[str] = []
+    if isinstance(node, ast.Import):
+        names = [alias.name for alias in node.names]
+    elif isinstance(node, ast.ImportFrom):
+        target = _resolve(module, is_package, node)
+        submodules = [f"{target}.{alias.name}" for alias in node.names if f"{target}.{alias.name}" in modules]
+        # ``from . import a, b`` loads the package too, but only names its submodules: count those
+        names = submodules if len(submodules) == len(node.names) else [target] + submodules
+    out = []
+    for name in names:
+        while name and name not in modules:  # ``import a.b.c`` where only a.b is ours, or a class name
+            name = name.rpartition(".")[0]
+        if name and name != module:
+            out.append(name)
+    return out
+
+
+def build_graph(root: Path | str = ".") -> Graph:
+    """Parse every module of lincam's packages under ``root`` and return its :class:`Graph`."""
+    root = Path(root)
+    graph = Graph()
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            graph.modules[_module_name(root, path)] = path
+    for module, path in graph.modules.items():
+        source = path.read_text()
+        lines = source.splitlines()
+        tree = ast.parse(source)
+        is_package = path.name == "__init__.py"
+        graph.edges[module] = set()
+
+        def visit(node: ast.AST, in_function: bool) -> None:
+            for child in ast.iter_child_nodes(node):
+                if isinstance(child, (ast.Import, ast.ImportFrom)):
+                    if in_function:
+                        line = lines[child.lineno - 1]
+                        comment = line.partition("#")[2].strip()
+                        names = _targets(module, is_package, child, graph.modules)
+                        if isinstance(child, ast.Import):
+                            shown = [alias.name for alias in child.names]
+                        else:
+                            shown = [_resolve(module, is_package, child) or "."]
+                        for name in names or shown:
+                            graph.local.append((module, name, child.lineno, comment))
+                    else:
+                        graph.edges[module].update(_targets(module, is_package, child, graph.modules))
+                # TYPE_CHECKING blocks never run: they are not edges
+                if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                    continue
+                visit(child, in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+        visit(tree, False)
+    return graph
+
+
+def cycles(graph: Graph) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+    counter = [0]
+    sys.setrecursionlimit(10000)
+
+    def strong(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.edges.get(v, ()):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in graph.modules:
+        if v not in index:
+            strong(v)
+    return sorted(out)
+
+
+def with_local_imports(graph: Graph) -> Graph:
+    """The same graph with each function-local import of a project module added as an edge."""
+    edges = {m: set(e) for m, e in graph.edges.items()}
+    for module, target, _, _ in graph.local:
+        if target in graph.modules and target != module:
+            edges[module].add(target)
+    return Graph(graph.modules, edges, graph.local)
+
+
+def _is_ancestor_import(module: str, target: str) -> bool:
+    """``from . import x`` in a package's own ``__init__`` is not an upward import."""
+    return module.startswith(target + ".")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("root", nargs="?", default=".", help="project root (default: the working directory)")
+    parser.add_argument("--dot", metavar="FILE", help="write the sub-package graph as Graphviz dot")
+    parser.add_argument("--local", action="store_true", help="list every function-local import")
+    args = parser.parse_args(argv)
+    graph = build_graph(args.root)
+    found = cycles(graph)
+    project_local = [entry for entry in graph.local if entry[1] in graph.modules]
+    print(f"modules: {len(graph.modules)}")
+    print(f"module-level import edges between project modules: {sum(len(e) for e in graph.edges.values())}")
+    print(f"import cycles: {len(found)}")
+    for component in found:
+        print("  " + " <-> ".join(component))
+    hidden = cycles(with_local_imports(graph))
+    print(f"import cycles counting function-local imports: {len(hidden)}")
+    for component in hidden:
+        print("  " + " <-> ".join(component))
+    print(f"function-local imports: {len(graph.local)} ({len(project_local)} of project modules)")
+    if args.local:
+        for module, target, line, comment in graph.local:
+            print(f"  {module}:{line} -> {target}" + (f"   # {comment}" if comment else ""))
+    if args.dot:
+        packages = {m: ".".join(m.split(".")[:2]) for m in graph.modules}
+        pairs = {(packages[a], packages[b]) for a, targets in graph.edges.items() for b in targets
+                 if packages[a] != packages[b] and not _is_ancestor_import(a, b)}
+        lines = ["digraph lincam {", "  rankdir=TB; node [shape=box, fontname=Helvetica];"]
+        lines += [f'  "{a}" -> "{b}";' for a, b in sorted(pairs)]
+        Path(args.dot).write_text("\n".join(lines + ["}"]) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
