@@ -1,4 +1,4 @@
-"""False-alarm rate of `renderer.compare` over same-distribution seeds (alpha 0.01, Sidak).
+"""False-alarm rate of `renderer.products.regression.compare` over same-distribution seeds (alpha 0.01, Sidak).
 
 Run: ``.venv/bin/python benchmarks/bench_false_alarm.py [--seeds 50]``. For the Cornell box through a
 two-slit camera (40x30), one 16384-spp moment reference, then ``--seeds`` independent renders per spp:
@@ -13,9 +13,9 @@ import argparse
 import mitsuba as mi
 
 import renderer
-from renderer.compare import Image, compare
-from renderer.regress import render_moments
-from renderer.render import default_camera, film_channels, scene_dict
+from renderer.pipeline.render import default_camera, film_channels, scene_dict
+from renderer.products.regression.compare import Image, compare
+from renderer.products.regression.references import render_moments
 
 
 def main() -> None:

@@ -3,7 +3,7 @@
 Dr.Jit caches compiled kernels in memory and on disk (``~/.drjit``); a cold cache is what a new user has,
 so run this as ``HOME=$(mktemp -d) .venv/bin/python benchmarks/bench_kernels.py``. It prints the number of
 JIT kernels launched, how many of them had to be compiled (neither in memory nor on disk), and how many
-scenes were loaded, for ``renderer.stereo.generate`` with 12 pairs over every kind pair of the default kinds.
+scenes were loaded, for ``renderer.products.stereo.generate`` with 12 pairs over every kind pair of the default kinds.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import drjit as dr
 import mitsuba as mi
 
 import renderer
-from renderer import stereo
+from renderer.products.stereo import dataset as stereo
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 import renderer
-from renderer.panorama import PanoramaSpec, psnr, render_panorama, slit_scan
+from renderer.products.multiperspective.panorama import PanoramaSpec, psnr, render_panorama, slit_scan
 
 
 def main() -> None:

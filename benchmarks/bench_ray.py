@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from renderer import stereo
+from renderer.products.stereo import dataset as stereo
 
 
 def main() -> None:

@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python benchmarks/bench_stereo.py [--width 640] [--height 480] [--spp 64] [--pairs 3]``.
 
 For each pair plan of ``lincam stereo`` (checker room, two-slit/pencil and other kind pairs), in one process:
-the whole pair (``renderer.stereo.generate_pair``: scene load, two renders, dense ground truth, every file),
+the whole pair (``renderer.products.stereo.generate_pair``: scene load, two renders, dense ground truth, every file),
 then the two RGB-only renders of the same two cameras alone (one scene load, the sensor moved between
 views, the same spp and seeds), interleaved after a warm-up pair so kernels are compiled. Prints each pair's
 ratio ``pair time / (two RGB renders)`` (goal <= 1.25) and the pairs per minute of the whole pairs.
@@ -21,11 +21,11 @@ import mitsuba as mi
 import numpy as np
 
 import renderer
-from renderer import stereo
-from renderer.render import load_scene
+from renderer.products.stereo import dataset as stereo
+from renderer.pipeline.render import load_scene
 
 try:
-    from renderer.sensors import set_camera
+    from renderer.plugins import set_camera
 except ImportError:  # lincam before set_camera (to measure the old pipeline): one scene load per view
     set_camera = None
 

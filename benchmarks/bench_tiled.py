@@ -14,8 +14,8 @@ import time
 
 CHILD = """
 import sys, renderer
-from renderer.panorama import PanoramaSpec, panorama_camera
-from renderer.tiled import render_tiled, render_full_pixel_seeded
+from renderer.products.multiperspective.panorama import PanoramaSpec, panorama_camera
+from renderer.pipeline.tiles import render_tiled, render_full_pixel_seeded
 renderer.set_variant('llvm_ad_rgb')
 W, H, spp, tile, mode = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
 cam = panorama_camera(PanoramaSpec(vfov=90.0), W, H)

@@ -10,9 +10,9 @@ import argparse
 from collections import Counter
 
 import renderer
-from renderer.gallery import render_mosaic
-from renderer.imageio import write_png
-from renderer.mosaic import preset, tile_cameras
+from renderer.pipeline.imageio import write_png
+from renderer.products.multiperspective.gallery import render_mosaic
+from renderer.products.multiperspective.mosaic import preset, tile_cameras
 
 
 def main() -> None:

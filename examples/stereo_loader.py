@@ -12,8 +12,8 @@ import argparse
 import numpy as np
 
 import renderer
-from renderer.stereo import StereoDataset, generate
-from renderer.stereo_truth import VISIBLE
+from renderer.products.stereo import StereoDataset, generate
+from renderer.products.stereo.truth import VISIBLE
 
 
 def main() -> None:

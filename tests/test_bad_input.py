@@ -319,9 +319,9 @@ def test_cli_ray_without_cluster(inputs):
 
 
 def test_cli_size_checked_against_memory_before_allocating(inputs, monkeypatch):
-    import renderer.limits
+    import renderer.pipeline.limits
 
-    monkeypatch.setattr(renderer.limits, "available_memory", lambda: 2**30)  # a 1 GiB machine
+    monkeypatch.setattr(renderer.pipeline.limits, "available_memory", lambda: 2**30)  # a 1 GiB machine
     for argv in (["render", "cornell-box", "--camera", "pinhole", "--width", "4000", "--height", "4000", "--spp",
                   "1", "--out", "x.png"], ["check", "cornell-box", "--camera", "pinhole", "--width", "4000",
                                            "--height", "4000"]):

@@ -83,7 +83,7 @@ def test_render_exr_with_aovs_and_metadata(tmp_path):
     r = run("render", "cornell-box", "--camera", "two-slit", "--width", "32", "--height", "24", "--spp", "4",
             "--aov", "depth,position", "--out", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
-    from renderer.imageio import read_exr
+    from renderer.pipeline.imageio import read_exr
     ch, meta = read_exr(out)
     assert {"R", "G", "B", "depth.Z", "position.X", "position.Y", "position.Z"} <= set(ch)
     assert json.loads(meta["camera"])["type"] == "two-slit"
@@ -193,7 +193,7 @@ def test_reframed_keeps_the_pixel_aspect_and_the_centre(kind):
 
 
 def test_width_alone_keeps_the_aspect_ratio(tmp_path, capsys):
-    from renderer.imageio import read_exr
+    from renderer.pipeline.imageio import read_exr
 
     assert main(["render", "cornell-box", "--camera", "pinhole", "--width", "64", "--spp", "1", "--quiet",
                  "--out", str(tmp_path / "a.exr")]) == 0

@@ -13,10 +13,10 @@ import pytest
 
 import cameras
 import renderer
-from renderer.compare import Image, compare, compare_files, load_image
-from renderer.imageio import read_exr, write_exr, write_png
-from renderer.regress import render_moments, write_reference
-from renderer.render import default_camera, film_channels, scene_dict
+from renderer.pipeline.imageio import read_exr, write_exr, write_png
+from renderer.pipeline.render import default_camera, film_channels, scene_dict
+from renderer.products.regression.compare import Image, compare, compare_files, load_image
+from renderer.products.regression.references import render_moments, write_reference
 
 pytest_plugins = ["pytester"]
 
@@ -304,7 +304,7 @@ def test_outside(lincam_image_regression):
 
 
 def test_reference_path_rules(tmp_path):
-    from renderer.pytest_plugin import reference_path
+    from renderer.products.regression.pytest_plugin import reference_path
 
     t = tmp_path / "tests" / "test_mod.py"
     assert reference_path(t, "test_a[pinhole-1]") == tmp_path / "tests" / "test_mod" / "test_a_pinhole-1.exr"

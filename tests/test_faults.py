@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 import renderer
-from renderer import stereo
+from renderer.products.stereo import dataset as stereo
 from renderer.cli import main
-from renderer.imageio import write_exr, write_png
+from renderer.pipeline.imageio import write_exr, write_png
 
 LINCAM = [sys.executable, "-m", "renderer.cli"]
 SMALL = ["--width", "24", "--height", "18", "--spp", "1"]
@@ -477,7 +477,7 @@ def test_compare_report_never_overwrites_inputs_or_foreign_files(images):
 
 def test_compare_internal_error_is_not_different(images, monkeypatch):
     d, _ = images
-    import renderer.compare as cmp
+    import renderer.products.regression.compare as cmp
 
     monkeypatch.setattr(cmp, "compare", lambda *a, **k: 1 / 0)
     rc, _, err = cli("compare", d / "good.exr", d / "ref.exr")

@@ -10,8 +10,8 @@ import pytest
 
 import cameras
 import renderer
-from renderer.check import U32, check_scene, float32_bound
-from renderer.sensors import sensor_dict
+from renderer.pipeline.check import U32, check_scene, float32_bound
+from renderer.plugins import sensor_dict
 
 KINDS = cameras.VIEW_KINDS
 
@@ -158,7 +158,7 @@ def test_map_written_through_traverse_is_read_with_float32_rounding():
     (its rounding is part of the tolerance); 800 units away float32 cannot hold a two-slit map with 1-unit
     slits (uncertain to ~60 %) and it is refused, saying why; `set_camera` hands the sensor the float64
     camera itself and works there."""
-    from renderer.sensors import set_camera
+    from renderer.plugins import set_camera
 
     def write(scene, cam):
         params = mi.traverse(scene)

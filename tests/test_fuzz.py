@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 import cameras
 import renderer
 from renderer.cli import main
-from renderer.imageio import write_exr, write_png
+from renderer.pipeline.imageio import write_exr, write_png
 
 FUZZ_EXAMPLES = int(os.environ.get("LINCAM_FUZZ_EXAMPLES", 50))
 FUZZ_EXAMPLES_SLOW = int(os.environ.get("LINCAM_FUZZ_EXAMPLES_SLOW", 600))

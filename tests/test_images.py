@@ -12,10 +12,10 @@ from scipy import ndimage
 import cameras
 import renderer
 import scenes
-from renderer.check import check_scene
-from renderer.compare import Image, compare, load_image
-from renderer.render import default_camera, film_channels, load_scene, scene_dict
-from renderer.suite import Case, load_suite, render_case
+from renderer.pipeline.check import check_scene
+from renderer.pipeline.render import default_camera, film_channels, load_scene, scene_dict
+from renderer.products.regression.compare import Image, compare, load_image
+from renderer.products.regression.suite import Case, load_suite, render_case
 
 REFS = Path(__file__).parent / "references"
 

@@ -9,11 +9,12 @@ import pytest
 import cameras
 import renderer
 import scenes
-from renderer.check import cast_pixel_centres, check_scene
-from renderer.gallery import ods_pair, render_mosaic
-from renderer.mosaic import Mosaic, mosaic_sensor_dict, preset, tile_cameras
-from renderer.panorama import PanoramaSpec, panorama_camera, psnr, render_panorama, slit_scan
-from renderer.render import film_channels, load_scene, scene_dict
+from renderer.pipeline.check import cast_pixel_centres, check_scene
+from renderer.pipeline.render import film_channels, load_scene, scene_dict
+from renderer.plugins.sensors.mosaic import Mosaic, mosaic_sensor_dict
+from renderer.products.multiperspective.gallery import ods_pair, render_mosaic
+from renderer.products.multiperspective.mosaic import preset, tile_cameras
+from renderer.products.multiperspective.panorama import PanoramaSpec, panorama_camera, psnr, render_panorama, slit_scan
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from renderer.progress import Progress, Ticker, format_seconds
+from renderer.pipeline.progress import Progress, Ticker, format_seconds
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -67,7 +67,7 @@ def _on_a_terminal(code: str) -> str:
 
 
 def test_a_terminal_gets_a_tqdm_bar_with_percent():
-    out = _on_a_terminal("import time\nfrom renderer.progress import Progress\n"
+    out = _on_a_terminal("import time\nfrom renderer.pipeline.progress import Progress\n"
                          "with Progress(4, 'tiles') as p:\n"
                          "    for _ in range(4):\n        time.sleep(0.05); p.update()\n")
     assert "%|" in out and "/4" in out and "tiles" in out, out  # tqdm's "tiles:  50%|#####     | 2/4 [...]"
@@ -79,7 +79,7 @@ def test_ticker_shows_elapsed_only_on_a_terminal():
     with Ticker("render x", stream=err) as t:
         pass
     assert err.getvalue() == "" and t.seconds >= 0
-    out = _on_a_terminal("import time\nfrom renderer.progress import Ticker\n"
+    out = _on_a_terminal("import time\nfrom renderer.pipeline.progress import Ticker\n"
                          "with Ticker('render box'):\n    time.sleep(1.2)\n")
     assert "render box ... 00:0" in out, out
 

@@ -16,7 +16,7 @@ import pytest
 
 import renderer
 import scenes
-from renderer.render import default_camera, load_scene
+from renderer.pipeline.render import default_camera, load_scene
 
 SIZE, SPP, SEED = (48, 36), 8, 3
 BOUND = 1e-5  # of the image mean
@@ -49,7 +49,7 @@ def test_three_loads_with_one_seed_give_one_image(scene, kind):
 def test_another_process_renders_the_same_images(tmp_path):
     code = f"""
 import json, sys, numpy as np, mitsuba as mi, renderer, scenes
-from renderer.render import default_camera, load_scene
+from renderer.pipeline.render import default_camera, load_scene
 renderer.set_variant("llvm_ad_rgb")
 for s in scenes.names():
     sc = load_scene(s, default_camera(s, "two-slit", {SIZE[0]}, {SIZE[1]}), spp={SPP})

@@ -47,8 +47,8 @@ def test_every_sensor_has_bbox_str_and_moves_in_any_variant(variant):
     code = f"""
 import json, mitsuba as mi, numpy as np, renderer
 renderer.set_variant({variant!r})
-from renderer.render import default_camera, load_scene
-from renderer.sensors import PLUGINS, sensor_dict, set_camera
+from renderer.pipeline.render import default_camera, load_scene
+from renderer.plugins import PLUGINS, sensor_dict, set_camera
 out = {{}}
 for name in PLUGINS:
     d = {{"type": name, "film": {{"type": "hdrfilm", "width": 8, "height": 6}}}}

@@ -8,9 +8,9 @@ from conftest import KINDS, make_camera
 
 import cameras
 import renderer
-from renderer.check import check_scene
-from renderer.render import default_camera, load_scene
-from renderer.sensors import PLUGINS, PropertyError, sensor_dict
+from renderer.pipeline.check import check_scene
+from renderer.pipeline.render import default_camera, load_scene
+from renderer.plugins import PLUGINS, PropertyError, sensor_dict
 
 BASE_KEYS = {"shutter_open", "shutter_open_time", "film.size", "film.crop_size", "film.crop_offset"}
 
@@ -71,7 +71,7 @@ def test_xml_loading():
     cam = make_camera("pencil", None, width=16, height=12)
     xml = f"""<scene version="3.0.0">
       <sensor type="linear">
-        <string name="map" value="{renderer.sensors.format_map(cam.map)}"/>
+        <string name="map" value="{renderer.plugins.format_map(cam.map)}"/>
         <point name="retina_origin" {xyz(cam.retina_origin)}/>
         <vector name="retina_ex" {xyz(cam.ex)}/>
         <vector name="retina_ey" {xyz(cam.ey)}/>
@@ -155,7 +155,7 @@ def test_new_cameras_compile_no_more_kernels_than_mitsubas_perspective():
 def test_moving_the_sensor_reuses_the_kernel_like_perspective():
     """One loaded scene, the camera moved ten times through `mi.traverse` (kinds change too): one kernel,
     as for Mitsuba's `perspective` moved through its `to_world` and `x_fov` parameters."""
-    from renderer.sensors import set_camera
+    from renderer.plugins import set_camera
 
     sc = load_scene("cornell-box", default_camera("cornell-box", "pinhole", 32, 24), spp=2)
     ours, imgs = set(), []
@@ -179,7 +179,7 @@ def test_moving_the_sensor_reuses_the_kernel_like_perspective():
 
 
 def test_set_camera_refuses_another_film_size_and_other_plugins():
-    from renderer.sensors import set_camera
+    from renderer.plugins import set_camera
 
     sc = load_scene("cornell-box", default_camera("cornell-box", "pinhole", 32, 24), spp=2)
     with pytest.raises(ValueError, match="film size 32x24, got 40x30"):
@@ -290,8 +290,8 @@ def test_scalar_variant_works():
     import sys
     code = """
 import mitsuba as mi, numpy as np, renderer
-from renderer.render import default_camera, load_scene
-from renderer.check import check_scene
+from renderer.pipeline.render import default_camera, load_scene
+from renderer.pipeline.check import check_scene
 renderer.set_variant('scalar_rgb')
 cam = default_camera('cornell-box', 'two-slit', 12, 9)
 sc = load_scene('cornell-box', cam, spp=1)
@@ -318,8 +318,8 @@ def test_set_camera_keeps_the_float64_camera_whose_float32_rounding_is_not_admis
     """A street two-slit camera 5 units out: its map rounded to float32 has a minimal polynomial of degree
     4, so the sensor must take the float64 camera from `set_camera`, also through the nested base call that
     nanobind makes into `parameters_changed` (found by the stereo tests)."""
-    from renderer import stereo
-    from renderer.sensors import set_camera
+    from renderer.products.stereo import dataset as stereo
+    from renderer.plugins import set_camera
 
     cam0, cam1, _ = stereo.pair_cameras("street", ("two-slit", "oblique"), 48, 36, np.random.default_rng([5, 2]))
     f32 = np.array(cam0.map, dtype=np.float32).astype(np.float64)

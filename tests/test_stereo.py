@@ -8,7 +8,7 @@ import pytest
 
 import renderer
 from cameras.epipolar import algebraic_residuals, essential_matrix, fundamental_matrix, sampson_residuals
-from renderer import stereo
+from renderer.products.stereo import dataset as stereo
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def test_ground_truth_satisfies_F_and_E(dataset):
         v = pair.view(0)
         assert v["rgb"].shape == (36, 48, 3) and v["depth"].shape == (36, 48)
         # the mask has as many pixels as there are matches
-        from renderer.compare import load_image
+        from renderer.products.regression.compare import load_image
         mask = load_image(pair.path / "mask0nocc.png").rgb[:, :, 0] > 0.5
         assert mask.sum() == len(m["px0"])
 

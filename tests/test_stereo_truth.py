@@ -10,10 +10,10 @@ from conftest import make_camera
 
 import cameras
 import renderer
-from renderer import stereo
-from renderer.imageio import read_pfm, write_pfm
-from renderer.render import load_scene
-from renderer.stereo_truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, opencv_calibration
+from renderer.products.stereo import dataset as stereo
+from renderer.pipeline.imageio import read_pfm, write_pfm
+from renderer.pipeline.render import load_scene
+from renderer.products.stereo.truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, opencv_calibration
 
 W, H = 64, 48
 
@@ -272,7 +272,7 @@ def test_older_format_is_refused_with_its_version(dataset, tmp_path):
 
 
 def test_flow_colours():
-    from renderer.stereo_truth import flow_to_rgb, flow_wheel
+    from renderer.products.stereo.truth import flow_to_rgb, flow_wheel
 
     f = np.array([[[1.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [np.nan, 1.0]]])
     rgb = flow_to_rgb(f, max_flow=1.0)

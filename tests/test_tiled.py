@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import renderer
-from renderer.imageio import read_exr
-from renderer.render import default_camera
-from renderer.tiled import render_full_pixel_seeded, render_tiled, tiles
+from renderer.pipeline.imageio import read_exr
+from renderer.pipeline.render import default_camera
+from renderer.pipeline.tiles import render_full_pixel_seeded, render_tiled, tiles
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -100,7 +100,7 @@ def test_cli_unknown_filter_or_sampler_is_one_line(capsys):
 def test_cli_tile_with_aovs_is_the_untiled_render(tmp_path):
     """AOVs tile too: every channel of the tiled EXR equals the untiled render's."""
     from renderer.cli import main
-    from renderer.imageio import read_exr
+    from renderer.pipeline.imageio import read_exr
 
     flags = ["render", "street", "--camera", "pencil", "--width", "50", "--height", "30", "--spp", "4", "--seed", "2",
              "--aov", "depth,position,normal", "--quiet"]

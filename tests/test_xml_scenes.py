@@ -17,11 +17,11 @@ from user_scenes import EYE, write_mixed_emitters, write_obj_box, write_room
 
 import cameras
 import renderer
-from renderer.check import check_scene
 from renderer.cli import main
-from renderer.imageio import read_exr
-from renderer.render import default_camera, load_scene, render
-from renderer.xmlscene import camera_from_sensor, camera_note, scene_settings, scene_view
+from renderer.pipeline.check import check_scene
+from renderer.pipeline.imageio import read_exr
+from renderer.pipeline.render import default_camera, load_scene, render
+from renderer.pipeline.xmlscene import camera_from_sensor, camera_note, scene_settings, scene_view
 
 KINDS = cameras.VIEW_KINDS
 pytest_plugins = ["pytester"]
@@ -232,7 +232,7 @@ def test_mixed_emitters_under_ptracer_agree_with_path(mixed, kind):
     central camera placed there only (README, "Mitsuba XML scenes")."""
     from scipy.ndimage import binary_erosion
 
-    from renderer.check import cast_pixel_centres
+    from renderer.pipeline.check import cast_pixel_centres
 
     cam = camera_from_sensor(kind, scene_view(mixed), 32, 32)
     _, _, valid = cast_pixel_centres(load_scene(str(mixed), cam, spp=1), cam)
@@ -299,7 +299,7 @@ def test_panorama_on_the_users_scene(room, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "path: 500 scene units along the view's right vector [-1.0, 0.0, 0.0], centred on the eye " \
            "[278.0, 273.0, -800.0]" in text and out.exists()
-    from renderer.panorama import PanoramaSpec, panorama_camera
+    from renderer.products.multiperspective.panorama import PanoramaSpec, panorama_camera
 
     v = scene_view(room)
     spec = PanoramaSpec(start=tuple(v.eye - 250 * v.right), end=tuple(v.eye + 250 * v.right), look=tuple(v.forward),
@@ -328,7 +328,7 @@ def test_mosaic_on_the_users_scene(room, tmp_path, capsys):
     out = tmp_path / "m.png"
     assert main(["mosaic", "cubist", "--scene", str(room), "--out", str(out), "--width", "48", "--height", "36",
                  "--grid", "4", "3", "--spp", "4"]) == 0
-    from renderer.compare import load_image
+    from renderer.products.regression.compare import load_image
 
     assert load_image(out).rgb.mean() > 0.01  # the room, lit, through 24 tiles
     assert "24 tiles" in capsys.readouterr().out
@@ -401,7 +401,7 @@ def test_view_depth_and_units(room):
 def test_mosaic_tiles_classify_as_at_the_origin():
     from collections import Counter
 
-    from renderer.mosaic import preset, tile_cameras
+    from renderer.products.multiperspective.mosaic import preset, tile_cameras
 
     def kinds(eye, target):
         m = preset("cubist", 48, 36, grid=(4, 3), strength=0.04, eye=eye, target=target, fov=39.3)

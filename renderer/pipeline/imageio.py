@@ -1,0 +1,197 @@
+"""Image I/O with OpenImageIO: float EXR with named channels and metadata, sRGB PNG; atomic writes."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import OpenImageIO as oiio
+
+from cameras.atomic import atomic_path, write_bytes_atomic
+
+from ..errors import ImageIOError, WriteError
+
+__all__ = ["write_exr", "read_exr", "write_png", "write_pfm", "read_pfm", "to_srgb8", "atomic_path"]
+
+
+def _reason(path: Path, oiio_msg: str) -> str:
+    """The OS reason for a failed image write (OpenImageIO's messages do not carry errno)."""
+    try:
+        st = os.statvfs(path.parent)
+        if st.f_bavail == 0 or st.f_favail == 0:
+            return os.strerror(errno.ENOSPC) + (f" ({oiio_msg.strip().splitlines()[0]})" if oiio_msg.strip() else "")
+    except OSError:
+        pass
+    return oiio_msg.strip().splitlines()[0] if oiio_msg.strip() else "the image library reported a failure"
+
+
+def _write_image(path: str | os.PathLike, spec: Any, data: np.ndarray, *, verify: bool = True) -> None:
+    """Write one image through OpenImageIO atomically; every step checked (see :func:`atomic_path`)."""
+    oiio = _oiio()
+    path = Path(path)
+
+    def check(tmp: Path) -> None:
+        if not verify:
+            return
+        inp = oiio.ImageInput.open(str(tmp))
+        back = inp.read_image() if inp is not None else None
+        if inp is not None:
+            inp.close()
+        if back is None or np.asarray(back).size != data.size:
+            raise WriteError(f"cannot write {path}: {_reason(path, oiio.geterror())} (read-back failed)")
+
+    with atomic_path(path, check=check) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None:
+            raise WriteError(f"cannot write {path}: {_reason(path, oiio.geterror())}")
+        if not out.open(str(tmp), spec):
+            raise WriteError(f"cannot write {path}: {_reason(path, out.geterror() or oiio.geterror())}")
+        ok = out.write_image(data)
+        msg = out.geterror() if (not ok or out.has_error) else ""
+        closed = out.close()
+        if not ok or msg or not closed or out.has_error:
+            msg = (msg or out.geterror() or oiio.geterror()).replace(str(tmp), str(path))
+            raise WriteError(f"cannot write {path}: {_reason(path, msg)}")
+
+
+def _oiio():  # noqa: ANN202
+
+    return oiio
+
+
+def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata: dict[str, Any] | None = None) -> None:
+    """Write float32 channels to an OpenEXR file atomically.
+
+    Parameters
+    ----------
+    channels : dict
+        Name -> (H, W) or (H, W, k) array. A k-channel array ``name`` gets channels ``name.R/G/B`` (k = 3,
+        or ``R, G, B`` for the name ``rgb``), ``name.X/Y/Z`` for ``position``/``normal``, else ``name.0..``.
+    metadata : dict, optional
+        Stored as string attributes ``lincam:<key>`` (dicts as JSON).
+    """
+    oiio = _oiio()
+    names, data = exr_planes(channels)
+    spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "float")
+    spec.channelnames = tuple(names)
+    spec.attribute("compression", "zip")
+    for k, v in (metadata or {}).items():
+        spec.attribute(f"lincam:{k}", v if isinstance(v, str) else json.dumps(v))
+    _write_image(path, spec, data)
+
+
+def exr_planes(channels: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
+    """The EXR channel names and the stacked (H, W, C) float32 data of named planes (as :func:`write_exr`
+    names them)."""
+    planes, names = [], []
+    shape = None
+    for name, arr in channels.items():
+        a = np.asarray(arr, dtype=np.float32)
+        if a.ndim == 2:
+            a = a[:, :, None]
+        if shape is None:
+            shape = a.shape[:2]
+        elif a.shape[:2] != shape:
+            raise ImageIOError(f"channel {name!r}: size {a.shape[:2]} differs from {shape}")
+        k = a.shape[2]
+        if name in ("rgb", "color") and k in (3, 4):
+            sub = ["R", "G", "B", "A"][:k]
+        elif name in ("position", "normal") and k == 3:
+            sub = [f"{name}.{c}" for c in "XYZ"]
+        elif k == 1:
+            sub = [name if name != "depth" else "depth.Z"]
+        elif k == 3:
+            sub = [f"{name}.{c}" for c in "RGB"]
+        else:
+            sub = [f"{name}.{i}" for i in range(k)]
+        planes.append(a)
+        names.extend(sub)
+    if shape is None:
+        raise ImageIOError("write_exr: no channels given")
+    return names, np.ascontiguousarray(np.concatenate(planes, axis=2))
+
+
+def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
+    oiio = _oiio()
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise ImageIOError(f"cannot read {path}: {oiio.geterror()}")
+    spec = inp.spec()
+    data = inp.read_image("float")
+    err = inp.geterror() if data is None else ""
+    inp.close()
+    if data is None:
+        raise ImageIOError(f"cannot read pixels of {path}: {(err or oiio.geterror()).strip()[:300] or 'truncated?'}")
+    data = np.asarray(data)
+    if data.size != spec.height * spec.width * spec.nchannels:
+        raise ImageIOError(f"cannot read pixels of {path}: got {data.size} values for {spec.width}x{spec.height}"
+                           f"x{spec.nchannels}")
+    data = data.reshape(spec.height, spec.width, spec.nchannels)
+    chans = {n: data[:, :, i] for i, n in enumerate(spec.channelnames)}
+    meta = {}
+    for a in spec.extra_attribs:
+        if a.name.startswith("lincam:"):
+            meta[a.name[7:]] = str(a.value)
+    return chans, meta
+
+
+def to_srgb8(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
+    """Linear RGB -> 8-bit sRGB (clipped)."""
+    x = np.clip(np.asarray(rgb, dtype=np.float64) * (2.0 ** exposure), 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.round(s * 255.0).astype(np.uint8)
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray, *, linear: bool = True,
+              metadata: dict[str, str] | None = None) -> None:
+    """Write an (H, W, 3) image as PNG atomically (linear RGB converted to sRGB unless ``linear=False``);
+    ``metadata`` become PNG text attributes (e.g. ``Software``)."""
+    oiio = _oiio()
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    data = to_srgb8(img) if linear else np.asarray(img, dtype=np.uint8)
+    data = np.ascontiguousarray(data)
+    spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "uint8")
+    for k, v in (metadata or {}).items():
+        spec.attribute(k, str(v))
+    _write_image(path, spec, data)
+
+
+def write_pfm(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write an (H, W) or (H, W, 3) float32 image as PFM atomically (Middlebury's depth/disparity format).
+
+    PFM stores rows bottom to top; a negative scale marks little-endian floats. ``inf`` marks invalid pixels
+    in Middlebury's files.
+    """
+    a = np.asarray(image, dtype="<f4")
+    if a.ndim == 3 and a.shape[2] == 1:
+        a = a[:, :, 0]
+    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] != 3):
+        raise ImageIOError(f"write_pfm: expected an (H, W) or (H, W, 3) image, got shape {a.shape}")
+    header = f"{'PF' if a.ndim == 3 else 'Pf'}\n{a.shape[1]} {a.shape[0]}\n-1.0\n".encode("ascii")
+    write_bytes_atomic(path, header + np.ascontiguousarray(a[::-1]).tobytes())
+
+
+def read_pfm(path: str | os.PathLike) -> np.ndarray:
+    """Read a PFM file: (H, W) or (H, W, 3) float32, top row first."""
+    with open(path, "rb") as f:
+        kind = f.readline().strip()
+        if kind not in (b"Pf", b"PF"):
+            raise ImageIOError(f"{path}: not a PFM file (header {kind[:8]!r})")
+        try:
+            w, h = (int(x) for x in f.readline().split())
+            scale = float(f.readline())
+        except ValueError:
+            raise ImageIOError(f"{path}: malformed PFM header") from None
+        ch = 3 if kind == b"PF" else 1
+        data = np.frombuffer(f.read(), dtype="<f4" if scale < 0 else ">f4")
+    if data.size != w * h * ch:
+        raise ImageIOError(f"{path}: expected {w * h * ch} floats, got {data.size}")
+    data = data.reshape((h, w, ch) if ch == 3 else (h, w))[::-1]
+    return np.ascontiguousarray(data.astype(np.float32))

@@ -1,0 +1,309 @@
+"""Rendering a scene (standard name or Mitsuba XML file) through a linear camera, with AOVs and output files."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mitsuba as mi
+import numpy as np
+
+import cameras
+import scenes
+from cameras import LinearCamera
+
+from ..errors import RendererError, UnknownSceneError
+from ..plugins import sensor_dict
+from ..plugins.defaults import DEFAULT_FILTER, DEFAULT_SAMPLER, SAMPLERS
+from ..plugins.variants import set_variant
+from .imageio import write_exr, write_png
+from .progress import Ticker
+from .xmlscene import camera_from_sensor, is_xml_scene, load_xml, scene_view
+
+__all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
+           "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
+           "DEFAULT_SAMPLER", "SAMPLERS"]
+
+#: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
+AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
+             "uv": "uv", "albedo": "albedo", "prim_index": "prim_index", "shape_index": "shape_index"}
+
+
+@dataclass
+class RenderResult:
+    """Named image planes of a render (``rgb`` (H, W, 3) and any AOVs) and the settings that made them."""
+
+    channels: dict[str, np.ndarray]
+    camera: LinearCamera
+    settings: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def rgb(self) -> np.ndarray:
+        return self.channels["rgb"]
+
+
+def fit_size(width: int | None, height: int | None, base_width: int, base_height: int) -> tuple[int, int]:
+    """``(width, height)`` with a missing one derived from the other at the aspect ratio of
+    ``base_width x base_height`` (rounded, at least 1); neither given: the base size."""
+    if width and height:
+        return int(width), int(height)
+    if width:
+        return int(width), max(1, round(int(width) * base_height / base_width))
+    if height:
+        return max(1, round(int(height) * base_width / base_height)), int(height)
+    return int(base_width), int(base_height)
+
+
+def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
+                   sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:
+    """A camera of ``kind`` at the scene's default viewpoint.
+
+    A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
+    file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
+    ``width``/``height`` of None keep the sensor's film size, another size or aspect is
+    :meth:`~cameras.LinearCamera.reframed`); one of them alone keeps the aspect ratio (of the film, or of
+    256x192: :func:`fit_size`).
+    """
+    if is_xml_scene(scene):
+        view = scene_view(scene, sensor_index, params)
+        cam = camera_from_sensor(kind, view, view.width, view.height)
+        if width or height:
+            width, height = fit_size(width, height, view.width, view.height)
+            if (width, height) != (view.width, view.height):
+                # another size or aspect: reframed like Mitsuba's own sensor on such a film (the horizontal
+                # extent and the centre kept, square pixels kept), never squashed
+                cam = cam.reframed(width, height)
+        return cam
+    sc = scenes.get(scene)
+    args = dict(sc.view)
+    args.update(kw)
+    width, height = fit_size(width, height, 256, 192)
+    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
+
+
+def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
+    """The standard scene ``scene``, or a Mitsuba XML file's sensor view as a :class:`scenes.Scene` (eye,
+    target at the median depth, up, horizontal fov, view extent) for placing cameras around it."""
+    if is_xml_scene(scene):
+        return scene_view(scene, sensor_index).as_scene()
+    try:
+        return scenes.get(scene)
+    except KeyError as e:
+        raise UnknownSceneError(str(e.args[0])) from None
+
+
+def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None,
+                   sensor_index: int = 0, params: dict[str, Any] | None = None) -> LinearCamera:
+    """A camera from a camera file, or from a kind name: placed at a standard scene's default viewpoint
+    (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
+    (its film size unless given). One of ``width``/``height`` alone keeps the aspect ratio (of 320x240, the
+    sensor's film or the file's camera, :func:`fit_size`); a file camera given another size is
+    :meth:`~cameras.LinearCamera.reframed`: its width's extent and centre kept, never squashed."""
+    if spec in cameras.VIEW_KINDS and not Path(spec).exists():
+        if is_xml_scene(scene):
+            return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
+        return default_camera(scene, spec, *fit_size(width, height, 320, 240))
+    cam = cameras.load_camera(spec)
+    if width or height:
+        cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))
+    return cam
+
+
+def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str, Any] | None:
+    if not aovs:
+        return base
+    bad = [a for a in aovs if a not in AOV_TYPES]
+    if bad:
+        raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
+    d: dict[str, Any] = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)}
+    if base is not None:
+        d["integrator"] = base
+    return d
+
+
+def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
+               integrator: dict[str, Any] | None = None, crop: tuple[int, int, int, int] | None = None,
+               rfilter: dict | None = None, sampler: str = DEFAULT_SAMPLER,
+               sampler_dict: dict | None = None) -> dict[str, Any]:
+    """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``
+    (``rfilter`` default: :data:`DEFAULT_FILTER`)."""
+    try:
+        sc = scenes.get(scene)
+    except KeyError as e:
+        raise UnknownSceneError(str(e.args[0])) from None
+    d = sc.build()
+    base = integrator if integrator is not None else d.pop("integrator", None)
+    d.pop("integrator", None)
+    integ = _integrator(base, aovs)
+    if integ is not None:
+        d["integrator"] = integ
+    rfilter = {"type": DEFAULT_FILTER} if rfilter is None else rfilter
+    d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
+                              pixel_format="rgb" if not aovs else "rgba")
+    if sampler_dict is not None:
+        d["sensor"]["sampler"] = sampler_dict
+    return d
+
+
+def load_scene(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+               aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+               crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
+               sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
+               params: dict[str, Any] | None = None) -> Any:
+    """Load a standard scene by name, or a Mitsuba XML file whose sensors are replaced by ``camera``'s.
+
+    See :func:`load_scene_settings` (which also returns what was used).
+    """
+    return load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
+                               rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
+                               sensor_index=sensor_index, params=params)[0]
+
+
+def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+                        aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+                        crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
+                        sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
+                        params: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+    """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``.
+
+    A standard scene: its dict with lincam's film (:data:`DEFAULT_FILTER`, box, unless ``rfilter``), an
+    :data:`DEFAULT_SAMPLER` (independent) sampler (unless ``sampler``) of ``spp`` (default 16) samples and
+    the scene's integrator (unless ``integrator``).
+
+    A Mitsuba XML file (:func:`renderer.xmlscene.load_xml`): the scene's own integrator, film type and pixel
+    format, reconstruction filter and sampler of its sensor ``sensor_index``; the camera gives the film size;
+    ``spp`` (default: the scene's sample count), ``integrator``, ``rfilter``, ``sampler`` override.
+    ``params`` are ``$name`` substitutions. ``settings`` records the integrator, film, filter and sampler used.
+    """
+    if aovs:
+        bad = [a for a in aovs if a not in AOV_TYPES]
+        if bad:
+            raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
+    if not is_xml_scene(scene):
+        n = 16 if spp is None else int(spp)
+        d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
+                       rfilter=rfilter, sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
+        sens = d["sensor"]
+        settings = {"integrator": _plain(d.get("integrator", {"type": "path"})),
+                    "film": _plain(sens["film"]), "sampler": _plain(sens["sampler"]), "spp": n}
+        return mi.load_dict(d), settings
+    sd = sensor_dict(camera, spp=spp or 4, seed=seed, crop=crop)
+    aov = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else None
+    sc, st = load_xml(scene, sd, sensor_index=sensor_index, spp=spp, seed=seed, integrator=integrator,
+                      wrap_integrator=aov, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
+                      params=params)
+    return sc, dict(st.to_dict(), spp=st.spp)
+
+
+def _plain(d: Any) -> Any:
+    """A ``mi.load_dict`` dict as JSON-able values (transforms and other objects as text)."""
+    if isinstance(d, dict):
+        return {k: _plain(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_plain(v) for v in d]
+    if isinstance(d, (bool, int, float, str)) or d is None:
+        return d
+    return str(d)
+
+
+def film_channels(film: Any) -> dict[str, np.ndarray]:
+    """Split a developed film into named planes: ``rgb`` (H, W, 3) and each AOV (by name, not order)."""
+    bmp = film.bitmap()
+    out: dict[str, np.ndarray] = {}
+    for name, layer in bmp.split():
+        arr = np.array(mi.Bitmap(layer), copy=True)
+        if arr.ndim == 2:
+            arr = arr[:, :, None]
+        key = {"<root>": "rgb"}.get(name, name)
+        out[key] = arr
+    if "integrator" in out and out["integrator"].shape[2] == 4:
+        out.pop("integrator")  # the aov integrator's copy of the nested integrator's RGBA
+    if "rgb" in out and out["rgb"].shape[2] == 4:
+        out["alpha"] = out["rgb"][:, :, 3:]
+        out["rgb"] = out["rgb"][:, :, :3]
+    for k in list(out):
+        if out[k].shape[2] == 1:
+            out[k] = out[k][:, :, 0]
+    return out
+
+
+def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
+           aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+           crop: tuple[int, int, int, int] | None = None, progress: bool | None = None,
+           rfilter: dict[str, Any] | None = None, sampler: str | None = None, sensor_index: int = 0,
+           params: dict[str, Any] | None = None) -> RenderResult:
+    """Render ``scene`` through ``camera`` (world coordinates) and return the named planes.
+
+    Every argument applies to standard scenes and XML files alike (see :func:`load_scene_settings` for
+    what an XML scene keeps of its own); ``result.settings`` records what was rendered.
+
+    Parameters
+    ----------
+    scene : str
+        A standard scene name (``scenes.names()``) or a Mitsuba XML file.
+    camera : LinearCamera
+    spp : int, optional
+        Samples per pixel (default: 16 for a standard scene, the scene's sample count for an XML file).
+    seed : int
+    variant : str, optional
+        Mitsuba variant (default: :func:`renderer.choose_variant`).
+    aovs : tuple of str
+        Any of :data:`AOV_TYPES` (depth is the distance along the ray from the retina).
+    integrator : dict, optional
+        A ``mi.load_dict`` integrator dict replacing the scene's.
+    crop : (x, y, w, h), optional
+        Film crop window in pixels.
+    rfilter : dict, optional
+        Reconstruction filter dict (e.g. ``{"type": "gaussian"}``) replacing the XML scene's (or
+        :data:`DEFAULT_FILTER`).
+    sampler : str, optional
+        Sampler plugin name replacing the XML scene's (or :data:`DEFAULT_SAMPLER`).
+    sensor_index : int
+        XML scenes: which of the scene's sensors gives the film, filter and sampler.
+    params : dict, optional
+        XML scenes: ``$name`` substitutions (as ``mi.load_file(path, **params)``).
+    """
+    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
+        raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
+    v = set_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
+    sc, used = load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator,
+                                   crop=crop, rfilter=rfilter, sampler=sampler, sensor_index=sensor_index,
+                                   params=params)
+    n = int(used["spp"])
+    label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {n} spp"
+    with Ticker(label, progress) as tk:
+        try:
+            mi.render(sc, spp=n, seed=seed)
+        except RuntimeError as e:
+            raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
+        chans = film_channels(sc.sensors()[0].film())
+    settings = {"scene": scene, "spp": n, "seed": seed, "variant": v, "aovs": list(aovs),
+                "crop": list(crop) if crop else None, "lincam": cameras.__version__}
+    settings.update({k: val for k, val in used.items() if k != "spp"})
+    if params:
+        settings["params"] = {k: str(x) for k, x in params.items()}
+    return RenderResult(chans, camera, settings, tk.seconds)
+
+
+def save_result(result: RenderResult, out: str | os.PathLike) -> list[Path]:
+    """Write ``out`` (.exr: all planes, camera and settings in the header; .png: sRGB) and, for an .exr,
+    a .png preview beside it. Returns the paths written (each atomically)."""
+    out = Path(out)
+    written = []
+    if out.suffix.lower() == ".exr":
+        meta = {"camera": json.dumps(result.camera.to_dict()), "settings": json.dumps(result.settings)}
+        write_exr(out, result.channels, meta)
+        written.append(out)
+        png = out.with_suffix(".png")
+        write_png(png, result.rgb)
+        written.append(png)
+    elif out.suffix.lower() == ".png":
+        write_png(out, result.rgb)
+        written.append(out)
+    else:
+        raise RendererError(f"`out`: expected a file name ending in .exr or .png, got {str(out)!r}")
+    return written

@@ -1,0 +1,7 @@
+"""Image regression testing: compare two renders, mean/variance references, suites and the pytest plugin.
+
+Imports go downwards: :mod:`~renderer.products.regression.stats` (the z-test) at the bottom, then
+:mod:`~renderer.products.regression.compare` and :mod:`~renderer.products.regression.references`, then
+:mod:`~renderer.products.regression.suite`, then :mod:`~renderer.products.regression.pytest_plugin` (the
+``lincam`` pytest entry point); below the package: :mod:`renderer.pipeline`, :mod:`renderer.plugins`.
+"""

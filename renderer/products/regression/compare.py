@@ -1,0 +1,505 @@
+"""Comparing two renders beyond Monte Carlo noise: per-pixel z-test (with variance) or PSNR / relative MSE."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import OpenImageIO as oiio
+
+from cameras.atomic import write_text_atomic
+
+from ...errors import ImageIOError, UnusableInputError
+from ...pipeline.imageio import read_exr, to_srgb8, write_png
+from .stats import RGB_TO_XYZ, rgb_to_xyz
+
+__all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
+           "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
+           "heatmap_with_legend",
+           "render_settings", "settings_differences"]
+
+DEFAULT_ALPHA = 0.01
+#: Without variance: the images count as the same when PSNR >= this (dB, peak = the reference's 99.9th
+#: percentile) and relative MSE <= :data:`DEFAULT_REL_MSE`.
+DEFAULT_PSNR = 35.0
+DEFAULT_REL_MSE = 0.01
+#: With an 8-bit input (PNG/JPEG): the least PSNR (dB) of the 8-bit sRGB code values (peak 255), after removing
+#: :data:`QUANTIZATION_MSE` (see :func:`compare`).
+DEFAULT_PSNR_8BIT = 30.0
+#: The mean squared difference (in 8-bit steps^2) that rounding alone puts between two 8-bit images of the same
+#: picture: each rounding error is uniform on [-1/2, 1/2] (variance 1/12), and there are two.
+QUANTIZATION_MSE = 2.0 / 12.0
+
+
+@dataclass
+class Image:
+    """A loaded image: ``rgb`` (H, W, 3) linear, optional per-sample ``var`` (H, W, 3), its colour ``space``
+    (``"rgb"`` or ``"xyz"``), metadata (``spp`` when known) and, for 8-bit files, the stored sRGB ``codes``
+    (H, W, 3) uint8."""
+
+    rgb: np.ndarray
+    var: np.ndarray | None = None
+    space: str = "rgb"
+    meta: dict[str, Any] = field(default_factory=dict)
+    codes: np.ndarray | None = None
+
+    @property
+    def eight_bit(self) -> bool:
+        return self.codes is not None
+
+    @property
+    def spp(self) -> int | None:
+        for key in ("spp",):
+            if key in self.meta:
+                try:
+                    return int(self.meta[key])
+                except (TypeError, ValueError):
+                    pass
+        try:
+            return int(json.loads(self.meta.get("settings", "{}")).get("spp"))
+        except (TypeError, ValueError):
+            return None
+
+
+def _srgb_to_linear(x: np.ndarray) -> np.ndarray:
+    x = x / 255.0
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def load_image(path: str | Path) -> Image:
+    """Read an EXR (``R, G, B``; or lincam references: ``mean.*`` and ``var.*``) or an 8-bit PNG/JPEG (sRGB)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ImageIOError(f"{p}: no such image file")
+    if p.suffix.lower() in (".png", ".jpg", ".jpeg"):
+        inp = oiio.ImageInput.open(str(p))
+        if inp is None:
+            raise UnusableInputError(f"{p}: cannot read it: {oiio.geterror().strip()[:300]}")
+        spec = inp.spec()
+        pix = inp.read_image("uint8")
+        err = inp.geterror() if pix is None else ""
+        inp.close()
+        if pix is None or np.asarray(pix).size != spec.width * spec.height * spec.nchannels:
+            raise UnusableInputError(f"{p}: cannot read its pixels (truncated or corrupt?): "
+                                     f"{(err or oiio.geterror()).strip()[:300]}")
+        data = np.asarray(pix, dtype=np.float64).reshape(spec.height, spec.width, spec.nchannels)
+        if data.ndim == 2:
+            data = data[:, :, None]
+        data = data[:, :, :3] if data.shape[2] >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
+        return Image(_srgb_to_linear(data), None, "rgb", {}, data.astype(np.uint8))
+    try:
+        ch, meta = read_exr(p)
+    except ImageIOError as e:
+        raise UnusableInputError(str(e)) from None
+    if all(f"mean.{c}" in ch for c in "RGB"):
+        mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+        var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
+        return Image(mean, var, meta.get("space", "xyz").lower(), meta)
+    if all(c in ch for c in "RGB"):
+        rgb = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float64)
+        return Image(rgb, None, "rgb", meta)
+    if "Y" in ch:
+        y = ch["Y"].astype(np.float64)
+        return Image(np.repeat(y[:, :, None], 3, axis=2), None, "rgb", meta)
+    raise UnusableInputError(f"{p}: missing channels: expected R, G, B (or mean.R/G/B); found {', '.join(sorted(ch))}")
+
+
+@dataclass
+class CompareResult:
+    """Outcome of :func:`compare`. ``same`` is the verdict; ``method`` is ``"z-test"`` or ``"psnr"``."""
+
+    same: bool
+    method: str
+    pixels: int
+    alpha: float | None = None
+    alpha_sidak: float | None = None
+    criterion: str | None = None
+    rejected: int | None = None  # channel values rejected
+    rejected_pixels: int | None = None  # pixels with at least one rejected value
+    values: int | None = None  # channel values tested (pixels x channels)
+    fraction_ok: float | None = None
+    worst_z: float | None = None
+    psnr: float | None = None
+    rel_mse: float | None = None
+    region: tuple[int, int, int, int] | None = None  # x, y, w, h of the largest differing region
+    thresholds: dict[str, float] = field(default_factory=dict)
+    message: str = ""
+
+    def summary(self) -> str:
+        verdict = "SAME" if self.same else "DIFFERENT"
+        if self.method == "z-test":
+            s = (f"{verdict} (z-test, {self.criterion}): {self.rejected_pixels} of {self.pixels} pixels rejected "
+                 f"({self.rejected} of {self.values} channel values) at Sidak alpha {self.alpha_sidak:.2e} (alpha "
+                 f"{self.alpha}); worst z {self.worst_z:.2f}")
+        elif self.method == "psnr-8bit":
+            s = (f"{verdict} (8-bit input: no z-test; PSNR of the 8-bit sRGB values, peak 255, rounding noise of "
+                 f"{QUANTIZATION_MSE:.3f} removed from the MSE): PSNR {self.psnr:.2f} dB "
+                 f"(>= {self.thresholds['psnr']}), relative MSE {self.rel_mse:.2e} (<= {self.thresholds['rel_mse']})")
+        else:
+            s = (f"{verdict} (no variance): PSNR {self.psnr:.2f} dB (>= {self.thresholds['psnr']}), relative MSE "
+                 f"{self.rel_mse:.2e} (<= {self.thresholds['rel_mse']})")
+        if self.region is not None and not self.same:
+            x, y, w, h = self.region
+            s += f"; largest differing region x={x} y={y} {w}x{h} px"
+        return s
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), indent=2)
+
+
+def _largest_region(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    if not mask.any():
+        return None
+    from scipy import ndimage  # heavy: SciPy loads only when a comparison fails
+
+    lab, n = ndimage.label(mask)
+    sizes = ndimage.sum(mask, lab, range(1, n + 1))
+    k = int(np.argmax(sizes)) + 1
+    sl = ndimage.find_objects((lab == k).astype(int))[0]
+    return (int(sl[1].start), int(sl[0].start), int(sl[1].stop - sl[1].start), int(sl[0].stop - sl[0].start))
+
+
+def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = DEFAULT_ALPHA,
+            criterion: str = "fwer", psnr_min: float | None = None,
+            rel_mse_max: float = DEFAULT_REL_MSE) -> tuple[CompareResult, np.ndarray]:
+    """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (``|z|`` or ``|difference|``).
+
+    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator), each pixel value gets
+    ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``; the Sidak threshold is
+    ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values. ``criterion="fwer"`` (default) calls the
+    images different when any ``p < alpha_s`` (false-alarm rate ~ ``alpha``); ``"mitsuba"`` only when fewer
+    than 99.75 % of the pixels pass, as Mitsuba's render suite does. Without variance: PSNR (peak = the
+    reference's 99.9th percentile) and relative MSE ``mean((t - r)^2) / mean(r^2)`` against thresholds
+    (``psnr_min`` default :data:`DEFAULT_PSNR`).
+
+    With an 8-bit input (PNG/JPEG: ``test.codes`` or ``ref.codes``) there is no z-test: rounding to 8 bits,
+    clipping to [0, 1] and the sRGB curve make the stored values no Monte Carlo estimate. Both images are taken
+    as the 8-bit sRGB code values a PNG stores (an EXR side is converted as lincam writes its PNG preview), and
+    ``mse = max(mean((t8 - r8)^2) - 1/6, 0)`` removes the rounding noise two 8-bit images of the same picture
+    have (:data:`QUANTIZATION_MSE`, so identical renders give an infinite PSNR, not about 56 dB);
+    ``PSNR = 10 log10(255^2 / mse)`` must reach ``psnr_min`` (default :data:`DEFAULT_PSNR_8BIT`) and
+    ``mse / mean(r8^2)`` stay <= ``rel_mse_max``. ``method`` is then ``"psnr-8bit"``; the score map is
+    ``|t8 - r8|`` in 8-bit steps.
+
+    Raises
+    ------
+    UnusableInputError
+        Different sizes, non-finite pixels (NaN or inf in the test image, the reference or its variance), a
+        negative variance, an invalid option, or a z-test without the test image's sample count: no verdict.
+    """
+    eight = test.eight_bit or ref.eight_bit
+    if psnr_min is None:
+        psnr_min = DEFAULT_PSNR_8BIT if eight else DEFAULT_PSNR
+    _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
+    if test.rgb.shape != ref.rgb.shape:
+        raise UnusableInputError(f"images differ in size: test {test.rgb.shape[1]}x{test.rgb.shape[0]}, "
+                                 f"reference {ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+    for what, a in (("test image", test.rgb), ("reference", ref.rgb), ("reference variance", ref.var)):
+        if a is None:
+            continue
+        bad = ~np.isfinite(a)
+        if bad.any():
+            y, x = np.argwhere(bad)[0][:2]
+            raise UnusableInputError(f"{what}: {int(bad.any(axis=-1).sum())} pixel(s) are not finite (NaN or inf; "
+                                     f"first at x={x} y={y}); no verdict on such an image")
+    if ref.var is not None and (ref.var < 0).any():
+        raise UnusableInputError(f"reference variance: {int((ref.var < 0).any(axis=-1).sum())} pixel(s) are "
+                                 "negative; a variance is >= 0")
+    t = test.rgb
+    if ref.space == "xyz" and test.space == "rgb":
+        t = rgb_to_xyz(t)
+    H, W = t.shape[:2]
+    if eight:
+        return _compare_8bit(test, ref, float(psnr_min), float(rel_mse_max))
+    if ref.var is not None:
+        n_spp = spp or test.spp
+        if not n_spp:
+            raise UnusableInputError("z-test: the test image's samples per pixel are unknown (no lincam:settings in "
+                                     "its header): pass --spp")
+        z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
+        n = z.size
+        alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
+        z_crit = _z_from_p(alpha_s)
+        rejected = int(np.count_nonzero(z > z_crit))
+        frac = 1.0 - np.count_nonzero((z > z_crit).any(axis=2)) / (H * W)
+        same = rejected == 0 if criterion == "fwer" else frac >= 0.9975
+        score = z.max(axis=2)
+        region = _largest_region(score > z_crit)
+        res = CompareResult(bool(same), "z-test", H * W, alpha, alpha_s, criterion, rejected,
+                            int(np.count_nonzero((z > z_crit).any(axis=2))), int(n), float(frac), float(z.max()),
+                            region=region, thresholds={"z": z_crit})
+        return res, score
+    diff = t - ref.rgb
+    mse = float(np.mean(diff * diff))
+    peak = float(np.percentile(ref.rgb, 99.9)) or 1.0
+    psnr = float("inf") if mse == 0 else 10 * math.log10(peak * peak / mse)
+    rel = mse / max(float(np.mean(ref.rgb * ref.rgb)), 1e-20)
+    same = psnr >= psnr_min and rel <= rel_mse_max
+    score = np.abs(diff).max(axis=2)
+    region = _largest_region(score > 0.1 * peak)
+    res = CompareResult(bool(same), "psnr", H * W, values=int(diff.size), psnr=psnr, rel_mse=rel, region=region,
+                        thresholds={"psnr": psnr_min, "rel_mse": rel_mse_max})
+    return res, score
+
+
+def _codes(im: Image) -> np.ndarray:
+    """The 8-bit sRGB code values of an image (an 8-bit file's own; an EXR's as lincam writes its PNG)."""
+    if im.codes is not None:
+        return im.codes.astype(np.float64)
+    rgb = im.rgb @ np.linalg.inv(RGB_TO_XYZ).T if im.space == "xyz" else im.rgb
+    return to_srgb8(rgb).astype(np.float64)
+
+
+def _compare_8bit(test: Image, ref: Image, psnr_min: float, rel_mse_max: float) -> tuple[CompareResult, np.ndarray]:
+    """The quantization-aware PSNR rule of :func:`compare` for 8-bit inputs."""
+    t8, r8 = _codes(test), _codes(ref)
+    d = t8 - r8
+    mse = max(float(np.mean(d * d)) - QUANTIZATION_MSE, 0.0)
+    psnr = float("inf") if mse == 0 else 10 * math.log10(255.0 ** 2 / mse)
+    rel = mse / max(float(np.mean(r8 * r8)), 1e-20)
+    same = psnr >= psnr_min and rel <= rel_mse_max
+    score = np.abs(d).max(axis=2)
+    H, W = score.shape
+    res = CompareResult(bool(same), "psnr-8bit", H * W, values=int(d.size), psnr=psnr, rel_mse=rel,
+                        region=_largest_region(score > 25.5),
+                        thresholds={"psnr": psnr_min, "rel_mse": rel_mse_max, "quantization_mse": QUANTIZATION_MSE})
+    return res, score
+
+
+def _check_options(alpha: Any, criterion: Any, psnr_min: Any, rel_mse_max: Any, spp: Any) -> None:
+    """Refuse invalid comparison options (:class:`UnusableInputError` naming the option)."""
+    def num(x: Any) -> float | None:
+        if isinstance(x, bool):
+            return None
+        try:
+            v = float(x)
+        except (TypeError, ValueError):
+            return None
+        return v if math.isfinite(v) else None
+
+    a = num(alpha)
+    if a is None or not 0 < a < 1:
+        raise UnusableInputError(f"`alpha`: expected a significance level in (0, 1), got {alpha!r}")
+    if criterion not in ("fwer", "mitsuba"):
+        raise UnusableInputError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+    if psnr_min is not None and num(psnr_min) is None:
+        raise UnusableInputError(f"`psnr_min`: expected a finite number of dB, got {psnr_min!r}")
+    r = num(rel_mse_max)
+    if r is None or r <= 0:
+        raise UnusableInputError(f"`rel_mse_max`: expected a finite number > 0, got {rel_mse_max!r}")
+    if spp is not None and (isinstance(spp, bool) or not isinstance(spp, int | np.integer) or spp <= 0):
+        raise UnusableInputError(f"`spp`: expected a positive integer, got {spp!r}")
+
+
+def _z_from_p(p: float) -> float:
+    """The z with 2 (1 - Phi(z)) = p (two-sided), by bisection on erfc."""
+    lo, hi = 0.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if math.erfc(mid / math.sqrt(2)) > p:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def heatmap(score: np.ndarray, vmax: float) -> np.ndarray:
+    """An 8-bit RGB heat map (black - red - yellow - white) of a score map, saturating at ``vmax``."""
+    x = np.clip(np.asarray(score, dtype=np.float64) / max(vmax, 1e-30), 0.0, 1.0)
+    r = np.clip(3 * x, 0, 1)
+    g = np.clip(3 * x - 1, 0, 1)
+    b = np.clip(3 * x - 2, 0, 1)
+    return (np.stack([r, g, b], axis=2) * 255).astype(np.uint8)
+
+
+def heatmap_with_legend(score: np.ndarray, vmax: float, min_width: int = 256,
+                        max_scale: int = 16) -> tuple[np.ndarray, int]:
+    """The :func:`heatmap` enlarged (nearest neighbour, by an integer factor ``k`` up to ``max_scale`` so small
+    images are at least ``min_width`` pixels wide) with a colour bar below it (0 at the left, ``vmax`` at the
+    right, after a 2-pixel gap). Returns ``(image (H k + 2 + bar, W k, 3) uint8, k)``."""
+    H, W = score.shape
+    k = int(min(max_scale, max(1, -(-min_width // W))))
+    pic = np.repeat(np.repeat(heatmap(score, vmax), k, axis=0), k, axis=1)
+    bar_h = max(8, (H * k) // 12)
+    ramp = np.tile(np.linspace(0.0, vmax, W * k)[None, :], (bar_h, 1))
+    gap = np.full((2, W * k, 3), 64, dtype=np.uint8)
+    return np.concatenate([pic, gap, heatmap(ramp, vmax)], axis=0), k
+
+
+#: Written into every report (JSON key ``tool``, PNG attribute ``Software``): a file without it was not written
+#: by ``compare`` and is never overwritten.
+REPORT_TOOL = "lincam compare"
+
+
+def report_paths(test_path: str | Path, out: str | Path | None = None) -> tuple[Path, Path]:
+    """``(<base>.compare.png, <base>.compare.json)``: ``base`` is ``out`` or TEST without its suffix, so a
+    report never takes the name of an input (``shot.exr`` -> ``shot.compare.json``, not ``shot.json``)."""
+    base = Path(out) if out is not None else Path(test_path).with_suffix("")
+    return base.with_name(base.name + ".compare.png"), base.with_name(base.name + ".compare.json")
+
+
+def _written_by_us(p: Path) -> bool:
+    if p.suffix == ".json":
+        try:
+            return json.loads(p.read_text()).get("tool") == REPORT_TOOL
+        except (OSError, ValueError, AttributeError, UnicodeDecodeError):
+            return False
+
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        oiio.geterror()
+        return False
+    ok = inp.spec().getattribute("Software") == REPORT_TOOL
+    inp.close()
+    return ok
+
+
+def _check_report_path(p: Path, inputs: list[Path]) -> None:
+    for q in inputs:
+        try:
+            same = p.exists() and q.exists() and p.samefile(q)
+        except OSError:
+            same = False
+        if same or p.resolve() == q.resolve():
+            raise UnusableInputError(f"report {p} would overwrite the input {q}; pass another --out")
+    if p.is_dir():
+        raise UnusableInputError(f"report {p} is a folder; pass another --out")
+    if p.exists() and not _written_by_us(p):
+        raise UnusableInputError(f"report {p} exists and was not written by lincam compare; not overwriting it "
+                                 "(remove it or pass another --out)")
+
+
+def render_settings(im: Image) -> dict[str, Any]:
+    """What an image's header says was rendered: ``camera`` (its dict), ``size`` (W, H), ``filter``,
+    ``sampler``, ``spp``, ``variant`` (each only when known).
+
+    A lincam mean/variance reference without ``lincam:settings`` (written before the header carried them)
+    counts as box-filtered: every reference is rendered with one
+    (:func:`renderer.products.regression.references.render_moments`).
+    """
+    out: dict[str, Any] = {"size": (int(im.rgb.shape[1]), int(im.rgb.shape[0]))}
+    try:
+        cam = json.loads(im.meta["camera"]) if "camera" in im.meta else None
+    except ValueError:
+        cam = None
+    if isinstance(cam, dict):
+        out["camera"] = cam
+    try:
+        st = json.loads(im.meta.get("settings", "{}"))
+    except ValueError:
+        st = {}
+    st = st if isinstance(st, dict) else {}
+    rf = (st.get("film") or {}).get("rfilter") if isinstance(st.get("film"), dict) else None
+    if isinstance(rf, dict) and "type" in rf:
+        out["filter"] = str(rf["type"])
+    elif isinstance(st.get("film"), dict):
+        out["filter"] = "gaussian"  # a film without a filter: Mitsuba's default
+    elif im.var is not None:
+        out["filter"] = "box"
+    if isinstance(st.get("sampler"), dict) and "type" in st["sampler"]:
+        out["sampler"] = str(st["sampler"]["type"])
+    if im.spp is not None:
+        out["spp"] = im.spp
+    if "variant" in st:
+        out["variant"] = str(st["variant"])
+    return out
+
+
+def _same_camera(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    try:
+        ma, mb = np.asarray(a["map"], dtype=np.float64), np.asarray(b["map"], dtype=np.float64)
+        ra = np.concatenate([np.ravel(a["retina"][k]) for k in ("origin", "ex", "ey")]).astype(np.float64)
+        rb = np.concatenate([np.ravel(b["retina"][k]) for k in ("origin", "ex", "ey")]).astype(np.float64)
+    except (KeyError, TypeError, ValueError):
+        return a == b
+    if ma.shape != mb.shape or ra.shape != rb.shape:
+        return False
+    scale = max(float(np.abs(ma).max()), float(np.abs(mb).max()), 1e-300)
+    rscale = max(float(np.abs(ra).max()), float(np.abs(rb).max()), 1e-300)
+    return bool(np.allclose(ma, mb, rtol=0, atol=1e-9 * scale) and np.allclose(ra, rb, rtol=0, atol=1e-9 * rscale))
+
+
+def settings_differences(test: Image, ref: Image) -> list[str]:
+    """What differs between the renders' headers, each as ``"what (test X, reference Y)"``: camera, size,
+    filter, spp (only between two renders; a reference has its own sample count), variant. A setting missing
+    from either header is not compared."""
+    a, b = render_settings(test), render_settings(ref)
+    out = []
+    if a["size"] != b["size"]:
+        out.append(f"size (test {a['size'][0]}x{a['size'][1]}, reference {b['size'][0]}x{b['size'][1]})")
+    if "camera" in a and "camera" in b and not _same_camera(a["camera"], b["camera"]):
+        ta, tb = a["camera"].get("type", "camera"), b["camera"].get("type", "camera")
+        out.append(f"camera (test {ta}, reference {tb}{'' if ta != tb else ', another pose or retina'})")
+    for key in ("filter", "spp", "variant"):
+        if key == "spp" and (test.var is not None or ref.var is not None):
+            continue
+        if key in a and key in b and a[key] != b[key]:
+            out.append(f"{key} (test {a[key]}, reference {b[key]})")
+    return out
+
+
+def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
+                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = "fwer",
+                  psnr_min: float | None = None, rel_mse_max: float = DEFAULT_REL_MSE,
+                  out: str | Path | None = None, ignore_settings: bool = False) -> tuple[CompareResult, Path, Path]:
+    """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
+
+    The headers are compared first (:func:`settings_differences`): renders of another camera, size, filter,
+    sample count or variant are refused (:class:`UnusableInputError` saying what differs) unless
+    ``ignore_settings``; images of different sizes are refused even then.
+
+    ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.
+    ``out`` defaults to TEST without its suffix. A report never replaces an input, nor a file that ``compare``
+    did not write (:class:`UnusableInputError`); both are written atomically.
+    """
+    _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
+    diff_png, report = report_paths(test_path, out)
+    inputs = [Path(test_path), Path(ref_path)] + ([Path(ref_var)] if ref_var is not None else [])
+    for p in (diff_png, report):
+        _check_report_path(p, inputs)
+    test = load_image(test_path)
+    ref = load_image(ref_path)
+    if ref_var is not None:
+        v = load_image(ref_var)
+        if v.rgb.shape != ref.rgb.shape:
+            raise UnusableInputError(f"variance image {ref_var} is {v.rgb.shape[1]}x{v.rgb.shape[0]}, reference "
+                                     f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]}")
+        ref.var = v.var if v.var is not None else v.rgb
+    if test.rgb.shape[:2] != ref.rgb.shape[:2]:
+        raise UnusableInputError(f"images differ in size: test {test.rgb.shape[1]}x{test.rgb.shape[0]}, reference "
+                                 f"{ref.rgb.shape[1]}x{ref.rgb.shape[0]} (pixels must correspond, even with "
+                                 f"--ignore-settings)")
+    diffs = settings_differences(test, ref)
+    if diffs and not ignore_settings:
+        raise UnusableInputError(f"the renders' settings differ: {'; '.join(diffs)}; pass --ignore-settings to "
+                                 "compare them anyway")
+    res, score = compare(test, ref, spp=spp, alpha=alpha, criterion=criterion, psnr_min=psnr_min,
+                         rel_mse_max=rel_mse_max)
+    if res.method == "z-test":
+        vmax = 2 * res.thresholds["z"]
+    elif res.method == "psnr-8bit":
+        vmax = 64.0  # 8-bit steps
+    else:
+        vmax = max(float(np.percentile(ref.rgb, 99.9)), 1e-6)
+    quantity = {"z-test": "|z|", "psnr-8bit": "|difference| in 8-bit steps"}.get(res.method,
+                                                                                 "|difference| (linear)")
+    pic, scale = heatmap_with_legend(score, vmax)
+    write_png(diff_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
+    legend = (f"{quantity}: black 0, red, yellow, white >= {vmax:.4g}"
+              + (" (twice the Sidak threshold)" if res.method == "z-test" else "")
+              + f"; the strip below the map is the colour bar; pixels enlarged {scale}x")
+    res.message = legend
+    d = json.loads(res.to_json())
+    d = {"tool": REPORT_TOOL, "test": str(test_path), "reference": str(ref_path), **d,
+         "settings_differ": diffs, "heatmap": {"quantity": quantity, "vmax": vmax, "scale": scale}}
+    write_text_atomic(report, json.dumps(d, indent=2) + "\n")
+    return res, diff_png, report
+
+
+def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:
+    """test | reference | heat map, as one 8-bit image."""
+    return np.concatenate([to_srgb8(test), to_srgb8(ref), heatmap(score, vmax)], axis=1)

@@ -1,0 +1,259 @@
+"""`lincam regress`: render a suite of cases, compare each with its reference, print a table, write HTML."""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mitsuba as mi
+import numpy as np
+
+import cameras
+from cameras.camfile import read_data_file, write_text_atomic
+
+from ...errors import ImageIOError, RendererError
+from ...pipeline.imageio import write_exr, write_png
+from ...pipeline.limits import SEED_MAX, check_choice, check_inside, check_int, check_render_size
+from ...pipeline.progress import Progress
+from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, load_scene, resolve_camera
+from ...plugins.variants import set_variant
+from .compare import DEFAULT_ALPHA, CompareResult, Image, compare, heatmap, load_image, side_by_side
+from .references import render_moments, write_reference
+from .stats import RGB_TO_XYZ
+
+__all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference", "DEFAULTS"]
+
+#: Settings a suite's ``[defaults]`` table (or each case) may override.
+DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
+                            "alpha": DEFAULT_ALPHA, "criterion": "fwer"}
+_CASE_KEYS = {"name", "scene", "camera", "reference"} | set(DEFAULTS)
+_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
+
+
+def _check_settings(s: dict[str, Any], where: str) -> None:
+    """Types and ranges of a case's settings (refused before anything renders)."""
+    for k in ("spp", "ref_spp", "width", "height"):
+        check_int(s[k], f"{where}: `{k}`")
+    for k in ("seed", "ref_seed"):
+        check_int(s[k], f"{where}: `{k}`", 0, SEED_MAX)
+    a = s["alpha"]
+    if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
+        raise RendererError(f"{where}: `alpha`: expected a significance level in (0, 1), got {a!r}")
+    check_choice(s["criterion"], f"{where}: `criterion`", ("fwer", "mitsuba"))
+    check_render_size(s["width"], s["height"], max(s["spp"], s["ref_spp"]), what=f"{where}:")
+
+
+@dataclass
+class Case:
+    """One regression case: a scene, a camera (file or kind name), settings and the reference path."""
+
+    name: str
+    scene: str
+    camera: Any  # a camera file path, a kind name, or a cameras.LinearCamera
+    reference: Path
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def camera_object(self) -> Any:
+        w, h = int(self.settings["width"]), int(self.settings["height"])
+        if isinstance(self.camera, cameras.LinearCamera):
+            return self.camera if (self.camera.width, self.camera.height) == (w, h) else self.camera.with_size(w, h)
+        return resolve_camera(self.camera, self.scene, w, h)
+
+
+def load_suite(path: str | Path) -> list[Case]:
+    """Read a suite TOML: an optional ``[defaults]`` table and ``[[case]]`` entries (name, scene, camera,
+    reference; paths relative to the suite file)."""
+    p = Path(path)
+    if p.suffix.lower() != ".toml":
+        raise RendererError(f"suite {str(p)!r}: expected a .toml file")
+    data = read_data_file(p, "suite", RendererError)
+    if not isinstance(data.get("defaults", {}), dict) or not isinstance(data.get("case", []), list):
+        raise RendererError(f"suite {p}: expected a [defaults] table and [[case]] tables")
+    defaults = dict(DEFAULTS)
+    unknown = set(data.get("defaults", {})) - set(DEFAULTS)
+    if unknown:
+        raise RendererError(f"suite {p}: unknown key(s) {sorted(unknown)} in [defaults]; valid: {sorted(DEFAULTS)}")
+    defaults.update(data.get("defaults", {}))
+    _check_settings(defaults, f"suite {p}: [defaults]")
+    cases = []
+    names: set[str] = set()
+    for i, c in enumerate(data.get("case", [])):
+        if not isinstance(c, dict):
+            raise RendererError(f"suite {p}: case #{i + 1} is not a table")
+        missing = [k for k in ("name", "scene", "camera", "reference") if k not in c]
+        if missing:
+            raise RendererError(f"suite {p}: case #{i + 1} lacks {', '.join(missing)}")
+        for k in ("name", "scene", "camera", "reference"):
+            if not isinstance(c[k], str) or not c[k].strip():
+                raise RendererError(f"suite {p}: case #{i + 1}: `{k}`: expected a non-empty string, got {c[k]!r}")
+        unknown = set(c) - _CASE_KEYS
+        if unknown:
+            raise RendererError(f"suite {p}: case {c['name']!r}: unknown key(s) {sorted(unknown)}")
+        if not _NAME.fullmatch(c["name"]):
+            raise RendererError(f"suite {p}: case #{i + 1}: `name`: expected letters, digits, '.', '_' or '-' (not "
+                                f"starting with '.'; it names the report image), got {c['name']!r}")
+        if c["name"] in names:
+            raise RendererError(f"suite {p}: case #{i + 1}: `name` {c['name']!r} is used twice")
+        names.add(c["name"])
+        if Path(c["reference"]).suffix.lower() != ".exr":
+            raise RendererError(f"suite {p}: case {c['name']!r}: `reference`: expected an .exr file, got "
+                                f"{c['reference']!r}")
+        settings = dict(defaults)
+        settings.update({k: v for k, v in c.items() if k in DEFAULTS})
+        _check_settings(settings, f"suite {p}: case {c['name']!r}")
+        scene = c["scene"]
+        if (p.parent / scene).exists():
+            scene = str(p.parent / scene)
+        camera = c["camera"]
+        if (p.parent / camera).exists():
+            camera = str(p.parent / camera)
+        cases.append(Case(c["name"], scene, camera, p.parent / c["reference"], settings))
+    if not cases:
+        raise RendererError(f"suite {p}: no [[case]] entries")
+    return cases
+
+
+def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> np.ndarray:
+    """The case's RGB image (lincam's default box filter and independent sampler, so pixels are independent
+    estimates)."""
+    cam = case.camera_object()
+    n = int(spp or case.settings["spp"])
+    s = int(case.settings["seed"] if seed is None else seed)
+    # lincam's defaults, box filter and independent samples: the z-test's assumptions (an XML scene's own
+    # filter and sampler are replaced)
+    sc = load_scene(case.scene, cam, spp=n, seed=s, rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER)
+    mi.render(sc, spp=n, seed=s)
+    return film_channels(sc.sensors()[0].film())["rgb"]
+
+
+def update_reference(case: Case) -> Path:
+    """Render the case's mean and per-sample variance (moment integrator) and write the reference atomically."""
+    cam = case.camera_object()
+    mean, var = render_moments(case.scene, cam, int(case.settings["ref_spp"]), seed=int(case.settings["ref_seed"]))
+
+    n = int(case.settings["ref_spp"])
+    settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["ref_seed"]), "variant": mi.variant(),
+                "integrator": {"type": "moment"}, "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
+                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}, "reference": "mean/variance"}
+    write_reference(case.reference, mean, var, {"camera": json.dumps(cam.to_dict()), "spp": str(n),
+                                                "scene": case.scene, "settings": json.dumps(settings)})
+    return case.reference
+
+
+def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path | None = None,
+              stream: Any = None, allow_outside: bool = False) -> int:
+    """Run (or, with ``update``, regenerate) a suite. Exit status: 0 all same, 1 some different,
+    2 unusable input (a missing or unreadable reference, a size mismatch).
+
+    With ``update`` every reference must lie inside the suite's folder (no ``..``, absolute paths or links
+    leading out) unless ``allow_outside``; report images are named after the (validated) case names.
+    """
+    stream = stream or sys.stdout
+    cases = load_suite(path)
+    if update:
+        for c in cases:
+            check_inside(Path(path).parent, c.reference, f"suite {path}: case {c.name!r}: `reference`",
+                         allow_outside=allow_outside)
+    set_variant(None)
+
+    if update:
+        with Progress(len(cases), "references", records=False) as bar:
+            for c in cases:
+                path = update_reference(c)
+                bar.update()
+                bar.write(f"{bar.tag()} updated {path}  ({c.name}, {c.settings['ref_spp']} spp)", file=stream)
+        return 0
+    out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
+    rows: list[tuple[Case, CompareResult | None, str]] = []
+    status = 0
+    with Progress(len(cases), "cases", records=False) as bar:
+        for c in cases:
+            res, msg = _run_case(c, out)
+            rows.append((c, res, msg))
+            status = max(status, 2 if res is None else (0 if res.same else 1))
+            bar.update()
+            verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
+            bar.write(f"{bar.tag()} {c.name}: {verdict}", file=stream)
+    print(f"\n{'case':24s} {'result':10s} details", file=stream)
+    for c, res, msg in rows:
+        verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
+        print(f"{c.name:24s} {verdict:10s} {msg}", file=stream)
+    _write_html(out / "index.html", rows, out)
+    print(f"\nreport: {out / 'index.html'}", file=stream)
+    return status
+
+
+def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
+    """Render and compare one case; writes ``<name>.png`` (test | reference | |z|) and the test render
+    ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable."""
+    if not c.reference.exists():
+        return None, f"missing reference {c.reference} (run with --update)"
+    try:
+        ref = load_image(c.reference)
+    except ImageIOError as e:
+        return None, str(e)
+    img = render_case(c)
+    try:
+        res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
+                             criterion=str(c.settings["criterion"]))
+    except ImageIOError as e:
+        return None, str(e)
+    vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
+    ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
+    write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
+    cam = c.camera_object()
+    write_exr(out / f"{c.name}.exr", {"rgb": img}, {"camera": json.dumps(cam.to_dict()),
+                                                   "settings": json.dumps(dict(c.settings, scene=c.scene))})
+    return res, res.summary()
+
+
+def _write_html(path: Path, rows: list, out: Path | None = None) -> None:
+    """The HTML report: a summary (how many same / different / unusable), one row per case with column
+    headers, the test | reference | |z| picture, links to the test render and the reference EXR, and a colour
+    bar of the heat map (``colorbar.png``: black 0, red, yellow, white = twice the Sidak z threshold)."""
+    out = out or path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    n_same = sum(1 for _, r, _ in rows if r is not None and r.same)
+    n_diff = sum(1 for _, r, _ in rows if r is not None and not r.same)
+    n_bad = sum(1 for _, r, _ in rows if r is None)
+    bar = np.tile(np.linspace(0.0, 1.0, 256)[None, :], (12, 1))
+    write_png(out / "colorbar.png", heatmap(bar, 1.0), linear=False)
+    z_thr = next((r.thresholds.get("z") for _, r, _ in rows if r is not None and "z" in r.thresholds), None)
+
+    def link(target: Path, text: str) -> str:
+        try:
+            rel = os.path.relpath(Path(target).resolve(), Path(out).resolve())
+        except ValueError:
+            rel = str(Path(target).resolve())
+        return f"<a href='{html.escape(Path(rel).as_posix())}'>{html.escape(text)}</a>"
+
+    thr = f" (z = {2 * z_thr:.2f})" if z_thr else ""
+    parts = ["<!doctype html><meta charset=utf-8><title>lincam regress</title>",
+             "<style>body{font-family:sans-serif;background:#222;color:#ddd}img.cmp{image-rendering:pixelated;"
+             "width:720px}td,th{padding:6px;vertical-align:top;text-align:left}th{border-bottom:1px solid #666}"
+             ".bad{color:#f66}.ok{color:#6d6}.cb{width:256px;height:12px;vertical-align:middle}a{color:#9cf}</style>",
+             "<h1>lincam regress</h1>",
+             f"<p class={'ok' if not (n_diff or n_bad) else 'bad'}><b>{len(rows)} case(s): {n_same} same, {n_diff} "
+             f"different, {n_bad} unusable</b></p>",
+             f"<p>Heat map of |z|: 0 <img class=cb src='colorbar.png' alt='colour bar'> twice the Sidak threshold"
+             f"{thr} and above</p>",
+             "<table><tr><th>case</th><th>result</th><th>test | reference | |z|</th><th>files</th></tr>"]
+    for c, res, msg in rows:
+        verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
+        cls = "bad" if res is None or not res.same else "ok"
+        img = f"<img class=cmp src='{html.escape(c.name)}.png'>" if res is not None else ""
+        files = [link(out / f"{c.name}.exr", "test EXR")] if res is not None else []
+        if Path(c.reference).exists():
+            files.append(link(Path(c.reference), "reference EXR"))
+        parts.append(f"<tr><td><b>{html.escape(c.name)}</b><br>{html.escape(c.scene)} / "
+                     f"{html.escape(str(c.camera))}</td><td class={cls}><b>{verdict}</b><br>{html.escape(msg)}</td>"
+                     f"<td>{img}</td><td>{'<br>'.join(files)}</td></tr>")
+    parts.append("</table>")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, "\n".join(parts) + "\n")
