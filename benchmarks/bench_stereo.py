@@ -21,8 +21,8 @@ import mitsuba as mi
 import numpy as np
 
 import renderer
-from renderer.products.stereo import dataset as stereo
 from renderer.pipeline.render import load_scene
+from renderer.products.stereo import dataset as stereo
 
 try:
     from renderer.plugins import set_camera

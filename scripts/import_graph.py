@@ -12,7 +12,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Graph", "build_graph", "cycles", "with_local_imports"]
+__all__ = ["LAYERS", "LOCAL_REASONS", "Graph", "build_graph", "cycles", "violations", "with_local_imports"]
 
 PACKAGES = ("cameras", "renderer", "scenes")
 
@@ -61,6 +61,28 @@ def _targets(module: str, is_package: bool, node: ast.AST, modules: dict[str, Pa
     return out
 
 
+def _scan(graph: Graph, module: str, is_package: bool, lines: list[str], node: ast.AST, in_function: bool) -> None:
+    """Record the imports under ``node``: module-level ones as edges, those inside a function as local."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, (ast.Import, ast.ImportFrom)):
+            if in_function:
+                comment = lines[child.lineno - 1].partition("#")[2].strip()
+                names = _targets(module, is_package, child, graph.modules)
+                if isinstance(child, ast.Import):
+                    shown = [alias.name for alias in child.names]
+                else:
+                    shown = [_resolve(module, is_package, child) or "."]
+                for name in names or shown:
+                    graph.local.append((module, name, child.lineno, comment))
+            else:
+                graph.edges[module].update(_targets(module, is_package, child, graph.modules))
+        # TYPE_CHECKING blocks never run: they are not edges
+        if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+            continue
+        _scan(graph, module, is_package, lines, child,
+              in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+
 def build_graph(root: Path | str = ".") -> Graph:
     """Parse every module of lincam's packages under ``root`` and return its :class:`Graph`."""
     root = Path(root)
@@ -75,27 +97,7 @@ def build_graph(root: Path | str = ".") -> Graph:
         is_package = path.name == "__init__.py"
         graph.edges[module] = set()
 
-        def visit(node: ast.AST, in_function: bool) -> None:
-            for child in ast.iter_child_nodes(node):
-                if isinstance(child, (ast.Import, ast.ImportFrom)):
-                    if in_function:
-                        line = lines[child.lineno - 1]
-                        comment = line.partition("#")[2].strip()
-                        names = _targets(module, is_package, child, graph.modules)
-                        if isinstance(child, ast.Import):
-                            shown = [alias.name for alias in child.names]
-                        else:
-                            shown = [_resolve(module, is_package, child) or "."]
-                        for name in names or shown:
-                            graph.local.append((module, name, child.lineno, comment))
-                    else:
-                        graph.edges[module].update(_targets(module, is_package, child, graph.modules))
-                # TYPE_CHECKING blocks never run: they are not edges
-                if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
-                    continue
-                visit(child, in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
-
-        visit(tree, False)
+        _scan(graph, module, is_package, lines, tree, False)
     return graph
 
 
@@ -146,6 +148,67 @@ def with_local_imports(graph: Graph) -> Graph:
     return Graph(graph.modules, edges, graph.local)
 
 
+#: The layers of :mod:`renderer`, bottom first: a module imports only its own layer and the ones below.
+LAYERS = ("renderer.errors", "renderer.plugins", "renderer.pipeline", "renderer.products", "renderer.cli")
+#: Reasons a function-local import may give in its comment (optional or heavy dependencies only).
+LOCAL_REASONS = ("deferred:", "heavy:", "optional:")
+#: Third-party packages the geometry core must never import.
+NOT_IN_CAMERAS = ("mitsuba", "drjit", "renderer", "scenes")
+
+
+def _layer(module: str) -> int | None:
+    for i, prefix in enumerate(LAYERS):
+        if module == prefix or module.startswith(prefix + "."):
+            return i
+    return None
+
+
+def _product(module: str) -> str | None:
+    parts = module.split(".")
+    return ".".join(parts[:3]) if len(parts) >= 3 and parts[1] == "products" else None
+
+
+def violations(graph: Graph) -> list[str]:
+    """Every breach of lincam's import rules, one line each (empty when the house is in order).
+
+    - no import cycles, counting function-local imports;
+    - no function-local import of a project module, and each other function-local import says why
+      (a comment with one of :data:`LOCAL_REASONS`);
+    - :mod:`renderer`'s layers (:data:`LAYERS`) import only downwards, and one product never imports another;
+    - :mod:`cameras` imports no Mitsuba, Dr.Jit, :mod:`renderer` or :mod:`scenes`; :mod:`scenes` no :mod:`renderer`.
+    """
+    out = [f"import cycle: {' <-> '.join(c)}" for c in cycles(with_local_imports(graph))]
+    for module, target, line, comment in graph.local:
+        where = f"{module}:{line}"
+        if target in graph.modules:
+            out.append(f"{where}: function-local import of project module {target}")
+        elif not any(reason in comment for reason in LOCAL_REASONS):
+            out.append(f"{where}: function-local import of {target} without a comment saying why "
+                       f"(one of {', '.join(LOCAL_REASONS)})")
+    for module, targets in graph.edges.items():
+        for target in sorted(targets):
+            if _is_ancestor_import(module, target):
+                continue
+            lm, lt = _layer(module), _layer(target)
+            if lm is not None and lt is not None and lt > lm:
+                out.append(f"{module} imports {target}: a layer above it")
+            pm, pt = _product(module), _product(target)
+            if pm and pt and pm != pt:
+                out.append(f"{module} imports {target}: one product never imports another")
+            if module.split(".")[0] == "scenes" and target.split(".")[0] == "renderer":
+                out.append(f"{module} imports {target}: scenes are below the renderer")
+    for module, path in graph.modules.items():
+        if module.split(".")[0] != "cameras":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else []
+            out += [f"{module}:{node.lineno} imports {n}: cameras/ is pure NumPy" for n in names
+                    if n.split(".")[0] in NOT_IN_CAMERAS]
+    return out
+
+
 def _is_ancestor_import(module: str, target: str) -> bool:
     """``from . import x`` in a package's own ``__init__`` is not an upward import."""
     return module.startswith(target + ".")
@@ -173,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.local:
         for module, target, line, comment in graph.local:
             print(f"  {module}:{line} -> {target}" + (f"   # {comment}" if comment else ""))
+    broken = violations(graph)
+    print(f"rule violations: {len(broken)}")
+    for line in broken:
+        print("  " + line)
     if args.dot:
         packages = {m: ".".join(m.split(".")[:2]) for m in graph.modules}
         pairs = {(packages[a], packages[b]) for a, targets in graph.edges.items() for b in targets
@@ -180,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         lines = ["digraph lincam {", "  rankdir=TB; node [shape=box, fontname=Helvetica];"]
         lines += [f'  "{a}" -> "{b}";' for a, b in sorted(pairs)]
         Path(args.dot).write_text("\n".join(lines + ["}"]) + "\n")
-    return 0
+    return 1 if broken else 0
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ import tempfile
 import numpy as np
 
 import renderer
-from renderer import stereo
-from renderer.imageio import to_srgb8, write_png
-from renderer.stereo_truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, flow_to_rgb, flow_wheel
+from renderer.pipeline.imageio import to_srgb8, write_png
+from renderer.products.stereo import dataset as stereo
+from renderer.products.stereo.truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, flow_to_rgb, flow_wheel
 
 
 def main() -> None:

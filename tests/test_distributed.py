@@ -10,8 +10,8 @@ ray = pytest.importorskip("ray")
 
 import renderer  # noqa: E402
 from cameras.epipolar import algebraic_residuals, fundamental_matrix  # noqa: E402
-from renderer.products.stereo import dataset as stereo  # noqa: E402
 from renderer.pipeline.executor import FAULT_ENV  # noqa: E402
+from renderer.products.stereo import dataset as stereo  # noqa: E402
 
 SETTINGS = dict(kinds=["two-slit", "pencil"], width=48, height=36, spp=4, seed=3)
 

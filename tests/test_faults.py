@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 import renderer
-from renderer.products.stereo import dataset as stereo
 from renderer.cli import main
 from renderer.pipeline.imageio import write_exr, write_png
+from renderer.products.stereo import dataset as stereo
 
 LINCAM = [sys.executable, "-m", "renderer.cli"]
 SMALL = ["--width", "24", "--height", "18", "--spp", "1"]

@@ -318,8 +318,8 @@ def test_set_camera_keeps_the_float64_camera_whose_float32_rounding_is_not_admis
     """A street two-slit camera 5 units out: its map rounded to float32 has a minimal polynomial of degree
     4, so the sensor must take the float64 camera from `set_camera`, also through the nested base call that
     nanobind makes into `parameters_changed` (found by the stereo tests)."""
-    from renderer.products.stereo import dataset as stereo
     from renderer.plugins import set_camera
+    from renderer.products.stereo import dataset as stereo
 
     cam0, cam1, _ = stereo.pair_cameras("street", ("two-slit", "oblique"), 48, 36, np.random.default_rng([5, 2]))
     f32 = np.array(cam0.map, dtype=np.float32).astype(np.float64)

@@ -10,9 +10,9 @@ from conftest import make_camera
 
 import cameras
 import renderer
-from renderer.products.stereo import dataset as stereo
 from renderer.pipeline.imageio import read_pfm, write_pfm
 from renderer.pipeline.render import load_scene
+from renderer.products.stereo import dataset as stereo
 from renderer.products.stereo.truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, opencv_calibration
 
 W, H = 64, 48

@@ -63,7 +63,7 @@ def default_camera(scene: str, kind: str, width: int | None = 256, height: int |
     """A camera of ``kind`` at the scene's default viewpoint.
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
-    file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.xmlscene.camera_from_sensor`;
+    file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.pipeline.xmlscene.camera_from_sensor`;
     ``width``/``height`` of None keep the sensor's film size, another size or aspect is
     :meth:`~cameras.LinearCamera.reframed`); one of them alone keeps the aspect ratio (of the film, or of
     256x192: :func:`fit_size`).
@@ -174,7 +174,7 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
     :data:`DEFAULT_SAMPLER` (independent) sampler (unless ``sampler``) of ``spp`` (default 16) samples and
     the scene's integrator (unless ``integrator``).
 
-    A Mitsuba XML file (:func:`renderer.xmlscene.load_xml`): the scene's own integrator, film type and pixel
+    A Mitsuba XML file (:func:`renderer.pipeline.xmlscene.load_xml`): the scene's own integrator, film type and pixel
     format, reconstruction filter and sampler of its sensor ``sensor_index``; the camera gives the film size;
     ``spp`` (default: the scene's sample count), ``integrator``, ``rfilter``, ``sampler`` override.
     ``params`` are ``$name`` substitutions. ``settings`` records the integrator, film, filter and sampler used.

@@ -49,7 +49,7 @@ def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None
     The effective filter and sampler are the given ones, else the XML scene's (its film's filter, Mitsuba's
     Gaussian when it names none; its sampler), else lincam's defaults (box, independent). ``base_seed`` is the
     XML sampler's own ``seed`` property, which ``mi.render``'s seed adds to (None for standard scenes: their
-    sampler's ``seed`` property is the render seed, see :func:`renderer.sensors.sensor_dict`).
+    sampler's ``seed`` property is the render seed, see :func:`renderer.plugins.sensor_dict`).
 
     Raises
     ------
@@ -114,7 +114,7 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
 
     Peak memory is bounded by one tile's render plus one tile of output: the EXR is written tile by tile.
     With ``keep`` the stitched RGB image is also returned (then the whole image is in memory). Progress
-    (:class:`renderer.progress.Progress` on ``stream``, default stderr): a bar on a terminal, a line every
+    (:class:`renderer.pipeline.progress.Progress` on ``stream``, default stderr): a bar on a terminal, a line every
     tenth of the tiles in a log; none with ``progress=False``.
     """
     stream = stream or sys.stderr

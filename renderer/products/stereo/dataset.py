@@ -133,7 +133,7 @@ def ground_truth_matches(scene_obj: Any, cam0: LinearCamera, cam1: LinearCamera,
     """Exact correspondences with occlusion: every ``stride``-th pixel centre of view 0 whose hit point is
     seen by view 1 (view 1's own ray through its projection hits that same point first).
 
-    ``truth`` is view 0's :func:`renderer.stereo_truth.dense_ground_truth` (computed here, moving the
+    ``truth`` is view 0's :func:`renderer.products.stereo.truth.dense_ground_truth` (computed here, moving the
     scene's ``linear`` sensor, when not given). ``points`` are the float32 hit points (in float64);
     ``px0``/``px1`` their float64 projections, so the stored values satisfy the epipolar constraints to
     rounding; ``mask`` (H, W) marks the pixels of view 0.
@@ -284,7 +284,7 @@ class Pair:
 
     def truth(self, i: int) -> dict[str, np.ndarray]:
         """Dense ground truth of view ``i`` (``gt{i}.exr``, format 2): ``depth``, ``points``, ``corr``,
-        ``status`` and, for pinholes, ``zdepth`` (see :func:`renderer.stereo_truth.dense_ground_truth`)."""
+        ``status`` and, for pinholes, ``zdepth`` (see :func:`renderer.products.stereo.truth.dense_ground_truth`)."""
         ch, _ = read_exr(self.path / f"gt{i}.exr")
         out = {"depth": ch["depth.Z"], "points": np.stack([ch[f"points.{c}"] for c in "XYZ"], axis=2),
                "corr": np.stack([ch["corr.X"], ch["corr.Y"]], axis=2), "status": ch["status"].astype(np.uint8)}
@@ -322,7 +322,7 @@ class StereoDataset:
     along the ray from the retina, ``inf`` where no hit), ``points0``, ``points1`` (H, W, 3 world hit
     points, ``nan`` where none), ``corr0``, ``corr1`` (H, W, 2: continuous pixel coordinates (x, y) of the
     pixel's point in the other view, pixel (i, j) centred at (i + 0.5, j + 0.5); ``nan`` unless visible in
-    both), ``status0``, ``status1`` (H, W uint8, codes :data:`renderer.stereo_truth.STATUS`), ``map0``,
+    both), ``status0``, ``status1`` (H, W uint8, codes :data:`renderer.products.stereo.truth.STATUS`), ``map0``,
     ``map1`` (4, 4 admissible maps) and ``retina0``, ``retina1`` (3, 3: rows origin, ex, ey), all in world
     coordinates of the pair.
 
@@ -731,7 +731,7 @@ indexed [row, column].
 ## Loading
 
 ```python
-from renderer.stereo import StereoDataset
+from renderer.products.stereo import StereoDataset
 ds = StereoDataset("path/to/this/folder")   # len(ds), ds[i] -> dict of arrays, ds.camera(i, v)
 ```
 """
@@ -796,7 +796,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     One writer at a time: the run holds :class:`DatasetLock` (a second run on the same folder gets
     :class:`~renderer.errors.DatasetBusyError`; a killed run's lock is released by the kernel). Other
     settings, fewer ``pairs`` than the dataset has, or a dataset of another format version are refused.
-    ``executor="ray"`` runs one Ray task per pair (see :mod:`renderer.distributed`); otherwise the pairs are
+    ``executor="ray"`` runs one Ray task per pair (see :mod:`renderer.pipeline.executor`); otherwise the pairs are
     made in this process.
     """
     stream = stream or sys.stdout
@@ -840,10 +840,11 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                 "baseline": list(baseline), "baseline_in": baseline_in, "viewpoints": viewpoints,
                 "kind_pairs": [list(p) for p in kp] if kp else None, "kind_sampling": kind_sampling,
                 "split": list(split) if split else None}
-    with DatasetLock(outp, command or "renderer.stereo.generate"):
+    with DatasetLock(outp, command or "renderer.products.stereo.generate"):
         _remove_leftovers(outp)
         entries = _resume(outp, settings, stream)
-        manifest = {"format": FORMAT, "version": FORMAT_VERSION, "generator": command or "renderer.stereo.generate",
+        manifest = {"format": FORMAT, "version": FORMAT_VERSION,
+                    "generator": command or "renderer.products.stereo.generate",
                     "lincam_version": cameras.__version__, "settings": settings, "pairs": []}
         mpath = outp / "dataset.json"
         write_text_atomic(outp / "README.md", dataset_readme(settings))

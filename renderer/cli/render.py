@@ -1,0 +1,91 @@
+"""``lincam render`` (plain or tiled) and ``lincam check``: one image, and its per-pixel proof."""
+
+from __future__ import annotations
+
+import argparse
+import time as _time
+from pathlib import Path
+
+import mitsuba as mi
+
+from ..pipeline.check import check_scene
+from ..pipeline.imageio import write_png
+from ..pipeline.render import (
+    load_scene,
+    render,
+    save_result,
+)
+from ..pipeline.tiles import render_tiled, tile_settings
+from ..pipeline.xmlscene import is_xml_scene, scene_settings
+from ..plugins.variants import set_variant
+from .args import (
+    CLIError,
+    _camera_arg,
+    _params,
+)
+
+__all__ = ["cmd_render", "cmd_check"]
+
+
+def _render_overrides(args: argparse.Namespace) -> dict:
+    """The integrator / filter / sampler overrides of `lincam render` as render() keyword arguments."""
+    kw: dict = {}
+    if args.integrator:
+        kw["integrator"] = {"type": args.integrator}
+        if args.max_depth is not None:
+            kw["integrator"]["max_depth"] = args.max_depth
+    elif args.max_depth is not None:
+        raise CLIError("--max-depth: give it with --integrator (the scene's own integrator is kept otherwise)")
+    if args.filter:
+        kw["rfilter"] = {"type": args.filter}
+    if getattr(args, "sampler", None):
+        kw["sampler"] = args.sampler
+    return kw
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    if Path(args.out).suffix.lower() not in (".exr", ".png"):  # refused before anything renders
+        raise CLIError(f"--out: expected a file name ending in .exr or .png, got {args.out!r}")
+
+    xml = is_xml_scene(args.scene)
+    overrides = _render_overrides(args)
+    spp = args.spp if args.spp is not None else (None if xml else 64)
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args),
+                      spp=1 if args.tile else (spp or 1))
+    if args.tile:
+        if Path(args.out).suffix.lower() != ".exr":
+            raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
+        tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
+                      params=_params(args))  # refused before anything renders
+        if spp is None:
+            spp = scene_settings(args.scene, args.sensor_index, _params(args))["spp"]
+        set_variant(args.variant)
+
+        t0 = _time.perf_counter()
+        img = render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
+                           integrator=overrides.get("integrator"), rfilter=args.filter, sampler=args.sampler,
+                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet,
+                           aovs=tuple(args.aov))
+        png = Path(args.out).with_suffix(".png")
+        write_png(png, img)
+        print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
+              f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
+        return 0
+    res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
+                 progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), **overrides)
+    paths = save_result(res, args.out)
+    st = res.settings
+    print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {st['spp']} spp, "
+          f"{st['integrator']['type']}, {st['sampler']['type']} sampler, "
+          f"{(st['film'].get('rfilter') or {'type': 'gaussian'})['type']} filter, {st['variant']}, "
+          f"{res.seconds:.2f} s)")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    set_variant(args.variant) if args.variant or mi.variant() is None else None
+    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args))
+    sc = load_scene(args.scene, cam, spp=1, sensor_index=args.sensor_index, params=_params(args))
+    res = check_scene(sc, cam, args.tol)
+    print(f"{args.scene} / {cam.type}: {res.row()}  (tolerance {args.tol:g} px)")
+    return 0 if res.ok else 1
