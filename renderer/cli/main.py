@@ -17,11 +17,7 @@ from cameras.atomic import os_reason
 
 from ..errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
 from ..pipeline.limits import check_render_size
-from ..pipeline.render import (
-    DEFAULT_FILTER,
-    DEFAULT_SAMPLER,
-    SAMPLERS,
-)
+from ..pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, PASS_SAMPLES, PASSES, SAMPLERS
 from ..pipeline.xmlscene import FILTERS
 from ..plugins import PropertyError
 from ..products.regression.compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_PSNR_8BIT, DEFAULT_REL_MSE
@@ -136,6 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=_seed, default=0)
     r.add_argument("--aov", type=_csv, default=(), help="comma-separated AOVs: depth,position,normal,...")
     r.add_argument("--quiet", action="store_true", help="no progress display")
+    r.add_argument("--passes", type=_positive, default=None,
+                   help=f"render in this many sample passes, so progress shows percent and ETA (default: one pass "
+                        f"per {PASS_SAMPLES:,} samples, at most {PASSES}); the image is the one-pass image of the "
+                        f"same seed; independent sampler only")
     r.add_argument("--tile", type=_positive, default=None, help="render crop windows of this size one at a time "
                    "into a tiled EXR and its PNG preview (peak render memory bounded by the tile; the same image as "
                    "the untiled render of the same flags, AOVs included; box filter and independent sampler only)")

@@ -53,6 +53,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args),
                       spp=1 if args.tile else (spp or 1))
     if args.tile:
+        if args.passes is not None:
+            raise CLIError("--passes: a tiled render counts its tiles; give --passes or --tile, not both")
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
         tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
@@ -71,14 +73,17 @@ def cmd_render(args: argparse.Namespace) -> int:
         print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
               f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
         return 0
+    if args.passes is not None and args.passes > 1 and args.sampler not in (None, "independent"):
+        raise CLIError(f"--passes: sample passes need the independent sampler, got --sampler {args.sampler}")
     res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
-                 progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), **overrides)
+                 progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), passes=args.passes,
+                 **overrides)
     paths = save_result(res, args.out)
     st = res.settings
     print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {st['spp']} spp, "
           f"{st['integrator']['type']}, {st['sampler']['type']} sampler, "
           f"{(st['film'].get('rfilter') or {'type': 'gaussian'})['type']} filter, {st['variant']}, "
-          f"{res.seconds:.2f} s)")
+          + (f"{st['passes']} sample passes, " if st.get("passes") else "") + f"{res.seconds:.2f} s)")
     return 0
 
 

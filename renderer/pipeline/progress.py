@@ -120,8 +120,9 @@ class Progress:
 
 
 class Ticker:
-    """Elapsed time of one render on a terminal (a tqdm status line refreshed twice a second; a render has
-    no count to show: Mitsuba renders all samples in one kernel). Nothing when stderr is not a TTY."""
+    """Elapsed time of a one-pass render on a terminal (a tqdm status line refreshed twice a second: one
+    kernel renders all its samples, so there is no count; long renders run in sample passes and use
+    :class:`Progress`). Nothing when stderr is not a TTY."""
 
     def __init__(self, label: str, enabled: bool | None = None, stream: Any = None) -> None:
         self.label = label

@@ -18,14 +18,21 @@ from cameras import LinearCamera
 from ..errors import RendererError, UnknownSceneError
 from ..plugins import sensor_dict
 from ..plugins.defaults import DEFAULT_FILTER, DEFAULT_SAMPLER, SAMPLERS
-from ..plugins.variants import set_variant
+from ..plugins.variants import choose_variant, set_variant
 from .imageio import write_exr, write_png
-from .progress import Ticker
-from .xmlscene import camera_from_sensor, is_xml_scene, load_xml, scene_view
+from .progress import Progress, Ticker
+from .xmlscene import camera_from_sensor, is_xml_scene, load_xml, scene_settings, scene_view
 
 __all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
            "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
-           "DEFAULT_SAMPLER", "SAMPLERS"]
+           "DEFAULT_SAMPLER", "SAMPLERS", "PASS_SAMPLES", "PASSES", "sample_passes"]
+
+#: A long render runs in sample passes of at least this many samples (pixels x spp) each, so that its progress
+#: has something to count: about a second of LLVM rendering of a standard scene on 2 cores, against a few
+#: tens of milliseconds of overhead per pass (``benchmarks/bench_passes.py``).
+PASS_SAMPLES = 2**22
+#: The most sample passes a render is split into by default.
+PASSES = 16
 
 #: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
 AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
@@ -231,15 +238,66 @@ def film_channels(film: Any) -> dict[str, np.ndarray]:
     return out
 
 
+def sample_passes(spp: int, pixels: int, passes: int | None = None) -> list[int]:
+    """Samples per pixel of each pass of a render: ``passes`` of them (default: one pass per
+    :data:`PASS_SAMPLES` samples, at most :data:`PASSES`), all the same size but a smaller last one.
+
+    >>> sample_passes(256, 192 * 144), sample_passes(256, 1024 * 768)[:3], sample_passes(10, 1, passes=4)
+    ([256], [16, 16, 16], [3, 3, 3, 1])
+    """
+    if passes is None:
+        passes = max(1, min(PASSES, int(spp) * int(pixels) // PASS_SAMPLES))
+    if not isinstance(passes, (int, np.integer)) or isinstance(passes, bool) or passes < 1:
+        raise RendererError(f"`passes`: expected a positive number of sample passes, got {passes!r}")
+    m = -(-int(spp) // min(int(passes), int(spp)))  # ceil: at most `passes` passes
+    return [m] * (spp // m) + ([spp % m] if spp % m else [])
+
+
+def _pass_sampler(scene: str, seed: int, sampler: str | None, sensor_index: int,
+                  params: dict[str, Any] | None) -> tuple[str, int]:
+    """The sampler a one-pass render would use: its type and its ``seed`` property (for the independent
+    sampler, the seed of the equivalent ``lincam_pixel`` sampler)."""
+    if is_xml_scene(scene):
+        st = scene_settings(scene, sensor_index, params).get("sampler") or {}
+        return sampler or st.get("type", DEFAULT_SAMPLER), int(st.get("seed", 0))
+    return sampler or DEFAULT_SAMPLER, int(seed)
+
+
+def _render_passes(sc: Any, plan: list[int], seed: int, bar: Progress) -> None:
+    """Render ``sc`` pass by pass (its sampler a ``lincam_pixel`` of ``spp_total = sum(plan)``) and leave the
+    film holding the sum of the passes' raw (unnormalized) blocks, as one render of every sample would."""
+    sensor = sc.sensors()[0]
+    film, sampler, integrator = sensor.film(), sensor.sampler(), sc.integrator()
+    total, offset = None, 0
+    for m in plan:
+        sampler.set_sample_offset(offset)
+        integrator.render(sc, sensor, seed=seed, spp=m, develop=False)  # the film's sums, not an image
+        raw = np.array(film.bitmap(raw=True), dtype=np.float64)  # weighted sums and the weight channel
+        total = raw if total is None else total + raw
+        offset += m
+        bar.update(m)
+    block = mi.ImageBlock(mi.TensorXf(total.astype(np.float32)), offset=film.crop_offset(), rfilter=film.rfilter(),
+                          border=False)
+    film.clear()
+    film.put_block(block)  # the film develops the sums as it would one pass's: weighted mean per pixel
+
+
 def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
            aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
            crop: tuple[int, int, int, int] | None = None, progress: bool | None = None,
            rfilter: dict[str, Any] | None = None, sampler: str | None = None, sensor_index: int = 0,
-           params: dict[str, Any] | None = None) -> RenderResult:
+           params: dict[str, Any] | None = None, passes: int | None = None) -> RenderResult:
     """Render ``scene`` through ``camera`` (world coordinates) and return the named planes.
 
     Every argument applies to standard scenes and XML files alike (see :func:`load_scene_settings` for
     what an XML scene keeps of its own); ``result.settings`` records what was rendered.
+
+    A long render runs in sample passes (:func:`sample_passes`), so that its progress shows percent and ETA:
+    with the independent sampler in a JIT RGB variant, pass ``k`` draws with the pixel-seeded ``lincam_pixel``
+    sampler exactly the samples ``o_k .. o_k + n_k - 1`` of every pixel that the one-pass render draws, and the
+    passes' raw film blocks (weighted sums and weights) are added before the film develops them. The image is
+    therefore the one-pass image of the same seed, whatever the number of passes, to float rounding (any
+    filter). Other samplers and variants render in one pass.
 
     Parameters
     ----------
@@ -266,27 +324,59 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
         XML scenes: which of the scene's sensors gives the film, filter and sampler.
     params : dict, optional
         XML scenes: ``$name`` substitutions (as ``mi.load_file(path, **params)``).
+    passes : int, optional
+        Number of sample passes (default: :func:`sample_passes`' choice). More than one needs the independent
+        sampler and a JIT RGB variant.
+    progress : bool, optional
+        False: nothing; None: a bar on a terminal only; True: also one-line records of the passes in logs.
     """
     if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
         raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
-    v = set_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
+    v = choose_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
+    n = spp if spp is not None else (scene_settings(scene, sensor_index, params)["spp"] if is_xml_scene(scene) else 16)
+    pixels = (crop[2] * crop[3]) if crop else camera.width * camera.height
+    plan = sample_passes(int(n), pixels, passes)
+    smp, base = _pass_sampler(scene, seed, sampler, sensor_index, params) if len(plan) > 1 else ("", 0)
+    if len(plan) > 1 and (smp != "independent" or not (v.startswith(("llvm", "cuda")) and v.endswith("_rgb"))):
+        if passes is not None:
+            raise RendererError(f"`passes`: {passes} sample passes need the independent sampler and a JIT RGB "
+                                f"variant (llvm_ad_rgb, cuda_ad_rgb, ...); this render has the {smp} sampler in "
+                                f"{v}: render in one pass (passes=1)")
+        plan = [int(n)]
+    if v != mi.variant():  # activated only once the request is known to be renderable
+        set_variant(v)
+    pixel_sampler = None
+    if len(plan) > 1:
+        x, y, w = crop[:3] if crop else (0, 0, camera.width)
+        pixel_sampler = {"type": "lincam_pixel", "sample_count": plan[0], "seed": int(base), "film_width": camera.width,
+                         "crop_x": int(x), "crop_y": int(y), "crop_w": int(w), "spp_total": int(n)}
     sc, used = load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator,
-                                   crop=crop, rfilter=rfilter, sampler=sampler, sensor_index=sensor_index,
-                                   params=params)
-    n = int(used["spp"])
+                                   crop=crop, rfilter=rfilter, sampler=sampler, sampler_dict=pixel_sampler,
+                                   sensor_index=sensor_index, params=params)
     label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {n} spp"
-    with Ticker(label, progress) as tk:
-        try:
-            mi.render(sc, spp=n, seed=seed)
-        except RuntimeError as e:
-            raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
-        chans = film_channels(sc.sensors()[0].film())
+    try:
+        if len(plan) == 1:
+            with Ticker(label, progress) as tk:
+                mi.render(sc, spp=n, seed=seed)
+                chans = film_channels(sc.sensors()[0].film())
+            seconds = tk.seconds
+        else:
+            with Progress(n, "samples", enabled=progress is not False, records=bool(progress)) as bar:
+                _render_passes(sc, plan, seed, bar)
+                chans = film_channels(sc.sensors()[0].film())
+            seconds = bar.elapsed
+    except RuntimeError as e:
+        raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
     settings = {"scene": scene, "spp": n, "seed": seed, "variant": v, "aovs": list(aovs),
                 "crop": list(crop) if crop else None, "lincam": cameras.__version__}
     settings.update({k: val for k, val in used.items() if k != "spp"})
+    if len(plan) > 1:  # recorded as what it equals: the one-pass independent sampler of this seed
+        settings["sampler"] = {"type": "independent", "sample_count": int(n), "seed": int(base),
+                               "implementation": "lincam_pixel"}
+        settings["passes"] = len(plan)
     if params:
         settings["params"] = {k: str(x) for k, x in params.items()}
-    return RenderResult(chans, camera, settings, tk.seconds)
+    return RenderResult(chans, camera, settings, seconds)
 
 
 def save_result(result: RenderResult, out: str | os.PathLike) -> list[Path]:
