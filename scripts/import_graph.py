@@ -25,6 +25,8 @@ class Graph:
     edges: dict[str, set[str]] = field(default_factory=dict)
     # (module, imported module, line, the source line's comment or "") for imports inside a function
     local: list[tuple[str, str, int, str]] = field(default_factory=list)
+    # imports inside ``if TYPE_CHECKING:`` (never run, so not edges; the layer rules apply to them too)
+    typing: dict[str, set[str]] = field(default_factory=dict)
 
 
 def _module_name(root: Path, path: Path) -> str:
@@ -64,6 +66,16 @@ def _targets(module: str, is_package: bool, node: ast.AST, modules: dict[str, Pa
 def _scan(graph: Graph, module: str, is_package: bool, lines: list[str], node: ast.AST, in_function: bool) -> None:
     """Record the imports under ``node``: module-level ones as edges, those inside a function as local."""
     for child in ast.iter_child_nodes(node):
+        dynamic = _dynamic_import(child)
+        if dynamic:  # importlib.import_module("x") / __import__("x"): an import like any other
+            name = dynamic
+            while name and name not in graph.modules:
+                name = name.rpartition(".")[0]
+            if in_function:
+                comment = lines[child.lineno - 1].partition("#")[2].strip()
+                graph.local.append((module, name or dynamic, child.lineno, comment))
+            elif name and name != module:
+                graph.edges[module].add(name)
         if isinstance(child, (ast.Import, ast.ImportFrom)):
             if in_function:
                 comment = lines[child.lineno - 1].partition("#")[2].strip()
@@ -76,11 +88,38 @@ def _scan(graph: Graph, module: str, is_package: bool, lines: list[str], node: a
                     graph.local.append((module, name, child.lineno, comment))
             else:
                 graph.edges[module].update(_targets(module, is_package, child, graph.modules))
-        # TYPE_CHECKING blocks never run: they are not edges
-        if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+        if _is_type_checking(child):  # imports for annotations only: no edge, but the layers still hold
+            for node in child.body:
+                for sub in ast.walk(node):
+                    if isinstance(sub, (ast.Import, ast.ImportFrom)):
+                        graph.typing.setdefault(module, set()).update(_targets(module, is_package, sub,
+                                                                               graph.modules))
+            # the else branch runs
+            _scan(graph, module, is_package, lines, ast.Module(body=child.orelse, type_ignores=[]), in_function)
             continue
         _scan(graph, module, is_package, lines, child,
               in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
+
+
+def _dynamic_import(node: ast.AST) -> str | None:
+    """The module named by ``importlib.import_module("x")`` or ``__import__("x")`` (a string literal), else None."""
+    if not (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)):
+        return None
+    f = node.func
+    if (isinstance(f, ast.Attribute) and f.attr == "import_module") or (isinstance(f, ast.Name) and
+                                                                        f.id in ("import_module", "__import__")):
+        return node.args[0].value
+    return None
+
+
+def _is_type_checking(node: ast.AST) -> bool:
+    """``if TYPE_CHECKING:`` or ``if typing.TYPE_CHECKING:`` exactly (a test that merely mentions it runs)."""
+    if not isinstance(node, ast.If):
+        return False
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or \
+        (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
 def build_graph(root: Path | str = ".") -> Graph:
@@ -145,7 +184,7 @@ def with_local_imports(graph: Graph) -> Graph:
     for module, target, _, _ in graph.local:
         if target in graph.modules and target != module:
             edges[module].add(target)
-    return Graph(graph.modules, edges, graph.local)
+    return Graph(graph.modules, edges, graph.local, graph.typing)
 
 
 #: The layers of :mod:`renderer`, bottom first: a module imports only its own layer and the ones below.
@@ -174,7 +213,9 @@ def violations(graph: Graph) -> list[str]:
     - no import cycles, counting function-local imports;
     - no function-local import of a project module, and each other function-local import says why
       (a comment with one of :data:`LOCAL_REASONS`);
-    - :mod:`renderer`'s layers (:data:`LAYERS`) import only downwards, and one product never imports another;
+    - :mod:`renderer`'s layers (:data:`LAYERS`) import only downwards (``if TYPE_CHECKING:`` imports
+      included), one product never imports another, the plugins import no :mod:`scenes`, and no module of
+      :mod:`renderer` imports the ``renderer`` package itself (only ``import renderer`` users do);
     - :mod:`cameras` imports no Mitsuba, Dr.Jit, :mod:`renderer` or :mod:`scenes`; :mod:`scenes` no :mod:`renderer`.
     """
     out = [f"import cycle: {' <-> '.join(c)}" for c in cycles(with_local_imports(graph))]
@@ -185,8 +226,12 @@ def violations(graph: Graph) -> list[str]:
         elif not any(reason in comment for reason in LOCAL_REASONS):
             out.append(f"{where}: function-local import of {target} without a comment saying why "
                        f"(one of {', '.join(LOCAL_REASONS)})")
-    for module, targets in graph.edges.items():
+    for module in graph.modules:
+        targets = graph.edges.get(module, set()) | graph.typing.get(module, set())
+        targets |= {t for m, t, _, _ in graph.local if m == module and t in graph.modules}
         for target in sorted(targets):
+            if module.startswith("renderer.") and target == "renderer":
+                out.append(f"{module} imports the renderer package itself: import the module it needs, relatively")
             if _is_ancestor_import(module, target):
                 continue
             lm, lt = _layer(module), _layer(target)
@@ -197,6 +242,8 @@ def violations(graph: Graph) -> list[str]:
                 out.append(f"{module} imports {target}: one product never imports another")
             if module.split(".")[0] == "scenes" and target.split(".")[0] == "renderer":
                 out.append(f"{module} imports {target}: scenes are below the renderer")
+            if _layer(module) is not None and _layer(module) <= 1 and target.split(".")[0] == "scenes":
+                out.append(f"{module} imports {target}: the plugins know no scenes")
     for module, path in graph.modules.items():
         if module.split(".")[0] != "cameras":
             continue

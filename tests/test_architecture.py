@@ -50,8 +50,19 @@ def test_the_checker_reports_each_kind_of_breach(graph_tool, tmp_path: Path) -> 
     _write(tmp_path, "renderer/products/__init__.py", "")
     _write(tmp_path, "renderer/products/a/__init__.py", "from ..b import z\n")  # product -> product
     _write(tmp_path, "renderer/products/b/__init__.py", "\n\ndef h():\n    from ...pipeline import render\n")
+    _write(tmp_path, "renderer/plugins/sensor.py",
+           "from typing import TYPE_CHECKING\n\nimport scenes\n\nif TYPE_CHECKING:\n    from ..products import a\n"
+           "else:\n    from ..products import b\n")  # the else branch runs; both break the layers
+    _write(tmp_path, "renderer/pipeline/tiles.py", "import importlib\n\nimport renderer\n\n\ndef k():\n"
+           "    return importlib.import_module('renderer.products.a')\n")
     found = graph_tool.violations(graph_tool.build_graph(tmp_path))
     expected = [
+        "renderer.plugins.sensor imports renderer.products.a: a layer above it",  # under TYPE_CHECKING
+        "renderer.plugins.sensor imports renderer.products.b: a layer above it",  # in its else branch
+        "renderer.plugins.sensor imports scenes: the plugins know no scenes",
+        "renderer.pipeline.tiles imports the renderer package itself",
+        "renderer.pipeline.tiles:7: function-local import of project module renderer.products.a",
+        "renderer.pipeline.tiles imports renderer.products.a: a layer above it",
         "import cycle: renderer.pipeline.check <-> renderer.pipeline.render",
         "renderer.pipeline.check:5: function-local import of json without a comment",
         "renderer.products.b:4: function-local import of project module renderer.pipeline.render",

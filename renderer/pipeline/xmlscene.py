@@ -421,7 +421,8 @@ class SensorView:
         """This view as a :class:`scenes.Scene` (eye, target, up, fov, view extent) for the products that place
         cameras around a standard scene's viewpoint; its ``build`` refuses (the scene is an XML file)."""
         def build() -> dict[str, Any]:
-            raise RendererError(f"scene {self.scene!r} is a Mitsuba XML file: load it with renderer.load_scene")
+            raise RendererError(f"scene {self.scene!r} is a Mitsuba XML file: load it with "
+                                f"renderer.pipeline.render.load_scene")
 
         return scenes.Scene(self.scene, f"Mitsuba XML scene (sensor {self.sensor_index}, {self.sensor_type})",
                             build, tuple(self.eye), tuple(self.target), tuple(self.up), fov=self.fov,

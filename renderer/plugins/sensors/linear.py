@@ -474,7 +474,7 @@ def set_camera(sensor: mi.Sensor, camera: LinearCamera) -> None:
     ----------
     sensor : mitsuba.Sensor
         A sensor of plugin ``linear`` (e.g. ``scene.sensors()[0]`` of a scene made by
-        :func:`renderer.load_scene`).
+        :func:`renderer.pipeline.render.load_scene`).
     camera : LinearCamera
         The new camera, in world coordinates, of the sensor's film size.
     """
