@@ -89,6 +89,8 @@ def random_scene(seed: int = 0, objects: int | None = None) -> dict[str, Any]:
 
     Examples
     --------
+    >>> import mitsuba as mi
+    >>> _ = mi.variant() or mi.set_variant("llvm_ad_rgb")  # any variant: the builders need one
     >>> d = random_scene(3)
     >>> sorted(k for k in d if k.startswith("obj"))[:3]
     ['obj00', 'obj01', 'obj02']

@@ -33,9 +33,33 @@ def test_stereo_loader(tmp_path):
     assert (tmp_path / "ds" / "README.md").is_file()
 
 
+def test_image_regression_test(tmp_path):
+    """The example test file as a user runs it: missing references fail, --lincam-update-refs creates them
+    (skipped, not passed), the next run passes, and a changed camera fails against them."""
+    test = tmp_path / "test_looks.py"
+    test.write_text((EXAMPLES / "image_regression_test.py").read_text())
+
+    def pytest(*args):
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs", str(test), *args],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        return r.returncode, r.stdout + r.stderr
+
+    rc, out = pytest()
+    assert rc == 1 and "2 failed" in out and "--lincam-update-refs" in out, out
+    rc, out = pytest("--lincam-update-refs")
+    assert rc == 0 and "2 skipped" in out and "created" in out, out
+    assert (tmp_path / "refs" / "oblique.exr").is_file()
+    assert (tmp_path / "test_looks" / "test_the_cornell_box_through_a_two_slit_camera.exr").is_file()
+    rc, out = pytest()
+    assert rc == 0 and "2 passed" in out, out
+    test.write_text(test.read_text().replace("[0.1, 0.0, 3.9]", "[0.3, 0.0, 3.9]"))  # another viewpoint
+    rc, out = pytest()
+    assert rc == 1 and "1 failed, 1 passed" in out and "DIFFERENT" in out, out
+
+
 #: example -> its test here (a new example without a test fails the check below)
 TESTED = {"cubist_mosaic.py": test_cubist_mosaic, "pushbroom_panorama_xml.py": test_pushbroom_panorama_of_an_xml_scene,
-          "stereo_loader.py": test_stereo_loader}
+          "stereo_loader.py": test_stereo_loader, "image_regression_test.py": test_image_regression_test}
 
 
 def test_every_example_is_tested_and_documented():
