@@ -37,7 +37,7 @@ def _floats(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
 
 
-def _kind_pairs(text: str) -> tuple[tuple[str, ...], ...]:
+def _kind_pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
     pairs = tuple(tuple(k.strip() for k in t.split("/")) for t in text.split(",") if t.strip())
     if not pairs or any(len(p) != 2 or not all(p) for p in pairs):
         raise argparse.ArgumentTypeError(f"expected ordered pairs KIND/KIND, comma-separated (e.g. "

@@ -36,7 +36,7 @@ from .args import (
     _csv,
     _csv_nonempty,
     _floats,
-    _kind_pairs,
+    _kind_pairs_arg,
     _nonneg,
     _number,
     _positive,
@@ -215,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="--baseline as fractions of the viewing distance (depth, default) or in scene units")
     st.add_argument("--viewpoints", choices=("default", "random"), default=None,
                     help="view 0 at the scene's viewpoint, jittered (default), or anywhere in its eye region")
-    st.add_argument("--kind-pairs", dest="kind_pairs", type=_kind_pairs, default=None, metavar="A/B,...",
+    st.add_argument("--kind-pairs", dest="kind_pairs", type=_kind_pairs_arg, default=None, metavar="A/B,...",
                     help="ordered kind pairs to use (default: every ordered pair of --kinds)")
     st.add_argument("--kind-sampling", dest="kind_sampling", choices=("cycle", "random"), default=None,
                     help="cycle through the kind pairs (default) or draw one per pair")
