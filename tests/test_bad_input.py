@@ -292,6 +292,8 @@ BAD_ARGV = [  # (argv, exit status, a fragment of the message)
     *[(["regress", f"suite_{n}.toml"], 2, f) for n, f in [("criterion", "`criterion`"), ("width0", "`width`"),
                                                            ("spp_float", "`spp`"), ("alpha", "`alpha`")]],
     (["demo", "--kinds", ",", "--out", "demo"], 2, "--kinds"),
+    (["stereo", "--out", "ds", "--scenes", "random,"], 2, "without an empty one"),
+    (["demo", "--scenes", "cornell-box,,street", "--out", "demo"], 2, "without an empty one"),
 ]
 
 

@@ -85,10 +85,12 @@ def _scene_args(sp: argparse.ArgumentParser) -> None:
 
 
 def _csv_nonempty(text: str) -> tuple[str, ...]:
-    v = _csv(text)
-    if not v:
+    items = [t.strip() for t in text.split(",")]
+    if not any(items):
         raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
-    return v
+    if not all(items):  # `random,` or `a,,b`: a name left out by mistake
+        raise argparse.ArgumentTypeError(f"expected comma-separated names without an empty one, got {text!r}")
+    return tuple(items)
 
 
 def _seed(text: str) -> int:
