@@ -45,9 +45,9 @@ from cameras.epipolar.geometry import (  # noqa: E402
     _conic_coeffs,
     _signed_sampson,
     ransac,
-    relative_pose,
     sampson_residuals,
 )
+from cameras.epipolar.refine import relative_pose  # noqa: E402
 from cameras.lines import line_map  # noqa: E402
 
 
