@@ -15,7 +15,7 @@ from ..lines import line_map, reciprocal_product
 from ..projection import lift
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
-__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose"]
+__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose", "sampson_leverage"]
 
 @dataclass
 class RelativePose:
@@ -144,7 +144,7 @@ def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: Array
 
 
 def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
-                  t: np.ndarray) -> np.ndarray:
+                  t: np.ndarray, parallel_tol: float | np.ndarray = 0.0) -> np.ndarray:
     """True where the two rays of a match, camera 0's moved by ``X -> R X + t``, meet in front of both retinas.
 
     The rays ``o0 + s d0`` (camera 0's frame) and ``o1 + v d1`` (camera 1's frame) leave the retinas
@@ -152,6 +152,15 @@ def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
     points of ``a + s u`` (``a = R o0 + t``, ``u = R d0``) and ``o1 + v d1`` have, with ``b = u . d1``,
     ``w = a - o1``: ``s = (b (d1 . w) - u . w) / (1 - b^2)``, ``v = (d1 . w - b (u . w)) / (1 - b^2)``; the
     triangulated point is in front of both when ``s > 0`` and ``v > 0``.
+
+    With ``parallel_tol > 0``, a match whose rays are within that angle of being parallel *and* point the
+    same way (``b > cos(parallel_tol)``) counts as in front whatever the signs of ``s`` and ``v``: the rays
+    of a distant point on a short baseline are nearly parallel, and pixel noise that turns them by more than
+    their angle moves their closest points through infinity, behind the retinas (26 % of the true matches at
+    the true motion of a two-slit pair with a 0.11 baseline and 2 px noise). Turning a ray within the noise
+    moves the closest points continuously, so a point behind can come in front only through infinity (the
+    parallel case) or through a retina; the tolerance is the first case, ``parallel_tol`` the angle the
+    noise can turn a ray by. A motion looking backwards has ``b < 0`` and stays behind.
 
     Parameters
     ----------
@@ -161,6 +170,8 @@ def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
         Same for camera 1.
     R : (3, 3) ndarray
     t : (3,) ndarray
+    parallel_tol : float or (N,) ndarray
+        Angle in radians (see above; 0: the strict test).
 
     Returns
     -------
@@ -173,7 +184,10 @@ def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
     uw = np.einsum("ij,ij->i", u, w)
     dw = np.einsum("ij,ij->i", d1, w)
     den = np.maximum(1.0 - b * b, 1e-15)
-    return ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
+    front = ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
+    if np.any(parallel_tol):
+        front |= b > np.cos(parallel_tol)
+    return front
 
 
 def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -286,3 +300,43 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         if done:
             break
     return R, t, 0.5 * cost
+
+
+def sampson_leverage(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike,
+                     t: ArrayLike, rcond: float = 1e-7) -> np.ndarray:
+    """Leverage of each match in the Sampson least squares over the motion: the diagonal of the hat matrix.
+
+    With ``J`` (N, 6) the Jacobian of the Sampson distances ``s_i(R, t)`` (as :func:`refine_sampson`) at the
+    motion, ``h_i = J_i (J^T J)^+ J_i^T`` (``0 <= h_i <= 1``, ``sum h_i = rank J``): the share of the fit
+    that match ``i`` determines alone, to first order ``ds_i / dy_i`` when its own residual moves. A match
+    with ``h_i`` near 1 has a residual near 0 whatever its pixels, because the fit bends to it; nothing else
+    confirms it. ``h`` does not depend on the parametrization; directions with a singular value below
+    ``rcond`` times the largest (after scaling the columns of ``J`` to unit norm) are a gauge freedom (e.g.
+    of pushbroom pairs) and are left out.
+
+    Parameters
+    ----------
+    P0, P1 : (6, 6) ndarray
+        ``inverse_projection_matrix()`` of the cameras in their local frames.
+    px0, px1 : (N, 2) array_like
+    R, t : the motion.
+    rcond : float
+
+    Returns
+    -------
+    (N,) ndarray
+    """
+    u0 = np.asarray(px0, dtype=np.float64)
+    u1 = np.asarray(px1, dtype=np.float64)
+    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
+    R = np.asarray(R, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    h = 1e-6
+    steps = np.vstack([np.eye(6) * h, -np.eye(6) * h])
+    Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
+    r = _sampson_batch(_pose_fundamentals(P0, P1, Rs, t + steps[:, 3:]), L0, u1)
+    J = ((r[:6] - r[6:]) / (2 * h)).T  # (N, 6), central differences
+    J = J / np.maximum(np.linalg.norm(J, axis=0), 1e-300)
+    U, sv, _ = np.linalg.svd(J, full_matrices=False)
+    U = U[:, sv > rcond * sv.max()]
+    return np.einsum("ij,ij->i", U, U)

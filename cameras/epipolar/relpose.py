@@ -20,6 +20,7 @@ from .refine import (
     _sampson_batch,
     front_of_both,
     relative_pose,
+    sampson_leverage,
 )
 
 __all__ = [
@@ -195,7 +196,7 @@ class GeneralizedEpipolarModel:
         class Bound(cls):
             @classmethod
             def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
-                              o1: np.ndarray, d1: np.ndarray) -> Any:
+                              o1: np.ndarray, d1: np.ndarray, parallel_tol: Any = 0.0) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
                 roots: list[tuple[np.ndarray, np.ndarray, float]] = []
                 Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
@@ -222,19 +223,19 @@ class GeneralizedEpipolarModel:
         return np.abs(_signed_sampson(_conic_coeffs(F, px0), px1))
 
     def residuals(self, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray,
-                  d1: np.ndarray) -> np.ndarray:
+                  d1: np.ndarray, parallel_tol: Any = 0.0) -> np.ndarray:
         if self._candidates is not None:
             Rs = np.stack([R for R, _ in self._candidates])
             ts = np.stack([t for _, t in self._candidates])
             L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
             r = np.abs(_sampson_batch(_pose_fundamentals(self.P0, self.P1, Rs, ts), L0, px1))
             for k in range(len(Rs)):
-                r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k])] = np.inf
+                r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k], parallel_tol)] = np.inf
             k = int(np.argmin(np.sum(np.minimum(r, self._threshold) ** 2, axis=1)))
             self.R, self.t, self._candidates = Rs[k], ts[k], None
             return r[k]
         r = self.sampson(px0, px1)
-        return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t), r, np.inf)
+        return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t, parallel_tol), r, np.inf)
 
 
 @dataclass(frozen=True)
@@ -257,6 +258,9 @@ class RelativePoseEstimate:
         6-match samples drawn (0 with ``solver="essential"``).
     iterations : int
         Refinement rounds until the inlier set stopped changing.
+    left_out : (N,) bool ndarray
+        Matches left out of the final fit for their leverage (the fit depended on each alone; they may
+        still be ``inliers`` of the final motion).
     """
 
     R: np.ndarray
@@ -266,6 +270,7 @@ class RelativePoseEstimate:
     in_front: np.ndarray
     trials: int
     iterations: int
+    left_out: np.ndarray | None = None
 
     @property
     def matrix(self) -> np.ndarray:
@@ -281,6 +286,17 @@ class RelativePoseEstimate:
 
     def __bool__(self) -> bool:
         return True
+
+
+def _pixel_angle(cam: LinearCamera, px: np.ndarray, d: np.ndarray, shift: float) -> np.ndarray:
+    """Angle in radians (N,) by which a shift of ``shift`` pixels (along x or y, the larger) turns each ray."""
+    out = np.zeros(len(px))
+    for e in ((shift, 0.0), (0.0, shift)):
+        _, dd = cam.rays(px + np.asarray(e))
+        cos = np.einsum("ij,ij->i", dd, d) / np.maximum(np.linalg.norm(dd, axis=1) * np.linalg.norm(d, axis=1),
+                                                         1e-300)
+        out = np.maximum(out, np.arccos(np.clip(np.nan_to_num(cos, nan=1.0), -1.0, 1.0)))
+    return out
 
 
 def _check_pixels(name: str, px: Any) -> np.ndarray | str:
@@ -301,7 +317,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
-                           local_top: int = 3, min_trials: int = 50) -> RelativePoseEstimate | Any:
+                           local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
+                           max_pruned: int = 10) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -409,8 +426,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                                  "locus)")
     P0 = cam0_local.inverse_projection_matrix()
     P1 = cam1_local.inverse_projection_matrix()
-    data = (p0, p1, o0, d0, o1, d1)
     thr = float(residual_threshold)
+    tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr), _pixel_angle(cam1_local, p1, d1, thr))
+    data = (p0, p1, o0, d0, o1, d1, tol)
     if rotations is None:
         rotations = DEFAULT_ROTATIONS
     Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
@@ -421,10 +439,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                              init=RelativePose(model.R, model.t, 0.0), ray_stage=False)
         return Model(pose.R, pose.t, P0, P1)
 
+    excluded = np.zeros(len(p0), bool)  # matches the fit depends on alone (leverage), never inliers again
+
     def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
         """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
         r = model.residuals(*data)
-        inl = r < thr
+        inl = (r < thr) & ~excluded
         return inl, float(np.sum(np.where(inl, r, thr) ** 2))
 
     def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
@@ -464,24 +484,39 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         model = Model(pose.R, pose.t, P0, P1)
     if not model:
         return EstimationFailure(f"RANSAC found no motion: {model.message}")
-    # refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)
-    inl, cost = msac(model)
-    best = (cost, model, inl)
-    rounds = 0
-    for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
-        if inl.sum() < 6:
+
+    def fixed_point(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
+        """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)."""
+        inl, cost = msac(model)
+        best = (cost, model, inl)
+        rounds = 0
+        for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+            if inl.sum() < 6:
+                break
+            cand = polish(model, inl)
+            new, c = msac(cand)
+            if c <= best[0]:
+                best = (c, cand, new)
+            if np.array_equal(new, inl):
+                break
+            model, inl = cand, new
+        return best[1], best[2], rounds
+
+    model, inl, rounds = fixed_point(model)
+    # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
+    # confirms it: refine without it (it stays out), until no inlier has such leverage
+    for _ in range(max_pruned):
+        if inl.sum() <= 12:
             break
-        cand = polish(model, inl)
-        new, c = msac(cand)
-        if c <= best[0]:
-            best = (c, cand, new)
-        if np.array_equal(new, inl):
+        lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
+        if lev.max() <= max_leverage:
             break
-        model, inl = cand, new
-    _, model, inl = best
+        excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
+        model, inl, more = fixed_point(model)
+        rounds += more
     count = int(inl.sum())
     r = model.sampson(p0, p1)
-    front = front_of_both(o0, d0, o1, d1, model.R, model.t)
+    front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
     epi = r < thr
     if count < 6:
         return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
@@ -489,4 +524,4 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     if front[epi].mean() < 0.5:
         return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
                                  f"front of both cameras (a pose looking backwards)")
-    return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds)
+    return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded)
