@@ -19,6 +19,7 @@ from .refine import (
     _rotation,
     _sampson_batch,
     front_of_both,
+    refine_sampson,
     relative_pose,
     sampson_leverage,
 )
@@ -318,7 +319,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
-                           max_pruned: int = 10) -> RelativePoseEstimate | Any:
+                           max_pruned: int = 10, final_iter: int = 200) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -434,10 +435,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
     trials_box = [0]
 
-    def polish(model: GeneralizedEpipolarModel, inl: np.ndarray) -> GeneralizedEpipolarModel:
-        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=0,
-                             init=RelativePose(model.R, model.t, 0.0), ray_stage=False)
-        return Model(pose.R, pose.t, P0, P1)
+    def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
+        """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
+        :func:`refine_sampson`, ``|t|`` at most doubled)."""
+        R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
+        return Model(R, t, P0, P1)
 
     excluded = np.zeros(len(p0), bool)  # matches the fit depends on alone (leverage), never inliers again
 
@@ -493,7 +495,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
             if inl.sum() < 6:
                 break
-            cand = polish(model, inl)
+            cand = polish(model, inl, final_iter)
             new, c = msac(cand)
             if c <= best[0]:
                 best = (c, cand, new)
