@@ -190,6 +190,9 @@ def test_bad_options_are_refused_with_the_choices():
     assert "'6pt', 'essential'" in estimate_relative_pose(c0, c1l, p0, p1, solver="7pt").message
     assert "residual_threshold" in estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=-1).message
     assert "cam1_local" in estimate_relative_pose(c0, "cam", p0, p1).message
+    assert "max_leverage" in estimate_relative_pose(c0, c1l, p0, p1, max_leverage=0).message
+    assert "final_iter" in estimate_relative_pose(c0, c1l, p0, p1, final_iter=0).message
+    assert "max_pruned" in estimate_relative_pose(c0, c1l, p0, p1, max_pruned=1.5).message
     with pytest.raises(ValueError, match="'count' or 'msac'"):
         ransac(None, (p0,), min_samples=6, residual_threshold=1.0, score="l2")
 
@@ -207,3 +210,54 @@ def test_the_result_is_reproducible_from_the_seed():
     b = estimate_relative_pose(c0, c1l, p0, p1, rng=7, residual_threshold=3.0)
     np.testing.assert_array_equal(a.R, b.R)
     np.testing.assert_array_equal(a.inliers, b.inliers)
+
+
+def test_nearly_parallel_rays_count_in_front_within_the_tolerance():
+    # two rays 0.1 apart along x, camera 1's turned 1 mrad away: they diverge, so their closest points lie behind
+    o0, d0 = np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]])
+    o1 = np.array([[0.1, 0.0, 0.0]])
+    d1 = np.array([[np.sin(1e-3), 0.0, np.cos(1e-3)]])
+    R, t = np.eye(3), np.zeros(3)
+    assert not cameras.epipolar.front_of_both(o0, d0, o1, d1, R, t)[0]
+    assert cameras.epipolar.front_of_both(o0, d0, o1, d1, R, t, parallel_tol=2e-3)[0]
+    assert not cameras.epipolar.front_of_both(o0, d0, o1, d1, R, t, parallel_tol=5e-4)[0]
+    # rays pointing opposite ways (a motion looking backwards) stay behind whatever the tolerance
+    assert not cameras.epipolar.front_of_both(o0, d0, o1, -d1, R, t, parallel_tol=0.5)[0]
+    # converging rays meet in front (z = 0.1 / tan(1 mrad) = 100) with or without it
+    assert cameras.epipolar.front_of_both(o0, d0, o1, d1 * [-1, 1, 1], R, t)[0]
+
+
+def test_sampson_leverage_is_the_hat_diagonal_in_any_parametrization():
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 3, n=40, sigma=0.5)
+    P0, P1 = c0.inverse_projection_matrix(), c1l.inverse_projection_matrix()
+    h = cameras.epipolar.sampson_leverage(P0, P1, p0, p1, T[:3, :3], T[:3, 3])
+    # independent: rotation vector *after* the motion and t in millimetres, a forward-difference Jacobian
+    # of the Sampson distances written from the fundamental matrix of the moved camera
+    def samp(q):
+        Tq = np.eye(4)
+        Tq[:3, :3] = T[:3, :3] @ Rotation.from_rotvec(q[:3]).as_matrix()
+        Tq[:3, 3] = T[:3, 3] + q[3:] / 1000.0
+        F = cameras.epipolar.fundamental_matrix(c0, c1l.transformed(np.linalg.inv(Tq)))
+        return cameras.epipolar.sampson_residuals(F, p0, p1) * np.sign(
+            cameras.epipolar.algebraic_residuals(F, p0, p1))
+    J = np.stack([(samp(e * 1e-6) - samp(-e * 1e-6)) / 2e-6 for e in np.eye(6)], axis=1)
+    expected = np.einsum("ij,ji->i", J, np.linalg.pinv(J))
+    np.testing.assert_allclose(h, expected, atol=2e-3)
+    assert np.all((h >= -1e-9) & (h <= 1 + 1e-9)) and abs(h.sum() - 6) < 1e-6
+
+
+def test_an_outlier_the_fit_depends_on_alone_is_left_out():
+    # two-slit pair, 0.5 px noise, 40 % outliers: one outlier lies inside the 1.5 px threshold with leverage ~1
+    # (the fit bends to it); left in, it moves |t| by several times the baseline
+    c0, c1l, T, p0, p1, _, _, good = _matches("two-slit", "two-slit", 4, n=200, sigma=0.5, frac=0.4)
+
+    def t_err(res):
+        return np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5)
+    kept = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=1.0)
+    assert res and kept
+    assert (res.left_out & ~good).sum() == 1 and not (res.left_out & good).any()
+    assert not kept.left_out.any()
+    assert t_err(res) < 0.5 and _rot_err(res.R, T[:3, :3]) < 1.0
+    assert t_err(kept) > 2.0  # the same data with nothing left out

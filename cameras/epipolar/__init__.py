@@ -28,7 +28,7 @@ from .geometry import (
     trilinear_residuals,
     trilinear_tensors,
 )
-from .refine import RelativePose, front_of_both, refine_sampson, relative_pose
+from .refine import RelativePose, front_of_both, refine_sampson, relative_pose, sampson_leverage
 from .relpose import (
     DEFAULT_ROTATIONS,
     GeneralizedEpipolarModel,
@@ -42,6 +42,6 @@ __all__ = [
     "FundamentalModel", "GeneralizedEpipolarModel", "OMEGA", "RelativePose", "RelativePoseEstimate",
     "algebraic_residuals", "epipolar_conic", "epipolar_curve", "essential_matrix", "estimate_relative_pose",
     "fundamental_matrix", "front_of_both", "lift_matrix", "plucker_primal", "ransac", "ray_distances",
-    "refine_sampson", "relative_pose", "sampson_residuals", "solve_generalized_epipolar", "trilinear_residuals",
-    "trilinear_tensors",
+    "refine_sampson", "relative_pose", "sampson_leverage", "sampson_residuals", "solve_generalized_epipolar",
+    "trilinear_residuals", "trilinear_tensors",
 ]

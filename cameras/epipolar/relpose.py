@@ -173,9 +173,10 @@ class GeneralizedEpipolarModel:
     rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) from each starting rotation,
     and whose ``residuals(...)`` are the Sampson distances in pixels of image 1 under the pose's 6x6
     fundamental matrix, ``inf`` for a match whose rays meet behind either retina (cheirality is part of every
-    score). A sample with several distinct roots gives one model holding them all; its first ``residuals``
-    call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data (as a
-    complete minimal solver's roots are all scored).
+    score; an optional 7th data array, per-match angles in radians, is the ``parallel_tol`` of
+    :func:`front_of_both`). A sample with several distinct roots gives one model holding them all; its first
+    ``residuals`` call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data
+    (as a complete minimal solver's roots are all scored).
     """
 
     min_samples = 6
@@ -336,12 +337,22 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
        :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
     2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
-       re-selected at the current motion and :func:`relative_pose` with ``ray_stage=False`` (Levenberg-
-       Marquardt on the Sampson distances of the inliers only, :func:`refine_sampson`) is restarted from
-       it, until the inlier set no longer changes (at most ``max_rounds``; the best MSAC score is kept);
-       outliers never enter a cost.
-    3. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
+       re-selected at the current motion and Levenberg-Marquardt on the Sampson distances of the inliers
+       only (:func:`refine_sampson`, as :func:`relative_pose` with ``ray_stage=False``, up to ``final_iter``
+       iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the inlier set
+       no longer changes (at most ``max_rounds``; the best MSAC score is kept); outliers never enter a cost.
+    3. **Leverage**: while an inlier has a leverage :func:`sampson_leverage` above ``max_leverage`` (the
+       fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
+       baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
+       the true matches stay below 0.3), the most influential one is left out of the fit for good
+       (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
+    4. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned.
+
+    "In front" tolerates nearly parallel rays: a match whose rays (camera 0's moved by the motion) are within
+    ``hypot(a0, a1)`` of parallel and point the same way counts as in front, ``a0``, ``a1`` the angles by
+    which a shift of ``residual_threshold`` pixels turns its ray in each camera (see :func:`front_of_both`:
+    noise turns the rays of distant points on a short baseline through parallel, behind the retinas).
 
     Parameters
     ----------
@@ -371,6 +382,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     local_top : int
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
+    max_leverage : float
+        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: nothing is left out).
+    max_pruned : int
+        At most this many matches left out for their leverage.
+    final_iter : int
+        Iterations of each Levenberg-Marquardt run of step 2.
 
     Returns
     -------
@@ -403,6 +420,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             "decomposition (t up to scale)")
     if solver not in ("6pt", "essential"):
         return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
+    if not (np.isfinite(max_leverage) and max_leverage > 0):
+        return EstimationFailure(f"`max_leverage`: expected a positive number (1 or more: no match left out), got "
+                                 f"{max_leverage!r}")
+    for name, value in (("max_pruned", max_pruned), ("final_iter", final_iter)):
+        if not isinstance(value, (int, np.integer)) or value < (name == "final_iter"):
+            return EstimationFailure(f"`{name}`: expected an integer >= {int(name == 'final_iter')}, got {value!r}")
     if not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
