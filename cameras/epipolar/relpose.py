@@ -351,8 +351,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
     "In front" tolerates nearly parallel rays: a match whose rays (camera 0's moved by the motion) are within
     ``hypot(a0, a1)`` of parallel and point the same way counts as in front, ``a0``, ``a1`` the angles by
-    which a shift of ``residual_threshold`` pixels turns its ray in each camera (see :func:`front_of_both`:
-    noise turns the rays of distant points on a short baseline through parallel, behind the retinas).
+    which a shift of ``residual_threshold / 2`` pixels (about 1.5 sigma) turns its ray in each camera (see
+    :func:`front_of_both`: noise turns the rays of distant points on a short baseline through parallel,
+    behind the retinas; the full threshold's angle, ~1.6 degrees at 2 px noise, let a wrong motion of a
+    two-slit pair put every match in front and lost 15 % of the 2 px trials without outliers).
 
     Parameters
     ----------
@@ -451,7 +453,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     P0 = cam0_local.inverse_projection_matrix()
     P1 = cam1_local.inverse_projection_matrix()
     thr = float(residual_threshold)
-    tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr), _pixel_angle(cam1_local, p1, d1, thr))
+    # cheirality tolerance: the angle by which half the threshold (~1.5 sigma) turns the rays of both images
+    tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr / 2), _pixel_angle(cam1_local, p1, d1, thr / 2))
     data = (p0, p1, o0, d0, o1, d1, tol)
     if rotations is None:
         rotations = DEFAULT_ROTATIONS
