@@ -347,7 +347,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        the true matches stay below 0.3), the most influential one is left out of the fit for good
        (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
     4. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
-       threshold) in front of both retinas is never returned.
+       threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
+       front by the *strict* test (no tolerance, below), steps 1-3 run again with the strict test.
 
     "In front" tolerates nearly parallel rays: a match whose rays (camera 0's moved by the motion) are within
     ``hypot(a0, a1)`` of parallel and point the same way counts as in front, ``a0``, ``a1`` the angles by
@@ -455,101 +456,113 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     thr = float(residual_threshold)
     # cheirality tolerance: the angle by which half the threshold (~1.5 sigma) turns the rays of both images
     tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr / 2), _pixel_angle(cam1_local, p1, d1, thr / 2))
-    data = (p0, p1, o0, d0, o1, d1, tol)
     if rotations is None:
         rotations = DEFAULT_ROTATIONS
     Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
     trials_box = [0]
 
-    def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
-        """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
-        :func:`refine_sampson`, ``|t|`` at most doubled)."""
-        R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
-        return Model(R, t, P0, P1)
+    def attempt(tol: np.ndarray) -> RelativePoseEstimate | EstimationFailure:
+        """RANSAC and refinement with the cheirality tolerance ``tol`` (per match, radians)."""
+        data = (p0, p1, o0, d0, o1, d1, tol)
 
-    excluded = np.zeros(len(p0), bool)  # matches the fit depends on alone (leverage), never inliers again
+        def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
+            """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
+            :func:`refine_sampson`, ``|t|`` at most doubled)."""
+            R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
+            return Model(R, t, P0, P1)
 
-    def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
-        """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
-        r = model.residuals(*data)
-        inl = (r < thr) & ~excluded
-        return inl, float(np.sum(np.where(inl, r, thr) ** 2))
+        excluded = np.zeros(len(p0), bool)  # matches the fit depends on alone (leverage), never inliers again
 
-    def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
-        """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
-        best = model
-        inl, cost = msac(model)
-        for _ in range(2):
-            if inl.sum() < 6:
-                break
-            cand = polish(best, inl)
-            new, c = msac(cand)
-            if c > cost:
-                break
-            best, inl, cost = cand, new, c
-        return best
+        def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
+            """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
+            r = model.residuals(*data)
+            inl = (r < thr) & ~excluded
+            return inl, float(np.sum(np.where(inl, r, thr) ** 2))
 
-    if solver == "6pt":
-        def counted(*subset: np.ndarray) -> Any:
-            trials_box[0] += 1
-            return Model.from_estimate(*subset)
-
-        def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
+        def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
+            """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
+            best = model
+            inl, cost = msac(model)
+            for _ in range(2):
+                if inl.sum() < 6:
+                    break
+                cand = polish(best, inl)
+                new, c = msac(cand)
+                if c > cost:
+                    break
+                best, inl, cost = cand, new, c
             return best
 
-        model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
-                          fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
-                          stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
-    else:
-        E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
-        em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
-                         rng=rng, stop_probability=stop_probability)
-        if not em:
-            return EstimationFailure(f"essential-matrix RANSAC failed: {em.message}")
-        if inl.sum() < 6:
-            return EstimationFailure(f"essential-matrix RANSAC kept only {int(inl.sum())} matches")
-        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=8, rng=rng)
-        model = Model(pose.R, pose.t, P0, P1)
-    if not model:
-        return EstimationFailure(f"RANSAC found no motion: {model.message}")
+        if solver == "6pt":
+            def counted(*subset: np.ndarray) -> Any:
+                trials_box[0] += 1
+                return Model.from_estimate(*subset)
 
-    def fixed_point(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
-        """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)."""
-        inl, cost = msac(model)
-        best = (cost, model, inl)
-        rounds = 0
-        for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+            def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
+                return best
+
+            model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
+                              fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
+                              stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
+        else:
+            E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
+            em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
+                             rng=rng, stop_probability=stop_probability)
+            if not em:
+                return EstimationFailure(f"essential-matrix RANSAC failed: {em.message}")
             if inl.sum() < 6:
-                break
-            cand = polish(model, inl, final_iter)
-            new, c = msac(cand)
-            if c <= best[0]:
-                best = (c, cand, new)
-            if np.array_equal(new, inl):
-                break
-            model, inl = cand, new
-        return best[1], best[2], rounds
+                return EstimationFailure(f"essential-matrix RANSAC kept only {int(inl.sum())} matches")
+            pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=8, rng=rng)
+            model = Model(pose.R, pose.t, P0, P1)
+        if not model:
+            return EstimationFailure(f"RANSAC found no motion: {model.message}")
 
-    model, inl, rounds = fixed_point(model)
-    # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
-    # confirms it: refine without it (it stays out), until no inlier has such leverage
-    for _ in range(max_pruned):
-        if inl.sum() <= 12:
-            break
-        lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
-        if lev.max() <= max_leverage:
-            break
-        excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
-        model, inl, more = fixed_point(model)
-        rounds += more
-    count = int(inl.sum())
-    r = model.sampson(p0, p1)
-    front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
-    epi = r < thr
-    if count < 6:
-        return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
-                                 f"(threshold {thr:g} px, in front of both cameras)")
-    if front[epi].mean() < 0.5:
-        return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
-                                 f"front of both cameras (a pose looking backwards)")
-    return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded)
+        def fixed_point(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
+            """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)."""
+            inl, cost = msac(model)
+            best = (cost, model, inl)
+            rounds = 0
+            for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+                if inl.sum() < 6:
+                    break
+                cand = polish(model, inl, final_iter)
+                new, c = msac(cand)
+                if c <= best[0]:
+                    best = (c, cand, new)
+                if np.array_equal(new, inl):
+                    break
+                model, inl = cand, new
+            return best[1], best[2], rounds
+
+        model, inl, rounds = fixed_point(model)
+        # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
+        # confirms it: refine without it (it stays out), until no inlier has such leverage
+        for _ in range(max_pruned):
+            if inl.sum() <= 12:
+                break
+            lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
+            if lev.max() <= max_leverage:
+                break
+            excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
+            model, inl, more = fixed_point(model)
+            rounds += more
+        count = int(inl.sum())
+        r = model.sampson(p0, p1)
+        front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
+        epi = r < thr
+        if count < 6:
+            return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
+                                     f"(threshold {thr:g} px, in front of both cameras)")
+        if front[epi].mean() < 0.5:
+            return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
+                                     f"front of both cameras (a pose looking backwards)")
+        return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded)
+
+    res = attempt(tol)
+    if res:
+        # the tolerance must not make a motion whose rays mostly diverge look right: with fewer than half of its
+        # inliers strictly in front, run again with the strict test (the pose would look backwards on exact data)
+        strict = front_of_both(o0, d0, o1, d1, res.R, res.t)
+        if strict[res.inliers].mean() < 0.5:
+            res = attempt(np.zeros(len(p0)))
+    return res
