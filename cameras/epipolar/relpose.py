@@ -471,7 +471,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
             return Model(R, t, P0, P1)
 
-        excluded = np.zeros(len(p0), bool)  # matches the fit depends on alone (leverage), never inliers again
+        excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
 
         def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
             """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
