@@ -19,7 +19,9 @@ from .refine import (
     _rotation,
     _sampson_batch,
     front_of_both,
+    refine_sampson,
     relative_pose,
+    sampson_leverage,
 )
 
 __all__ = [
@@ -171,9 +173,10 @@ class GeneralizedEpipolarModel:
     rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) from each starting rotation,
     and whose ``residuals(...)`` are the Sampson distances in pixels of image 1 under the pose's 6x6
     fundamental matrix, ``inf`` for a match whose rays meet behind either retina (cheirality is part of every
-    score). A sample with several distinct roots gives one model holding them all; its first ``residuals``
-    call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data (as a
-    complete minimal solver's roots are all scored).
+    score; an optional 7th data array, per-match angles in radians, is the ``parallel_tol`` of
+    :func:`front_of_both`). A sample with several distinct roots gives one model holding them all; its first
+    ``residuals`` call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data
+    (as a complete minimal solver's roots are all scored).
     """
 
     min_samples = 6
@@ -195,7 +198,7 @@ class GeneralizedEpipolarModel:
         class Bound(cls):
             @classmethod
             def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
-                              o1: np.ndarray, d1: np.ndarray) -> Any:
+                              o1: np.ndarray, d1: np.ndarray, parallel_tol: Any = 0.0) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
                 roots: list[tuple[np.ndarray, np.ndarray, float]] = []
                 Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
@@ -222,19 +225,19 @@ class GeneralizedEpipolarModel:
         return np.abs(_signed_sampson(_conic_coeffs(F, px0), px1))
 
     def residuals(self, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray,
-                  d1: np.ndarray) -> np.ndarray:
+                  d1: np.ndarray, parallel_tol: Any = 0.0) -> np.ndarray:
         if self._candidates is not None:
             Rs = np.stack([R for R, _ in self._candidates])
             ts = np.stack([t for _, t in self._candidates])
             L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
             r = np.abs(_sampson_batch(_pose_fundamentals(self.P0, self.P1, Rs, ts), L0, px1))
             for k in range(len(Rs)):
-                r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k])] = np.inf
+                r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k], parallel_tol)] = np.inf
             k = int(np.argmin(np.sum(np.minimum(r, self._threshold) ** 2, axis=1)))
             self.R, self.t, self._candidates = Rs[k], ts[k], None
             return r[k]
         r = self.sampson(px0, px1)
-        return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t), r, np.inf)
+        return np.where(front_of_both(o0, d0, o1, d1, self.R, self.t, parallel_tol), r, np.inf)
 
 
 @dataclass(frozen=True)
@@ -257,6 +260,9 @@ class RelativePoseEstimate:
         6-match samples drawn (0 with ``solver="essential"``).
     iterations : int
         Refinement rounds until the inlier set stopped changing.
+    left_out : (N,) bool ndarray
+        Matches left out of the final fit for their leverage (the fit depended on each alone; they may
+        still be ``inliers`` of the final motion).
     """
 
     R: np.ndarray
@@ -266,6 +272,7 @@ class RelativePoseEstimate:
     in_front: np.ndarray
     trials: int
     iterations: int
+    left_out: np.ndarray | None = None
 
     @property
     def matrix(self) -> np.ndarray:
@@ -281,6 +288,17 @@ class RelativePoseEstimate:
 
     def __bool__(self) -> bool:
         return True
+
+
+def _pixel_angle(cam: LinearCamera, px: np.ndarray, d: np.ndarray, shift: float) -> np.ndarray:
+    """Angle in radians (N,) by which a shift of ``shift`` pixels (along x or y, the larger) turns each ray."""
+    out = np.zeros(len(px))
+    for e in ((shift, 0.0), (0.0, shift)):
+        _, dd = cam.rays(px + np.asarray(e))
+        cos = np.einsum("ij,ij->i", dd, d) / np.maximum(np.linalg.norm(dd, axis=1) * np.linalg.norm(d, axis=1),
+                                                         1e-300)
+        out = np.maximum(out, np.arccos(np.clip(np.nan_to_num(cos, nan=1.0), -1.0, 1.0)))
+    return out
 
 
 def _check_pixels(name: str, px: Any) -> np.ndarray | str:
@@ -301,7 +319,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
-                           local_top: int = 3, min_trials: int = 50) -> RelativePoseEstimate | Any:
+                           local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
+                           max_pruned: int = 10, final_iter: int = 200) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -318,12 +337,25 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
        :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
     2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
-       re-selected at the current motion and :func:`relative_pose` with ``ray_stage=False`` (Levenberg-
-       Marquardt on the Sampson distances of the inliers only, :func:`refine_sampson`) is restarted from
-       it, until the inlier set no longer changes (at most ``max_rounds``; the best MSAC score is kept);
-       outliers never enter a cost.
-    3. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
-       threshold) in front of both retinas is never returned.
+       re-selected at the current motion and Levenberg-Marquardt on the Sampson distances of the inliers
+       only (:func:`refine_sampson`, as :func:`relative_pose` with ``ray_stage=False``, up to ``final_iter``
+       iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the inlier set
+       no longer changes (at most ``max_rounds``; the best MSAC score is kept); outliers never enter a cost.
+    3. **Leverage**: while an inlier has a leverage :func:`sampson_leverage` above ``max_leverage`` (the
+       fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
+       baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
+       the true matches stay below 0.3), the most influential one is left out of the fit for good
+       (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
+    4. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
+       threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
+       front by the *strict* test (no tolerance, below), steps 1-3 run again with the strict test.
+
+    "In front" tolerates nearly parallel rays: a match whose rays (camera 0's moved by the motion) are within
+    ``hypot(a0, a1)`` of parallel and point the same way counts as in front, ``a0``, ``a1`` the angles by
+    which a shift of ``residual_threshold / 2`` pixels (about 1.5 sigma) turns its ray in each camera (see
+    :func:`front_of_both`: noise turns the rays of distant points on a short baseline through parallel,
+    behind the retinas; the full threshold's angle, ~1.6 degrees at 2 px noise, let a wrong motion of a
+    two-slit pair put every match in front and lost 15 % of the 2 px trials without outliers).
 
     Parameters
     ----------
@@ -353,6 +385,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     local_top : int
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
+    max_leverage : float
+        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: nothing is left out).
+    max_pruned : int
+        At most this many matches left out for their leverage.
+    final_iter : int
+        Iterations of each Levenberg-Marquardt run of step 2.
 
     Returns
     -------
@@ -385,6 +423,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             "decomposition (t up to scale)")
     if solver not in ("6pt", "essential"):
         return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
+    if not (np.isfinite(max_leverage) and max_leverage > 0):
+        return EstimationFailure(f"`max_leverage`: expected a positive number (1 or more: no match left out), got "
+                                 f"{max_leverage!r}")
+    for name, value in (("max_pruned", max_pruned), ("final_iter", final_iter)):
+        if not isinstance(value, (int, np.integer)) or value < (name == "final_iter"):
+            return EstimationFailure(f"`{name}`: expected an integer >= {int(name == 'final_iter')}, got {value!r}")
     if not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
@@ -409,84 +453,116 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                                  "locus)")
     P0 = cam0_local.inverse_projection_matrix()
     P1 = cam1_local.inverse_projection_matrix()
-    data = (p0, p1, o0, d0, o1, d1)
     thr = float(residual_threshold)
+    # cheirality tolerance: the angle by which half the threshold (~1.5 sigma) turns the rays of both images
+    tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr / 2), _pixel_angle(cam1_local, p1, d1, thr / 2))
     if rotations is None:
         rotations = DEFAULT_ROTATIONS
     Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
     trials_box = [0]
 
-    def polish(model: GeneralizedEpipolarModel, inl: np.ndarray) -> GeneralizedEpipolarModel:
-        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=0,
-                             init=RelativePose(model.R, model.t, 0.0), ray_stage=False)
-        return Model(pose.R, pose.t, P0, P1)
+    def attempt(tol: np.ndarray) -> RelativePoseEstimate | EstimationFailure:
+        """RANSAC and refinement with the cheirality tolerance ``tol`` (per match, radians)."""
+        data = (p0, p1, o0, d0, o1, d1, tol)
 
-    def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
-        """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
-        r = model.residuals(*data)
-        inl = r < thr
-        return inl, float(np.sum(np.where(inl, r, thr) ** 2))
+        def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
+            """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
+            :func:`refine_sampson`, ``|t|`` at most doubled)."""
+            R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
+            return Model(R, t, P0, P1)
 
-    def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
-        """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
-        best = model
-        inl, cost = msac(model)
-        for _ in range(2):
-            if inl.sum() < 6:
-                break
-            cand = polish(best, inl)
-            new, c = msac(cand)
-            if c > cost:
-                break
-            best, inl, cost = cand, new, c
-        return best
+        excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
 
-    if solver == "6pt":
-        def counted(*subset: np.ndarray) -> Any:
-            trials_box[0] += 1
-            return Model.from_estimate(*subset)
+        def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
+            """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
+            r = model.residuals(*data)
+            inl = (r < thr) & ~excluded
+            return inl, float(np.sum(np.where(inl, r, thr) ** 2))
 
-        def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
+        def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
+            """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
+            best = model
+            inl, cost = msac(model)
+            for _ in range(2):
+                if inl.sum() < 6:
+                    break
+                cand = polish(best, inl)
+                new, c = msac(cand)
+                if c > cost:
+                    break
+                best, inl, cost = cand, new, c
             return best
 
-        model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
-                          fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
-                          stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
-    else:
-        E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
-        em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
-                         rng=rng, stop_probability=stop_probability)
-        if not em:
-            return EstimationFailure(f"essential-matrix RANSAC failed: {em.message}")
-        if inl.sum() < 6:
-            return EstimationFailure(f"essential-matrix RANSAC kept only {int(inl.sum())} matches")
-        pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=8, rng=rng)
-        model = Model(pose.R, pose.t, P0, P1)
-    if not model:
-        return EstimationFailure(f"RANSAC found no motion: {model.message}")
-    # refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)
-    inl, cost = msac(model)
-    best = (cost, model, inl)
-    rounds = 0
-    for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
-        if inl.sum() < 6:
-            break
-        cand = polish(model, inl)
-        new, c = msac(cand)
-        if c <= best[0]:
-            best = (c, cand, new)
-        if np.array_equal(new, inl):
-            break
-        model, inl = cand, new
-    _, model, inl = best
-    count = int(inl.sum())
-    r = model.sampson(p0, p1)
-    front = front_of_both(o0, d0, o1, d1, model.R, model.t)
-    epi = r < thr
-    if count < 6:
-        return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
-                                 f"(threshold {thr:g} px, in front of both cameras)")
-    if front[epi].mean() < 0.5:
-        return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
-                                 f"front of both cameras (a pose looking backwards)")
-    return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds)
+        if solver == "6pt":
+            def counted(*subset: np.ndarray) -> Any:
+                trials_box[0] += 1
+                return Model.from_estimate(*subset)
+
+            def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
+                return best
+
+            model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
+                              fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
+                              stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
+        else:
+            E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
+            em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
+                             rng=rng, stop_probability=stop_probability)
+            if not em:
+                return EstimationFailure(f"essential-matrix RANSAC failed: {em.message}")
+            if inl.sum() < 6:
+                return EstimationFailure(f"essential-matrix RANSAC kept only {int(inl.sum())} matches")
+            pose = relative_pose(cam0_local, cam1_local, p0[inl], p1[inl], starts=8, rng=rng)
+            model = Model(pose.R, pose.t, P0, P1)
+        if not model:
+            return EstimationFailure(f"RANSAC found no motion: {model.message}")
+
+        def fixed_point(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
+            """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)."""
+            inl, cost = msac(model)
+            best = (cost, model, inl)
+            rounds = 0
+            for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+                if inl.sum() < 6:
+                    break
+                cand = polish(model, inl, final_iter)
+                new, c = msac(cand)
+                if c <= best[0]:
+                    best = (c, cand, new)
+                if np.array_equal(new, inl):
+                    break
+                model, inl = cand, new
+            return best[1], best[2], rounds
+
+        model, inl, rounds = fixed_point(model)
+        # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
+        # confirms it: refine without it (it stays out), until no inlier has such leverage
+        for _ in range(max_pruned):
+            if inl.sum() <= 12:
+                break
+            lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
+            if lev.max() <= max_leverage:
+                break
+            excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
+            model, inl, more = fixed_point(model)
+            rounds += more
+        count = int(inl.sum())
+        r = model.sampson(p0, p1)
+        front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
+        epi = r < thr
+        if count < 6:
+            return EstimationFailure(f"only {count} of {len(p0)} matches are inliers of the best motion "
+                                     f"(threshold {thr:g} px, in front of both cameras)")
+        if front[epi].mean() < 0.5:
+            return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
+                                     f"front of both cameras (a pose looking backwards)")
+        return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded)
+
+    res = attempt(tol)
+    if res:
+        # the tolerance must not make a motion whose rays mostly diverge look right: with fewer than half of its
+        # inliers strictly in front, run again with the strict test (the pose would look backwards on exact data)
+        strict = front_of_both(o0, d0, o1, d1, res.R, res.t)
+        if strict[res.inliers].mean() < 0.5:
+            res = attempt(np.zeros(len(p0)))
+    return res
