@@ -219,6 +219,14 @@ def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndar
     return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
 
 
+def _pose_inputs(px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, ...]:
+    """``(px1, lift(px0, 1), R, t)`` as float64 arrays: the inputs of the Sampson residuals of a motion."""
+    u0 = np.asarray(px0, dtype=np.float64)
+    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
+    return (np.asarray(px1, dtype=np.float64), L0, np.asarray(R, dtype=np.float64),
+            np.asarray(t, dtype=np.float64))
+
+
 def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
                    max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
                    t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
@@ -251,11 +259,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     cost : float
         Half the sum of squared residuals.
     """
-    u0 = np.asarray(px0, dtype=np.float64)
-    u1 = np.asarray(px1, dtype=np.float64)
-    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
-    R = np.asarray(R, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
+    u1, L0, R, t = _pose_inputs(px0, px1, R, t)
     h = 1e-7
     eye = np.eye(6) * h
 
@@ -326,11 +330,7 @@ def sampson_leverage(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayL
     -------
     (N,) ndarray
     """
-    u0 = np.asarray(px0, dtype=np.float64)
-    u1 = np.asarray(px1, dtype=np.float64)
-    L0 = lift(np.concatenate([u0, np.ones((len(u0), 1))], axis=1))
-    R = np.asarray(R, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
+    u1, L0, R, t = _pose_inputs(px0, px1, R, t)
     h = 1e-6
     steps = np.vstack([np.eye(6) * h, -np.eye(6) * h])
     Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
