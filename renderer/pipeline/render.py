@@ -25,7 +25,10 @@ from .xmlscene import camera_from_sensor, is_xml_scene, load_xml, scene_settings
 
 __all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
            "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
-           "DEFAULT_SAMPLER", "SAMPLERS", "PASS_SAMPLES", "PASSES", "sample_passes"]
+           "DEFAULT_SAMPLER", "SAMPLERS", "PASS_SAMPLES", "PASSES", "DEFAULT_SPP", "sample_passes", "scene_sampler"]
+
+#: Samples per pixel of a standard scene's render when none are asked for.
+DEFAULT_SPP = 16
 
 #: A long render runs in sample passes of at least this many samples (pixels x spp) each, so that its progress
 #: has something to count: about a second of LLVM rendering of a standard scene on 2 cores, against a few
@@ -191,7 +194,7 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
         if bad:
             raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
     if not is_xml_scene(scene):
-        n = 16 if spp is None else int(spp)
+        n = DEFAULT_SPP if spp is None else int(spp)
         d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
                        rfilter=rfilter, sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
         sens = d["sensor"]
@@ -253,14 +256,17 @@ def sample_passes(spp: int, pixels: int, passes: int | None = None) -> list[int]
     return [m] * (spp // m) + ([spp % m] if spp % m else [])
 
 
-def _pass_sampler(scene: str, seed: int, sampler: str | None, sensor_index: int,
-                  params: dict[str, Any] | None) -> tuple[str, int]:
-    """The sampler a one-pass render would use: its type and its ``seed`` property (for the independent
-    sampler, the seed of the equivalent ``lincam_pixel`` sampler)."""
-    if is_xml_scene(scene):
-        st = scene_settings(scene, sensor_index, params).get("sampler") or {}
-        return sampler or st.get("type", DEFAULT_SAMPLER), int(st.get("seed", 0))
-    return sampler or DEFAULT_SAMPLER, int(seed)
+def scene_sampler(settings: dict[str, Any] | None, sampler: str | None = None) -> tuple[str, int | None]:
+    """The sampler a render uses and the base seed it adds ``mi.render``'s seed to.
+
+    The type is ``sampler``, else the XML scene's (``settings`` from :func:`scene_settings`; None for a standard
+    scene), else :data:`DEFAULT_SAMPLER`. The seed is the XML sampler's own ``seed`` property (0 when it has
+    none); None for a standard scene, whose sampler's ``seed`` property is the render seed.
+    """
+    if settings is None:
+        return sampler or DEFAULT_SAMPLER, None
+    st = settings.get("sampler") or {}
+    return sampler or st.get("type", DEFAULT_SAMPLER), int(st.get("seed", 0))
 
 
 def _render_passes(sc: Any, plan: list[int], seed: int, bar: Progress) -> None:
@@ -333,10 +339,17 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
     if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
         raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
     v = choose_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
-    n = spp if spp is not None else (scene_settings(scene, sensor_index, params)["spp"] if is_xml_scene(scene) else 16)
+    xml = is_xml_scene(scene)
+    st = scene_settings(scene, sensor_index, params) if xml and spp is None else None  # parsed at most once
+    n = spp if spp is not None else (st["spp"] if xml else DEFAULT_SPP)
     pixels = (crop[2] * crop[3]) if crop else camera.width * camera.height
     plan = sample_passes(int(n), pixels, passes)
-    smp, base = _pass_sampler(scene, seed, sampler, sensor_index, params) if len(plan) > 1 else ("", 0)
+    smp, base = "", None
+    if len(plan) > 1:
+        if xml and st is None:
+            st = scene_settings(scene, sensor_index, params)
+        smp, base = scene_sampler(st, sampler)
+        base = seed if base is None else base
     if len(plan) > 1 and (smp != "independent" or not (v.startswith(("llvm", "cuda")) and v.endswith("_rgb"))):
         if passes is not None:
             raise RendererError(f"`passes`: {passes} sample passes need the independent sampler and a JIT RGB "

@@ -28,7 +28,7 @@ from cameras import LinearCamera
 from ..errors import RendererError, WriteError
 from .imageio import _reason, atomic_path, exr_planes
 from .progress import Progress
-from .render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, load_scene
+from .render import DEFAULT_FILTER, film_channels, load_scene, scene_sampler
 from .xmlscene import is_xml_scene, scene_settings
 
 __all__ = ["render_tiled", "render_full_pixel_seeded", "tiles", "tile_settings"]
@@ -57,15 +57,10 @@ def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None
         A filter other than box (it spreads each sample over neighbouring pixels, across tile borders) or a
         sampler other than independent (its sample pattern depends on the crop window).
     """
-    base = None
-    f, smp = rfilter, sampler
-    if is_xml_scene(scene):
-        st = scene_settings(scene, sensor_index, params)
-        film_f = ((st.get("film") or {}).get("rfilter") or {}).get("type", "gaussian")
-        f = f or film_f
-        smp = smp or (st.get("sampler") or {}).get("type", DEFAULT_SAMPLER)
-        base = int((st.get("sampler") or {}).get("seed", 0))
-    f, smp = f or DEFAULT_FILTER, smp or DEFAULT_SAMPLER
+    st = scene_settings(scene, sensor_index, params) if is_xml_scene(scene) else None
+    smp, base = scene_sampler(st, sampler)
+    film_f = ((st.get("film") or {}).get("rfilter") or {}).get("type", "gaussian") if st else DEFAULT_FILTER
+    f = rfilter or film_f
     if f != "box":
         raise RendererError(f"--tile: cannot tile with the {f} filter: it spreads each sample over neighbouring "
                             f"pixels, across tile borders, so tiles would not add up to the untiled image; use "
