@@ -73,8 +73,6 @@ def cmd_render(args: argparse.Namespace) -> int:
         print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
               f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
         return 0
-    if args.passes is not None and args.passes > 1 and args.sampler not in (None, "independent"):
-        raise CLIError(f"--passes: sample passes need the independent sampler, got --sampler {args.sampler}")
     res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
                  progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), passes=args.passes,
                  **overrides)
