@@ -66,28 +66,20 @@ def _targets(module: str, is_package: bool, node: ast.AST, modules: dict[str, Pa
 def _scan(graph: Graph, module: str, is_package: bool, lines: list[str], node: ast.AST, in_function: bool) -> None:
     """Record the imports under ``node``: module-level ones as edges, those inside a function as local."""
     for child in ast.iter_child_nodes(node):
-        dynamic = _dynamic_import(child)
-        if dynamic:  # importlib.import_module("x") / __import__("x"): an import like any other
-            name = dynamic
-            while name and name not in graph.modules:
-                name = name.rpartition(".")[0]
+        dynamic = _dynamic_import(child)  # importlib.import_module("x") / __import__("x"): an import like any other
+        stmt = ast.Import(names=[ast.alias(name=dynamic)], lineno=child.lineno) if dynamic else child
+        if isinstance(stmt, (ast.Import, ast.ImportFrom)):
             if in_function:
-                comment = lines[child.lineno - 1].partition("#")[2].strip()
-                graph.local.append((module, name or dynamic, child.lineno, comment))
-            elif name and name != module:
-                graph.edges[module].add(name)
-        if isinstance(child, (ast.Import, ast.ImportFrom)):
-            if in_function:
-                comment = lines[child.lineno - 1].partition("#")[2].strip()
-                names = _targets(module, is_package, child, graph.modules)
-                if isinstance(child, ast.Import):
-                    shown = [alias.name for alias in child.names]
+                comment = lines[stmt.lineno - 1].partition("#")[2].strip()
+                names = _targets(module, is_package, stmt, graph.modules)
+                if isinstance(stmt, ast.Import):
+                    shown = [alias.name for alias in stmt.names]
                 else:
-                    shown = [_resolve(module, is_package, child) or "."]
+                    shown = [_resolve(module, is_package, stmt) or "."]
                 for name in names or shown:
-                    graph.local.append((module, name, child.lineno, comment))
+                    graph.local.append((module, name, stmt.lineno, comment))
             else:
-                graph.edges[module].update(_targets(module, is_package, child, graph.modules))
+                graph.edges[module].update(_targets(module, is_package, stmt, graph.modules))
         if _is_type_checking(child):  # imports for annotations only: no edge, but the layers still hold
             for node in child.body:
                 for sub in ast.walk(node):
