@@ -37,7 +37,7 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-from conftest import make_camera  # noqa: E402
+from conftest import synthetic_matches  # noqa: E402
 
 from cameras.epipolar.geometry import (  # noqa: E402
     OMEGA,
@@ -149,22 +149,9 @@ def poselib_pose(o0, d0, o1, d1, thr, rng, max_trials=400):
 
 def trial_data(k0, k1, trial, sigma, frac, n_matches):
     rng = np.random.default_rng([trial, int(sigma * 100), int(frac * 100)])
-    c0 = make_camera(k0, 10 + trial, world=False, width=640, height=480)
-    c1l = make_camera(k1, 20 + trial, world=False, width=640, height=480)
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
-    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
-    c1 = c1l.transformed(np.linalg.inv(T))  # camera 1 in camera 0's frame
-    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (2 * n_matches, 3))
-    u0, u1 = c0.project(X), c1.project(X)
-    ok = c0.in_image(u0) & c1.in_image(u1)
-    u0, u1 = u0[ok], u1[ok]
-    n = min(n_matches, len(u0) // 2)
-    tr0, tr1, ho0, ho1 = u0[:n], u1[:n].copy(), u0[n:2 * n], u1[n:2 * n]
-    tr1 += rng.normal(0, sigma, tr1.shape)
-    bad = rng.random(n) < frac
-    tr1[bad] = rng.uniform([0, 0], [640, 480], (bad.sum(), 2))
-    return rng, c0, c1l, T, tr0, tr1, ho0, ho1, ~bad
+    c0, c1l, T, tr0, tr1, ho0, ho1, good = synthetic_matches(k0, k1, rng, trial, n_matches, sigma=sigma, frac=frac,
+                                                             oversample=2)
+    return rng, c0, c1l, T, tr0, tr1, ho0, ho1, good
 
 
 def evaluate(c0, c1l, T, ho0, ho1, est, dt):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import settings
+from scipy.spatial.transform import Rotation
 
 import cameras
 
@@ -75,6 +76,37 @@ def make_camera(kind: str, seed: int | None = 0, *, width: int = 64, height: int
     if world and seed is not None:
         cam = cam.transformed(random_rigid(rng))
     return cam
+
+
+def synthetic_matches(k0: str, k1: str, rng: np.random.Generator, seed: int, n: int, *, sigma: float = 0.0,
+                      frac: float = 0.0, size: tuple[int, int] = (640, 480), oversample: int = 3) -> tuple:
+    """A synthetic relative-pose problem, the one of ``tests/test_relative_pose.py`` and ``bench_epipolar.py``.
+
+    Camera 0 (kind ``k0``, seed ``10 + seed``) and camera 1 (``k1``, ``20 + seed``) in their local frames; camera
+    1 moved by a motion ``T`` drawn from ``rng`` (``X1 = T X0``: a turn of up to 0.1 rad per axis, a translation
+    of up to 0.4 per axis); ``oversample n`` random points at depth 3-7, those seen by both split into ``n``
+    matches and as many held-out ones; image 1 of the matches gets ``sigma`` px of Gaussian noise, and a fraction
+    ``frac`` of them is replaced by uniform outliers.
+
+    Returns ``(c0, c1_local, T, px0, px1, held0, held1, inlier_mask)``.
+    """
+    w, h = size
+    c0 = make_camera(k0, 10 + seed, world=False, width=w, height=h)
+    c1l = make_camera(k1, 20 + seed, world=False, width=w, height=h)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
+    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
+    c1 = c1l.transformed(np.linalg.inv(T))  # camera 1 in camera 0's frame
+    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (oversample * n, 3))
+    u0, u1 = c0.project(X), c1.project(X)
+    ok = c0.in_image(u0) & c1.in_image(u1)
+    u0, u1 = u0[ok], u1[ok]
+    m = min(n, len(u0) // 2)
+    p0, p1, h0, h1 = u0[:m], u1[:m].copy(), u0[m:2 * m], u1[m:2 * m]
+    p1 += rng.normal(0, sigma, p1.shape)
+    bad = rng.random(m) < frac
+    p1[bad] = rng.uniform([0, 0], [w, h], (int(bad.sum()), 2))
+    return c0, c1l, T, p0, p1, h0, h1, ~bad
 
 
 def scene_points(cam: cameras.LinearCamera, n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import make_camera
+from conftest import make_camera, synthetic_matches
 from scipy.spatial.transform import Rotation
 
 import cameras
@@ -22,32 +22,10 @@ from cameras.epipolar import (
 )
 
 
-def _motion(rng: np.random.Generator) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix()
-    T[:3, 3] = rng.uniform(-0.4, 0.4, 3)
-    return T
-
-
 def _matches(k0: str, k1: str, seed: int, n: int = 150, sigma: float = 0.0, frac: float = 0.0,
              size: tuple[int, int] = (640, 480)):
     """Camera 0 at the origin, camera 1 moved by T (X1 = R X0 + t); noisy image 1 with uniform outliers."""
-    rng = np.random.default_rng(seed)
-    w, h = size
-    c0 = make_camera(k0, 10 + seed, world=False, width=w, height=h)
-    c1l = make_camera(k1, 20 + seed, world=False, width=w, height=h)
-    T = _motion(rng)
-    c1 = c1l.transformed(np.linalg.inv(T))
-    X = rng.uniform([-1.5, -1.2, 3], [1.5, 1.2, 7], (3 * n, 3))
-    u0, u1 = c0.project(X), c1.project(X)
-    ok = c0.in_image(u0) & c1.in_image(u1)
-    u0, u1 = u0[ok], u1[ok]
-    m = min(n, len(u0) // 2)
-    p0, p1, h0, h1 = u0[:m], u1[:m].copy(), u0[m:2 * m], u1[m:2 * m]
-    p1 += rng.normal(0, sigma, p1.shape)
-    bad = rng.random(m) < frac
-    p1[bad] = rng.uniform([0, 0], [w, h], (int(bad.sum()), 2))
-    return c0, c1l, T, p0, p1, h0, h1, ~bad
+    return synthetic_matches(k0, k1, np.random.default_rng(seed), seed, n, sigma=sigma, frac=frac, size=size)
 
 
 def _rot_err(Ra: np.ndarray, Rb: np.ndarray) -> float:
