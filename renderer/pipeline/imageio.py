@@ -15,7 +15,7 @@ from cameras.atomic import atomic_path, write_bytes_atomic
 
 from ..errors import ImageIOError, WriteError
 
-__all__ = ["write_exr", "read_exr", "write_png", "write_pfm", "read_pfm", "to_srgb8", "atomic_path"]
+__all__ = ["write_exr", "read_exr", "read_pixels", "write_png", "write_pfm", "read_pfm", "to_srgb8", "atomic_path"]
 
 
 def _reason(path: Path, oiio_msg: str) -> str:
@@ -115,14 +115,15 @@ def exr_planes(channels: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
     return names, np.ascontiguousarray(np.concatenate(planes, axis=2))
 
 
-def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
+def read_pixels(path: str | os.PathLike, pixel_type: str = "float") -> tuple[np.ndarray, Any]:
+    """Every pixel of an image file as ``(H, W, C)`` of ``pixel_type`` (OpenImageIO's name: ``"float"``,
+    ``"uint8"``) and its ``ImageSpec``; any failure (unreadable, truncated, short) as one :class:`ImageIOError`."""
     oiio = _oiio()
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise ImageIOError(f"cannot read {path}: {oiio.geterror()}")
+        raise ImageIOError(f"cannot read {path}: {oiio.geterror().strip()[:300]}")
     spec = inp.spec()
-    data = inp.read_image("float")
+    data = inp.read_image(pixel_type)
     err = inp.geterror() if data is None else ""
     inp.close()
     if data is None:
@@ -131,7 +132,12 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, 
     if data.size != spec.height * spec.width * spec.nchannels:
         raise ImageIOError(f"cannot read pixels of {path}: got {data.size} values for {spec.width}x{spec.height}"
                            f"x{spec.nchannels}")
-    data = data.reshape(spec.height, spec.width, spec.nchannels)
+    return data.reshape(spec.height, spec.width, spec.nchannels), spec
+
+
+def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
+    data, spec = read_pixels(path, "float")
     chans = {n: data[:, :, i] for i, n in enumerate(spec.channelnames)}
     meta = {}
     for a in spec.extra_attribs:

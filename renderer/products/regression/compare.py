@@ -14,7 +14,7 @@ import OpenImageIO as oiio
 from cameras.atomic import write_text_atomic
 
 from ...errors import ImageIOError, UnusableInputError
-from ...pipeline.imageio import read_exr, to_srgb8, write_png
+from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
 from .stats import RGB_TO_XYZ, rgb_to_xyz
 
 __all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
@@ -76,19 +76,11 @@ def load_image(path: str | Path) -> Image:
     if not p.is_file():
         raise ImageIOError(f"{p}: no such image file")
     if p.suffix.lower() in (".png", ".jpg", ".jpeg"):
-        inp = oiio.ImageInput.open(str(p))
-        if inp is None:
-            raise UnusableInputError(f"{p}: cannot read it: {oiio.geterror().strip()[:300]}")
-        spec = inp.spec()
-        pix = inp.read_image("uint8")
-        err = inp.geterror() if pix is None else ""
-        inp.close()
-        if pix is None or np.asarray(pix).size != spec.width * spec.height * spec.nchannels:
-            raise UnusableInputError(f"{p}: cannot read its pixels (truncated or corrupt?): "
-                                     f"{(err or oiio.geterror()).strip()[:300]}")
-        data = np.asarray(pix, dtype=np.float64).reshape(spec.height, spec.width, spec.nchannels)
-        if data.ndim == 2:
-            data = data[:, :, None]
+        try:
+            pix, _ = read_pixels(p, "uint8")
+        except ImageIOError as e:
+            raise UnusableInputError(str(e)) from None
+        data = pix.astype(np.float64)
         data = data[:, :, :3] if data.shape[2] >= 3 else np.repeat(data[:, :, :1], 3, axis=2)
         return Image(_srgb_to_linear(data), None, "rgb", {}, data.astype(np.uint8))
     try:
