@@ -59,19 +59,30 @@ def test_an_xml_scene_keeps_its_samplers_seed_in_passes(tmp_path):
 
 
 def test_passes_reuse_the_compiled_kernels():
-    cam = default_camera("cornell-box", "pencil", 32, 24)
+    """Every pass launches the one render kernel of the first pass (the sample offset is an opaque value).
 
-    def hashes(passes):
+    Only the render kernels are counted: those launched over the pass's wavefront (pixels x samples of the
+    pass). Loading the scene launches a few small kernels too, and which of them run depends on what the
+    process did before (they made this test flaky when it counted every kernel); the render kernels'
+    hashes and in-memory cache hits are the same cold or warm, alone or in the suite."""
+    w, h, spp = 32, 24, 16
+    cam = default_camera("cornell-box", "pencil", w, h)
+
+    def render_kernels(passes):
         dr.set_flag(dr.JitFlag.KernelHistory, True)
-        dr.kernel_history()
+        dr.kernel_history()  # clear
         try:
-            render("cornell-box", cam, spp=16, seed=0, passes=passes, progress=False)
-            return {k["hash"] for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT}
+            render("cornell-box", cam, spp=spp, seed=0, passes=passes, progress=False)
+            history = dr.kernel_history()
         finally:
             dr.set_flag(dr.JitFlag.KernelHistory, False)
+        wavefront = w * h * spp // passes
+        return [k for k in history if k["type"] == dr.KernelType.JIT and k["size"] == wavefront]
 
-    one, four = hashes(1), hashes(4)
-    assert one and len(four) <= len(one)  # measured: 3 and 3 (the sample offset is an opaque value)
+    one, four = render_kernels(1), render_kernels(4)
+    assert len(one) == 1  # one render kernel over all 32 x 24 x 16 samples
+    assert len(four) == 4 and len({k["hash"] for k in four}) == 1  # four passes, one kernel (measured: so)
+    assert all(k["cache_hit"] for k in four[1:])  # compiled (or loaded) once, then reused from memory
 
 
 def test_a_render_in_passes_shows_percent_and_eta_in_logs(capsys):
