@@ -7,12 +7,17 @@ setup:
 demo: setup
 	.venv/bin/lincam demo
 
+# The suite runs in a random order (pytest-randomly: `PYTEST_ARGS=-p no:randomly` keeps the file order,
+# `PYTEST_ARGS=--randomly-seed=N` repeats an order) on every core (pytest-xdist: `PYTEST_WORKERS=0` for one process).
+PYTEST_WORKERS ?= auto
+PYTEST_ARGS ?=
+
 test: setup
-	.venv/bin/ruff check cameras renderer scenes tests benchmarks examples scripts
-	.venv/bin/python -m pytest -q
+	.venv/bin/ruff check lincam cameras renderer scenes tests benchmarks examples scripts
+	.venv/bin/python -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 test-slow: setup
-	.venv/bin/python -m pytest -q -m slow
+	.venv/bin/python -m pytest -q -n $(PYTEST_WORKERS) -m slow $(PYTEST_ARGS)
 
 bench: setup
 	.venv/bin/python benchmarks/bench_projection.py

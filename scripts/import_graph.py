@@ -14,7 +14,7 @@ from pathlib import Path
 
 __all__ = ["LAYERS", "LOCAL_REASONS", "Graph", "build_graph", "cycles", "violations", "with_local_imports"]
 
-PACKAGES = ("cameras", "renderer", "scenes")
+PACKAGES = ("cameras", "renderer", "scenes", "lincam")
 
 
 @dataclass
@@ -208,6 +208,7 @@ def violations(graph: Graph) -> list[str]:
     - :mod:`renderer`'s layers (:data:`LAYERS`) import only downwards (``if TYPE_CHECKING:`` imports
       included), one product never imports another, the plugins import no :mod:`scenes`, and no module of
       :mod:`renderer` imports the ``renderer`` package itself (only ``import renderer`` users do);
+    - no module of :mod:`cameras`, :mod:`renderer` or :mod:`scenes` imports :mod:`lincam` (the users' namespace);
     - :mod:`cameras` imports no Mitsuba, Dr.Jit, :mod:`renderer` or :mod:`scenes`; :mod:`scenes` no :mod:`renderer`.
     """
     out = [f"import cycle: {' <-> '.join(c)}" for c in cycles(with_local_imports(graph))]
@@ -232,6 +233,8 @@ def violations(graph: Graph) -> list[str]:
             pm, pt = _product(module), _product(target)
             if pm and pt and pm != pt:
                 out.append(f"{module} imports {target}: one product never imports another")
+            if target.split(".")[0] == "lincam" and module.split(".")[0] != "lincam":
+                out.append(f"{module} imports {target}: lincam is the users' namespace, above every package")
             if module.split(".")[0] == "scenes" and target.split(".")[0] == "renderer":
                 out.append(f"{module} imports {target}: scenes are below the renderer")
             if _layer(module) is not None and _layer(module) <= 1 and target.split(".")[0] == "scenes":

@@ -55,8 +55,11 @@ def test_the_checker_reports_each_kind_of_breach(graph_tool, tmp_path: Path) -> 
            "else:\n    from ..products import b\n")  # the else branch runs; both break the layers
     _write(tmp_path, "renderer/pipeline/tiles.py", "import importlib\n\nimport renderer\n\n\ndef k():\n"
            "    return importlib.import_module('renderer.products.a')\n")
+    _write(tmp_path, "lincam/__init__.py", "import renderer\n")  # the users' namespace imports anything
+    _write(tmp_path, "renderer/pipeline/limits.py", "import lincam\n")  # nothing imports it
     found = graph_tool.violations(graph_tool.build_graph(tmp_path))
     expected = [
+        "renderer.pipeline.limits imports lincam: lincam is the users' namespace",
         "renderer.plugins.sensor imports renderer.products.a: a layer above it",  # under TYPE_CHECKING
         "renderer.plugins.sensor imports renderer.products.b: a layer above it",  # in its else branch
         "renderer.plugins.sensor imports scenes: the plugins know no scenes",

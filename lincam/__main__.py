@@ -1,0 +1,7 @@
+"""``python -m lincam``: the ``lincam`` command."""
+
+import sys
+
+from renderer.cli import main
+
+sys.exit(main())

@@ -1,0 +1,70 @@
+"""The stated public API: ``import lincam`` gives these names, ``python -m lincam`` is the CLI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import lincam
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The promise to users (README "Python"): removing or renaming one of these is a breaking change, so this
+#: list is written out here, not derived from the package (adding a name means adding it here too).
+PUBLIC = {
+    # geometry
+    "LinearCamera", "CAMERA_TYPES", "VIEW_KINDS", "classify", "classify_nd", "Classification", "pinhole",
+    "orthographic", "two_slit", "pushbroom", "pencil", "oblique", "from_lines", "from_map", "from_glc",
+    "from_perspective", "look_at", "look_at_retina", "load_camera", "save_camera", "camera_from_dict",
+    "direct_projection", "inverse_projection", "lift", "fundamental_matrix", "essential_matrix",
+    "estimate_relative_pose", "relative_pose", "RelativePose", "RelativePoseEstimate", "EstimationFailure",
+    "ransac", "LinearCongruence", "glc_congruence", "CameraError", "CameraFileError", "NotAdmissibleError",
+    "IllConditionedWarning",
+    # rendering
+    "set_variant", "choose_variant", "DEFAULT_VARIANT", "sensor_dict", "set_camera", "render", "RenderResult",
+    "save_result", "load_scene", "default_camera", "check_scene", "CheckResult", "read_exr", "write_exr",
+    "write_png", "RendererError", "UnknownSceneError", "UnknownVariantError", "LLVMUnavailableError",
+    "ImageIOError",
+    # products, scenes, CLI
+    "StereoDataset", "generate_stereo", "compare", "compare_files", "CompareResult", "load_image",
+    "render_panorama", "PanoramaSpec", "scene_names", "main", "__version__",
+}
+
+
+def test_all_is_the_stated_api_and_every_name_resolves():
+    assert set(lincam.__all__) == PUBLIC
+    for name in lincam.__all__:
+        assert getattr(lincam, name) is not None, name
+    assert set(lincam.__all__) <= set(dir(lincam))
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        lincam.nope  # noqa: B018
+
+
+def test_the_names_are_the_implementations_objects():
+    import cameras
+    import renderer.products.stereo
+    from renderer.cli import main
+    from renderer.pipeline.render import render
+
+    assert lincam.LinearCamera is cameras.LinearCamera and lincam.render is render and lincam.main is main
+    assert lincam.generate_stereo is renderer.products.stereo.generate
+    assert lincam.scene_names() == __import__("scenes").names()
+    assert lincam.__version__ == __import__("importlib.metadata").metadata.version("lincam")
+
+
+def test_geometry_without_mitsuba_and_the_command_as_a_module():
+    code = ("import sys, lincam; cam = lincam.look_at('pinhole', [0, 0, 0], [0, 0, 1], fov=40, width=8, height=6); "
+            "print(cam.kind, 'mitsuba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["pinhole", "False"], out.stderr
+    cli = subprocess.run([sys.executable, "-m", "lincam", "--help"], capture_output=True, text=True, cwd=ROOT,
+                         timeout=120)
+    assert cli.returncode == 0 and cli.stdout.startswith("usage: lincam"), cli.stderr
+
+
+def test_the_package_is_typed():
+    for package in ("lincam", "cameras", "renderer", "scenes"):
+        assert (ROOT / package / "py.typed").is_file(), package
