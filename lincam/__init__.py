@@ -75,12 +75,12 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # what type checkers and IDEs see (the same names, imported eagerly)
     from cameras import *  # noqa: F403
     from renderer import *  # noqa: F403
-    from renderer.cli import main
-    from renderer.pipeline.check import CheckResult, check_scene
-    from renderer.pipeline.imageio import read_exr, write_exr, write_png
-    from renderer.pipeline.render import RenderResult, default_camera, load_scene, render, save_result
-    from renderer.products.multiperspective.panorama import PanoramaSpec, render_panorama
-    from renderer.products.regression.compare import CompareResult, compare, compare_files, load_image
-    from renderer.products.stereo import StereoDataset
-    from renderer.products.stereo import generate as generate_stereo
-    from scenes import names as scene_names
+    from renderer.cli import main  # noqa: F401
+    from renderer.pipeline.check import CheckResult, check_scene  # noqa: F401
+    from renderer.pipeline.imageio import read_exr, write_exr, write_png  # noqa: F401
+    from renderer.pipeline.render import RenderResult, default_camera, load_scene, render, save_result  # noqa: F401
+    from renderer.products.multiperspective.panorama import PanoramaSpec, render_panorama  # noqa: F401
+    from renderer.products.regression.compare import CompareResult, compare, compare_files, load_image  # noqa: F401
+    from renderer.products.stereo import StereoDataset  # noqa: F401
+    from renderer.products.stereo import generate as generate_stereo  # noqa: F401
+    from scenes import names as scene_names  # noqa: F401
