@@ -144,6 +144,18 @@ class Classification:
         """False for the degenerate kind (a plane of ambiguity: not a camera)."""
         return self.kind != "degenerate"
 
+    @property
+    def type(self) -> str:
+        """The kind as camera files name it: :attr:`kind`, refined to ``"orthographic"`` (a pinhole whose centre
+        is at infinity) and ``"pushbroom"`` (a two-slit map with a slit at infinity)."""
+        if self.kind == "pinhole":
+            p = self.locus.point
+            if p is not None and abs(p[3]) <= 1e-12 * np.linalg.norm(p[:3]):
+                return "orthographic"
+        if self.kind == "two-slit" and any(np.linalg.norm(x[:3]) < 1e-9 * np.linalg.norm(x) for x in self.locus.lines):
+            return "pushbroom"
+        return self.kind
+
 
 @dataclass(frozen=True)
 class ClassificationND:

@@ -255,11 +255,7 @@ class LinearCamera:
     @property
     def type(self) -> str:
         """The kind, refined: ``"orthographic"`` (centre at infinity) and ``"pushbroom"`` (a slit at infinity)."""
-        if self.kind == "pinhole" and self.centre[3] == 0:
-            return "orthographic"
-        if self.kind == "two-slit" and any(np.linalg.norm(x[:3]) < 1e-9 * np.linalg.norm(x) for x in self.slits):
-            return "pushbroom"
-        return self.kind
+        return self._cls.type
 
     @cached_property
     def centre(self) -> np.ndarray | None:

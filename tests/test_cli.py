@@ -1,5 +1,6 @@
 """The lincam command line: every command, and bad input reported in one line without a traceback."""
 
+import argparse
 import json
 import os
 import subprocess
@@ -24,7 +25,58 @@ def run(*args, env=None):
 def test_classify_numbers(capsys):
     assert main(["classify", *map(str, np.diag([0.0, 0, 1, 1]).ravel())]) == 0
     out = capsys.readouterr().out
-    assert "kind:          two-slit" in out and "slits:" in out
+    # one eigenspace is the line at infinity {(x, y, 0, 0)}: a pushbroom map (an independent check: the plane
+    # z = 0 holds that line, so the rays are parallel to it)
+    assert "kind:          pushbroom (a two-slit map with a slit at infinity)" in out and "slits:" in out
+
+
+@pytest.mark.parametrize("kind, family", [("pushbroom", "two-slit"), ("orthographic", "pinhole"),
+                                          ("two-slit", "two-slit"), ("pinhole", "pinhole")])
+def test_classify_names_the_files_type(kind, family, tmp_path, capsys):
+    """A pushbroom file classifies as pushbroom (a two-slit map with a slit at infinity), not "two-slit"."""
+    p = tmp_path / "cam.json"
+    assert main(["camera", kind, "--scene", "street", "--out", str(p)]) == 0
+    capsys.readouterr()
+    assert main(["classify", str(p)]) == 0
+    assert capsys.readouterr().out.splitlines()[0].split()[:2] == ["kind:", kind]
+    assert main(["classify", str(p), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (d["kind"], d["family"]) == (kind, family) == (cameras.load_camera(p).type, cameras.load_camera(p).kind)
+
+
+def test_every_option_of_every_command_has_help():
+    from renderer.cli.main import build_parser
+
+    def missing(parser, name):
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for sub, sp in a.choices.items():
+                    yield from missing(sp, f"{name} {sub}")
+            elif not isinstance(a, argparse._HelpAction) and not a.help:
+                yield f"{name} {'/'.join(a.option_strings) or a.dest}"
+
+    assert list(missing(build_parser(), "lincam")) == []
+
+
+@pytest.mark.parametrize("grid", [["8,6"], ["8", "6"]])
+def test_mosaic_grid_as_its_help_prints_it_or_as_two_numbers(grid):
+    from renderer.cli.main import build_parser
+
+    args = build_parser().parse_args(["mosaic", "cubist", "--out", "x.png", "--grid", *grid])
+    assert args.grid == (8, 6)
+    assert "(default: 8,6)" in build_parser()._subparsers._group_actions[0].choices["mosaic"].format_help()
+
+
+def test_a_missing_camera_or_scene_says_so_and_lists_the_choices(tmp_path, capsys):
+    out = str(tmp_path / "x.png")
+    assert main(["render", "cornell-box", "--camera", "fisheye", "--out", out]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no such camera file" in err and "pinhole, orthographic, two-slit" in err and "\n" not in err
+    assert main(["render", str(tmp_path / "nosuch.xml"), "--camera", "pinhole", "--out", out]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no such file" in err and "cornell-box" in err and "\n" not in err
+    assert main(["render", str(tmp_path), "--camera", "pinhole", "--out", out]) == 2
+    assert "not a regular file" in capsys.readouterr().err
 
 
 def test_classify_file_and_json(tmp_path, capsys):

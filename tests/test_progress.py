@@ -42,11 +42,11 @@ def test_tag_counts_percent_and_eta_and_quiet_prints_nothing():
     assert format_seconds(5) == "5.0 s" and format_seconds(125) == "2 min 05 s" and format_seconds(7380) == "2 h 03 min"
 
 
-def _on_a_terminal(code: str) -> str:
+def _on_a_terminal(code: str, columns: int = 100) -> str:
     """Run ``code`` with stderr on a pseudo-terminal; returns what the terminal got (the slave end stays open
     here until the child is done, so nothing written is lost; tqdm's output is far below the pty buffer)."""
     master, slave = pty.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns, as a terminal has
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, columns, 0, 0))  # 100 columns, as a terminal has
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.run([sys.executable, "-c", code], stderr=slave, stdout=subprocess.DEVNULL, env=env,
                           timeout=60)
@@ -72,6 +72,16 @@ def test_a_terminal_gets_a_tqdm_bar_with_percent():
                          "    for _ in range(4):\n        time.sleep(0.05); p.update()\n")
     assert "%|" in out and "/4" in out and "tiles" in out, out  # tqdm's "tiles:  50%|#####     | 2/4 [...]"
     assert "tiles 4/4 (100%)" not in out  # no log records on a terminal
+
+
+def test_a_terminal_of_zero_columns_gets_plain_lines():
+    """``script -q -c ... /dev/null`` gives a terminal that reports 0 columns: tqdm drew nothing there (a
+    166 s render showed no progress at all); the records of a log are written instead."""
+    code = ("from renderer.pipeline.progress import Progress\n"
+            "with Progress(4, 'tiles') as p:\n    for _ in range(4):\n        p.update()\n")
+    out = _on_a_terminal(code, columns=0)
+    assert "tiles 4/4 (100%" in out and "%|" not in out, out
+    assert "%|" in _on_a_terminal(code, columns=80)  # the same code on a real terminal width: the bar
 
 
 def test_ticker_shows_elapsed_only_on_a_terminal():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 import cameras
 
@@ -138,6 +139,21 @@ def _camera_arg(value: str, scene: str | None, width: int | None, height: int | 
     cam = resolve_camera(value, scene or "", width, height, sensor_index=sensor_index, params=params)
     check_render_size(cam.width, cam.height, spp, what=f"camera {value!r}")
     return cam
+
+
+class _GridAction(argparse.Action):
+    """``--grid NX,NY`` (as its help and default print it) or ``--grid NX NY``: two positive integers."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        parts = [t for v in values for t in v.split(",") if t.strip()]
+        if len(parts) != 2:
+            raise argparse.ArgumentError(self, f"expected NX,NY (two positive integers), got {' '.join(values)!r}")
+        try:
+            grid = tuple(_positive(t) for t in parts)
+        except argparse.ArgumentTypeError as e:
+            raise argparse.ArgumentError(self, f"expected NX,NY (two positive integers): {e}") from None
+        setattr(namespace, self.dest, grid)
 
 
 def _vec(text: str) -> tuple[float, float, float]:

@@ -24,6 +24,10 @@ from .args import (
 __all__ = ["cmd_classify", "cmd_scenes", "cmd_camera"]
 
 
+#: What refines a kind of Table 2 into a camera file's type.
+FAMILY_NOTE = {"orthographic": " with its centre at infinity", "pushbroom": " with a slit at infinity"}
+
+
 def cmd_classify(args: argparse.Namespace) -> int:
     vals = args.matrix
     if len(vals) == 1:
@@ -59,11 +63,12 @@ def cmd_classify(args: argparse.Namespace) -> int:
     c = cameras.classify(A.reshape(4, 4), rtol=args.rtol)
     ev = ", ".join(f"{e.real:.6g}" if abs(e.imag) < 1e-15 else f"{e.real:.6g}{e.imag:+.6g}i" for e in c.eigenvalues)
     if args.json:
-        print(json.dumps({"kind": c.kind, "eigenvalues": [[e.real, e.imag] for e in c.eigenvalues],
+        print(json.dumps({"kind": c.type, "family": c.kind, "eigenvalues": [[e.real, e.imag] for e in c.eigenvalues],
                           "locus": c.locus.describe(), "reduced": c.reduced.tolist(), "basis": c.basis.tolist(),
                           "eigenspace_dims": list(c.eigenspace_dims)}, indent=2))
         return 0
-    print(f"kind:          {c.kind}{'' if c.is_camera else ' (not a camera)'}")
+    refined = f" (a {c.kind} map{FAMILY_NOTE[c.type]})" if c.type != c.kind else ""
+    print(f"kind:          {c.type}{refined}{'' if c.is_camera else ' (not a camera)'}")
     print(f"eigenvalues:   {ev}" + (f"  (eigenspace dims {c.eigenspace_dims})" if c.eigenspace_dims else ""))
     mp = c.minimal_polynomial
     print(f"minimal poly:  X^2 {mp.coefficients[1]:+.6g} X {mp.coefficients[0]:+.6g}")

@@ -36,6 +36,7 @@ from .args import (
     _csv,
     _csv_nonempty,
     _floats,
+    _GridAction,
     _kind_pairs_arg,
     _nonneg,
     _number,
@@ -84,6 +85,10 @@ def _show_defaults(parser: argparse.ArgumentParser) -> None:
         a.help = f"{a.help} (default: {shown})" if a.help else f"default: {shown}"
 
 
+#: The help of every command's ``--variant``.
+VARIANT_HELP = "Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb; scalar_rgb is ~60x slower)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="lincam", description="Multiperspective rendering with linear cameras "
                 "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
@@ -99,8 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--scenes", type=_csv_nonempty, default=None,
                    help="comma-separated scene names (default: cornell-box, checker-room, markers, street)")
     d.add_argument("--kinds", type=_csv_nonempty, default=None, help="comma-separated camera kinds (default: all)")
-    d.add_argument("--variant", default=None,
-                   help="Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb)")
+    d.add_argument("--variant", default=None, help=VARIANT_HELP)
     d.set_defaults(func=cmd_demo)
 
     def scene_camera(sp: argparse.ArgumentParser) -> None:
@@ -149,12 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
     k = sub.add_parser("classify", help="type of a 4x4 map: kind, eigenvalues, ambiguity locus")
     k.add_argument("matrix", nargs="+", metavar="MATRIX", help="16 numbers (row-major) or a file")
     k.add_argument("--rtol", type=_UNIT, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
-    k.add_argument("--json", action="store_true")
+    k.add_argument("--json", action="store_true", help="print the classification as JSON")
     k.set_defaults(func=cmd_classify)
 
     m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view, or "
                        "matched to an XML scene's sensor")
-    m.add_argument("kind", choices=cameras.VIEW_KINDS)
+    m.add_argument("kind", choices=cameras.VIEW_KINDS, help="camera kind: " + ", ".join(cameras.VIEW_KINDS))
     m.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file")
     m.add_argument("--width", type=_positive, default=None, help="default 320 (an XML scene: its film's)")
     m.add_argument("--height", type=_positive, default=None, help="default 240 (an XML scene: its film's)")
@@ -186,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--allow-outside", action="store_true", help=what)
 
     g = sub.add_parser("regress", help="render a suite of cases and compare each with its reference")
-    g.add_argument("suite", metavar="SUITE.toml")
+    g.add_argument("suite", metavar="SUITE.toml", help="the suite file (TOML: [defaults] and [[case]] tables)")
     g.add_argument("--update", action="store_true", help="rewrite the references (explicitly; nothing else does)")
     g.add_argument("--report", default=None, help="HTML report folder (default: beside the suite)")
     allow_outside(g, "--update: write references outside the suite's folder (.., absolute paths)")
@@ -199,12 +203,13 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--kinds", type=_csv_nonempty, default=None, help="camera kinds, comma-separated (default: all)")
     st.add_argument("--scenes", type=_csv_nonempty, default=None,
                     help="scenes (default: checker-room,cornell-box,street)")
-    st.add_argument("--width", type=_positive, default=None)
-    st.add_argument("--height", type=_positive, default=None)
-    st.add_argument("--spp", type=_positive, default=None)
-    st.add_argument("--seed", type=_seed, default=None)
+    st.add_argument("--width", type=_positive, default=None, help="image width of each view (default 320)")
+    st.add_argument("--height", type=_positive, default=None, help="image height of each view (default 240)")
+    st.add_argument("--spp", type=_positive, default=None, help="samples per pixel (default 64)")
+    st.add_argument("--seed", type=_seed, default=None,
+                    help="seed of the dataset: cameras, scenes and renders (default 0; one seed, one dataset)")
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
-    st.add_argument("--variant", default=None)
+    st.add_argument("--variant", default=None, help=VARIANT_HELP)
     st.add_argument("--rectified", action="store_const", const=True, default=None,
                     help="rectified pinhole pairs (Middlebury layout: disp0.pfm, calib.txt)")
     st.add_argument("--rays", action="store_const", const=True, default=None,
@@ -233,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.set_defaults(func=cmd_stereo)
 
     bt = sub.add_parser("batch", help="run a list of renders (JSON list or TOML [[render]]), optionally on Ray")
-    bt.add_argument("file", metavar="FILE")
+    bt.add_argument("file", metavar="FILE", help="the batch: a JSON list of jobs or TOML [[render]] tables")
     executor_args(bt)
     allow_outside(bt, "write outputs outside the batch file's folder (.., absolute paths)")
     bt.set_defaults(func=cmd_batch)
@@ -250,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--start", type=_vec, default=None, help="path start x,y,z (default -16,1.2,3)")
     pa.add_argument("--end", type=_vec, default=None, help="path end x,y,z (default 16,1.2,3)")
     pa.add_argument("--look", type=_vec, default=None, help="viewing direction (default 0,0,-1)")
-    pa.add_argument("--up", type=_vec, default=None)
+    pa.add_argument("--up", type=_vec, default=None, help="up direction x,y,z (default 0,1,0; an XML scene: its "
+                    "sensor's up)")
     pa.add_argument("--vfov", type=_ANGLE, default=None,
                     help="vertical field of view, degrees (default 60; an XML scene: its sensor's)")
     pa.add_argument("--length", type=_POSITIVE_NUMBER, default=None,
@@ -269,7 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "default 0.032, an XML scene: 0.0065 x its median depth)")
     pa.add_argument("--centre", type=_vec, default=None, help="ODS circle centre (default 0,1.2,2; an XML "
                     "scene: its sensor's eye)")
-    pa.add_argument("--variant", default=None)
+    pa.add_argument("--variant", default=None, help=VARIANT_HELP)
     pa.set_defaults(func=cmd_panorama)
 
     mo = sub.add_parser("mosaic", help="a cubist mosaic of General Linear Cameras rendered in one pass")
@@ -281,19 +287,20 @@ def build_parser() -> argparse.ArgumentParser:
                     "for x_000.png, ...)")
     mo.add_argument("--width", type=_positive, default=320)
     mo.add_argument("--height", type=_positive, default=240)
-    mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))
+    mo.add_argument("--grid", nargs="+", action=_GridAction, default=(8, 6), metavar="NX,NY",
+                    help="cells across and down, each split into two triangular tiles")
     mo.add_argument("--strength", type=_FINITE, default=0.04, help="ray-field perturbation (default 0.04)")
     mo.add_argument("--frames", type=_positive, default=24, help="faux-animation frames")
     mo.add_argument("--spp", type=_positive, default=64)
     mo.add_argument("--seed", type=_seed, default=0)
     mo.add_argument("--save-mosaic", default=None, help="also write the mosaic JSON (to edit and re-render)")
-    mo.add_argument("--variant", default=None)
+    mo.add_argument("--variant", default=None, help=VARIANT_HELP)
     mo.set_defaults(func=cmd_mosaic)
 
     ga = sub.add_parser("gallery", help="render the gallery into outputs/gallery/")
     ga.add_argument("--out", default="outputs/gallery")
     ga.add_argument("--spp", type=_positive, default=128)
-    ga.add_argument("--variant", default=None)
+    ga.add_argument("--variant", default=None, help=VARIANT_HELP)
     ga.set_defaults(func=cmd_gallery)
 
     s = sub.add_parser("scenes", help="list the standard scenes")

@@ -2,18 +2,27 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
 from typing import Any
 
-__all__ = ["Progress", "Ticker", "is_terminal", "format_seconds"]
+__all__ = ["Progress", "Ticker", "is_terminal", "format_seconds", "MIN_COLUMNS"]
+
+
+#: Fewest columns a bar is drawn in; a terminal that reports fewer (``script`` and some CI runners report 0)
+#: gets the plain one-line records a log gets.
+MIN_COLUMNS = 20
 
 
 def is_terminal(stream: Any) -> bool:
-    """Whether ``stream`` is an interactive terminal (a bar is drawn only there)."""
+    """Whether ``stream`` is an interactive terminal at least :data:`MIN_COLUMNS` wide (a bar is drawn only
+    there; elsewhere progress is plain lines)."""
     try:
-        return bool(stream.isatty())
+        if not stream.isatty():
+            return False
+        return os.get_terminal_size(stream.fileno()).columns >= MIN_COLUMNS
     except (AttributeError, ValueError, OSError):
         return False
 

@@ -117,6 +117,9 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
         if is_xml_scene(scene):
             return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
         return default_camera(scene, spec, *fit_size(width, height, 320, 240))
+    if not os.path.lexists(spec):
+        raise cameras.CameraFileError(f"camera {spec!r}: no such camera file, and not a camera kind "
+                                      f"({', '.join(cameras.VIEW_KINDS)})")
     cam = cameras.load_camera(spec)
     if width or height:
         cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))

@@ -93,8 +93,9 @@ class _Resolver:
 def _path(scene: str | os.PathLike) -> Path:
     p = Path(scene)
     if not p.is_file():
-        raise UnknownSceneError(f"unknown scene {str(scene)!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
-                                "and not a Mitsuba XML file")
+        why = "not a regular file" if os.path.lexists(p) else "no such file"
+        raise UnknownSceneError(f"unknown scene {str(scene)!r}: not a standard scene ({', '.join(scenes.SCENES)}), "
+                                f"and as a Mitsuba XML file: {why}")
     return p.resolve()
 
 
