@@ -30,7 +30,8 @@ def caption_lines(text: str, width: int, size: int = 13) -> list[str]:
     return lines or [""]
 
 
-def label_image(img8: np.ndarray, text: str, *, height: int = 18, size: int = 13, lines: int | None = None) -> np.ndarray:
+def label_image(img8: np.ndarray, text: str, *, height: int = 18, size: int = 13,
+                lines: int | None = None) -> np.ndarray:
     """An 8-bit RGB image with a caption strip underneath (OpenImageIO's text): ``height`` pixels a line, the
     caption wrapped at spaces to the image's width (``lines``: at least this many lines, so that the tiles of one
     contact sheet line up), the font made smaller where a word alone is wider than the image."""
