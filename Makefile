@@ -1,5 +1,5 @@
 # lincam: `make demo` sets up and renders the demo; `make test` sets up and runs the tests.
-.PHONY: setup demo test test-slow lint bench clean references docs
+.PHONY: setup demo test test-slow lint bench clean references docs example-pictures
 
 setup:
 	@bash scripts/setup.sh
@@ -32,3 +32,13 @@ clean:
 
 references: setup
 	.venv/bin/lincam regress tests/references/suite.toml --update
+
+# The pictures of the docs' example pages (docs/images/examples/), made by the examples themselves.
+example-pictures: setup
+	d=$$(mktemp -d) && cd $$d && \
+	$(CURDIR)/.venv/bin/python $(CURDIR)/examples/cubist_mosaic.py --out cubist.png --width 320 --height 240 --spp 16 && \
+	$(CURDIR)/.venv/bin/python $(CURDIR)/examples/pushbroom_panorama_xml.py --out pano.png --spp 16 && \
+	$(CURDIR)/.venv/bin/python $(CURDIR)/examples/stereo_loader.py --out ds --pairs 1 --width 160 --height 120 && \
+	cp cubist.png $(CURDIR)/docs/images/examples/cubist_mosaic.png && \
+	cp pano.png $(CURDIR)/docs/images/examples/pushbroom_panorama_xml.png && \
+	cp ds/pair_0000/epipolar.png $(CURDIR)/docs/images/examples/stereo_loader.png
