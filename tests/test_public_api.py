@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -68,3 +69,15 @@ def test_geometry_without_mitsuba_and_the_command_as_a_module():
 def test_the_package_is_typed():
     for package in ("lincam", "cameras", "renderer", "scenes"):
         assert (ROOT / package / "py.typed").is_file(), package
+
+
+def test_the_readmes_python_example_runs(tmp_path):
+    """The README's "Python" block, as a user pastes it (in a fresh process, in an empty folder)."""
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("\n## Python\n"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    assert "import numpy as np, lincam" in code
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith(")") and " ok " in out.stdout  # the check's row: within tolerance
+    assert (tmp_path / "cam.json").is_file() and (tmp_path / "box.exr").is_file() and (tmp_path / "box.png").is_file()
