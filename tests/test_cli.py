@@ -71,7 +71,8 @@ def test_a_missing_camera_or_scene_says_so_and_lists_the_choices(tmp_path, capsy
     out = str(tmp_path / "x.png")
     assert main(["render", "cornell-box", "--camera", "fisheye", "--out", out]) == 2
     err = capsys.readouterr().err.strip()
-    assert "no such camera file" in err and "pinhole, orthographic, two-slit" in err and "\n" not in err
+    assert "not a camera kind (pinhole, orthographic, two-slit" in err and "no such camera file" in err
+    assert "\n" not in err
     assert main(["render", str(tmp_path / "nosuch.xml"), "--camera", "pinhole", "--out", out]) == 2
     err = capsys.readouterr().err.strip()
     assert "no such file" in err and "cornell-box" in err and "\n" not in err
@@ -94,7 +95,7 @@ def test_classify_file_and_json(tmp_path, capsys):
     (["classify", "nosuchfile.json"], "no such file"),
     (["render", "no-such-scene", "--camera", "pinhole", "--out", "x.png"],
      "unknown scene 'no-such-scene': not a standard scene"),
-    (["check", "cornell-box", "--camera", "missing.json"], "cannot read"),
+    (["check", "cornell-box", "--camera", "missing.json"], "camera file 'missing.json': no such file"),
 ])
 def test_bad_input_one_line(args, msg, capsys):
     assert main(args) == 2

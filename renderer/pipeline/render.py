@@ -118,8 +118,10 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
             return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
         return default_camera(scene, spec, *fit_size(width, height, 320, 240))
     if not os.path.lexists(spec):
-        raise cameras.CameraFileError(f"camera {spec!r}: no such camera file, and not a camera kind "
-                                      f"({', '.join(cameras.VIEW_KINDS)})")
+        if Path(spec).suffix or os.sep in spec:
+            raise cameras.CameraFileError(f"camera file {spec!r}: no such file")
+        raise cameras.CameraFileError(f"camera {spec!r}: not a camera kind ({', '.join(cameras.VIEW_KINDS)}) "
+                                      "and no such camera file")
     cam = cameras.load_camera(spec)
     if width or height:
         cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))
