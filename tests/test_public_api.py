@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import re
 import subprocess
 import sys
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 
 import lincam
+from renderer._moved import MOVED
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -81,3 +83,15 @@ def test_the_readmes_python_example_runs(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith(")") and " ok " in out.stdout  # the check's row: within tolerance
     assert (tmp_path / "cam.json").is_file() and (tmp_path / "box.exr").is_file() and (tmp_path / "box.png").is_file()
+
+
+@pytest.mark.parametrize("old", sorted(MOVED))
+def test_old_module_paths_still_import_and_say_where_the_code_went(old):
+    """Release 0.1's module paths (before the renderer's four layers) forward to the modules now, warning."""
+    new = importlib.import_module(MOVED[old])
+    sys.modules.pop(old, None)  # a first import, whatever ran before in this process
+    with pytest.warns(DeprecationWarning, match=f"{old} moved to {MOVED[old]}"):
+        alias = importlib.import_module(old)
+    public = [n for n in getattr(new, "__all__", dir(new)) if not n.startswith("_")]
+    assert public and all(getattr(alias, n) is getattr(new, n) for n in public)
+    assert new.__name__ == MOVED[old]  # the module itself is untouched by the alias
