@@ -1,0 +1,698 @@
+"""Stereo-compatible pairs of linear cameras (Seitz and Kim's epipolar families) and their rectification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..camera import LinearCamera
+from ..errors import CameraError
+from ..lines import join
+from .geometry import epipolar_conic, fundamental_matrix
+
+__all__ = ["StereoCompatibility", "RectifiedPair", "stereo_compatible", "rectify"]
+
+#: Default relative tolerance of :func:`stereo_compatible`: lines and points are compared in a frame whose unit
+#: length is the size of the set-up, so ``1e-9`` is float64 geometry with room for a few thousand roundings.
+DEFAULT_STEREO_RTOL = 1e-9
+
+
+# ---------------------------------------------------------------------------------------------- the result
+@dataclass(frozen=True)
+class StereoCompatibility:
+    """What :func:`stereo_compatible` found: truthy for a compatible pair, falsy with a ``reason`` otherwise.
+
+    Attributes
+    ----------
+    compatible : bool
+        A one-parameter family of surfaces holds every ray of both cameras (``bool(result)``).
+    family : str or None
+        ``"planes"`` (a pencil of planes through ``line``: rectifiable with linear cameras, see :func:`rectify`),
+        ``"quadrics"`` (the doubly ruled quadrics through the skew quadrilateral of two two-slit cameras' slits:
+        compatible, but not rectifiable with plane retinas) or None.
+    case : str
+        The configuration, e.g. ``"two-slit/two-slit sharing a slit"``, ``"pinhole/pinhole (the baseline)"``.
+    line : (6,) ndarray or None
+        Plücker ``(d; m)`` (unit norm, world coordinates) of the line ``l`` that every ray of both cameras meets
+        (family ``"planes"``); ``d = 0`` for a line at infinity (a pencil of parallel planes).
+    reason : str
+        Why the pair is compatible (the evidence) or why not.
+    decided : bool
+        False when the answer is "no family found" but a family that was not tested could exist (pairs with a
+        pencil or oblique camera: their doubly ruled quadric families are not tested).
+    residual : float
+        Largest incidence ``|<xi, l*>|`` of the sampled rays of both cameras with ``line``, in units of
+        ``scale`` (NaN without a line).
+    tolerance : float
+        The relative tolerance used (``rtol``): lines, points and incidences are compared to ``rtol * scale``.
+    scale : float
+        The size ``L`` of the set-up (world units): the largest of the retinas' sizes and of the distance
+        between the retina centres.
+    conic_degeneracy : float
+        Cross-check from the 6x6 fundamental matrix: the largest ``|det C| / |C|^3`` of the epipolar conics ``C``
+        (in image coordinates scaled to the unit square) of a few pixels of view 0. A pencil-of-planes pair has
+        line-pair conics (about 1e-16); a generic pair has values of order 1e-3 to 1.
+    """
+
+    compatible: bool
+    family: str | None
+    case: str
+    line: np.ndarray | None
+    reason: str
+    decided: bool
+    residual: float
+    tolerance: float
+    scale: float
+    conic_degeneracy: float
+
+    def __bool__(self) -> bool:
+        return self.compatible
+
+    @property
+    def rectifiable(self) -> bool:
+        """True for a pencil-of-planes pair: :func:`rectify` makes two linear cameras with common rows."""
+        return self.compatible and self.family == "planes"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (for a dataset manifest)."""
+        return {"compatible": self.compatible, "family": self.family, "case": self.case,
+                "line": None if self.line is None else self.line.tolist(), "reason": self.reason,
+                "decided": self.decided, "residual": self.residual, "tolerance": self.tolerance,
+                "scale": self.scale, "conic_degeneracy": self.conic_degeneracy}
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+def _check_camera(name: str, cam: Any) -> LinearCamera:
+    if not isinstance(cam, LinearCamera):
+        raise TypeError(f"`{name}`: expected a cameras.LinearCamera, got {type(cam).__name__} {cam!r}"[:200])
+    return cam
+
+
+def _check_rtol(rtol: Any) -> float:
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.integer, np.floating)):
+        raise TypeError(f"`rtol`: expected a float in (0, 0.1), got {type(rtol).__name__} {rtol!r}")
+    if not np.isfinite(rtol) or not 0 < rtol < 0.1:
+        raise CameraError(f"`rtol`: expected a relative tolerance in (0, 0.1), got {rtol!r}")
+    return float(rtol)
+
+
+def _retina_centre(cam: LinearCamera) -> np.ndarray:
+    return cam.retina_origin + 0.5 * cam.width * cam.ex + 0.5 * cam.height * cam.ey
+
+
+def _retina_size(cam: LinearCamera) -> float:
+    return float(max(np.linalg.norm(cam.ex) * cam.width, np.linalg.norm(cam.ey) * cam.height))
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """The set-up's frame: origin ``c`` (between the retina centres), unit length ``L``."""
+
+    c: np.ndarray
+    L: float
+
+    def line(self, xi: np.ndarray) -> np.ndarray:
+        """A world line as a unit 6-vector in the frame (moment about ``c``, in units of ``L``)."""
+        d, m = xi[..., :3], xi[..., 3:]
+        out = np.concatenate([d, (m - np.cross(self.c, d)) / self.L], axis=-1)
+        return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+    def point(self, X: np.ndarray) -> np.ndarray:
+        """A homogeneous world point as a unit 4-vector in the frame."""
+        out = np.concatenate([(X[:3] - X[3] * self.c) / self.L, X[3:]])
+        return out / np.linalg.norm(out)
+
+    def world_line(self, xi: np.ndarray) -> np.ndarray:
+        """Back from the frame to a unit world 6-vector."""
+        d, m = xi[:3], xi[3:] * self.L
+        out = np.concatenate([d, m + np.cross(self.c, d)])
+        return out / np.linalg.norm(out)
+
+
+def _frame_of(cam0: LinearCamera, cam1: LinearCamera) -> _Frame:
+    c0, c1 = _retina_centre(cam0), _retina_centre(cam1)
+    L = max(_retina_size(cam0), _retina_size(cam1), float(np.linalg.norm(c1 - c0)))
+    return _Frame(0.5 * (c0 + c1), L)
+
+
+def _line_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance of two unit frame lines as projective points (sign-free)."""
+    return float(min(np.linalg.norm(a - b), np.linalg.norm(a + b)))
+
+
+def _incidence(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``<a, b*>`` of (frame) lines: zero where they meet."""
+    return np.sum(a[..., :3] * b[..., 3:], axis=-1) + np.sum(a[..., 3:] * b[..., :3], axis=-1)
+
+
+def _point_line_gap(X: np.ndarray, xi: np.ndarray) -> float:
+    """Distance (frame units) of a frame point from a frame line; the sine of the angle for a point at infinity.
+
+    Zero where the point lies on the line (``x cross d = w m``); infinite for a finite point and a line at infinity.
+    """
+    x, w, d, m = X[:3], X[3], xi[:3], xi[3:]
+    r = float(np.linalg.norm(np.cross(x, d) - w * m))
+    nd = float(np.linalg.norm(d))
+    if abs(w) > 1e-12 * np.linalg.norm(x):  # finite point
+        return r / (abs(w) * nd) if nd > 1e-12 else float("inf")
+    return r / (float(np.linalg.norm(x)) * (nd if nd > 1e-12 else float(np.linalg.norm(m))))
+
+
+def _sample_pixels(cam: LinearCamera, n: int = 5) -> np.ndarray:
+    fx = (np.arange(n) + 0.5) / n
+    gx, gy = np.meshgrid(fx * cam.width, fx * cam.height)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def _frame_rays(cam: LinearCamera, frame: _Frame, n: int = 5) -> np.ndarray:
+    """Unit frame Plücker vectors of an ``n x n`` grid of the camera's rays."""
+    o, d = cam.rays(_sample_pixels(cam, n))
+    return frame.line(np.concatenate([d, np.cross(o, d)], axis=1))
+
+
+def _directrices(cam: LinearCamera, frame: _Frame) -> tuple[str, list[np.ndarray], np.ndarray | None]:
+    """The camera's real lines that meet all its rays (slits or axis, as unit frame lines), or its centre."""
+    if cam.kind == "pinhole":
+        return "centre", [], frame.point(cam.centre)
+    if cam.kind == "two-slit":
+        return "slits", [frame.line(s) for s in cam.slits], None
+    if cam.kind == "pencil":
+        return "axis", [frame.line(cam.axis)], None
+    return "none", [], None
+
+
+def _conic_degeneracy(cam0: LinearCamera, cam1: LinearCamera) -> float:
+    """Largest ``|det C| / |C|^3`` of the epipolar conics (image 1 scaled to the unit square) of 9 pixels of 0."""
+    F = fundamental_matrix(cam0, cam1)
+    S = np.diag([cam1.width, cam1.height, 1.0])
+    worst = 0.0
+    for px in _sample_pixels(cam0, 3):
+        C = S @ epipolar_conic(F, px) @ S
+        nrm = np.linalg.norm(C)
+        if nrm > 0:
+            worst = max(worst, abs(np.linalg.det(C)) / nrm ** 3)
+    return float(worst)
+
+
+def _fmt_line(xi: np.ndarray) -> str:
+    d, m = xi[:3], xi[3:]
+    if np.linalg.norm(d) <= 1e-12 * np.linalg.norm(m):
+        return f"the line at infinity of the planes normal to ({', '.join(f'{v:.4g}' for v in m / np.linalg.norm(m))})"
+    p = np.cross(d, m) / (d @ d)
+    u = d / np.linalg.norm(d)
+    return (f"the line through ({', '.join(f'{v:.4g}' for v in p)}) direction "
+            f"({', '.join(f'{v:.4g}' for v in u)})")
+
+
+# ---------------------------------------------------------------------------------------------- the test
+def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = DEFAULT_STEREO_RTOL
+                      ) -> StereoCompatibility:
+    """Whether two linear cameras form a stereo-compatible pair, and their family of epipolar surfaces.
+
+    A pair is stereo-compatible (Seitz and Kim, "The space of all stereo images", IJCV 2002) when a
+    one-parameter family of surfaces holds every ray of both cameras, so that the two rays of a scene point lie
+    on the same surface: mapping surfaces to image rows then rectifies the pair.
+
+    **Detected: pencils of planes.** Every ray of both cameras meets one line ``l``; then every plane through
+    ``l`` holds a planar pencil of rays of each camera (centres ``Q0(P)``, ``Q1(P)``, possibly at infinity) and
+    the planes through ``l`` are the epipolar surfaces. ``l`` is found from the classification's loci and then
+    checked on a 5 x 5 grid of each camera's rays:
+
+    * two pinholes: ``l`` is the baseline (also with an orthographic camera: a centre at infinity);
+    * a pinhole and a two-slit (pushbroom) or pencil camera whose slit (axis) passes through the centre;
+    * two two-slit cameras sharing a slit: crossed-slits pairs, two pushbrooms on one path (the finite slit,
+      with different ray planes) or with the same ray planes (the slit at infinity: a pencil of parallel planes);
+    * a two-slit camera and a pencil camera whose axis is one of the slits, two pencils sharing their axis.
+
+    **Detected: doubly ruled quadrics, for two two-slit cameras only.** When each slit of one camera meets both
+    slits of the other, the four slits form a skew quadrilateral; the quadrics through it are a pencil of doubly
+    ruled quadrics (hyperboloids of one sheet or hyperbolic paraboloids), each holding a regulus of rays of
+    each camera: ``family="quadrics"``, compatible but not rectifiable with plane retinas.
+
+    **Not detected**: the doubly ruled quadric families of pairs with a pencil or an oblique camera (Pajdla's
+    oblique stereo pairs are of this kind). An oblique camera has no real line meeting all its rays, so it has
+    no pencil-of-planes family; for such pairs (and pencil pairs without a shared axis) the result is falsy with
+    ``decided=False`` and a reason that says so. Pinhole pairs are decided completely (a pinhole's rays on a
+    quadric are at most two lines, so only planes can hold them), and so are pairs of two-slit cameras.
+
+    A pair whose two cameras have the same rays (two pinholes with one centre, two two-slit cameras with the same
+    slits) has no parallax and is reported as not compatible.
+
+    Parameters
+    ----------
+    cam0, cam1 : LinearCamera
+    rtol : float, optional
+        Relative tolerance: lines and points are compared in a frame centred between the retina centres whose
+        unit is the set-up size ``L`` (the largest retina size or the distance between the retina centres), and
+        ``|<xi, l*>| <= rtol`` is asked of every sampled ray. The default ``1e-9`` suits cameras built in float64;
+        cameras read back from float32 files need about ``1e-6``.
+
+    Returns
+    -------
+    StereoCompatibility
+        Truthy when compatible; ``reason`` says why not otherwise.
+
+    Raises
+    ------
+    TypeError
+        ``cam0`` or ``cam1`` is not a :class:`cameras.LinearCamera`, or ``rtol`` is not a number.
+    CameraError
+        ``rtol`` outside ``(0, 0.1)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cameras import look_at
+    >>> c0 = look_at("two-slit", [0, 0, 4], [0, 0, 0], width=32, height=24)
+    >>> T = np.eye(4); T[0, 3] = 0.3          # move along the horizontal slit
+    >>> bool(stereo_compatible(c0, c0.transformed(T)))
+    True
+    """
+    cam0 = _check_camera("cam0", cam0)
+    cam1 = _check_camera("cam1", cam1)
+    rtol = _check_rtol(rtol)
+    frame = _frame_of(cam0, cam1)
+    k0, k1 = cam0.type, cam1.type
+    pair = f"{k0}/{k1}"
+    conic = _conic_degeneracy(cam0, cam1)
+
+    def result(ok: bool, family: str | None, case: str, line: np.ndarray | None, reason: str,
+               decided: bool = True, residual: float = float("nan")) -> StereoCompatibility:
+        return StereoCompatibility(ok, family, case, None if line is None else frame.world_line(line), reason,
+                                   decided, residual, rtol, frame.L, conic)
+
+    # no parallax: the same rays
+    r0, r1 = _frame_rays(cam0, frame), _frame_rays(cam1, frame)
+    _, sv, vt = np.linalg.svd(r0)
+    rank0 = int(np.sum(sv > 1e-8 * sv[0]))
+    off = r1 - (r1 @ vt[:rank0].T) @ vt[:rank0]
+    if float(np.max(np.linalg.norm(off, axis=1))) <= rtol * 100:
+        return result(False, None, f"{pair} with the same rays", None,
+                      "the two cameras have the same rays (one congruence): no parallax, nothing to match")
+
+    t0, lines0, C0 = _directrices(cam0, frame)
+    t1, lines1, C1 = _directrices(cam1, frame)
+    tol = rtol
+    candidates: list[tuple[np.ndarray, str]] = []
+    why_not: list[str] = []
+    if t0 == "centre" and t1 == "centre":
+        xi = join(C0, C1)
+        if np.linalg.norm(xi) <= tol:
+            return result(False, None, f"{pair} with one centre", None,
+                          "the two pinholes have the same centre: no baseline, no parallax")
+        candidates.append((xi / np.linalg.norm(xi), f"{pair} (the baseline)"))
+    elif "centre" in (t0, t1):
+        C, lines, other, which = (C0, lines1, t1, 1) if t0 == "centre" else (C1, lines0, t0, 0)
+        if other == "none":
+            return result(False, None, f"{pair}", None,
+                          f"camera {which} is oblique: no real line meets all its rays, so no plane through a line "
+                          "holds rays of both cameras, and a pinhole's rays cannot fill a quadric's regulus")
+        gaps = [_point_line_gap(C, xi) for xi in lines]
+        for xi, g in zip(lines, gaps):
+            if g <= tol:
+                candidates.append((xi, f"{pair} with the {'slit' if other == 'slits' else 'axis'} through the "
+                                        f"centre"))
+        if not candidates:
+            why_not.append(f"no {'slit' if other == 'slits' else 'axis'} of camera {which} passes through the "
+                           f"pinhole's centre (closest: {min(gaps):.3g} L, L = {frame.L:.4g}; tolerance {tol:.1g} L)")
+    else:
+        if t0 == "none" or t1 == "none":
+            which = 0 if t0 == "none" else 1
+            return result(False, None, pair, None,
+                          f"camera {which} is oblique: no real line meets all its rays, so there is no pencil of "
+                          "planes; doubly ruled quadric families (Pajdla's oblique stereo pairs) are not tested",
+                          decided=False)
+        best = np.inf
+        for a in lines0:
+            for b in lines1:
+                g = _line_gap(a, b)
+                best = min(best, g)
+                if g <= tol:
+                    xi = a + b if np.linalg.norm(a + b) >= np.linalg.norm(a - b) else a - b
+                    name0 = "slit" if t0 == "slits" else "axis"
+                    name1 = "slit" if t1 == "slits" else "axis"
+                    shared = name0 if name0 == name1 else f"{name0} (the other's {name1})"
+                    article = "an" if shared[0] == "a" else "a"
+                    candidates.append((xi / np.linalg.norm(xi), f"{pair} sharing {article} {shared}"))
+        if not candidates:
+            why_not.append(f"the cameras share no {'slit' if 'slits' in (t0, t1) else 'axis'}: closest pair of "
+                           f"lines {best:.3g} apart (about the angle in radians plus the distance in units of "
+                           f"L = {frame.L:.4g}; tolerance {tol:.1g})")
+
+    rays = np.concatenate([r0, r1])
+    for xi, case in candidates:
+        res = float(np.max(np.abs(_incidence(rays, xi))))
+        if res <= 10 * tol:
+            return result(True, "planes", case, xi,
+                          f"every sampled ray of both cameras meets {_fmt_line(frame.world_line(xi))} "
+                          f"(largest |<xi, l*>| = {res:.2g} L): the planes through it are the epipolar surfaces",
+                          residual=res)
+        why_not.append(f"candidate line {_fmt_line(frame.world_line(xi))} misses sampled rays by {res:.3g} L")
+
+    # two two-slit cameras: the quadrics through the slits' skew quadrilateral
+    if t0 == "slits" and t1 == "slits":
+        inc = np.array([[abs(_incidence(a, b)) for b in lines1] for a in lines0])
+        if float(np.max(inc)) <= tol:
+            return result(True, "quadrics", f"{pair} whose slits form a skew quadrilateral", None,
+                          "each slit of one camera meets both slits of the other: the doubly ruled quadrics through "
+                          "the four slits hold a regulus of rays of each camera (not rectifiable with plane "
+                          "retinas)")
+        why_not.append(f"and the slits do not form a skew quadrilateral (largest slit incidence {np.max(inc):.3g}), "
+                       "so no doubly ruled quadric family either")
+        return result(False, None, pair, None,
+                      "; ".join(why_not) + f"; the epipolar conics are not line pairs (|det C| / |C|^3 up to "
+                      f"{conic:.2g})")
+    decided = "centre" in (t0, t1)
+    tail = "" if decided else "; doubly ruled quadric families of pencil cameras are not tested"
+    return result(False, None, pair, None, "; ".join(why_not) + tail, decided=decided)
+
+
+# ---------------------------------------------------------------------------------------------- rectification
+@dataclass(frozen=True)
+class RectifiedPair:
+    """Two rectified linear cameras of a pencil-of-planes pair: row ``py`` of both images is one epipolar plane.
+
+    The cameras keep their maps (their rays); only the retinas change: both lie in one plane ``Pi`` parallel to
+    the shared line ``l``, with square pixels of side ``h = pixel_size``, ``ex`` along ``l`` (for a line at
+    infinity, along the retina's cut with the parallel epipolar planes), the same ``ey`` and the same row origin.
+    ``cam1``'s retina is ``cam0``'s moved by ``shift`` pixels along the rows: ``o1 = o0 + shift ex``. Everything
+    below is closed form in float64 (no iteration, no fitting).
+
+    **Row frame.** Row ``py`` (continuous) is the plane ``P(py)`` through ``l`` and the retina point
+    ``o0 + py ey`` (:meth:`epipolar_plane`). Its frame has origin ``o0 + py ey`` (:meth:`row_origin`), unit axis
+    ``e_s = ex / |ex|`` along the row and unit ``e_t(py)`` in ``P``, orthogonal to the row, on the rays' side of
+    the retina (:meth:`row_normal_axis`). View ``v``'s retina point of column ``px`` is at ``a0 = px h``,
+    ``a1 = (px + shift) h`` along the row (:meth:`row_position`), and its ray is
+    ``X(tau) = origin + (a + g tau) e_s + tau e_t``, ``tau >= 0``. All rays of one row of view ``v`` pass through
+    the in-plane centre ``Q_v(py) = (s, t, w)`` (:meth:`row_centres`, homogeneous; ``w = 0``: parallel rays, an
+    in-plane orthographic camera), so the slope of the ray at ``a`` is ``g_v(a) = (a w - s) / (-t)``.
+
+    **Disparity to depth.** With ``d = px0 - px1``, ``a0 - a1 = h (d - shift)`` and the scene point of row ``py``
+    is at ``tau = (a0 - a1) / (g1(a1) - g0(a0))``; its distance from view 0's retina along view 0's ray is
+    ``tau sqrt(1 + g0(a0)^2)`` (:meth:`depth_from_disparity`).
+    """
+
+    cam0: LinearCamera
+    cam1: LinearCamera
+    compatibility: StereoCompatibility
+    line: np.ndarray
+    normal: np.ndarray
+    pixel_size: float
+    shift: float
+    _lp: np.ndarray = field(repr=False)
+    _ld: np.ndarray | None = field(repr=False)
+    _m: np.ndarray | None = field(repr=False)
+
+    @property
+    def width(self) -> int:
+        """Image width (both views)."""
+        return self.cam0.width
+
+    @property
+    def height(self) -> int:
+        """Image height (both views)."""
+        return self.cam0.height
+
+    @property
+    def e_s(self) -> np.ndarray:
+        """Unit row direction (world)."""
+        return self.cam0.ex / np.linalg.norm(self.cam0.ex)
+
+    def _rows(self, py: ArrayLike) -> np.ndarray:
+        p = np.asarray(py, dtype=np.float64)
+        if not np.all(np.isfinite(p)):
+            raise CameraError("`py`: expected finite row coordinates, got NaN or infinite values")
+        return p
+
+    def row_origin(self, py: ArrayLike) -> np.ndarray:
+        """World origin of the row frame: view 0's retina point ``o0 + py ey`` of column 0, (...,) -> (..., 3)."""
+        p = self._rows(py)
+        return self.cam0.retina_origin + p[..., None] * self.cam0.ey
+
+    def row_normal_axis(self, py: ArrayLike) -> np.ndarray:
+        """``e_t(py)``: unit vector in the row's epipolar plane, orthogonal to the row, on the rays' side."""
+        y = self.row_origin(py)
+        if self._ld is not None:
+            v = y - self._lp
+            v = v - (v @ self._ld)[..., None] * self._ld
+        else:
+            v = np.broadcast_to(np.cross(self._m, self.e_s), y.shape).copy()
+        v /= np.linalg.norm(v, axis=-1, keepdims=True)
+        return v * np.sign(v @ self.normal)[..., None]
+
+    def epipolar_plane(self, py: ArrayLike) -> np.ndarray:
+        """The epipolar plane of row ``py`` (both views) as a dual 4-vector ``(n, c)``, unit ``n``, (...,) -> (..., 4).
+
+        A scene point ``X`` seen at row ``py`` by either rectified camera satisfies ``n . X + c = 0``.
+        """
+        y = self.row_origin(py)
+        n = np.cross(self.e_s, self.row_normal_axis(py))
+        return np.concatenate([n, -np.sum(n * y, axis=-1, keepdims=True)], axis=-1)
+
+    def row_position(self, view: int, px: ArrayLike) -> np.ndarray:
+        """``a``: world distance along the row from the row origin to view ``view``'s retina point of column ``px``:
+        ``a0 = px h``, ``a1 = (px + shift) h``."""
+        p = np.asarray(px, dtype=np.float64)
+        if view == 0:
+            return p * self.pixel_size
+        if view == 1:
+            return (p + self.shift) * self.pixel_size
+        raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
+
+    def row_centres(self, view: int, py: ArrayLike) -> np.ndarray:
+        """Homogeneous in-plane centre ``Q = (s, t, w)`` of the rays of row ``py`` of view ``view``, (...,) -> (..., 3).
+
+        In the row frame (``s`` along ``e_s``, ``t`` along ``e_t``) every ray of that row passes through the
+        point ``(s / w, t / w)``; ``w = 0`` means parallel rays of direction ``(s, t)``. For a pinhole it is the
+        centre, for a two-slit camera the meet of its other slit with the epipolar plane, for a pushbroom on the
+        shared path the direction of its ray planes within the epipolar plane.
+        """
+        cam = self.cam0 if view == 0 else self.cam1 if view == 1 else None
+        if cam is None:
+            raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
+        p = self._rows(py)
+        shape = p.shape
+        p = p.ravel()
+        lines = []
+        for col in (0.0, float(cam.width)):
+            a, g = self._ray_in_plane(cam, np.full_like(p, col), p, view)
+            lines.append(np.stack([np.ones_like(a), -g, -a], axis=-1))  # s - g t - a = 0
+        Q = np.cross(lines[0], lines[1])
+        Q /= np.linalg.norm(Q, axis=-1, keepdims=True)
+        return Q.reshape(shape + (3,))
+
+    def _ray_in_plane(self, cam: LinearCamera, px: np.ndarray, py: np.ndarray, view: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        _, d = cam.rays(np.stack([px, py], axis=-1))
+        et = self.row_normal_axis(py)
+        return self.row_position(view, px), (d @ self.e_s) / np.sum(d * et, axis=-1)
+
+    def slopes(self, view: int, pixels: ArrayLike) -> np.ndarray:
+        """``g``: slope ``ds/dt`` in the row frame of view ``view``'s rays at continuous ``pixels`` (N, 2) -> (N,)."""
+        cam = self.cam0 if view == 0 else self.cam1 if view == 1 else None
+        if cam is None:
+            raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
+        p = np.asarray(pixels, dtype=np.float64)
+        return self._ray_in_plane(cam, p[..., 0], p[..., 1], view)[1]
+
+    def depth_from_disparity(self, pixels0: ArrayLike, disparity: ArrayLike) -> np.ndarray:
+        """Distance from view 0's retina along its ray to the scene point of disparity ``d = px0 - px1``.
+
+        The closed form of the row model (class docstring): ``a0 = px0 h``, ``a1 = a0 - h (d - shift)``,
+        ``g_v(a) = (a w_v - s_v) / (-t_v)`` with ``Q_v = (s_v, t_v, w_v)`` = :meth:`row_centres`,
+        ``tau = (a0 - a1) / (g1(a1) - g0(a0))``, depth ``= tau sqrt(1 + g0(a0)^2)``. Infinite where the two
+        in-plane rays are parallel (``g0 = g1``: a point at infinity), negative for a point behind the retina.
+
+        Parameters
+        ----------
+        pixels0 : (N, 2) array_like
+            Continuous pixel coordinates ``(px0, py)`` in rectified view 0.
+        disparity : (N,) array_like
+            ``px0 - px1`` (rectified pixels).
+
+        Returns
+        -------
+        (N,) ndarray
+        """
+        p = np.asarray(pixels0, dtype=np.float64)
+        if p.ndim == 0 or p.shape[-1] != 2:
+            raise CameraError(f"`pixels0`: expected shape (N, 2), got shape {p.shape}")
+        d = np.broadcast_to(np.asarray(disparity, dtype=np.float64), p.shape[:-1])
+        a0 = self.row_position(0, p[..., 0])
+        a1 = a0 - self.pixel_size * (d - self.shift)
+        Q0, Q1 = self.row_centres(0, p[..., 1]), self.row_centres(1, p[..., 1])
+        g0 = (a0 * Q0[..., 2] - Q0[..., 0]) / -Q0[..., 1]
+        g1 = (a1 * Q1[..., 2] - Q1[..., 0]) / -Q1[..., 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = (a0 - a1) / (g1 - g0)
+        return tau * np.sqrt(1.0 + g0 * g0)
+
+    def points_from_disparity(self, pixels0: ArrayLike, disparity: ArrayLike) -> np.ndarray:
+        """World scene points of rectified view-0 pixels and their disparities, (N, 2), (N,) -> (N, 3)."""
+        p = np.asarray(pixels0, dtype=np.float64)
+        depth = self.depth_from_disparity(p, disparity)
+        o, dirs = self.cam0.rays(p)
+        return o + depth[..., None] * dirs
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description for a dataset manifest: the family, the line, ``shift``, pixel size, retinas."""
+        return {"family": "planes", "case": self.compatibility.case, "line": self.line.tolist(),
+                "linear": True, "resampled": False, "shift": self.shift, "pixel_size": self.pixel_size,
+                "normal": self.normal.tolist(), "width": self.width, "height": self.height,
+                "cam0": self.cam0.to_dict(), "cam1": self.cam1.to_dict()}
+
+
+def _extent_on_plane(cam: LinearCamera, q: np.ndarray, n: np.ndarray, ex: np.ndarray, ey: np.ndarray,
+                     name: str) -> np.ndarray:
+    """Bounding box ``(xmin, xmax, ymin, ymax)`` (world units along ``ex``, ``ey`` from ``q``) of the original
+    view's rays crossing the plane through ``q`` with normal ``n``."""
+    k = 17
+    f = np.linspace(0.0, 1.0, k)
+    w, h = float(cam.width), float(cam.height)
+    border = np.concatenate([np.stack([f * w, np.zeros(k)], 1), np.stack([f * w, np.full(k, h)], 1),
+                             np.stack([np.zeros(k), f * h], 1), np.stack([np.full(k, w), f * h], 1),
+                             _sample_pixels(cam, 5)])
+    o, d = cam.rays(border)
+    dn = d @ n
+    if np.any(np.abs(dn) < 1e-3):
+        raise CameraError(f"`{name}`: some of its rays are (nearly) parallel to the rectified retina plane "
+                          "(e.g. motion along the viewing direction); no linear rectified view covers this image, "
+                          "it would need a resampling (polar rectification)")
+    t = ((q - o) @ n) / dn
+    pts = o + t[:, None] * d - q
+    xs, ys = pts @ ex, pts @ ey
+    return np.array([xs.min(), xs.max(), ys.min(), ys.max()])
+
+
+def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None, height: int | None = None,
+            pixel_size: float | None = None, rtol: float = DEFAULT_STEREO_RTOL,
+            max_growth: float = 16.0) -> RectifiedPair:
+    """Rectified linear cameras of a pencil-of-planes pair: corresponding points share a row.
+
+    Both cameras keep their maps; the new retinas lie in one plane ``Pi`` parallel to the shared line ``l``
+    (through the midpoint of the original retina centres, normal the mean of the original normals made
+    orthogonal to ``l``), with ``ex`` along ``l`` (pointing like view 0's ``ex``), ``ey = n x ex`` and square
+    pixels. Every plane through ``l`` cuts ``Pi`` in a line parallel to ``ex``: a row, the same row in both
+    images because both retinas share the row origin and ``ey``. The rectified views are therefore linear cameras
+    (no resampling) for every pencil-of-planes family; the image frame of each view is the bounding box of its
+    original rays' crossings with ``Pi``, both of the same size, view 1's moved along the rows by ``shift`` pixels.
+
+    Where a linear rectified view is impossible this raises: a doubly ruled quadric family (epipolar surfaces cut
+    any plane in conics, so rows need a resampling of each view by the surface parameter), an original ray nearly
+    parallel to ``Pi`` (motion along the viewing direction: polar rectification, a resampling), a rectified image
+    more than ``max_growth`` times the original's pixel count, or ``Pi`` containing ``l`` or a camera's centre or
+    slit.
+
+    Parameters
+    ----------
+    cam0, cam1 : LinearCamera
+        A pair that :func:`stereo_compatible` finds compatible with ``family="planes"``.
+    width, height : int, optional
+        Size of both rectified images; by default the bounding box at ``pixel_size``.
+    pixel_size : float, optional
+        Pixel side in world units on ``Pi``; default ``sqrt(|ex0| |ey0|)`` (view 0's pixel area), or the size
+        that fits the bounding box into ``width x height`` when those are given.
+    rtol : float, optional
+        Passed to :func:`stereo_compatible`.
+    max_growth : float, optional
+        Largest allowed ratio of rectified to original pixel count (default 16).
+
+    Returns
+    -------
+    RectifiedPair
+
+    Raises
+    ------
+    TypeError
+        A camera is not a :class:`cameras.LinearCamera`.
+    CameraError
+        The pair is not a pencil-of-planes pair (the message gives :func:`stereo_compatible`'s reason), or one of
+        the cases above.
+    """
+    cam0 = _check_camera("cam0", cam0)
+    cam1 = _check_camera("cam1", cam1)
+    comp = stereo_compatible(cam0, cam1, rtol=rtol)
+    if not comp:
+        raise CameraError(f"`cam0`, `cam1`: not a stereo-compatible pair ({comp.case}): {comp.reason}")
+    if comp.family != "planes":
+        raise CameraError(f"`cam0`, `cam1`: compatible through {comp.family} ({comp.case}), whose epipolar surfaces "
+                          "are not planes: no plane retina turns them into rows (a resampling by the surface "
+                          "parameter would be needed, which lincam does not do)")
+    xi = comp.line
+    d, m = xi[:3], xi[3:]
+    n_sum = cam0.normal + cam1.normal
+    if np.linalg.norm(n_sum) < 1e-6:
+        raise CameraError("`cam0`, `cam1`: the retinas face opposite ways; no common rectified retina")
+    at_infinity = np.linalg.norm(d) <= 1e-12 * np.linalg.norm(m)
+    ex0 = cam0.ex / np.linalg.norm(cam0.ex)
+    if not at_infinity:
+        du = d / np.linalg.norm(d)
+        lp = np.cross(d, m) / (d @ d)
+        n = n_sum - (n_sum @ du) * du
+        if np.linalg.norm(n) < 1e-6 * np.linalg.norm(n_sum):
+            raise CameraError(f"`cam0`, `cam1`: the shared line ({_fmt_line(xi)}) is along the viewing direction; "
+                              "a retina parallel to it cannot see the image (a polar resampling would be needed)")
+        n /= np.linalg.norm(n)
+        ex = du if du @ ex0 >= 0 else -du
+        mh = None
+    else:
+        du, lp = None, None
+        mh = m / np.linalg.norm(m)
+        n = n_sum / np.linalg.norm(n_sum)
+        ex = np.cross(n, mh)
+        if np.linalg.norm(ex) < 1e-6:
+            raise CameraError("`cam0`, `cam1`: the retinas are parallel to the epipolar planes (normal "
+                              f"{mh.tolist()}): every plane would be one row")
+        ex /= np.linalg.norm(ex)
+        if ex @ ex0 < 0:
+            ex = -ex
+    ey = np.cross(n, ex)
+    q = 0.5 * (_retina_centre(cam0) + _retina_centre(cam1))
+    if lp is not None and abs((lp - q) @ n) <= 1e-6 * comp.scale:
+        raise CameraError(f"`cam0`, `cam1`: the rectified retina plane would contain the shared line ({_fmt_line(xi)})")
+    b0 = _extent_on_plane(cam0, q, n, ex, ey, "cam0")
+    b1 = _extent_on_plane(cam1, q, n, ex, ey, "cam1")
+    ymin, ymax = min(b0[2], b1[2]), max(b0[3], b1[3])
+    wx = max(b0[1] - b0[0], b1[1] - b1[0])
+    if pixel_size is not None:
+        if isinstance(pixel_size, bool) or not np.isfinite(pixel_size) or pixel_size <= 0:
+            raise CameraError(f"`pixel_size`: expected a positive number of world units, got {pixel_size!r}")
+        h = float(pixel_size)
+    elif width is not None or height is not None:
+        cands = []
+        if width is not None:
+            cands.append(wx / width)
+        if height is not None:
+            cands.append((ymax - ymin) / height)
+        h = max(cands)
+    else:
+        h = float(np.sqrt(np.linalg.norm(cam0.ex) * np.linalg.norm(cam0.ey)))
+    W = int(np.ceil(wx / h - 1e-6)) if width is None else width
+    H = int(np.ceil((ymax - ymin) / h - 1e-6)) if height is None else height
+    for nm, v in (("width", W), ("height", H)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v <= 0:
+            raise CameraError(f"`{nm}`: expected a positive integer, got {v!r}")
+    if W * H > max_growth * max(cam0.width * cam0.height, cam1.width * cam1.height):
+        raise CameraError(f"`cam0`, `cam1`: the rectified images would be {W} x {H} pixels, more than "
+                          f"{max_growth:g} times the originals (rays crossing the rectified retina at grazing "
+                          "angles); pass width/height/pixel_size or choose a pair whose shared line is not close "
+                          "to the viewing direction")
+    exv, eyv = ex * h, ey * h
+    ymid = 0.5 * (ymin + ymax)
+    xc0, xc1 = 0.5 * (b0[0] + b0[1]), 0.5 * (b1[0] + b1[1])
+    base = q + (ymid - 0.5 * H * h) * ey
+    o0 = base + (xc0 - 0.5 * W * h) * ex
+    o1 = base + (xc1 - 0.5 * W * h) * ex
+    try:
+        r0 = LinearCamera(cam0.map, o0, exv, eyv, W, H)
+    except CameraError as e:
+        raise CameraError(f"`cam0`: its rectified retina is not valid: {e}") from None
+    try:
+        r1 = LinearCamera(cam1.map, o1, exv, eyv, W, H)
+    except CameraError as e:
+        raise CameraError(f"`cam1`: its rectified retina is not valid: {e}") from None
+    shift = float((xc1 - xc0) / h)
+    return RectifiedPair(r0, r1, comp, xi, n, h, shift, lp, du, mh)

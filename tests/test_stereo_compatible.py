@@ -1,0 +1,336 @@
+"""Stereo-compatible pairs of linear cameras (cameras.epipolar.stereo): which pairs, their rectification, the
+row invariant and the disparity-to-depth formula, checked against the cameras' own projection and rays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import make_camera, random_rigid, scene_points
+
+import cameras
+from cameras.epipolar import RectifiedPair, StereoCompatibility, rectify, stereo_compatible
+
+W, H = 64, 48
+
+
+def _retina(z: float = 0.0, dx: float = 0.0, turn: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A retina 2 units wide at height z, looking along +z (turned by ``turn`` radians about y)."""
+    target = np.array([dx + np.sin(turn), 0.0, z + np.cos(turn)])
+    return cameras.look_at_retina([dx, 0.0, z], target, [0, 1, 0], 2.0, W, H)
+
+
+def _moved(cam: cameras.LinearCamera, T: np.ndarray) -> cameras.LinearCamera:
+    return cam.transformed(T)
+
+
+def _translation(v: list[float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = v
+    return T
+
+
+def _pair(family: str) -> tuple[cameras.LinearCamera, cameras.LinearCamera]:
+    """One pair per pencil-of-planes family, in general position (a seeded rigid motion of the whole set-up)."""
+    rng = np.random.default_rng(7919 + FAMILIES.index(family))
+    if family == "two-slit/two-slit":
+        # crossed slits; view 1 moved along the horizontal slit, its retina turned by 2 degrees
+        s1, s2 = ([0, 0, -1.0], [0, 1.0, 0]), ([0, 0, -2.5], [1.0, 0, 0])
+        c0 = cameras.two_slit(s1, s2, retina=_retina(), width=W, height=H)
+        c1 = cameras.two_slit(([0.35, 0, -1.0], [0, 1.0, 0]), s2, retina=_retina(dx=0.35, turn=0.035),
+                              width=W, height=H)
+    elif family == "pinhole/two-slit":
+        c0 = cameras.pinhole([0, 0, -1.0], retina=_retina(), width=W, height=H)
+        c1 = cameras.two_slit(([0.4, 0, -1.0], [1.0, 0, 0]), ([0.4, 0, -2.5], [0, 1.0, 0]),
+                              retina=_retina(dx=0.4), width=W, height=H)
+    elif family == "pushbroom/pushbroom (one path)":
+        # along-track stereo: one path, fore- and aft-looking ray planes
+        s = ([0, 0, -1.0], [1.0, 0, 0])
+        c0 = cameras.pushbroom(s, plane_normal=[1, 0, 0.25], retina=_retina(), width=W, height=H)
+        c1 = cameras.pushbroom(s, plane_normal=[1, 0, -0.25], retina=_retina(dx=0.3), width=W, height=H)
+    elif family == "pushbroom/pushbroom (parallel paths)":
+        # across-track stereo: the same ray planes, two parallel paths (the shared slit is at infinity)
+        c0 = cameras.pushbroom(([0, 0, -1.0], [1.0, 0, 0]), retina=_retina(), width=W, height=H)
+        c1 = cameras.pushbroom(([0, 0.3, -1.0], [1.0, 0, 0]), retina=_retina(), width=W, height=H)
+    elif family == "pinhole/pinhole":
+        # not rectified: view 1 to the right (ex points to -x here), turned by 3 degrees
+        c0 = cameras.pinhole([0, 0, -1.0], retina=_retina(), width=W, height=H)
+        c1 = cameras.pinhole([-0.3, 0.02, -1.0], retina=_retina(dx=-0.3, turn=0.05), width=W, height=H)
+    elif family == "two-slit/pencil":
+        c0 = cameras.two_slit(([0, 0, -1.0], [1.0, 0, 0]), ([0, 0, -2.5], [0, 1.0, 0]), retina=_retina(),
+                              width=W, height=H)
+        c1 = cameras.pencil(([0, 0, -1.0], [1.0, 0, 0]), plane_direction=[0, 0, 1.0], twist=0.3,
+                            retina=_retina(dx=0.2), width=W, height=H)
+    elif family == "pencil/pencil":
+        c0 = cameras.pencil(([0, 0, -1.0], [1.0, 0, 0]), plane_direction=[0, 0.2, 1.0], twist=0.3,
+                            retina=_retina(), width=W, height=H)
+        c1 = cameras.pencil(([0, 0, -1.0], [1.0, 0, 0]), plane_direction=[0, -0.2, 1.0], twist=0.3,
+                            retina=_retina(), width=W, height=H)
+    elif family == "orthographic/orthographic":
+        c0 = cameras.orthographic([0.1, 0, 1.0], retina=_retina(), width=W, height=H)
+        c1 = cameras.orthographic([-0.1, 0, 1.0], retina=_retina(), width=W, height=H)
+    else:
+        raise ValueError(family)
+    T = random_rigid(rng)
+    return _moved(c0, T), _moved(c1, T)
+
+
+FAMILIES = ("two-slit/two-slit", "pinhole/two-slit", "pushbroom/pushbroom (one path)",
+            "pushbroom/pushbroom (parallel paths)", "pinhole/pinhole", "two-slit/pencil", "pencil/pencil",
+            "orthographic/orthographic")
+
+
+def _common_points(rp: RectifiedPair, n: int = 3000, seed: int = 3) -> np.ndarray:
+    """Scene points on rays of rectified view 0 at distances 1..8 that rectified view 1 also sees."""
+    _, X = scene_points(rp.cam0, n, seed)
+    u1 = rp.cam1.project(X)
+    ok = rp.cam1.in_image(u1) & rp.cam1.visible(X) & rp.cam0.visible(X)
+    return X[ok]
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_pencil_of_planes_family_is_found_with_its_line(family: str) -> None:
+    c0, c1 = _pair(family)
+    r = stereo_compatible(c0, c1)
+    assert isinstance(r, StereoCompatibility)
+    assert r, r.reason
+    assert r.family == "planes" and r.rectifiable and r.decided
+    assert r.residual <= 10 * r.tolerance
+    # the line is a line, and the cameras' own rays meet it (checked again here on other pixels)
+    xi = r.line
+    assert abs(xi[:3] @ xi[3:]) <= 1e-12
+    for cam in (c0, c1):
+        px = np.random.default_rng(5).uniform([0, 0], [W, H], (50, 2))
+        rays = cam.plucker(px)
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+        # incidence, made scale-free by the set-up size (Plücker moments carry a length)
+        inc = np.abs(cameras.reciprocal_product(rays, xi)) / max(1.0, r.scale)
+        assert np.max(inc) <= 1e-9, family
+    # the fundamental-matrix cross-check: epipolar conics are line pairs
+    assert r.conic_degeneracy <= 1e-10, r.conic_degeneracy
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_rectified_rows_agree_and_disparity_gives_the_depth(family: str) -> None:
+    c0, c1 = _pair(family)
+    rp = rectify(c0, c1)
+    assert isinstance(rp.cam0, cameras.LinearCamera) and isinstance(rp.cam1, cameras.LinearCamera)
+    # same maps (same rays), new retinas
+    np.testing.assert_array_equal(rp.cam0.map, c0.map)
+    np.testing.assert_array_equal(rp.cam1.map, c1.map)
+    X = _common_points(rp)
+    assert len(X) >= 100, len(X)
+    u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
+    # the row invariant (issue: <= 1e-4 px; float64 geometry gives far less)
+    assert np.max(np.abs(u0[:, 1] - u1[:, 1])) <= 1e-6
+    # the epipolar plane of each row holds the point, and both rays (a second point on view 1's ray)
+    L = rp.compatibility.scale
+    for P in (rp.epipolar_plane(u0[:, 1]), rp.epipolar_plane(u1[:, 1])):
+        assert np.max(np.abs(np.sum(P[:, :3] * X, axis=1) + P[:, 3])) <= 1e-9 * L
+    o1, d1 = rp.cam1.rays(u1)
+    Y = o1 + 2.0 * d1
+    P = rp.epipolar_plane(u0[:, 1])
+    assert np.max(np.abs(np.sum(P[:, :3] * Y, axis=1) + P[:, 3])) <= 1e-9 * L
+    # disparity -> distance along view 0's ray from its retina (reference: |X - ray origin|, the cameras' rays)
+    o0, d0 = rp.cam0.rays(u0)
+    truth = np.linalg.norm(X - o0, axis=1)
+    depth = rp.depth_from_disparity(u0, u0[:, 0] - u1[:, 0])
+    assert np.max(np.abs(depth - truth) / truth) <= 1e-9
+    np.testing.assert_allclose(rp.points_from_disparity(u0, u0[:, 0] - u1[:, 0]), X, rtol=0, atol=1e-8 * L)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_ray_of_a_row_passes_through_its_in_plane_centre(family: str) -> None:
+    rp = rectify(*_pair(family))
+    rows = np.array([0.5, 17.25, H - 0.5])
+    for v in (0, 1):
+        Q = rp.row_centres(v, rows)
+        for j, py in enumerate(rows):
+            px = np.linspace(0.0, W, 9)
+            pix = np.stack([px, np.full_like(px, py)], axis=1)
+            a = rp.row_position(v, px)
+            g = rp.slopes(v, pix)
+            # the in-plane line s - g t - a = 0 of each ray passes through Q = (s, t, w)
+            s, t, w = Q[j]
+            assert np.max(np.abs(s - g * t - a * w)) <= 1e-9 * (1 + np.max(np.abs(a))), (family, v, py)
+
+
+def test_a_translated_pinhole_pair_is_its_own_rectification_and_obeys_middlebury() -> None:
+    c0 = cameras.pinhole([0, 0, -1.0], retina=_retina(), width=W, height=H)
+    B = 0.3
+    c1 = c0.transformed(_translation(B * c0.ex / np.linalg.norm(c0.ex)))  # to the right: positive disparities
+    rp = rectify(c0, c1)
+    for a, b in ((rp.cam0, c0), (rp.cam1, c1)):
+        assert (a.width, a.height) == (b.width, b.height)
+        for x, y in ((a.retina_origin, b.retina_origin), (a.ex, b.ex), (a.ey, b.ey)):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
+    # Middlebury 2014: Z = baseline f / (d + doffs), doffs = cx1 - cx0, Z along the retina normal from the centre
+    i0, i1 = rp.cam0.intrinsics(), rp.cam1.intrinsics()
+    f = i0["focal_length"][0]
+    doffs = i1["principal_point"][0] - i0["principal_point"][0]
+    X = _common_points(rp)
+    u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
+    Z = (X - i0["centre"]) @ rp.cam0.normal
+    np.testing.assert_allclose(B * f / (u0[:, 0] - u1[:, 0] + doffs), Z, rtol=1e-10)
+
+
+def test_a_turned_pinhole_pair_gets_a_middlebury_doffs() -> None:
+    rp = rectify(*_pair("pinhole/pinhole"))
+    i0, i1 = rp.cam0.intrinsics(), rp.cam1.intrinsics()
+    B = np.linalg.norm(i1["centre"] - i0["centre"])
+    f = i0["focal_length"][0]
+    np.testing.assert_allclose(i0["focal_length"], i1["focal_length"], rtol=1e-12)  # one plane, centres on l
+    doffs = i1["principal_point"][0] - i0["principal_point"][0]
+    X = _common_points(rp)
+    u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
+    Z = (X - i0["centre"]) @ rp.cam0.normal
+    np.testing.assert_allclose(B * f / (u0[:, 0] - u1[:, 0] + doffs), Z, rtol=1e-9)
+
+
+def test_along_track_pushbroom_depth_is_linear_in_disparity() -> None:
+    """Both views are in-plane orthographic (centres at infinity, w = 0): tau = h (d - shift) / (g1 - g0)."""
+    rp = rectify(*_pair("pushbroom/pushbroom (one path)"))
+    Q0, Q1 = rp.row_centres(0, [3.5, 20.5]), rp.row_centres(1, [3.5, 20.5])
+    assert np.max(np.abs(Q0[:, 2])) <= 1e-12 and np.max(np.abs(Q1[:, 2])) <= 1e-12
+    px = np.array([[10.0, 20.5]] * 3)
+    depth = rp.depth_from_disparity(px, np.array([1.0, 2.0, 3.0]) + rp.shift)
+    np.testing.assert_allclose(depth, depth[0] * np.array([1.0, 2.0, 3.0]), rtol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------ negatives
+@pytest.mark.parametrize("seed", range(6))
+def test_random_two_slit_pairs_are_not_compatible(seed: int) -> None:
+    c0, c1 = make_camera("two-slit", 100 + seed), make_camera("two-slit", 200 + seed)
+    r = stereo_compatible(c0, c1)
+    assert not r and r.decided
+    assert r.family is None and r.line is None
+    assert "share no slit" in r.reason and "quadrilateral" in r.reason
+    # the F cross-check agrees: the epipolar conics are proper conics
+    assert r.conic_degeneracy > 1e-6, r.conic_degeneracy
+    with pytest.raises(cameras.CameraError, match="not a stereo-compatible pair"):
+        rectify(c0, c1)
+
+
+@pytest.mark.parametrize("kinds", [("two-slit", "pencil"), ("pencil", "two-slit"), ("pencil", "pencil")])
+def test_random_pairs_with_a_pencil_say_no_and_that_quadrics_were_not_tested(kinds: tuple[str, str]) -> None:
+    r = stereo_compatible(make_camera(kinds[0], 1), make_camera(kinds[1], 2))
+    assert not r and not r.decided
+    assert "share no" in r.reason and "not tested" in r.reason
+
+
+@pytest.mark.parametrize("other", ["oblique", "pinhole", "two-slit"])
+def test_oblique_pairs_are_not_detected_and_say_so(other: str) -> None:
+    r = stereo_compatible(make_camera("oblique", 3), make_camera(other, 4))
+    assert not r and "oblique" in r.reason
+    if other == "pinhole":
+        assert r.decided  # a pinhole's rays cannot fill a regulus: no family at all
+    else:
+        assert not r.decided and "not tested" in r.reason
+
+
+def test_a_pinhole_off_the_slit_is_refused_with_the_distance() -> None:
+    c0 = cameras.pinhole([0, 0.1, -1.0], retina=_retina(), width=W, height=H)
+    c1 = cameras.two_slit(([0.4, 0, -1.0], [1.0, 0, 0]), ([0.4, 0, -2.5], [0, 1.0, 0]), retina=_retina(),
+                          width=W, height=H)
+    r = stereo_compatible(c0, c1)
+    assert not r and r.decided and "passes through the pinhole's centre" in r.reason
+    assert "0.05 L" in r.reason  # 0.1 units off, L = 2 (the retina's width)
+
+
+def test_no_parallax_pairs_are_refused() -> None:
+    s1, s2 = ([0, 0, -1.0], [0, 1.0, 0]), ([0, 0, -2.5], [1.0, 0, 0])
+    c0 = cameras.two_slit(s1, s2, retina=_retina(), width=W, height=H)
+    c1 = cameras.two_slit(s2, s1, retina=_retina(dx=0.1), width=W, height=H)  # same rays, other retina
+    r = stereo_compatible(c0, c1)
+    assert not r and "same rays" in r.reason
+    p0 = cameras.pinhole([0, 0, -1.0], retina=_retina(), width=W, height=H)
+    p1 = cameras.pinhole([0, 0, -1.0], retina=_retina(dx=0.2, turn=0.1), width=W, height=H)
+    assert not stereo_compatible(p0, p1)
+
+
+def test_the_tolerance_is_explicit_and_scale_free() -> None:
+    c0, c1 = _pair("two-slit/two-slit")
+    r = stereo_compatible(c0, c1)
+    # the same set-up 1000 times larger and 1e4 units away: the same answer
+    S = np.diag([1000.0, 1000.0, 1000.0, 1.0])
+    S[:3, 3] = [1e4, -2e4, 5e3]
+    big = stereo_compatible(c0.transformed(S), c1.transformed(S))
+    assert big and big.case == r.case and big.scale == pytest.approx(1000 * r.scale, rel=1e-9)
+    # view 1's shared slit moved off by 1e-6 of the set-up size: refused at the default rtol, accepted at 1e-5
+    s2 = ([0, 1e-6 * r.scale, -2.5], [1.0, 0, 0])
+    d0 = cameras.two_slit(([0, 0, -1.0], [0, 1.0, 0]), ([0, 0, -2.5], [1.0, 0, 0]), retina=_retina(), width=W,
+                          height=H)
+    d1 = cameras.two_slit(([0.35, 0, -1.0], [0, 1.0, 0]), s2, retina=_retina(dx=0.35), width=W, height=H)
+    assert not stereo_compatible(d0, d1)
+    assert stereo_compatible(d0, d1, rtol=1e-5)
+
+
+def _quadric_pencil(lines: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """The quadrics (symmetric 4x4) holding the given lines: null space of the conditions X^T Q X = 0."""
+    rows = []
+    for p, d in lines:
+        for t in np.linspace(-2, 2, 5):
+            X = np.append(np.asarray(p) + t * np.asarray(d), 1.0)
+            rows.append(np.outer(X, X)[np.triu_indices(4)] * np.where(np.eye(4)[np.triu_indices(4)] > 0, 1, 2))
+    _, s, vt = np.linalg.svd(np.array(rows))
+    assert s[-3] > 1e-6 * s[0] and s[-2] < 1e-10 * s[0]  # exactly a pencil (2-dimensional null space)
+    out = []
+    for v in vt[-2:]:
+        Q = np.zeros((4, 4))
+        Q[np.triu_indices(4)] = v
+        out.append(Q + Q.T - np.diag(np.diag(Q)))
+    return np.array(out)
+
+
+def test_a_skew_quadrilateral_of_slits_is_a_quadric_family_checked_on_the_rays() -> None:
+    s1, s2 = (np.array([0, 0, -1.0]), np.array([0, 1.0, 0])), (np.array([0, 0, -2.5]), np.array([1.0, 0, 0]))
+    P1, P2, P3, P4 = (np.array(v) for v in ([0, 0.3, -1.0], [0.5, 0, -2.5], [0, -0.4, -1.0], [-0.6, 0, -2.5]))
+    t1, t2 = (P1, P2 - P1), (P3, P4 - P3)  # each meets s1 and s2
+    c0 = cameras.two_slit(s1, s2, retina=_retina(), width=W, height=H)
+    c1 = cameras.two_slit(t1, t2, retina=_retina(), width=W, height=H)
+    r = stereo_compatible(c0, c1)
+    assert r and r.family == "quadrics" and not r.rectifiable and r.line is None
+    with pytest.raises(cameras.CameraError, match="not planes"):
+        rectify(c0, c1)
+    # independent check of the claim: the quadric of the pencil through X holds both rays through X
+    Qa, Qb = _quadric_pencil([s1, s2, t1, t2])
+    _, X = scene_points(c0, 400, 9)
+    u1 = c1.project(X)
+    X = X[c1.in_image(u1) & c1.visible(X)]
+    assert len(X) > 50
+    Xh = np.append(X, np.ones((len(X), 1)), axis=1)
+    lam = -np.einsum("ni,ij,nj->n", Xh, Qa, Xh) / np.einsum("ni,ij,nj->n", Xh, Qb, Xh)
+    for cam in (c0, c1):
+        o, d = cam.rays(cam.project(X))
+        for t in (0.5, 3.0):
+            Y = np.append(o + t * d, np.ones((len(X), 1)), axis=1)
+            val = np.einsum("ni,nij,nj->n", Y, Qa[None] + lam[:, None, None] * Qb[None], Y)
+            scale = np.linalg.norm(Qa) + np.abs(lam) * np.linalg.norm(Qb)
+            assert np.max(np.abs(val) / scale / np.sum(Y * Y, axis=1)) <= 1e-9
+
+
+# ------------------------------------------------------------------------------------------------ bad input
+def test_wrong_types_name_the_argument() -> None:
+    c = make_camera("two-slit", 1)
+    with pytest.raises(TypeError, match="`cam0`: expected a cameras.LinearCamera, got str"):
+        stereo_compatible("cam.json", c)
+    with pytest.raises(TypeError, match="`cam1`: expected a cameras.LinearCamera, got int"):
+        rectify(c, 3)
+    with pytest.raises(TypeError, match="`rtol`"):
+        stereo_compatible(c, c, rtol="tight")
+    with pytest.raises(cameras.CameraError, match=r"`rtol`: expected a relative tolerance in \(0, 0.1\), got -1"):
+        stereo_compatible(c, c, rtol=-1)
+    rp = rectify(*_pair("two-slit/two-slit"))
+    with pytest.raises(cameras.CameraError, match="`view`: expected 0 or 1, got 2"):
+        rp.row_centres(2, [1.0])
+    with pytest.raises(cameras.CameraError, match="`pixels0`: expected shape"):
+        rp.depth_from_disparity([1.0, 2.0, 3.0], [1.0])
+    with pytest.raises(cameras.CameraError, match="`pixel_size`"):
+        rectify(*_pair("two-slit/two-slit"), pixel_size=-1.0)
+
+
+def test_motion_along_the_viewing_direction_needs_resampling() -> None:
+    c0 = cameras.pinhole([0, 0, -1.0], retina=_retina(), width=W, height=H)
+    c1 = c0.transformed(_translation([0.0, 0.0, 0.5]))
+    assert stereo_compatible(c0, c1)  # the baseline is a shared line...
+    with pytest.raises(cameras.CameraError, match="resampling"):
+        rectify(c0, c1)  # ...but no retina parallel to it sees the image
