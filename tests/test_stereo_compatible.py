@@ -203,28 +203,29 @@ def test_random_two_slit_pairs_are_not_compatible(seed: int) -> None:
     r = stereo_compatible(c0, c1)
     assert not r and r.decided
     assert r.family is None and r.line is None
-    assert "share no slit" in r.reason and "quadrilateral" in r.reason
+    assert "share no slit" in r.reason and "no doubly ruled quadric family either" in r.reason
     # the F cross-check agrees: the epipolar conics are proper conics
     assert r.conic_degeneracy > 1e-6, r.conic_degeneracy
     with pytest.raises(cameras.CameraError, match="not a stereo-compatible pair"):
         rectify(c0, c1)
 
 
-@pytest.mark.parametrize("kinds", [("two-slit", "pencil"), ("pencil", "two-slit"), ("pencil", "pencil")])
-def test_random_pairs_with_a_pencil_say_no_and_that_quadrics_were_not_tested(kinds: tuple[str, str]) -> None:
+@pytest.mark.parametrize("kinds", [("two-slit", "pencil"), ("pencil", "two-slit"), ("pencil", "pencil"),
+                                   ("pushbroom", "pencil")])
+def test_random_pairs_with_a_pencil_say_no(kinds: tuple[str, str]) -> None:
     r = stereo_compatible(make_camera(kinds[0], 1), make_camera(kinds[1], 2))
-    assert not r and not r.decided
-    assert "share no" in r.reason and "not tested" in r.reason
+    assert not r and r.decided
+    assert "share no" in r.reason and "no doubly ruled quadric family either" in r.reason
 
 
-@pytest.mark.parametrize("other", ["oblique", "pinhole", "two-slit"])
-def test_oblique_pairs_are_not_detected_and_say_so(other: str) -> None:
+@pytest.mark.parametrize("other", ["oblique", "pinhole", "two-slit", "pencil"])
+def test_random_oblique_pairs_say_no_with_the_reason(other: str) -> None:
     r = stereo_compatible(make_camera("oblique", 3), make_camera(other, 4))
-    assert not r and "oblique" in r.reason
-    if other == "pinhole":
-        assert r.decided  # a pinhole's rays cannot fill a regulus: no family at all
+    assert not r and r.decided and "oblique" in r.reason
+    if other != "pinhole":
+        assert "no doubly ruled quadric family either" in r.reason
     else:
-        assert not r.decided and "not tested" in r.reason
+        assert "cannot fill a quadric's regulus" in r.reason
 
 
 def test_a_pinhole_off_the_slit_is_refused_with_the_distance() -> None:
@@ -289,6 +290,7 @@ def test_a_skew_quadrilateral_of_slits_is_a_quadric_family_checked_on_the_rays()
     c1 = cameras.two_slit(t1, t2, retina=_retina(), width=W, height=H)
     r = stereo_compatible(c0, c1)
     assert r and r.family == "quadrics" and not r.rectifiable and r.line is None
+    assert "skew quadrilateral" in r.case
     with pytest.raises(cameras.CameraError, match="not planes"):
         rectify(c0, c1)
     # independent check of the claim: the quadric of the pencil through X holds both rays through X
@@ -306,6 +308,56 @@ def test_a_skew_quadrilateral_of_slits_is_a_quadric_family_checked_on_the_rays()
             val = np.einsum("ni,nij,nj->n", Y, Qa[None] + lam[:, None, None] * Qb[None], Y)
             scale = np.linalg.norm(Qa) + np.abs(lam) * np.linalg.norm(Qb)
             assert np.max(np.abs(val) / scale / np.sum(Y * Y, axis=1)) <= 1e-9
+
+
+def _clifford_pair(world: np.ndarray) -> tuple[cameras.LinearCamera, cameras.LinearCamera]:
+    """Oblique cameras with maps diag(S, S) and diag(S, -S) (left and right Clifford parallels), moved by ``world``."""
+    S = np.array([[0.0, -1.0], [1.0, 0.0]])
+    J0, J1 = np.zeros((4, 4)), np.zeros((4, 4))
+    J0[:2, :2], J0[2:, 2:] = S, S
+    J1[:2, :2], J1[2:, 2:] = S, -S
+    r0 = cameras.look_at_retina([0, 0, 0.2], [0, 0, 1.2], [0, 1, 0], 0.5, W, H)
+    r1 = cameras.look_at_retina([0.1, 0, 0.2], [0.1, 0, 1.2], [0, 1, 0], 0.5, W, H)
+    c0 = cameras.from_map(J0, retina=r0, width=W, height=H).transformed(world)
+    c1 = cameras.from_map(J1, retina=r1, width=W, height=H).transformed(world)
+    return c0, c1
+
+
+def test_an_oblique_clifford_pair_is_a_quadric_family_checked_on_the_rays() -> None:
+    world = random_rigid(np.random.default_rng(11))
+    c0, c1 = _clifford_pair(world)
+    assert c0.type == c1.type == "oblique"
+    r = stereo_compatible(c0, c1)
+    assert r and r.family == "quadrics" and r.decided and not r.rectifiable
+    with pytest.raises(cameras.CameraError, match="not planes"):
+        rectify(c0, c1)
+    # independent check: in the set-up's own coordinates the surfaces are x^2 + y^2 = t (z^2 + w^2); the one
+    # through X holds the rays of both cameras through X
+    _, X = scene_points(c0, 300, 4)
+    u1 = c1.project(X)
+    X = X[c1.in_image(u1) & c1.visible(X)]
+    assert len(X) > 50
+    inv = np.linalg.inv(world)
+
+    def local(P: np.ndarray) -> np.ndarray:
+        return np.append(P, np.ones((len(P), 1)), axis=1) @ inv.T
+
+    Xl = local(X)
+    t = (Xl[:, 0] ** 2 + Xl[:, 1] ** 2) / (Xl[:, 2] ** 2 + Xl[:, 3] ** 2)
+    for cam in (c0, c1):
+        o, d = cam.rays(cam.project(X))
+        for step in (0.3, 2.0):
+            Y = local(o + step * d)
+            val = (Y[:, 0] ** 2 + Y[:, 1] ** 2) - t * (Y[:, 2] ** 2 + Y[:, 3] ** 2)
+            assert np.max(np.abs(val) / np.sum(Y * Y, axis=1)) <= 1e-9
+    # the same map twice (left/left parallels, another retina): one congruence, no parallax
+    S = np.array([[0.0, -1.0], [1.0, 0.0]])
+    J = np.zeros((4, 4))
+    J[:2, :2], J[2:, 2:] = S, S
+    c1b = cameras.from_map(J, retina=cameras.look_at_retina([0.1, 0, 0.2], [0.1, 0, 1.2], [0, 1, 0], 0.5, W, H),
+                           width=W, height=H).transformed(world)
+    r = stereo_compatible(c0, c1b)
+    assert not r and "same rays" in r.reason
 
 
 # ------------------------------------------------------------------------------------------------ bad input

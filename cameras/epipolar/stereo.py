@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from ..camera import LinearCamera
 from ..errors import CameraError
 from ..lines import join
-from .geometry import epipolar_conic, fundamental_matrix
+from .geometry import OMEGA, epipolar_conic, fundamental_matrix
 
 __all__ = ["StereoCompatibility", "RectifiedPair", "stereo_compatible", "rectify"]
 
@@ -31,8 +31,7 @@ class StereoCompatibility:
         A one-parameter family of surfaces holds every ray of both cameras (``bool(result)``).
     family : str or None
         ``"planes"`` (a pencil of planes through ``line``: rectifiable with linear cameras, see :func:`rectify`),
-        ``"quadrics"`` (the doubly ruled quadrics through the skew quadrilateral of two two-slit cameras' slits:
-        compatible, but not rectifiable with plane retinas) or None.
+        ``"quadrics"`` (doubly ruled quadrics: compatible, but not rectifiable with plane retinas) or None.
     case : str
         The configuration, e.g. ``"two-slit/two-slit sharing a slit"``, ``"pinhole/pinhole (the baseline)"``.
     line : (6,) ndarray or None
@@ -41,8 +40,8 @@ class StereoCompatibility:
     reason : str
         Why the pair is compatible (the evidence) or why not.
     decided : bool
-        False when the answer is "no family found" but a family that was not tested could exist (pairs with a
-        pencil or oblique camera: their doubly ruled quadric families are not tested).
+        False when the pair is too close to a quadric family to say (singular value ratio between ``100 rtol``
+        and ``1e-3``, see :func:`stereo_compatible`).
     residual : float
         Largest incidence ``|<xi, l*>|`` of the sampled rays of both cameras with ``line``, in units of
         ``scale`` (NaN without a line).
@@ -227,16 +226,21 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
       with different ray planes) or with the same ray planes (the slit at infinity: a pencil of parallel planes);
     * a two-slit camera and a pencil camera whose axis is one of the slits, two pencils sharing their axis.
 
-    **Detected: doubly ruled quadrics, for two two-slit cameras only.** When each slit of one camera meets both
-    slits of the other, the four slits form a skew quadrilateral; the quadrics through it are a pencil of doubly
-    ruled quadrics (hyperboloids of one sheet or hyperbolic paraboloids), each holding a regulus of rays of
-    each camera: ``family="quadrics"``, compatible but not rectifiable with plane retinas.
+    **Detected: doubly ruled quadrics** (hyperboloids of one sheet, hyperbolic paraboloids), for any pair without a
+    pinhole. Each quadric of the family holds a regulus of rays of camera 0 and the opposite regulus of camera 1.
+    Test: for a few rays ``xi`` of camera 0, the rays of camera 1 meeting ``xi`` span a 3-dimensional space ``W``
+    of Plücker vectors; the rays of camera 0 meeting all of ``W`` form a 3-dimensional space (a regulus) for a
+    quadric family and only ``xi`` itself otherwise (the second singular value of ``W^T Omega B0``, ``B0`` camera
+    0's congruence, is zero or not). Examples: two two-slit cameras whose four slits form a skew quadrilateral
+    (each slit of one meets both slits of the other); two oblique cameras with maps ``diag(S, S)`` and
+    ``diag(S, -S)``, ``S = [[0, -1], [1, 0]]`` (left and right Clifford parallels; the epipolar surfaces are
+    ``x^2 + y^2 = t (z^2 + w^2)``), oblique pairs of the kind Pajdla studied. Such pairs are compatible
+    (``family="quadrics"``) but no plane retina turns their surfaces into rows: :func:`rectify` refuses them.
 
-    **Not detected**: the doubly ruled quadric families of pairs with a pencil or an oblique camera (Pajdla's
-    oblique stereo pairs are of this kind). An oblique camera has no real line meeting all its rays, so it has
-    no pencil-of-planes family; for such pairs (and pencil pairs without a shared axis) the result is falsy with
-    ``decided=False`` and a reason that says so. Pinhole pairs are decided completely (a pinhole's rays on a
-    quadric are at most two lines, so only planes can hold them), and so are pairs of two-slit cameras.
+    Seitz and Kim show that the epipolar surfaces of a compatible pair are doubly ruled; planes holding a pencil of
+    rays of a two-slit (pencil, pinhole) camera contain a slit (the axis, the centre), so the planes families are
+    exactly the pencils above, and a pinhole's rays on a quadric are at most two lines. The test is therefore
+    complete; ``decided=False`` is left for a pair within a factor ``1e-3 / (100 rtol)`` of a quadric family.
 
     A pair whose two cameras have the same rays (two pinholes with one centre, two two-slit cameras with the same
     slits) has no parallax and is reported as not compatible.
@@ -319,12 +323,6 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
             why_not.append(f"no {'slit' if other == 'slits' else 'axis'} of camera {which} passes through the "
                            f"pinhole's centre (closest: {min(gaps):.3g} L, L = {frame.L:.4g}; tolerance {tol:.1g} L)")
     else:
-        if t0 == "none" or t1 == "none":
-            which = 0 if t0 == "none" else 1
-            return result(False, None, pair, None,
-                          f"camera {which} is oblique: no real line meets all its rays, so there is no pencil of "
-                          "planes; doubly ruled quadric families (Pajdla's oblique stereo pairs) are not tested",
-                          decided=False)
         best = np.inf
         for a in lines0:
             for b in lines1:
@@ -337,7 +335,10 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
                     shared = name0 if name0 == name1 else f"{name0} (the other's {name1})"
                     article = "an" if shared[0] == "a" else "a"
                     candidates.append((xi / np.linalg.norm(xi), f"{pair} sharing {article} {shared}"))
-        if not candidates:
+        if "none" in (t0, t1):
+            why_not.append(f"camera {0 if t0 == 'none' else 1} is oblique: no real line meets all its rays, so there "
+                           "is no pencil of planes")
+        elif not candidates:
             why_not.append(f"the cameras share no {'slit' if 'slits' in (t0, t1) else 'axis'}: closest pair of "
                            f"lines {best:.3g} apart (about the angle in radians plus the distance in units of "
                            f"L = {frame.L:.4g}; tolerance {tol:.1g})")
@@ -352,22 +353,55 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
                           residual=res)
         why_not.append(f"candidate line {_fmt_line(frame.world_line(xi))} misses sampled rays by {res:.3g} L")
 
-    # two two-slit cameras: the quadrics through the slits' skew quadrilateral
-    if t0 == "slits" and t1 == "slits":
-        inc = np.array([[abs(_incidence(a, b)) for b in lines1] for a in lines0])
-        if float(np.max(inc)) <= tol:
-            return result(True, "quadrics", f"{pair} whose slits form a skew quadrilateral", None,
-                          "each slit of one camera meets both slits of the other: the doubly ruled quadrics through "
-                          "the four slits hold a regulus of rays of each camera (not rectifiable with plane "
-                          "retinas)")
-        why_not.append(f"and the slits do not form a skew quadrilateral (largest slit incidence {np.max(inc):.3g}), "
-                       "so no doubly ruled quadric family either")
-        return result(False, None, pair, None,
-                      "; ".join(why_not) + f"; the epipolar conics are not line pairs (|det C| / |C|^3 up to "
-                      f"{conic:.2g})")
-    decided = "centre" in (t0, t1)
-    tail = "" if decided else "; doubly ruled quadric families of pencil cameras are not tested"
-    return result(False, None, pair, None, "; ".join(why_not) + tail, decided=decided)
+    if "centre" in (t0, t1):
+        # a pinhole's rays on a doubly ruled quadric are at most two lines: no quadric family
+        return result(False, None, pair, None, "; ".join(why_not) + " (a pinhole's rays cannot fill a quadric's "
+                      "regulus, so there is no other family)")
+    # doubly ruled quadrics: the rays of camera 1 meeting a generic ray of camera 0 must span a space met by a
+    # 3-dimensional space of camera-0 rays (a regulus); generically only the ray itself meets them all
+    ratio = _regulus_ratio(r0, r1, cam0, frame)
+    quad_tol = 100 * rtol
+    if ratio <= quad_tol:
+        case = f"{pair} (doubly ruled quadrics)"
+        how = ""
+        if t0 == "slits" and t1 == "slits":
+            inc = max(abs(float(_incidence(a, b))) for a in lines0 for b in lines1)
+            if inc <= 10 * tol:
+                case = f"{pair} whose slits form a skew quadrilateral"
+                how = "each slit of one camera meets both slits of the other; "
+        return result(True, "quadrics", case, None,
+                      how + "the rays of camera 1 meeting a ray of camera 0 are all met by a regulus of camera-0 rays "
+                      f"(second singular value {ratio:.2g} of the first): the epipolar surfaces are doubly ruled "
+                      "quadrics, not planes (no linear rectification; a resampling by the surface parameter would "
+                      "be needed)")
+    if ratio < 1e-3:
+        return result(False, None, pair, None, "; ".join(why_not) + f"; close to a doubly ruled quadric family "
+                      f"(singular value ratio {ratio:.2g}, between the tolerance {quad_tol:.1g} and 1e-3): "
+                      "undecided", decided=False)
+    why_not.append(f"no doubly ruled quadric family either (the rays of camera 1 meeting a ray of camera 0 are met by "
+                   f"no regulus of camera 0: singular value ratio {ratio:.2g})")
+    return result(False, None, pair, None,
+                  "; ".join(why_not) + f"; the epipolar conics are not line pairs (|det C| / |C|^3 up to {conic:.2g})")
+
+
+def _regulus_ratio(r0: np.ndarray, r1: np.ndarray, cam0: LinearCamera, frame: _Frame) -> float:
+    """Largest over a few rays ``xi`` of camera 0 of ``s2 / s1``, the singular values of ``W^T Omega B0``.
+
+    ``B0`` spans camera 0's congruence (4 columns, frame Plücker vectors from the sampled rays ``r0``), ``W`` the
+    rays of camera 1 meeting ``xi`` (3 columns: camera 1's congruence cut by ``<., xi*> = 0``). Its null space is
+    the camera-0 rays meeting every one of them; it is 3-dimensional (``s2 = 0``: a regulus, the epipolar surface
+    is a doubly ruled quadric) exactly for the quadric families, 1-dimensional (``xi`` alone) otherwise.
+    """
+    B0 = np.linalg.svd(r0)[2][:4].T
+    B1 = np.linalg.svd(r1)[2][:4].T
+    worst = 0.0
+    for fx, fy in ((0.31, 0.67), (0.77, 0.23), (0.52, 0.41), (0.13, 0.88)):
+        o, d = cam0.rays(np.array([[fx * cam0.width, fy * cam0.height]]))
+        xi = frame.line(np.concatenate([d, np.cross(o, d)], axis=1))[0]
+        Wm = B1 @ np.linalg.svd((xi @ OMEGA @ B1)[None])[2][1:].T
+        s = np.linalg.svd(Wm.T @ OMEGA @ B0, compute_uv=False)
+        worst = max(worst, float(s[1] / s[0]))
+    return worst
 
 
 # ---------------------------------------------------------------------------------------------- rectification
