@@ -136,6 +136,10 @@ def test_rectified_rows_agree_and_disparity_gives_the_depth(family: str) -> None
     depth = rp.depth_from_disparity(u0, u0[:, 0] - u1[:, 0])
     assert np.max(np.abs(depth - truth) / truth) <= 1e-9
     np.testing.assert_allclose(rp.points_from_disparity(u0, u0[:, 0] - u1[:, 0]), X, rtol=0, atol=1e-8 * L)
+    # and from view 1 (Middlebury's disp1, same sign): the distance along view 1's ray
+    truth1 = np.linalg.norm(X - o1, axis=1)
+    depth1 = rp.depth_from_disparity(u1, u0[:, 0] - u1[:, 0], view=1)
+    assert np.max(np.abs(depth1 - truth1) / truth1) <= 1e-9
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -184,6 +188,36 @@ def test_a_turned_pinhole_pair_gets_a_middlebury_doffs() -> None:
     u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
     Z = (X - i0["centre"]) @ rp.cam0.normal
     np.testing.assert_allclose(B * f / (u0[:, 0] - u1[:, 0] + doffs), Z, rtol=1e-9)
+
+
+@pytest.mark.parametrize("family", ["two-slit/two-slit", "pushbroom/pushbroom (one path)", "pencil/pencil"])
+def test_the_stored_row_model_gives_the_depth_without_cameras(family: str) -> None:
+    """The closed form written in docs/stereo-format.md, from row_model()'s arrays only, at row centres."""
+    rp = rectify(*_pair(family))
+    m = rp.row_model()
+    rng = np.random.default_rng(2)
+    j = rng.integers(0, H, 2000)
+    px0 = np.stack([rng.uniform(0, W, 2000), j + 0.5], axis=1)
+    o0, d0 = rp.cam0.rays(px0)
+    X = o0 + rng.uniform(1, 8, (2000, 1)) * d0
+    u1 = rp.cam1.project(X)
+    ok = rp.cam1.in_image(u1) & rp.cam1.visible(X)
+    assert ok.sum() >= 50
+    px0, u1, X, o0, j = px0[ok], u1[ok], X[ok], o0[ok], j[ok]
+    assert np.max(np.abs(u1[:, 1] - px0[:, 1])) <= 1e-6
+    disp = px0[:, 0] - u1[:, 0]
+    h, shift = float(m["pixel_size"]), float(m["shift"])
+    a0 = px0[:, 0] * h
+    a1 = a0 - h * (disp - shift)
+    Q0, Q1 = m["Q0"][j], m["Q1"][j]
+    g0 = (a0 * Q0[:, 2] - Q0[:, 0]) / -Q0[:, 1]
+    g1 = (a1 * Q1[:, 2] - Q1[:, 0]) / -Q1[:, 1]
+    depth = (a0 - a1) / (g1 - g0) * np.sqrt(1 + g0 ** 2)
+    truth = np.linalg.norm(X - o0, axis=1)
+    assert np.max(np.abs(depth - truth) / truth) <= 1e-9
+    # the stored planes hold the points of their rows
+    P = m["plane"][j]
+    assert np.max(np.abs(np.sum(P[:, :3] * X, axis=1) + P[:, 3])) <= 1e-9 * rp.compatibility.scale
 
 
 def test_along_track_pushbroom_depth_is_linear_in_disparity() -> None:
@@ -374,7 +408,9 @@ def test_wrong_types_name_the_argument() -> None:
     rp = rectify(*_pair("two-slit/two-slit"))
     with pytest.raises(cameras.CameraError, match="`view`: expected 0 or 1, got 2"):
         rp.row_centres(2, [1.0])
-    with pytest.raises(cameras.CameraError, match="`pixels0`: expected shape"):
+    with pytest.raises(cameras.CameraError, match="`view`: expected 0 or 1, got 3"):
+        rp.depth_from_disparity([[1.0, 2.0]], [1.0], view=3)
+    with pytest.raises(cameras.CameraError, match="`pixels`: expected shape"):
         rp.depth_from_disparity([1.0, 2.0, 3.0], [1.0])
     with pytest.raises(cameras.CameraError, match="`pixel_size`"):
         rectify(*_pair("two-slit/two-slit"), pixel_size=-1.0)

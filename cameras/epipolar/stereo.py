@@ -532,44 +532,70 @@ class RectifiedPair:
         p = np.asarray(pixels, dtype=np.float64)
         return self._ray_in_plane(cam, p[..., 0], p[..., 1], view)[1]
 
-    def depth_from_disparity(self, pixels0: ArrayLike, disparity: ArrayLike) -> np.ndarray:
-        """Distance from view 0's retina along its ray to the scene point of disparity ``d = px0 - px1``.
+    def depth_from_disparity(self, pixels: ArrayLike, disparity: ArrayLike, view: int = 0) -> np.ndarray:
+        """Distance from view ``view``'s retina along its ray to the scene point of disparity ``d = px0 - px1``.
 
-        The closed form of the row model (class docstring): ``a0 = px0 h``, ``a1 = a0 - h (d - shift)``,
+        The closed form of the row model (class docstring), for ``view=0`` (``pixels = (px0, py)``, Middlebury's
+        ``disp0``): ``a0 = px0 h``, ``a1 = a0 - h (d - shift)``; for ``view=1`` (``pixels = (px1, py)``,
+        ``disp1``, the same sign: ``px0 = px1 + d``): ``a1 = (px1 + shift) h``, ``a0 = a1 + h (d - shift)``. Then
         ``g_v(a) = (a w_v - s_v) / (-t_v)`` with ``Q_v = (s_v, t_v, w_v)`` = :meth:`row_centres`,
-        ``tau = (a0 - a1) / (g1(a1) - g0(a0))``, depth ``= tau sqrt(1 + g0(a0)^2)``. Infinite where the two
-        in-plane rays are parallel (``g0 = g1``: a point at infinity), negative for a point behind the retina.
+        ``tau = (a0 - a1) / (g1(a1) - g0(a0))`` and the depth is ``tau sqrt(1 + g_view(a_view)^2)``. Infinite where
+        the two in-plane rays are parallel (``g0 = g1``: a point at infinity), negative for a point behind the
+        retinas.
 
         Parameters
         ----------
-        pixels0 : (N, 2) array_like
-            Continuous pixel coordinates ``(px0, py)`` in rectified view 0.
+        pixels : (N, 2) array_like
+            Continuous pixel coordinates ``(px, py)`` in rectified view ``view``.
         disparity : (N,) array_like
             ``px0 - px1`` (rectified pixels).
+        view : {0, 1}
 
         Returns
         -------
         (N,) ndarray
         """
-        p = np.asarray(pixels0, dtype=np.float64)
+        p = np.asarray(pixels, dtype=np.float64)
         if p.ndim == 0 or p.shape[-1] != 2:
-            raise CameraError(f"`pixels0`: expected shape (N, 2), got shape {p.shape}")
+            raise CameraError(f"`pixels`: expected shape (N, 2), got shape {p.shape}")
+        if view not in (0, 1):
+            raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
         d = np.broadcast_to(np.asarray(disparity, dtype=np.float64), p.shape[:-1])
-        a0 = self.row_position(0, p[..., 0])
-        a1 = a0 - self.pixel_size * (d - self.shift)
+        if view == 0:
+            a0 = self.row_position(0, p[..., 0])
+            a1 = a0 - self.pixel_size * (d - self.shift)
+        else:
+            a1 = self.row_position(1, p[..., 0])
+            a0 = a1 + self.pixel_size * (d - self.shift)
         Q0, Q1 = self.row_centres(0, p[..., 1]), self.row_centres(1, p[..., 1])
         g0 = (a0 * Q0[..., 2] - Q0[..., 0]) / -Q0[..., 1]
         g1 = (a1 * Q1[..., 2] - Q1[..., 0]) / -Q1[..., 1]
         with np.errstate(divide="ignore", invalid="ignore"):
             tau = (a0 - a1) / (g1 - g0)
-        return tau * np.sqrt(1.0 + g0 * g0)
+        g = g0 if view == 0 else g1
+        return tau * np.sqrt(1.0 + g * g)
 
-    def points_from_disparity(self, pixels0: ArrayLike, disparity: ArrayLike) -> np.ndarray:
-        """World scene points of rectified view-0 pixels and their disparities, (N, 2), (N,) -> (N, 3)."""
-        p = np.asarray(pixels0, dtype=np.float64)
-        depth = self.depth_from_disparity(p, disparity)
-        o, dirs = self.cam0.rays(p)
+    def points_from_disparity(self, pixels: ArrayLike, disparity: ArrayLike, view: int = 0) -> np.ndarray:
+        """World scene points of rectified pixels of view ``view`` and their disparities, (N, 2), (N,) -> (N, 3)."""
+        p = np.asarray(pixels, dtype=np.float64)
+        depth = self.depth_from_disparity(p, disparity, view)
+        o, dirs = (self.cam0 if view == 0 else self.cam1).rays(p)
         return o + depth[..., None] * dirs
+
+    def row_model(self) -> dict[str, np.ndarray]:
+        """The row model at every row centre ``py = j + 0.5`` (arrays to store next to a rectified pair).
+
+        Returns
+        -------
+        dict
+            ``py`` (H,), ``plane`` (H, 4) epipolar planes, ``origin`` (H, 3) row origins, ``e_s`` (3,),
+            ``e_t`` (H, 3), ``Q0``, ``Q1`` (H, 3) in-plane centres, and the scalars ``pixel_size``, ``shift``:
+            with them ``depth_from_disparity``'s closed form needs no camera.
+        """
+        py = np.arange(self.height) + 0.5
+        return {"py": py, "plane": self.epipolar_plane(py), "origin": self.row_origin(py), "e_s": self.e_s,
+                "e_t": self.row_normal_axis(py), "Q0": self.row_centres(0, py), "Q1": self.row_centres(1, py),
+                "pixel_size": np.float64(self.pixel_size), "shift": np.float64(self.shift)}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description for a dataset manifest: the family, the line, ``shift``, pixel size, retinas."""
