@@ -8,7 +8,7 @@ import pytest
 from conftest import make_camera, random_rigid, scene_points
 
 import cameras
-from cameras.epipolar import RectifiedPair, StereoCompatibility, rectify, stereo_compatible
+from cameras.epipolar import RectifiedPair, StereoCompatibility, rectify, stereo_compatible, stereo_partner
 
 W, H = 64, 48
 
@@ -422,3 +422,42 @@ def test_motion_along_the_viewing_direction_needs_resampling() -> None:
     assert stereo_compatible(c0, c1)  # the baseline is a shared line...
     with pytest.raises(cameras.CameraError, match="resampling"):
         rectify(c0, c1)  # ...but no retina parallel to it sees the image
+
+
+@pytest.mark.parametrize("kind", ["pinhole", "two-slit", "pushbroom", "pencil"])
+def test_stereo_partner_makes_a_rectifiable_pair_of_each_kind(kind: str) -> None:
+    c0 = cameras.look_at(kind, [0.3, 0.2, 4.0], [0, 0, 0], width=W, height=H)
+    c1 = stereo_partner(c0, 0.25)
+    r = stereo_compatible(c0, c1)
+    assert r and r.family == "planes", r.reason
+    rp = rectify(c0, c1)
+    _, X = scene_points(rp.cam0, 2000, 6)
+    u1 = rp.cam1.project(X)
+    ok = rp.cam1.in_image(u1) & rp.cam1.visible(X)
+    assert ok.sum() > 100
+    u0 = rp.cam0.project(X[ok])
+    assert np.max(np.abs(u0[:, 1] - u1[ok, 1])) <= 1e-6
+    if kind != "pushbroom":
+        # view 1 on the right, translated crops of one another: Middlebury's positive disparities
+        assert np.all(u0[:, 0] - u1[ok, 0] > 0)
+
+
+def test_stereo_partner_refuses_what_it_cannot_pair() -> None:
+    with pytest.raises(cameras.CameraError, match="oblique"):
+        stereo_partner(make_camera("oblique", 1), 0.2)
+    with pytest.raises(cameras.CameraError, match="same rays"):
+        stereo_partner(make_camera("orthographic", 1), 0.2)
+    with pytest.raises(cameras.CameraError, match="`baseline`: expected a finite non-zero"):
+        stereo_partner(make_camera("pinhole", 1), 0.0)
+    with pytest.raises(TypeError, match="`baseline`"):
+        stereo_partner(make_camera("pinhole", 1), "0.2")
+    with pytest.raises(TypeError, match="`cam`"):
+        stereo_partner(None, 0.2)
+    pb = cameras.look_at("pushbroom", [0, 0, 4.0], [0, 0, 0], width=W, height=H)
+    with pytest.raises(cameras.CameraError, match="along the pushbroom's path"):
+        stereo_partner(pb, 0.2, direction=pb.ex)
+    xs = cameras.look_at("two-slit", [0, 0, 4.0], [0, 0, 0], width=W, height=H)
+    with pytest.raises(cameras.CameraError, match="`direction`: expected the direction of the camera's slits"):
+        stereo_partner(xs, 0.2, direction=[0, 0, 1.0])
+    # the vertical slit works too: rows then run down the original image
+    assert stereo_compatible(xs, stereo_partner(xs, 0.2, direction=xs.ey))

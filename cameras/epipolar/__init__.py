@@ -36,14 +36,14 @@ from .relpose import (
     estimate_relative_pose,
     solve_generalized_epipolar,
 )
-from .stereo import RectifiedPair, StereoCompatibility, rectify, stereo_compatible
+from .stereo import RectifiedPair, StereoCompatibility, rectify, stereo_compatible, stereo_partner
 
 __all__ = [
     "CalibratedEssentialModel", "DEFAULT_ROTATIONS", "EssentialModel", "EssentialSetup", "EstimationFailure",
     "FundamentalModel", "GeneralizedEpipolarModel", "OMEGA", "RelativePose", "RelativePoseEstimate",
     "algebraic_residuals", "epipolar_conic", "epipolar_curve", "essential_matrix", "estimate_relative_pose",
     "fundamental_matrix", "front_of_both", "lift_matrix", "plucker_primal", "ransac", "ray_distances",
-    "RectifiedPair", "StereoCompatibility", "rectify", "stereo_compatible",
+    "RectifiedPair", "StereoCompatibility", "rectify", "stereo_compatible", "stereo_partner",
     "refine_sampson", "relative_pose", "sampson_leverage", "sampson_residuals", "solve_generalized_epipolar",
     "trilinear_residuals", "trilinear_tensors",
 ]

@@ -13,7 +13,7 @@ from ..errors import CameraError
 from ..lines import join
 from .geometry import OMEGA, epipolar_conic, fundamental_matrix
 
-__all__ = ["StereoCompatibility", "RectifiedPair", "stereo_compatible", "rectify"]
+__all__ = ["StereoCompatibility", "RectifiedPair", "stereo_compatible", "rectify", "stereo_partner"]
 
 #: Default relative tolerance of :func:`stereo_compatible`: lines and points are compared in a frame whose unit
 #: length is the size of the set-up, so ``1e-9`` is float64 geometry with room for a few thousand roundings.
@@ -756,3 +756,87 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
         raise CameraError(f"`cam1`: its rectified retina is not valid: {e}") from None
     shift = float((xc1 - xc0) / h)
     return RectifiedPair(r0, r1, comp, xi, n, h, shift, lp, du, mh)
+
+
+def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike | None = None) -> LinearCamera:
+    """``cam`` translated by ``baseline`` world units so that the two form a pencil-of-planes pair.
+
+    A translation along a line of the camera's locus keeps that line (the pair shares it): a pinhole moves
+    anywhere (the baseline is shared); a two-slit camera moves along one of its finite slits (default: the one
+    closest to the image rows, ``ex``); a pushbroom moves across its path (default: along ``ey`` made orthogonal to
+    the path), keeping its slit at infinity, so that its epipolar planes are its own ray planes, i.e. its image
+    columns (the rectified pair is turned by 90 degrees); a pencil camera moves along its axis.
+
+    Parameters
+    ----------
+    cam : LinearCamera
+    baseline : float
+        Signed length of the translation (world units, non-zero); positive moves along ``direction`` (by default
+        oriented like ``ex``, or ``ey`` for a pushbroom), which puts view 1 on the right as Middlebury does.
+    direction : (3,) array_like, optional
+        The translation direction; it must lie along the kept line (checked, relative tolerance 1e-9).
+
+    Returns
+    -------
+    LinearCamera
+
+    Raises
+    ------
+    TypeError
+        ``cam`` is not a :class:`cameras.LinearCamera` or ``baseline`` is not a number.
+    CameraError
+        An oblique camera (no real line meets all its rays), an orthographic camera (a translation keeps its rays),
+        a zero or non-finite baseline, or a ``direction`` that keeps no line of the locus.
+    """
+    cam = _check_camera("cam", cam)
+    if isinstance(baseline, bool) or not isinstance(baseline, (int, float, np.integer, np.floating)):
+        raise TypeError(f"`baseline`: expected a number of world units, got {type(baseline).__name__} {baseline!r}")
+    if not np.isfinite(baseline) or baseline == 0:
+        raise CameraError(f"`baseline`: expected a finite non-zero length, got {baseline!r}")
+    u = None
+    if direction is not None:
+        u = np.asarray(direction, dtype=np.float64)
+        if u.shape != (3,) or not np.all(np.isfinite(u)) or not np.any(u):
+            raise CameraError(f"`direction`: expected a finite non-zero 3-vector, got {direction!r}")
+        u = u / np.linalg.norm(u)
+    ex = cam.ex / np.linalg.norm(cam.ex)
+    kind = cam.type
+
+    def along(line: np.ndarray) -> np.ndarray:
+        return line[:3] / np.linalg.norm(line[:3])
+
+    if kind == "oblique":
+        raise CameraError("`cam`: an oblique camera has no real line meeting all its rays, so no translation makes a "
+                          "pencil-of-planes pair (its compatible partners have doubly ruled quadric surfaces)")
+    if kind == "orthographic":
+        raise CameraError("`cam`: a translated orthographic camera has the same rays (no parallax); pair it with "
+                          "an orthographic camera of another direction instead")
+    if kind == "pinhole":
+        v = ex if u is None else u
+    elif kind == "pushbroom":
+        finite = [s for s in cam.slits if np.linalg.norm(s[:3]) > 1e-12 * np.linalg.norm(s)]
+        path = along(finite[0])
+        if u is None:
+            ey = cam.ey - (cam.ey @ path) * path
+            v = ey / np.linalg.norm(ey)
+        else:
+            if np.linalg.norm(np.cross(u, path)) <= 1e-9:
+                raise CameraError(f"`direction`: along the pushbroom's path {path.tolist()}: the moved camera would "
+                                  "have the same rays; move across the path")
+            v = u
+    else:  # two-slit or pencil: along a finite slit / the axis
+        lines = [s for s in (cam.slits if kind == "two-slit" else (cam.axis,))
+                 if np.linalg.norm(s[:3]) > 1e-12 * np.linalg.norm(s)]
+        dirs = [along(s) for s in lines]
+        if u is None:
+            v = max(dirs, key=lambda d: abs(d @ ex))
+            v = v if v @ ex >= 0 else -v
+        else:
+            if not any(np.linalg.norm(np.cross(u, d)) <= 1e-9 for d in dirs):
+                name = "slits" if kind == "two-slit" else "axis"
+                raise CameraError(f"`direction`: expected the direction of the camera's {name} "
+                                  f"({', '.join(str(np.round(d, 6).tolist()) for d in dirs)}), got {u.tolist()}")
+            v = u
+    T = np.eye(4)
+    T[:3, 3] = float(baseline) * v
+    return cam.transformed(T)
