@@ -461,3 +461,21 @@ def test_stereo_partner_refuses_what_it_cannot_pair() -> None:
         stereo_partner(xs, 0.2, direction=[0, 0, 1.0])
     # the vertical slit works too: rows then run down the original image
     assert stereo_compatible(xs, stereo_partner(xs, 0.2, direction=xs.ey))
+
+
+@pytest.mark.parametrize("family", ["pinhole/two-slit", "two-slit/pencil", "pinhole/pinhole", "two-slit/two-slit"])
+def test_in_row_epipoles_are_where_both_views_see_along_one_ray(family: str) -> None:
+    rp = rectify(*_pair(family))
+    rows = np.array([2.5, 23.5, 40.5])
+    E = rp.row_epipoles(rows)
+    if family in ("pinhole/pinhole", "two-slit/two-slit"):
+        # centres on l or translated along it: the line Q0 Q1 is parallel to the rows
+        assert np.all(np.isinf(E) | (np.abs(E) > 1e6))
+        return
+    assert np.all(np.isfinite(E))
+    for (e0, e1), py in zip(E, rows):
+        g0 = rp.slopes(0, [[e0, py]])
+        g1 = rp.slopes(1, [[e1, py]])
+        # the same ray: same retina point (a0 = a1) and same slope
+        np.testing.assert_allclose(rp.row_position(0, e0), rp.row_position(1, e1), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(g0, g1, rtol=1e-9, atol=1e-12)

@@ -582,6 +582,24 @@ class RectifiedPair:
         o, dirs = (self.cam0 if view == 0 else self.cam1).rays(p)
         return o + depth[..., None] * dirs
 
+    def row_epipoles(self, py: ArrayLike) -> np.ndarray:
+        """Columns ``(px0, px1)`` of the in-row epipoles of row ``py``, (...,) -> (..., 2); ``inf`` where none.
+
+        Inside the epipolar plane of a row the two views are 1-D cameras with centres ``Q0``, ``Q1``; the line
+        ``Q0 Q1`` meets the row at one point, seen by both views along the same ray. There every depth gives the
+        same pair of columns, so depth is undetermined at the epipole and ill-conditioned near it (its relative
+        error grows like the inverse of the angle between the two rays). Pinhole pairs (centres on ``l``, parallel
+        to the retina) and pairs translated along ``l`` have their epipoles at infinity; mixed pairs (pinhole and
+        two-slit, two-slit and pencil, pushbrooms on one path) have one in the image or beside it.
+        """
+        p = self._rows(py)
+        L = np.cross(self.row_centres(0, p), self.row_centres(1, p))
+        E = np.cross(L, np.array([0.0, 1.0, 0.0]))  # meet with the row line t = 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(np.abs(E[..., 2]) > 1e-12 * np.abs(E[..., 0]), E[..., 0] / E[..., 2], np.inf)
+        px0 = a / self.pixel_size
+        return np.stack([px0, px0 - self.shift], axis=-1)
+
     def row_model(self) -> dict[str, np.ndarray]:
         """The row model at every row centre ``py = j + 0.5`` (arrays to store next to a rectified pair).
 
