@@ -6,7 +6,8 @@ For each family: view 0 placed with ``cameras.look_at`` (or built by hand for th
 ``max |y0 - y1|`` (px), the largest relative error of ``depth_from_disparity`` (both views) against
 ``|X - ray origin|`` (also over the points at least 2 px from their row's epipole, where depth is
 well conditioned: at the epipole both views see along one ray), and the time of ``stereo_compatible`` +
-``rectify`` next to the time of ``fundamental_matrix`` for the same pair (the ratio is the cost of the test in units of one F).
+``rectify`` next to the time of ``fundamental_matrix`` for the same pair (the ratio is the cost of the test
+in units of one F).
 
     nice -n 10 .venv/bin/python benchmarks/bench_rectify_families.py [--size 320x240] [--points 200000]
 """
