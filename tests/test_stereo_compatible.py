@@ -479,3 +479,34 @@ def test_in_row_epipoles_are_where_both_views_see_along_one_ray(family: str) -> 
         # the same ray: same retina point (a0 = a1) and same slope
         np.testing.assert_allclose(rp.row_position(0, e0), rp.row_position(1, e1), rtol=0, atol=1e-12)
         np.testing.assert_allclose(g0, g1, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["two-slit", "pushbroom", "pencil"])
+def test_pairs_translated_along_the_line_are_per_row_middlebury_pairs(kind: str) -> None:
+    """docs/stereo-format.md: tau + f(py) h = f(py) B / (d + doffs), doffs = B / h - shift = 0 for stereo_partner."""
+    B = 0.25
+    c0 = cameras.look_at(kind, [0.3, 0.2, 4.0], [0, 0, 0], width=W, height=H)
+    rp = rectify(c0, stereo_partner(c0, B))
+    h = rp.pixel_size
+    assert abs(B / h - rp.shift) <= 1e-9 * rp.shift  # translated crops
+    _, X = scene_points(rp.cam0, 2000, 8)
+    u1 = rp.cam1.project(X)
+    X = X[rp.cam1.in_image(u1) & rp.cam1.visible(X)]
+    u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
+    Q0, Q1 = rp.row_centres(0, u0[:, 1]), rp.row_centres(1, u0[:, 1])
+    # both centres finite, at the same distance from the row, B apart along it
+    np.testing.assert_allclose(Q1[:, 0] / Q1[:, 2] - Q0[:, 0] / Q0[:, 2], B, rtol=1e-9)
+    np.testing.assert_allclose(Q1[:, 1] / Q1[:, 2], Q0[:, 1] / Q0[:, 2], rtol=1e-9)
+    f = -Q0[:, 1] / Q0[:, 2] / h
+    # reference tau: the point's own coordinate along e_t from the row origin (world geometry, no disparity)
+    tau = np.sum((X - rp.row_origin(u0[:, 1])) * rp.row_normal_axis(u0[:, 1]), axis=1)
+    d = u0[:, 0] - u1[:, 0]
+    np.testing.assert_allclose(tau + f * h, f * B / d, rtol=1e-9)
+    if kind == "pushbroom":  # across-track: one focal length for every row, an ordinary pinhole-like pair
+        assert np.ptp(f) <= 1e-9 * np.max(f)
+
+
+def test_a_pushbroom_moved_along_its_path_has_no_parallax() -> None:
+    pb = cameras.look_at("pushbroom", [0, 0, 4.0], [0, 0, 0], width=W, height=H)
+    r = stereo_compatible(pb, pb.transformed(_translation(0.3 * pb.ex / np.linalg.norm(pb.ex))))
+    assert not r and "same rays" in r.reason
