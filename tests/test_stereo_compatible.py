@@ -437,9 +437,9 @@ def test_stereo_partner_makes_a_rectifiable_pair_of_each_kind(kind: str) -> None
     assert ok.sum() > 100
     u0 = rp.cam0.project(X[ok])
     assert np.max(np.abs(u0[:, 1] - u1[ok, 1])) <= 1e-6
-    if kind != "pushbroom":
-        # view 1 on the right, translated crops of one another: Middlebury's positive disparities
-        assert np.all(u0[:, 0] - u1[ok, 0] > 0)
+    # view 1 on the right, translated crops of one another: Middlebury's positive disparities (for the pushbroom
+    # the rows run down the original image, and view 1 is still put on the right)
+    assert np.all(u0[:, 0] - u1[ok, 0] > 0)
 
 
 def test_stereo_partner_refuses_what_it_cannot_pair() -> None:

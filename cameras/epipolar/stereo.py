@@ -652,7 +652,8 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
 
     Both cameras keep their maps; the new retinas lie in one plane ``Pi`` parallel to the shared line ``l``
     (through the midpoint of the original retina centres, normal the mean of the original normals made
-    orthogonal to ``l``), with ``ex`` along ``l`` (pointing like view 0's ``ex``), ``ey = n x ex`` and square
+    orthogonal to ``l``), with ``ex`` along ``l`` (pointing like view 0's ``ex`` when ``l`` is within 60 degrees
+    of view 0's rows, else towards view 1's retina centre: view 1 on the right), ``ey = n x ex`` and square
     pixels. Every plane through ``l`` cuts ``Pi`` in a line parallel to ``ex``: a row, the same row in both
     images because both retinas share the row origin and ``ey``. The rectified views are therefore linear cameras
     (no resampling) for every pencil-of-planes family; the image frame of each view is the bounding box of its
@@ -714,7 +715,7 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
             raise CameraError(f"`cam0`, `cam1`: the shared line ({_fmt_line(xi)}) is along the viewing direction; "
                               "a retina parallel to it cannot see the image (a polar resampling would be needed)")
         n /= np.linalg.norm(n)
-        ex = du if du @ ex0 >= 0 else -du
+        ex = du
         mh = None
     else:
         du, lp = None, None
@@ -725,8 +726,14 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
             raise CameraError("`cam0`, `cam1`: the retinas are parallel to the epipolar planes (normal "
                               f"{mh.tolist()}): every plane would be one row")
         ex /= np.linalg.norm(ex)
-        if ex @ ex0 < 0:
-            ex = -ex
+    # orientation: like view 0's rows when l runs along them; otherwise (l across view 0's rows) view 1 on the
+    # right of view 0, Middlebury's positive disparities
+    along0 = ex @ ex0
+    step = _retina_centre(cam1) - _retina_centre(cam0)
+    if abs(along0) >= 0.5 or abs(step @ ex) <= 1e-9 * comp.scale:
+        ex = ex if along0 >= 0 else -ex
+    else:
+        ex = ex if step @ ex > 0 else -ex
     ey = np.cross(n, ex)
     q = 0.5 * (_retina_centre(cam0) + _retina_centre(cam1))
     if lp is not None and abs((lp - q) @ n) <= 1e-6 * comp.scale:
