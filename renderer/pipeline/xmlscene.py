@@ -35,6 +35,7 @@ import scenes
 from cameras import LinearCamera
 
 from ..errors import RendererError, UnknownSceneError
+from ..plugins import PLUGINS
 from ..plugins.defaults import FILTERS
 from ..plugins.variants import set_variant
 
@@ -53,6 +54,17 @@ RETINA_DISTANCE = 1e-3
 #: Two-slit cameras matched to a sensor: the horizontal slit sits this fraction of the scene's median
 #: depth behind the vertical slit through the eye (the standard scenes' two-slit views: 1.5 units at 3.9).
 TWO_SLIT_SEPARATION = 0.4
+
+
+#: Mitsuba's own clip distances of a projective sensor that gives none (``near_clip``, ``far_clip``).
+MITSUBA_CLIP = (1e-2, 1e4)
+
+#: Scene sensor types whose ``near_clip``/``far_clip`` are depth planes (distances along the view direction).
+_DEPTH_CLIPPED = ("perspective", "orthographic", "thinlens")
+
+#: Properties of the scene's sensor that lincam's sensor takes over as they are (Mitsuba's ``Sensor`` reads them:
+#: the spectral response and the shutter interval).
+_CARRIED = ("srf", "shutter_open", "shutter_close")
 
 
 def is_xml_scene(scene: str | os.PathLike) -> bool:
@@ -74,19 +86,29 @@ def _clean(e: BaseException) -> str:
 
 
 class _Resolver:
-    """Prepend the scene's folder to Mitsuba's file resolver (as ``mi.load_file`` does), restore on exit."""
+    """Mitsuba's file resolver for one scene, restored on exit.
 
-    def __init__(self, folder: Path) -> None:
+    Given a folder: a copy of the current resolver with the scene's folder in front (as ``mi.load_file``
+    does); the parser adds the scene's ``<path value="..."/>`` folders to it, and :attr:`resolver` keeps
+    them for the instantiation. Given a resolver (that one, after parsing): it is used as it is.
+    """
+
+    def __init__(self, folder: Path | None = None, resolver: Any = None) -> None:
         self.folder = folder
+        self.resolver = resolver
 
-    def __enter__(self) -> None:
+    def __enter__(self) -> _Resolver:
         mi = _mi()
         self.old = mi.file_resolver()
-        fr = mi.FileResolver(self.old)
-        fr.prepend(str(self.folder))
-        mi.set_file_resolver(fr)
+        if self.resolver is None:
+            self.resolver = mi.FileResolver(self.old)
+            self.resolver.prepend(str(self.folder))
+        mi.set_file_resolver(self.resolver)
+        return self
 
     def __exit__(self, *exc: Any) -> None:
+        # the parser edits the resolver in place (<path>): the scene's own resolver, what it holds now
+        self.resolver = _mi().file_resolver()
         _mi().set_file_resolver(self.old)
 
 
@@ -103,15 +125,18 @@ def _config() -> Any:
     return mi.parser.ParserConfig(mi.variant())
 
 
-def _parse(path: Path, params: dict[str, Any] | None) -> tuple[Any, Any]:
+def _parse(path: Path, params: dict[str, Any] | None) -> tuple[Any, Any, Any]:
+    """Parse the file as ``mi.load_file`` does: ``(config, parser state, file resolver)``; the resolver holds
+    the scene's folder and its ``<path>`` folders, for :func:`_instantiate`."""
     mi = _mi()
     cfg = _config()
+    res = _Resolver(path.parent)
     try:
-        with _Resolver(path.parent):
+        with res:
             st = mi.parser.parse_file(cfg, str(path), **{k: str(v) for k, v in (params or {}).items()})
-    except RuntimeError as e:
+    except (RuntimeError, ValueError, TypeError) as e:
         raise RendererError(f"scene {str(path)!r}: Mitsuba cannot parse it: {_clean(e)}") from None
-    return cfg, st
+    return cfg, st, res.resolver
 
 
 def _ref_index(st: Any, value: Any) -> int | None:
@@ -147,18 +172,25 @@ def _child_of_type(st: Any, index: int, typ: Any) -> tuple[str, int] | None:
     return None
 
 
-def _value(v: Any) -> Any:
+def _value(props: Any, key: str) -> Any:
+    """Property ``key`` as a plain value: bool/int/float/str, a transform as a 4x4 list, a point, vector or
+    colour as a list of floats, anything else (a spectrum, an object) as text; a reference: None."""
     mi = _mi()
+    v = props[key]
     if isinstance(v, (bool, int, float, str)):
         return v
     if isinstance(v, (mi.Properties.ResolvedReference, mi.Properties.Reference)):
         return None
-    if hasattr(v, "matrix"):
-        return np.array(v.matrix, dtype=np.float64).reshape(4, 4).tolist()
+    T = mi.Properties.Type
+    typ = props.type(key)
     try:
-        return [float(x) for x in v]
-    except TypeError:
-        return str(v)
+        if typ == T.Transform:
+            return np.array(v.matrix, dtype=np.float64).reshape(4, 4).tolist()
+        if typ in (T.Vector, T.Color):
+            return [float(x) for x in v]
+    except (TypeError, ValueError, AttributeError):
+        pass
+    return str(v)
 
 
 _NAMES = {"reconstructionfilter": "rfilter"}
@@ -175,7 +207,7 @@ def _describe(st: Any, index: int, depth: int = 0) -> dict[str, Any]:
                 name = str(st.nodes[i].type).split(".")[-1].lower()
                 d[k if not k.startswith("_arg_") else _NAMES.get(name, name)] = _describe(st, i, depth + 1)
         else:
-            v = _value(node.props[k])
+            v = _value(node.props, k)
             if isinstance(v, (bool, int, float, str, list)):
                 d[k] = v
     return d
@@ -200,6 +232,83 @@ def _graft(st: Any, cfg: Any, obj: dict[str, Any]) -> int:
     return base + int(top)
 
 
+@dataclass(frozen=True)
+class _Clip:
+    """The depth slab a scene sensor sees: its near clip plane through ``point`` with unit normal ``normal`` (the
+    view direction), ``thickness`` = far - near; ``explicit``: the file gives near_clip or far_clip."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    thickness: float
+    near: float
+    far: float
+    explicit: bool
+
+
+def _sensor_clip(props: Any) -> _Clip | None:
+    """The clip slab of a perspective / orthographic / thinlens scene sensor (Mitsuba's defaults when it gives
+    none), None for other sensor types."""
+    if props.plugin_name() not in _DEPTH_CLIPPED:
+        return None
+    keys = set(props.keys())
+    try:
+        near = float(props["near_clip"]) if "near_clip" in keys else MITSUBA_CLIP[0]
+        far = float(props["far_clip"]) if "far_clip" in keys else MITSUBA_CLIP[1]
+        T = np.array(props["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in keys else np.eye(4)
+    except (TypeError, ValueError, AttributeError):
+        return None  # Mitsuba refuses such a sensor itself
+    f = T[:3, 2] / np.linalg.norm(T[:3, 2])
+    p0 = (T @ np.array([0.0, 0.0, near, 1.0]))[:3]
+    return _Clip(p0, f, far - near, near, far, bool(keys & {"near_clip", "far_clip"}))
+
+
+def _retina_normal(sensor: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """(retina origin, unit normal on the rays' side) of a lincam sensor dict in world coordinates, or None."""
+    if sensor.get("type") not in PLUGINS or "to_world" in sensor or \
+            not all(k in sensor for k in ("retina_origin", "retina_ex", "retina_ey")):
+        return None
+    o, ex, ey = (np.asarray(sensor[k], dtype=np.float64) for k in ("retina_origin", "retina_ex", "retina_ey"))
+    n = np.cross(ex, ey)
+    return o, n / np.linalg.norm(n)
+
+
+def _clip_props(sensor: dict[str, Any], clip: _Clip, where: str) -> dict[str, Any] | None:
+    """``near_clip``/``far_clip``/``clip_depth`` of lincam's sensor that clip as the scene's sensor ``clip`` does,
+    when its retina is parallel to that sensor's image plane; None when it is not (or the dict sets its own)."""
+    rn = _retina_normal(sensor)
+    if rn is None or float(sensor.get("near_clip") or 0.0) != 0.0 or sensor.get("far_clip") is not None:
+        return None
+    o, n = rn
+    if float(n @ clip.normal) < 1 - 1e-9:
+        return None
+    near = float((clip.point - o) @ n)
+    far = near + clip.thickness
+    if far <= max(near, 0.0):
+        raise RendererError(f"{where}: its far_clip {clip.far:g} ends in front of this camera's retina (the "
+                            f"camera starts its rays {-near:g} units beyond the sensor's near clip plane): nothing "
+                            "would be seen; raise far_clip or move the camera")
+    return {"clip_depth": True, "near_clip": max(near, 0.0), "far_clip": far}
+
+
+def _check_unclipped(sc: Any, clip: _Clip, where: str, kind: str) -> None:
+    """Refuse in one line when the scene sensor's explicit clip planes cut the scene for a camera whose retina
+    is not parallel to them (lincam's sensors clip at planes parallel to their retina)."""
+    if not clip.explicit:
+        return
+    bb = sc.bbox()
+    if not bb.valid():
+        return
+    lo, hi = np.array(bb.min, dtype=np.float64), np.array(bb.max, dtype=np.float64)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    dep = (corners - clip.point) @ clip.normal
+    if dep.min() >= 0 and dep.max() <= clip.thickness:
+        return
+    raise RendererError(f"{where}: its near_clip {clip.near:g} / far_clip {clip.far:g} (depth planes along its "
+                        f"view) cut the scene, and this {kind} camera's retina is not parallel to them (lincam's "
+                        "sensors clip at planes parallel to their retina): use a camera facing the sensor's view "
+                        "direction, or clip distances that do not cut the scene")
+
+
 @dataclass
 class XMLSettings:
     """What a render of an XML scene used: the scene's sensor and the film, filter, sampler, integrator."""
@@ -219,7 +328,7 @@ class XMLSettings:
 
 def sensor_count(scene: str | os.PathLike, params: dict[str, Any] | None = None) -> int:
     """The number of ``<sensor>`` objects of the scene (includes followed)."""
-    _, st = _parse(_path(scene), params)
+    _, st, _ = _parse(_path(scene), params)
     return len(_sensor_nodes(st))
 
 
@@ -269,7 +378,7 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     """
     mi = _mi()
     path = _path(scene)
-    cfg, st = _parse(path, params)
+    cfg, st, fr = _parse(path, params)
     sens = _sensor_nodes(st)
     _check_index(path, len(sens), sensor_index)
     sensor = dict(sensor)
@@ -277,8 +386,18 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     sensor.pop("sampler", None)
     scene_sensor = None
     film_i = smp_i = None
+    carried: dict[str, Any] = {}
+    clip = None
+    where = ""
     if sens:
         s_i = sens[sensor_index][1]
+        sp = st.nodes[s_i].props
+        where = f"sensor {sensor_index} ({sp.plugin_name()}) of {path.name!r}"
+        carried = {k: sp[k] for k in _CARRIED if k in sp.keys()}
+        if sp.plugin_name() in PLUGINS:  # lincam's own: its clip distances as it has them
+            carried.update({k: sp[k] for k in ("near_clip", "far_clip", "clip_depth") if k in sp.keys()})
+        else:
+            clip = _sensor_clip(sp)
         scene_sensor = _describe(st, s_i)
         for k in [k for k in scene_sensor if isinstance(scene_sensor[k], dict)]:
             scene_sensor.pop(k)
@@ -336,7 +455,11 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     if not keep_sensors:
         for k, _ in sens:
             del P(0)[k]
-    s_new = _graft(st, cfg, sensor)
+    clip_set = _clip_props(sensor, clip, where) if clip is not None else None
+    s_new = _graft(st, cfg, dict(sensor, **(clip_set or {})))
+    for k, v in carried.items():
+        if k in _CARRIED or sensor.get("type") in PLUGINS:
+            P(s_new)[k] = v
     P(s_new)["film"] = mi.Properties.ResolvedReference(film_i)
     P(s_new)["sampler"] = mi.Properties.ResolvedReference(smp_i)
     # put the lincam sensor first: rebuild the root's children with it in front
@@ -368,9 +491,11 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
                            film=_describe(st, film_i), sampler=_describe(st, smp_i),
                            integrator=_describe(st, integ_i),
                            spp=used_spp)
-    obj = _instantiate(path, cfg, st)
+    obj = _instantiate(path, cfg, st, fr)
     if not isinstance(obj, mi.Scene):
         raise RendererError(f"scene {str(path)!r}: the root element is not a <scene>")
+    if clip is not None and clip_set is None and _retina_normal(sensor) is not None:
+        _check_unclipped(obj, clip, where, str(sensor.get("type")))
     return obj, settings
 
 
@@ -429,12 +554,13 @@ class SensorView:
                             view={"extent": self.extent})
 
 
-def _instantiate(path: Path, cfg: Any, st: Any) -> Any:
-    """``transform_all`` + ``instantiate`` of a parsed scene, as ``mi.load_file`` does, with the scene's folder
-    on the file resolver; Mitsuba's failure becomes one line naming the file."""
+def _instantiate(path: Path, cfg: Any, st: Any, resolver: Any) -> Any:
+    """``transform_all`` + ``instantiate`` of a parsed scene, as ``mi.load_file`` does, with the scene's file
+    resolver (its folder and ``<path>`` folders, from :func:`_parse`); Mitsuba's failure becomes one line naming
+    the file."""
     mi = _mi()
     try:
-        with _Resolver(path.parent):
+        with _Resolver(resolver=resolver):
             mi.parser.transform_all(cfg, st)
             return mi.parser.instantiate(cfg, st)
     except RuntimeError as e:
@@ -469,7 +595,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     mi = _mi()
     path = Path(key[0])
     params = dict(key[3])
-    cfg, st = _parse(path, params)
+    cfg, st, fr = _parse(path, params)
     sens = _sensor_nodes(st)
     if not sens:
         raise RendererError(f"scene {path.name!r} has no <sensor>: a camera kind needs the scene's sensor to "
@@ -483,7 +609,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     for k, i in sens:  # keep the chosen sensor only
         if i != sens[sensor_index][1]:
             del st.nodes[0].props[k]
-    sc = _instantiate(path, cfg, st)
+    sc = _instantiate(path, cfg, st, fr)
     sensor = sc.sensors()[0]
     size = sensor.film().size()
     W, H = int(size[0]), int(size[1])
@@ -672,7 +798,7 @@ def scene_settings(scene: str | os.PathLike, sensor_index: int = 0,
     integrator, each as ``{"type": ..., properties}``; ``spp`` is the sampler's count (Mitsuba's default 4)."""
     mi = _mi()
     path = _path(scene)
-    _, st = _parse(path, params)
+    _, st, _ = _parse(path, params)
     sens = _sensor_nodes(st)
     _check_index(path, len(sens), sensor_index)
     out: dict[str, Any] = {"sensors": len(sens), "sensor": None, "film": None, "sampler": None}

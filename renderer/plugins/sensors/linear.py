@@ -121,6 +121,12 @@ class LinearSensor(RayFieldSensor):
          - float
          - Ray end, distance along the ray from the retina (default: infinite).
          - exposed
+       * - clip_depth
+         - boolean
+         - ``near_clip`` and ``far_clip`` are depths: distances from the retina's plane along its normal
+           (planes parallel to the retina, as Mitsuba's ``perspective`` clips), not along each ray (default:
+           false).
+         -
        * - to_world
          - transform
          - Placed on top of the camera's local frame (default: identity).
@@ -168,6 +174,7 @@ class LinearSensor(RayFieldSensor):
         self.m_near_clip = mi.Float(near)
         self.m_near = self.m_near_clip  # the start distance of RayFieldSensor
         self.m_far_clip = mi.Float(far if math.isfinite(far) else 3.4e38)
+        self._clip_depth = bool(props.get("clip_depth", False)) if "clip_depth" in props else False
         self._set_camera(cam, reset_frame=True)
 
     PLUGIN_NAME = "linear"
@@ -297,6 +304,13 @@ class LinearSensor(RayFieldSensor):
     def _maxt(self) -> mi.Float:
         return self.m_far_clip - self.m_near_clip
 
+    def _clip(self, d: mi.Vector3f) -> tuple[mi.Float, mi.Float]:
+        if not self._clip_depth:
+            return self.m_near, self._maxt()
+        c = dr.dot(d, self.m_n)  # > 0: the rays leave the retina on its normal's side
+        inv = dr.select(c > 0, dr.rcp(c), 3.4e38)
+        return self.m_near * inv, dr.minimum((self.m_far_clip - self.m_near_clip) * inv, 3.4e38)
+
     # ------------------------------------------------------------------ light tracing
     def _project_local(self, x: mi.Point3f) -> tuple[mi.Float, mi.Float, mi.Float, mi.Vector3f, mi.Vector3f]:
         """Film pixel (px, py), u2, and the gradients of px and py w.r.t. the local point."""
@@ -342,7 +356,7 @@ class LinearSensor(RayFieldSensor):
         ds.time = it.time
         ds.delta = True
         ds.uv = mi.Point2f(px - self.m_crop_offset.x, py - self.m_crop_offset.y)
-        local_dist = dr.norm(y - x) * self.m_frame_size
+        local_dist = (dr.dot(x - y, self.m_n) if self._clip_depth else dr.norm(y - x)) * self.m_frame_size
         ok = active & (dr.dot(x - self.m_lo, self.m_n) > 0)
         ok &= (local_dist >= self.m_near_clip) & (local_dist <= self.m_far_clip)
         ok &= (ds.uv.x >= 0) & (ds.uv.x <= self.m_crop_size.x) & (ds.uv.y >= 0) & (ds.uv.y <= self.m_crop_size.y)

@@ -21,6 +21,11 @@ class RayFieldSensor:
         """Ray length (None: unbounded)."""
         return None
 
+    def _clip(self, d: mi.Vector3f) -> tuple[mi.Float, mi.Float | None]:
+        """Start distance (frame units, along ``d``) and ray length (None: unbounded) of the ray of local
+        direction ``d``: ``m_near`` and :meth:`_maxt` unless a sensor clips otherwise."""
+        return self.m_near, self._maxt()
+
     def _ray_transform(self) -> mi.Transform4f:
         """The transform that places the rays of :meth:`_ray` in the world (default ``to_world``).
 
@@ -52,9 +57,8 @@ class RayFieldSensor:
         o, d = self._ray(px, py)
         ox, dx = self._ray(px + 1.0, py)
         oy, dy = self._ray(px, py + 1.0)
-        near = self.m_near
+        near, maxt = self._clip(d)
         ray = mi.RayDifferential3f(T @ mi.Point3f(o + d * near), dr.normalize(T @ d), time, wav)
-        maxt = self._maxt()
         if maxt is not None:
             ray.maxt = maxt
         ray.o_x, ray.d_x = T @ mi.Point3f(ox + dx * near), dr.normalize(T @ dx)
