@@ -81,8 +81,10 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 def cmd_camera(args: argparse.Namespace) -> int:
     if is_xml_scene(args.scene):
-        view = scene_view(args.scene, args.sensor_index)
-        cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index)
+        params = dict(args.param) if getattr(args, "param", None) else None
+        view = scene_view(args.scene, args.sensor_index, params)
+        cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index,
+                             params=params)
         d = dict(cam.to_dict(), comment=camera_note(args.kind, view))
     else:
         cam = default_camera(args.scene, args.kind, *fit_size(args.width, args.height, 320, 240))

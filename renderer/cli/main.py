@@ -158,8 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file")
     m.add_argument("--width", type=_positive, default=None, help="default 320 (an XML scene: its film's)")
     m.add_argument("--height", type=_positive, default=None, help="default 240 (an XML scene: its film's)")
-    m.add_argument("--sensor-index", type=_nonneg, default=0, metavar="N",
-                   help="XML scenes: the sensor to match (default 0)")
+    _scene_args(m)
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
 

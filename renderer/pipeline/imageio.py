@@ -15,7 +15,8 @@ from cameras.atomic import atomic_path, write_bytes_atomic
 
 from ..errors import ImageIOError, WriteError
 
-__all__ = ["write_exr", "read_exr", "read_pixels", "write_png", "write_pfm", "read_pfm", "to_srgb8", "atomic_path"]
+__all__ = ["PIXEL_FORMAT_CHANNELS", "write_exr", "exr_planes", "read_exr", "read_pixels", "write_png", "write_pfm",
+           "read_pfm", "to_srgb8", "atomic_path"]
 
 
 def _reason(path: Path, oiio_msg: str) -> str:
@@ -63,19 +64,38 @@ def _oiio():  # noqa: ANN202
     return oiio
 
 
-def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata: dict[str, Any] | None = None) -> None:
+#: Mitsuba's EXR channel names of each film ``pixel_format`` (what ``mi.render`` + ``Bitmap.write`` give).
+PIXEL_FORMAT_CHANNELS = {"rgb": ("R", "G", "B"), "rgba": ("R", "G", "B", "A"), "luminance": ("Y",),
+                         "luminance_alpha": ("Y", "A"), "xyz": ("X", "Y", "Z"), "xyza": ("X", "Y", "Z", "A")}
+
+
+def _film_format(metadata: dict[str, Any] | None) -> str | None:
+    """The film's ``pixel_format`` recorded in a render's ``settings`` metadata, if any."""
+    st = (metadata or {}).get("settings")
+    try:
+        st = json.loads(st) if isinstance(st, str) else st
+        fmt = ((st or {}).get("film") or {}).get("pixel_format")
+    except (ValueError, AttributeError, TypeError):
+        return None
+    return fmt if isinstance(fmt, str) else None
+
+
+def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata: dict[str, Any] | None = None,
+              pixel_format: str | None = None) -> None:
     """Write float32 channels to an OpenEXR file atomically.
 
     Parameters
     ----------
     channels : dict
-        Name -> (H, W) or (H, W, k) array. A k-channel array ``name`` gets channels ``name.R/G/B`` (k = 3,
-        or ``R, G, B`` for the name ``rgb``), ``name.X/Y/Z`` for ``position``/``normal``, else ``name.0..``.
+        Name -> (H, W) or (H, W, k) array, named as :func:`exr_planes` says.
     metadata : dict, optional
         Stored as string attributes ``lincam:<key>`` (dicts as JSON).
+    pixel_format : str, optional
+        The film's pixel format, for Mitsuba's channel names of the ``rgb`` plane (default: the one recorded
+        in ``metadata["settings"]["film"]``, if any).
     """
     oiio = _oiio()
-    names, data = exr_planes(channels)
+    names, data = exr_planes(channels, pixel_format or _film_format(metadata))
     spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], "float")
     spec.channelnames = tuple(names)
     spec.attribute("compression", "zip")
@@ -84,9 +104,15 @@ def write_exr(path: str | os.PathLike, channels: dict[str, np.ndarray], metadata
     _write_image(path, spec, data)
 
 
-def exr_planes(channels: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
-    """The EXR channel names and the stacked (H, W, C) float32 data of named planes (as :func:`write_exr`
-    names them)."""
+def exr_planes(channels: dict[str, np.ndarray], pixel_format: str | None = None) -> tuple[list[str], np.ndarray]:
+    """The EXR channel names and the stacked (H, W, C) float32 data of named planes.
+
+    The film's own plane ``rgb`` (or ``color``) gets Mitsuba's names for the film's ``pixel_format``
+    (:data:`PIXEL_FORMAT_CHANNELS`: ``R, G, B`` for rgb, ``Y`` for luminance, ``X, Y, Z`` for xyz; without
+    the format, by its channel count: 1 ``Y``, 2 ``Y, A``, 3 ``R, G, B``, 4 ``R, G, B, A``); the film's
+    ``alpha`` plane is ``A``, as Mitsuba names it. Other k-channel planes ``name``: ``name.R/G/B`` (k = 3),
+    ``name.X/Y/Z`` for ``position``/``normal``, ``depth.Z`` for ``depth``, else ``name.0..``.
+    """
     planes, names = [], []
     shape = None
     for name, arr in channels.items():
@@ -98,8 +124,15 @@ def exr_planes(channels: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:
         elif a.shape[:2] != shape:
             raise ImageIOError(f"channel {name!r}: size {a.shape[:2]} differs from {shape}")
         k = a.shape[2]
-        if name in ("rgb", "color") and k in (3, 4):
-            sub = ["R", "G", "B", "A"][:k]
+        film = PIXEL_FORMAT_CHANNELS.get(pixel_format or "", ())
+        if film and film[-1] == "A" and k == len(film) - 1:
+            film = film[:-1]  # the alpha split off as its own plane
+        if name in ("rgb", "color") and k == len(film):
+            sub = list(film)
+        elif name in ("rgb", "color") and k in (1, 2, 3, 4):
+            sub = {1: ["Y"], 2: ["Y", "A"], 3: ["R", "G", "B"], 4: ["R", "G", "B", "A"]}[k]
+        elif name == "alpha" and k == 1:
+            sub = ["A"]
         elif name in ("position", "normal") and k == 3:
             sub = [f"{name}.{c}" for c in "XYZ"]
         elif k == 1:

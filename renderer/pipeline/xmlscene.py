@@ -532,6 +532,8 @@ class SensorView:
     extent: float
     bbox: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(3), np.zeros(3)))
     mirrored: bool = False
+    #: The sensor's own camera (world coordinates) when the scene's sensor is one of lincam's; else None.
+    camera: LinearCamera | None = None
 
     @property
     def up(self) -> np.ndarray:
@@ -602,10 +604,10 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
                             "place it; give a camera file (see `lincam camera`)")
     _check_index(path, len(sens), sensor_index)
     typ = st.nodes[sens[sensor_index][1]].props.plugin_name()
-    if typ not in LINEAR_SOURCES:
+    if typ not in LINEAR_SOURCES and typ not in PLUGINS:
         raise RendererError(f"sensor {sensor_index} of {path.name!r} is a {typ!r} sensor, which has no linear "
-                            f"camera equivalent (a camera kind can be matched to: {', '.join(LINEAR_SOURCES)}); "
-                            "give a camera file instead")
+                            f"camera equivalent (a camera kind can be matched to: {', '.join(LINEAR_SOURCES)}, "
+                            f"or one of lincam's sensors: {', '.join(PLUGINS)}); give a camera file instead")
     for k, i in sens:  # keep the chosen sensor only
         if i != sens[sensor_index][1]:
             del st.nodes[0].props[k]
@@ -614,7 +616,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     size = sensor.film().size()
     W, H = int(size[0]), int(size[1])
     params_t = mi.traverse(sensor)
-    near = float(params_t["near_clip"]) if "near_clip" in params_t else 0.0
+    near = float(np.ravel(np.array(params_t["near_clip"], dtype=np.float64))[0]) if "near_clip" in params_t else 0.0
 
     def rays(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not str(mi.variant()).startswith(("llvm", "cuda")):  # scalar variants: one ray at a time
@@ -635,48 +637,59 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     uu, vv = np.meshgrid(g, g)
     uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
     go, gd = rays(uv)
-    if typ == "perspective":
-        T = np.array(params_t["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in params_t \
-            else np.eye(4)
-        eye = T[:3, 3]
-        node_T = st.nodes[sens[sensor_index][1]].props
-        if "to_world" in node_T.keys():  # float64, as written in the file
-            try:
-                eye = np.array(node_T["to_world"].matrix, dtype=np.float64).reshape(4, 4)[:3, 3]
-            except (TypeError, ValueError, AttributeError):
-                pass
-        forward = T[:3, 2] / np.linalg.norm(T[:3, 2])
-    else:
+    own = sensor.world_camera() if typ in PLUGINS else None
+    if own is not None:  # one of lincam's sensors: its camera, and a view of it for the other kinds
         forward = d[3]
-        eye = o[3]
-    ortho = typ == "orthographic"
-    right = o[1] + d[1] - (o[0] + d[0]) if ortho else d[1] - d[0]
-    right = right - (right @ forward) * forward
-    right /= np.linalg.norm(right)
-    down_rays = o[2] + d[2] - (o[0] + d[0]) if ortho else d[2] - d[0]
-    # a to_world with a negative determinant (e.g. <scale x="-1"/>) mirrors the image; a linear camera's rays
-    # leave its retina on the side of ex x ey, so its image frame is right-handed: the camera made from such
-    # a sensor is the unmirrored one (stated in its note)
-    mirrored = bool(np.cross(right, down_rays) @ forward < 0)
-    if mirrored:
-        right = -right
-    down = np.cross(forward, right)
-    if ortho:
-        # the near-plane rectangle of the rays
-        corners = o
+        eye = own.centre[:3] / own.centre[3] if own.type == "pinhole" else o[3]
+        right = own.ex - (own.ex @ forward) * forward
+        right /= np.linalg.norm(right)
+        down = np.cross(forward, right)
+        mirrored = False
+        retina = (own.retina_origin, own.ex, own.ey)
+        rdist = float((o[3] - eye) @ forward) if own.type == "pinhole" else 0.0
     else:
-        rdist = 1.0
-        corners = eye + d * (rdist / (d @ forward))[:, None]
-    # pixel (0, 0), one pixel along x, one down y; mirrored: from the other end of the rows
-    c0, cx = (corners[1], corners[0]) if mirrored else (corners[0], corners[1])
-    cy = corners[2] + (corners[1] - corners[0] if mirrored else 0.0)
-    ex, ey = (cx - c0) / W, (cy - c0) / H
-    if ortho:
-        c0 = c0 - ((c0 - eye) @ forward) * forward
-        ex -= (ex @ forward) * forward
-        ey -= (ey @ forward) * forward
-        rdist = 0.0
-    retina = (c0, ex, ey)
+        if typ == "perspective":
+            T = np.array(params_t["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in params_t \
+                else np.eye(4)
+            eye = T[:3, 3]
+            node_T = st.nodes[sens[sensor_index][1]].props
+            if "to_world" in node_T.keys():  # float64, as written in the file
+                try:
+                    eye = np.array(node_T["to_world"].matrix, dtype=np.float64).reshape(4, 4)[:3, 3]
+                except (TypeError, ValueError, AttributeError):
+                    pass
+            forward = T[:3, 2] / np.linalg.norm(T[:3, 2])
+        else:
+            forward = d[3]
+            eye = o[3]
+        ortho = typ == "orthographic"
+        right = o[1] + d[1] - (o[0] + d[0]) if ortho else d[1] - d[0]
+        right = right - (right @ forward) * forward
+        right /= np.linalg.norm(right)
+        down_rays = o[2] + d[2] - (o[0] + d[0]) if ortho else d[2] - d[0]
+        # a to_world with a negative determinant (e.g. <scale x="-1"/>) mirrors the image; a linear camera's rays
+        # leave its retina on the side of ex x ey, so its image frame is right-handed: the camera made from such
+        # a sensor is the unmirrored one (stated in its note)
+        mirrored = bool(np.cross(right, down_rays) @ forward < 0)
+        if mirrored:
+            right = -right
+        down = np.cross(forward, right)
+        if ortho:
+            # the near-plane rectangle of the rays
+            corners = o
+        else:
+            rdist = 1.0
+            corners = eye + d * (rdist / (d @ forward))[:, None]
+        # pixel (0, 0), one pixel along x, one down y; mirrored: from the other end of the rows
+        c0, cx = (corners[1], corners[0]) if mirrored else (corners[0], corners[1])
+        cy = corners[2] + (corners[1] - corners[0] if mirrored else 0.0)
+        ex, ey = (cx - c0) / W, (cy - c0) / H
+        if ortho:
+            c0 = c0 - ((c0 - eye) @ forward) * forward
+            ex -= (ex @ forward) * forward
+            ey -= (ey @ forward) * forward
+            rdist = 0.0
+        retina = (c0, ex, ey)
     if str(mi.variant()).startswith(("llvm", "cuda")):
         si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*[mi.Float(go[:, k].astype(np.float32)) for k in range(3)]),
                                        mi.Vector3f(*[mi.Float(gd[:, k].astype(np.float32)) for k in range(3)])))
@@ -700,7 +713,12 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         depth = (max(zc - r, 1e-3 * zc), zc, zc + r)
     else:
         raise RendererError(f"scene {path.name!r}: nothing to see (no shapes), so no depth to place a camera at")
-    if typ == "orthographic":
+    if own is not None:
+        ol, dl = rays(np.array([[0.0, 0.5], [1.0, 0.5]]))
+        at = ol + dl * ((depth[1] - (ol - eye) @ forward) / (dl @ forward))[:, None]  # at the median depth
+        extent = float(np.linalg.norm(at[1] - at[0]))
+        fov = math.degrees(2 * math.atan(0.5 * extent / depth[1]))
+    elif typ == "orthographic":
         width_world = float(np.linalg.norm(retina[1])) * W
         fov = math.degrees(2 * math.atan(0.5 * width_world / depth[1]))
         extent = width_world
@@ -713,7 +731,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         retina = (eye + (retina[0] - eye) * rdist, retina[1] * rdist, retina[2] * rdist)
     return SensorView(scene=str(path), sensor_index=sensor_index, sensor_type=typ, width=W, height=H, eye=eye,
                       right=right, down=down, forward=forward, fov=fov, retina=retina, retina_distance=rdist,
-                      depth=depth, extent=extent, bbox=(lo, hi), mirrored=mirrored)
+                      depth=depth, extent=extent, bbox=(lo, hi), mirrored=mirrored, camera=own)
 
 
 def camera_from_sensor(kind: str, view: SensorView, width: int | None = None,
@@ -740,6 +758,9 @@ def camera_from_sensor(kind: str, view: SensorView, width: int | None = None,
     o, ex, ey = view.retina
     ex, ey = ex * sx, ey * sy
     D = view.depth[1]
+    if view.camera is not None and kind == view.camera.type:  # the scene's own lincam sensor, as it is
+        cam = view.camera
+        return cam if (W, H) == (cam.width, cam.height) else cam.reframed(W, H)
     if kind == "pinhole":
         if view.sensor_type == "perspective":
             return cameras.pinhole(view.eye, retina=(o, ex, ey), width=W, height=H)
@@ -786,6 +807,8 @@ def camera_note(kind: str, view: SensorView) -> str:
         "oblique": f"Twist {0.5 / view.extent:.6g} rad/unit about the viewing axis (0.5 / the view's width "
                    f"{view.extent:.6g}).",
     }[kind]
+    if view.camera is not None and kind == view.camera.type:
+        extra = f"The scene's own {view.sensor_type} sensor's camera, unchanged (lincam's sensor plugin)."
     if view.mirrored:
         extra += (" The scene's sensor mirrors its image (to_world with a negative determinant); this camera "
                   "does not, so its image is the mirror image of the scene's render.")
