@@ -80,9 +80,22 @@ def _mi() -> Any:
 
 
 def _clean(e: BaseException) -> str:
-    """Mitsuba's error text on one line, without the ``[file.cpp:123]`` source tags."""
-    text = re.sub(r"\[[A-Za-z_]+\.cpp:\d+\]\s*", "", str(e))
+    """Mitsuba's error text on one line, without the ``[file.cpp:123]`` source tags; a Python plugin's
+    traceback inside it (lincam's sensors) is reduced to its last line, the error itself."""
+    text = re.sub(r"\[[A-Za-z_]+\.(cpp|h):\d+\]\s*", "", str(e))
+    if "Traceback (most recent call last):" in text:
+        head, _, tb = text.partition("Traceback (most recent call last):")
+        last = [t.strip() for t in tb.splitlines() if t.strip() and not t.startswith((" ", "\t"))]
+        text = head + (last[-1] if last else "")
     return " ".join(t.strip() for t in text.splitlines() if t.strip())[:500]
+
+
+def _sample_count(value: Any, where: str) -> int:
+    """A scene sampler's ``sample_count``, refused in one line unless it is a positive integer."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise RendererError(f"{where}: `sample_count`: expected a positive integer, got {value!r} (or give "
+                            "--spp)")
+    return int(value)
 
 
 class _Resolver:
@@ -450,7 +463,8 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
             P(smp_i)["sample_count"] = 4  # Mitsuba's default
         # the sampler's own `seed` property stays as the scene has it: mi.render(seed=...) adds to it, so the
         # render seed means what it means to Mitsuba (and `seed` here is only recorded)
-    used_spp = int(P(smp_i)["sample_count"]) if "sample_count" in P(smp_i).keys() else int(spp or 4)
+    used_spp = _sample_count(P(smp_i)["sample_count"], f"the sampler of {where or path.name!r}") \
+        if "sample_count" in P(smp_i).keys() else int(spp or 4)
     # the sensors
     if not keep_sensors:
         for k, _ in sens:
@@ -615,6 +629,9 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     sensor = sc.sensors()[0]
     size = sensor.film().size()
     W, H = int(size[0]), int(size[1])
+    if W < 1 or H < 1:
+        raise RendererError(f"sensor {sensor_index} of {path.name!r}: its film is {W}x{H}: expected a width and "
+                            "height of at least 1 pixel (the camera takes the film's size)")
     params_t = mi.traverse(sensor)
     near = float(np.ravel(np.array(params_t["near_clip"], dtype=np.float64))[0]) if "near_clip" in params_t else 0.0
 
@@ -833,7 +850,8 @@ def scene_settings(scene: str | os.PathLike, sensor_index: int = 0,
         out["sensor"] = d
     integ = [i for _, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]
     out["integrator"] = _describe(st, integ[0]) if integ else {"type": "path"}
-    out["spp"] = int((out["sampler"] or {}).get("sample_count", 4))
+    out["spp"] = _sample_count((out["sampler"] or {}).get("sample_count", 4),
+                               f"the sampler of sensor {sensor_index} of {path.name!r}")
     return out
 
 
