@@ -1,4 +1,11 @@
-"""Proof that images are right: each pixel-centre ray's hit point, projected back, lands on that pixel centre."""
+"""Proof that images are right: each pixel-centre ray's hit point, projected back, lands on that pixel centre.
+
+The point reprojected is the one on the sensor's own float32 ray at the hit distance (``o + t d``), so the
+proof measures the sensor's rays: Mitsuba's interpolated ``si.p`` lies off a grazing ray by up to ~1e-4
+scene units, which a correct camera would be blamed for. A check passes when the largest error is within the
+tolerance and within :func:`float32_bound`, what float32 rounding of the ray can cost: a camera whose rays
+are not the camera's (a retina moved by 0.01 px, a map conjugated by a 1e-6 perturbation) fails it.
+"""
 
 from __future__ import annotations
 
@@ -35,7 +42,14 @@ class CheckResult:
 
     @property
     def ok(self) -> bool:
-        return self.hits > 0 and self.max <= self.tolerance
+        """Some pixel hit, and the largest error is within the tolerance and within the float32 bound."""
+        return self.hits > 0 and self.max <= self.tolerance and not self.above_float32
+
+    @property
+    def above_float32(self) -> bool:
+        """True when the largest error exceeds what float32 rounding of the rays can explain: the sensor's rays
+        are not the camera's, whatever the tolerance."""
+        return self.hits > 0 and self.bound > 0 and self.max > self.bound
 
     @property
     def below_float32(self) -> bool:
@@ -46,6 +60,9 @@ class CheckResult:
         text = (f"max {self.max:.2e} px  median {self.median:.2e}  p99 {self.p99:.2e}  "
                 f"({self.hits}/{self.pixels} pixels hit)  {'ok' if self.ok else 'FAIL'}  "
                 f"(float32 error scale {self.bound:.1e} px)")
+        if self.above_float32:
+            text += ("  above the float32 error scale: the sensor's rays are not this camera's (float32 "
+                     "rounding cannot explain it)")
         if self.below_float32:
             text += (f"  note: the tolerance {self.tolerance:g} px is below what float32 can give for this camera "
                      f"here ({self.bound:.1e} px: 1.2e-7 x distance from the origin x px per unit; "
@@ -53,7 +70,8 @@ class CheckResult:
         return text
 
 
-def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None,
+                        on_ray: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Cast the scene's sensor ray through each crop-relative film position and intersect the scene.
 
     Parameters
@@ -65,11 +83,16 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
         Cast at least this many rays (extra ones at the film centre, discarded). Dr.Jit writes the array
         size into the kernel, so queries of varying ``N`` padded to one size (e.g. the film's pixel count)
         reuse one compiled kernel.
+    on_ray : bool
+        Return the ray's own point at the hit distance, ``o + t d`` (the float32 ray's origin, direction and
+        hit distance, combined in float64), instead of Mitsuba's ``si.p``: a point exactly on the ray the
+        sensor made, so that its reprojection measures the sensor's ray and not the intersection's rounding
+        (``si.p`` is interpolated on the shape and lies up to ~1e-4 scene units off a grazing ray).
 
     Returns
     -------
     points : (N, 3) ndarray
-        The float32 hit points, as float64 (undefined where not ``valid``).
+        The hit points, as float64 (undefined where not ``valid``).
     valid : (N,) ndarray of bool
     """
     sensor = scene.sensors()[0]
@@ -80,7 +103,11 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
             ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(float(u), float(v)), mi.Point2f(0.5, 0.5))
             si = scene.ray_intersect(ray)
             ok.append(bool(si.is_valid()))
-            pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
+            if on_ray:
+                t = float(si.t)
+                pts.append([float(ray.o[k]) + t * float(ray.d[k]) for k in range(3)])
+            else:
+                pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
         return np.array(pts, dtype=np.float64).reshape(-1, 3), np.array(ok, dtype=bool)
     n = len(s2)
     if pad_to is not None and pad_to > n:
@@ -91,21 +118,32 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
     valid = np.array(si.is_valid(), dtype=bool)[:n]
+    if on_ray:
+        o = np.array(dr.detach(ray.o), dtype=np.float64).reshape(3, -1).T
+        d = np.array(dr.detach(ray.d), dtype=np.float64).reshape(3, -1).T
+        t = np.array(dr.detach(si.t), dtype=np.float64).ravel()
+        o = np.broadcast_to(o, (len(t), 3))
+        d = np.broadcast_to(d, (len(t), 3))
+        with np.errstate(invalid="ignore", over="ignore"):
+            p = (o + t[:, None] * d)[:n]
+        return p, valid
     p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T[:n]
     return p, valid
 
 
-def cast_pixel_centres(scene: object, camera: LinearCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def cast_pixel_centres(scene: object, camera: LinearCamera,
+                       on_ray: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cast the sensor's ray through every pixel centre with Mitsuba; returns (centres, hit points, valid).
 
-    The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``.
+    The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``;
+    ``on_ray``: the points on the rays (see :func:`cast_film_positions`).
     """
     film = scene.sensors()[0].film()
     off = np.array([int(v) for v in film.crop_offset()], dtype=float)
     size = np.array([int(v) for v in film.crop_size()], dtype=float)
     jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
     centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
-    p, valid = cast_film_positions(scene, (centres - off) / size)
+    p, valid = cast_film_positions(scene, (centres - off) / size, on_ray=on_ray)
     return centres, p, valid
 
 
@@ -113,10 +151,11 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
     """The float32 error scale of ``camera`` seeing ``points`` (pixels): what rounding world positions to
     float32 costs in reprojection, ``u (2 (|p| + |y|) |J(p)| + W + H)``.
 
-    It is an estimate, not a guarantee: it holds for the scenes of the test suite, but a shape's own
-    transform can multiply the rounding of its intersections (the street's 40-unit facade and ground are
-    rectangles scaled 20 x 3 and 20 x 6: a grazing view of the ground reprojects to 1.7e-4 px where this
-    says 5.7e-5). Errors of a few times this scale are float32's, not the camera's.
+    It bounds the reprojection of points on the sensor's float32 rays (:func:`check_scene` measures those):
+    measured at 0.04 to 0.38 of it for every kind on the standard scenes, the user scenes of the tests and
+    grazing views (a 40-unit floor seen edge-on). It does not bound the reprojection of Mitsuba's
+    intersection points ``si.p``, which a shape's own transform and grazing incidence move off the ray (the
+    street's ground seen grazing: 1.7e-4 px against 5.7e-5; a grazing floor 1.3e-3 px against 2.3e-4).
 
     A float32 sensor that computes its rays at its retina and places them last (lincam's sensors) and
     Mitsuba's float32 intersection round each world position ``x`` to about ``u |x|`` (``u = 2^-24``, about
@@ -158,10 +197,12 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
 def check_scene(scene: object, camera: LinearCamera, tolerance: float = DEFAULT_TOLERANCE) -> CheckResult:
     """Max / median / 99th percentile of ``|project(hit) - pixel centre|`` over all pixels that hit.
 
-    The result also carries :func:`float32_bound` for these hit points (``bound``), and says when the
-    tolerance asked for is below it (``below_float32``, and in :meth:`CheckResult.row`).
+    ``hit`` is the point of the sensor's ray at the hit distance (``o + t d``, :func:`cast_film_positions`
+    with ``on_ray``). The result also carries :func:`float32_bound` for these points (``bound``); it passes
+    when the largest error is within ``tolerance`` and within the bound (``above_float32`` otherwise), and
+    says when the tolerance asked for is below the bound (``below_float32``, and in :meth:`CheckResult.row`).
     """
-    centres, p, valid = cast_pixel_centres(scene, camera)
+    centres, p, valid = cast_pixel_centres(scene, camera, on_ray=True)
     if not np.any(valid):
         return CheckResult(float("nan"), float("nan"), float("nan"), 0, len(centres), tolerance)
     err = np.linalg.norm(camera.project(p[valid]) - centres[valid], axis=1)
