@@ -22,6 +22,7 @@ import functools
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ import scenes
 from cameras import LinearCamera
 
 from ..errors import RendererError, UnknownSceneError
-from ..plugins import PLUGINS
+from ..plugins import PLUGINS, format_map, parse_map
 from ..plugins.defaults import FILTERS
 from ..plugins.variants import set_variant
 
@@ -65,6 +66,15 @@ _DEPTH_CLIPPED = ("perspective", "orthographic", "thinlens")
 #: Properties of the scene's sensor that lincam's sensor takes over as they are (Mitsuba's ``Sensor`` reads them:
 #: the spectral response and the shutter interval).
 _CARRIED = ("srf", "shutter_open", "shutter_close")
+
+
+class LightTracerWarning(UserWarning):
+    """The light tracer's result is biased for this camera (shown as one ``lincam: warning:`` line)."""
+
+
+#: Integrators that connect an infinite emitter (environment map, constant) to the sensor from one reference
+#: point, the sensor's ``to_world`` translation (Mitsuba's ``ptracer``): exact for a camera centred there only.
+LIGHT_TRACERS = ("ptracer",)
 
 
 def is_xml_scene(scene: str | os.PathLike) -> bool:
@@ -303,6 +313,36 @@ def _clip_props(sensor: dict[str, Any], clip: _Clip, where: str) -> dict[str, An
     return {"clip_depth": True, "near_clip": max(near, 0.0), "far_clip": far}
 
 
+def _centred(sensor: dict[str, Any]) -> dict[str, Any]:
+    """A world-space ``linear`` pinhole sensor dict given locally about its centre, with ``to_world`` the
+    translation to it (rounded to float32 first, so float32 holds it exactly: the same rays).
+
+    Mitsuba's ``ptracer`` connects an environment map to the sensor from the sensor's ``to_world``
+    translation; for a central camera that is exact only when the translation is the centre, as for
+    Mitsuba's own ``perspective``. Other dicts are returned as they are.
+    """
+    if sensor.get("type") != "linear" or "to_world" in sensor:
+        return sensor
+    film = sensor.get("film") or {}
+    try:
+        cam = LinearCamera(parse_map(sensor["map"]), sensor["retina_origin"], sensor["retina_ex"],
+                           sensor["retina_ey"], int(film.get("width", 1)), int(film.get("height", 1)))
+    except (KeyError, TypeError, ValueError):
+        return sensor  # the plugin refuses it, in its own words
+    c = cam.centre
+    if c is None or c[3] == 0:
+        return sensor
+    c32 = np.asarray(c[:3] / c[3], dtype=np.float32).astype(np.float64)
+    if not np.all(np.isfinite(c32)):
+        return sensor
+    T = np.eye(4)
+    T[:3, 3] = -c32
+    local = cam.transformed(T)
+    return dict(sensor, map=format_map(local.map), retina_origin=local.retina_origin.tolist(),
+                retina_ex=local.ex.tolist(), retina_ey=local.ey.tolist(),
+                to_world=_mi().ScalarTransform4f().translate(c32.tolist()))
+
+
 def _check_unclipped(sc: Any, clip: _Clip, where: str, kind: str) -> None:
     """Refuse in one line when the scene sensor's explicit clip planes cut the scene for a camera whose retina
     is not parallel to them (lincam's sensors clip at planes parallel to their retina)."""
@@ -470,7 +510,7 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
         for k, _ in sens:
             del P(0)[k]
     clip_set = _clip_props(sensor, clip, where) if clip is not None else None
-    s_new = _graft(st, cfg, dict(sensor, **(clip_set or {})))
+    s_new = _graft(st, cfg, _centred(dict(sensor, **(clip_set or {}))))
     for k, v in carried.items():
         if k in _CARRIED or sensor.get("type") in PLUGINS:
             P(s_new)[k] = v
@@ -510,7 +550,34 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
         raise RendererError(f"scene {str(path)!r}: the root element is not a <scene>")
     if clip is not None and clip_set is None and _retina_normal(sensor) is not None:
         _check_unclipped(obj, clip, where, str(sensor.get("type")))
+    _warn_light_tracer(obj, settings.integrator, st.nodes[s_new].props)
     return obj, settings
+
+
+def _warn_light_tracer(sc: Any, integrator: dict[str, Any] | None, sensor_props: Any) -> None:
+    """Warn once per load when a light tracer renders an environment map seen through a camera that has no
+    centre at its ``to_world`` translation (every non-central kind): those pixels are biased."""
+    mi = _mi()
+    d, types = integrator or {}, set()
+    while isinstance(d, dict):
+        types.add(d.get("type"))
+        d = d.get("integrator")
+    if not types & set(LIGHT_TRACERS):
+        return
+    if not any(mi.has_flag(e.flags(), mi.EmitterFlags.Infinite) for e in sc.emitters()):
+        return
+    sensor = sc.sensors()[0]
+    cam = sensor.world_camera() if hasattr(sensor, "world_camera") else None
+    T = np.array(sensor.world_transform().matrix, dtype=np.float64).reshape(4, 4)
+    c = None if cam is None else cam.centre
+    if c is not None and c[3] != 0 and np.linalg.norm(c[:3] / c[3] - T[:3, 3]) <= 1e-6 * max(
+            1.0, float(np.linalg.norm(T[:3, 3]))):
+        return
+    kind = cam.type if cam is not None else sensor_props.plugin_name()
+    warnings.warn(f"the {'/'.join(sorted(types & set(LIGHT_TRACERS)))} integrator connects the environment "
+                  f"map to the sensor from one point (the sensor's to_world translation), and a {kind} camera does "
+                  "not see it from there: the pixels that see the environment map directly are biased (use "
+                  "--integrator path for them)", LightTracerWarning, stacklevel=2)
 
 
 # ---------------------------------------------------------------------------------------------- views
