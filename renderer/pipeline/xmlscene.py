@@ -554,6 +554,10 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     return obj, settings
 
 
+def _a(word: str) -> str:
+    return ("an " if word[:1] in "aeiou" else "a ") + word
+
+
 def _warn_light_tracer(sc: Any, integrator: dict[str, Any] | None, sensor_props: Any) -> None:
     """Warn once per load when a light tracer renders an environment map seen through a camera that has no
     centre at its ``to_world`` translation (every non-central kind): those pixels are biased."""
@@ -575,7 +579,7 @@ def _warn_light_tracer(sc: Any, integrator: dict[str, Any] | None, sensor_props:
         return
     kind = cam.type if cam is not None else sensor_props.plugin_name()
     warnings.warn(f"the {'/'.join(sorted(types & set(LIGHT_TRACERS)))} integrator connects the environment "
-                  f"map to the sensor from one point (the sensor's to_world translation), and a {kind} camera does "
+                  f"map to the sensor from one point (the sensor's to_world translation), and {_a(kind)} camera does "
                   "not see it from there: the pixels that see the environment map directly are biased (use "
                   "--integrator path for them)", LightTracerWarning, stacklevel=2)
 
