@@ -142,15 +142,16 @@ def _studio(root: Path) -> Path:
     """The main scene: ``<path>``, nested includes (scene -> parts/view.xml -> parts/sensors.xml), ``$param``
     defaults (spp, film width, a colour), ``<ref>`` materials, OBJ / PLY / serialized meshes, a bitmap texture,
     a shapegroup instanced twice, an area light and an environment map. Sensor 0: perspective with near/far
-    clips that cut the scene (the ground's front edge and the far end of it); sensor 1: orthographic with no
+    clips that cut the scene (``$near`` 5.5 and ``$far`` 11: the ground's front edge and its far end; the eye is
+    7.9 units from the centre); sensor 1: orthographic with no
     film (Mitsuba's default 768 x 576 hdrfilm)."""
     d = root / "scenes" / "studio"
     (d / "parts").mkdir(parents=True, exist_ok=True)
     (d / "parts" / "sensors.xml").write_text("""<scene version="3.0.0">
     <sensor type="perspective">
         <float name="fov" value="42"/>
-        <float name="near_clip" value="5.5"/>
-        <float name="far_clip" value="11"/>
+        <float name="near_clip" value="$near"/>
+        <float name="far_clip" value="$far"/>
         <transform name="to_world"><lookat origin="1.5, 3.2, -7" target="0, 0.5, 0" up="0, 1, 0"/></transform>
         <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
         <film type="hdrfilm"><integer name="width" value="$w"/><integer name="height" value="24"/>
@@ -173,6 +174,8 @@ def _studio(root: Path) -> Path:
     <default name="spp" value="4"/>
     <default name="w" value="32"/>
     <default name="clay" value="0.7, 0.45, 0.3"/>
+    <default name="near" value="5.5"/>
+    <default name="far" value="11"/>
     <include filename="parts/view.xml"/>
     <include filename="parts/materials.xml"/>
     <shape type="rectangle">
