@@ -287,6 +287,8 @@ def test_light_tracer_warns_for_cameras_it_is_biased_for(corpus, tmp_path, capsy
     ("unused property", ('<shape type="obj">', '<shape type="obj"><float name="bogus" value="1"/>'), "bogus"),
     ("missing texture", ("textures/checker.png", "textures/gone.png"), "gone.png"),
     ("bad value", ('<float name="fov" value="42"/>', '<float name="fov" value="wide"/>'), "wide"),
+    # the scene's sensor itself, which lincam's replaces: still Mitsuba's reason, with a camera file too
+    ("sensor clips", ('<float name="far_clip" value="$far"/>', '<float name="far_clip" value="1"/>'), "near_clip"),
 ])
 def test_a_scene_mitsuba_cannot_load_gets_mitsubas_reason(corpus, tmp_path, capsys, case, edit, reason):
     """Mitsuba refuses the scene; lincam says why in one line (exit 2), writes nothing, with a kind and with a

@@ -434,6 +434,7 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     cfg, st, fr = _parse(path, params)
     sens = _sensor_nodes(st)
     _check_index(path, len(sens), sensor_index)
+    _validate_sensors(path, params)
     sensor = dict(sensor)
     film_over = dict(sensor.pop("film", None) or {})
     sensor.pop("sampler", None)
@@ -652,6 +653,27 @@ def _instantiate(path: Path, cfg: Any, st: Any, resolver: Any) -> Any:
             return mi.parser.instantiate(cfg, st)
     except RuntimeError as e:
         raise RendererError(f"scene {str(path)!r}: Mitsuba cannot load it: {_clean(e)}") from None
+
+
+def _validate_sensors(scene: str | os.PathLike, params: dict[str, Any] | None) -> None:
+    """Instantiate the scene's sensors alone (films, samplers), as ``mi.load_file`` would: a sensor Mitsuba
+    refuses (near_clip > far_clip, a scaled perspective ``to_world``, ...) is refused with Mitsuba's reason even
+    though lincam's sensor replaces it. Cached per file and parameters."""
+    _validate_key(_key(scene, params), _mi().variant())
+
+
+@functools.lru_cache(maxsize=32)
+def _validate_key(key: tuple, variant: str) -> None:
+    path = Path(key[0])
+    cfg, st, fr = _parse(path, dict(key[3]))
+    root = st.nodes[0].props
+    sensors = {k for k, _ in _sensor_nodes(st)}
+    if not sensors:
+        return
+    for k in list(root.keys()):
+        if k not in sensors:
+            del root[k]
+    _instantiate(path, cfg, st, fr)
 
 
 def _np(v: Any) -> np.ndarray:
