@@ -142,6 +142,20 @@ def test_a_wrong_camera_still_fails(corpus, kind):
     assert not res.ok and res.above_float32, res.row()
 
 
+def test_grazing_hits_do_not_fail_a_correct_camera(corpus):
+    """The issue's material-preview case: at grazing incidence Mitsuba's ``si.p`` lies off the ray, and its
+    reprojection exceeds the float32 bound (here 1.3e-3 px against 2.3e-4 for the pinhole), so a check of
+    ``si.p`` failed correct cameras; the ray's own point ``o + t d`` is within the bound and the check passes."""
+    path = str(corpus["graze"])
+    cam = default_camera(path, "pinhole", None, None)
+    sc = load_scene(path, cam, spp=1)
+    centres, p_si, v = cast_pixel_centres(sc, cam)
+    res = check_scene(sc, cam)
+    err_si = np.linalg.norm(cam.project(p_si[v]) - centres[v], axis=1).max()
+    assert err_si > res.bound and err_si > 1e-3, (err_si, res.row())
+    assert res.ok and res.max < 0.5 * res.bound, res.row()
+
+
 def test_far_scene_error_stays_within_the_float32_bound(corpus):
     """1e5 units from the origin float32 cannot give 1e-3 px to anyone: lincam's error stays under the bound it
     prints, the check says the tolerance is below it, and Mitsuba's own perspective sensor, checked the same

@@ -28,6 +28,7 @@ SENSORS = {
     "films": ("perspective", "perspective", "perspective"),
     "meter": ("radiancemeter", "two_slit", "linear_pinhole"),
     "far": ("perspective",),
+    "graze": ("perspective",),
 }
 
 #: The camera kind that has the rays of a scene sensor type (its image equals the scene's render).
@@ -321,9 +322,33 @@ def _far(root: Path) -> Path:
     return d / "scene.xml"
 
 
+def _graze(root: Path) -> Path:
+    """A 80-unit ground rectangle seen almost edge-on (eye 0.6 units above it), a sphere and a cube on it, at
+    160 x 120: Mitsuba's interpolated hit points ``si.p`` of such grazing rays lie visibly off the rays (as on
+    Mitsuba's material-preview scene)."""
+    d = root / "scenes" / "graze"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "scene.xml").write_text("""<scene version="3.0.0">
+    <sensor type="perspective"><float name="fov" value="35"/>
+        <transform name="to_world"><lookat origin="0, 0.6, -8" target="0, 0.2, 0" up="0, 1, 0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="2"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="160"/><integer name="height" value="120"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <shape type="rectangle"><transform name="to_world"><scale x="40" y="40"/><rotate x="1" angle="-90"/></transform>
+    </shape>
+    <shape type="sphere"><point name="center" x="0" y="1" z="0"/><float name="radius" value="1"/></shape>
+    <shape type="cube"><transform name="to_world"><scale value="0.5"/><rotate y="1" angle="30"/>
+        <translate x="2" y="0.5" z="1"/></transform></shape>
+    <emitter type="constant"/>
+</scene>
+""")
+    return d / "scene.xml"
+
+
 def write_corpus(root: Path) -> dict[str, Path]:
     """Write every corpus scene (and the shared meshes and textures) under ``root``; ``{name: scene.xml}``."""
     root = Path(root)
     _common(root)
     return {"studio": _studio(root), "envlit": _envlit(root), "films": _films(root), "meter": _meter(root),
-            "far": _far(root)}
+            "far": _far(root), "graze": _graze(root)}
