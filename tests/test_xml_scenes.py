@@ -271,8 +271,9 @@ def test_bad_xml_inputs(tmp_path, capsys):
                                              '<float name="aperture_radius" value="0.1"/>'
                                              '<float name="focus_distance" value="5"/></sensor>'
                                              '<shape type="sphere"/></scene>' if typ == "thinlens" else
-                                             f'<scene version="3.0.0"><sensor type="{typ}"/><shape type="sphere"/>'
-                                             '</scene>')
+                                             f'<scene version="3.0.0"><sensor type="{typ}"><film type="hdrfilm">'
+                                             '<integer name="width" value="1"/><integer name="height" value="1"/>'
+                                             '<rfilter type="box"/></film></sensor><shape type="sphere"/></scene>')
         msg = one_line_error(capsys, ["render", tmp_path / f"{typ}.xml", "--camera", "two-slit", "--out", out])
         assert f"{typ!r} sensor" in msg and "perspective, orthographic" in msg
         msg = one_line_error(capsys, ["camera", "pinhole", "--scene", tmp_path / f"{typ}.xml"])
@@ -280,6 +281,12 @@ def test_bad_xml_inputs(tmp_path, capsys):
         # with a camera file the scene's sensor type does not matter (it gives film and sampler only)
         assert main(["render", str(tmp_path / f"{typ}.xml"), "--camera", str(cam), "--out",
                      str(tmp_path / f"{typ}.png"), "--quiet", "--spp", "1"]) == 0
+    # a sensor Mitsuba itself refuses (a radiancemeter on its default 768x576 film): Mitsuba's reason, even
+    # with a camera file (lincam's sensor would replace it, but mi.load_file fails on it)
+    (tmp_path / "rm768.xml").write_text('<scene version="3.0.0"><sensor type="radiancemeter"/><shape type="sphere"/>'
+                                        '</scene>')
+    msg = one_line_error(capsys, ["render", tmp_path / "rm768.xml", "--camera", cam, "--out", out])
+    assert "Mitsuba cannot load it" in msg and "1x1" in msg
     (tmp_path / "nosensor.xml").write_text('<scene version="3.0.0"><shape type="sphere"/></scene>')
     msg = one_line_error(capsys, ["camera", "oblique", "--scene", tmp_path / "broken.xml", "--out",
                                   tmp_path / "c.json"])
