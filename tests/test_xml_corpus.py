@@ -267,7 +267,13 @@ def test_lincams_own_sensors_match_their_kind(corpus, tmp_path, capsys):
     assert "own two_slit sensor's camera" in json.loads(out.read_text())["comment"]
     msg = one_line_error(capsys, ["render", path, "--camera", "pinhole", "--out", tmp_path / "x.exr"])
     assert "'radiancemeter' sensor" in msg and not (tmp_path / "x.exr").exists()
-    assert main(["render", str(path), "--camera", str(out), "--out", str(tmp_path / "r.exr"), "--quiet"]) == 0
+    for index in (0, 1):  # the radiancemeter's and the two_slit's <point>/<vector> properties (were exit 70)
+        exr = tmp_path / f"r{index}.exr"
+        assert main(["render", str(path), "--camera", str(out), "--sensor-index", str(index), "--out", str(exr),
+                     "--quiet"]) == 0
+        st = json.loads(read_exr(exr)[1]["settings"])["scene_sensor"]
+        assert st["type"] == SENSORS["meter"][index]
+    assert st["slit1_point"] == [0.0, 0.0, -1.0] and st["slit2_dir"] == [1.0, 0.0, 0.0]
 
 
 def test_camera_command_takes_params(corpus, tmp_path, capsys):
