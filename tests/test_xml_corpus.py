@@ -15,7 +15,7 @@ import re
 import mitsuba as mi
 import numpy as np
 import pytest
-from xml_corpus import FAR, MATCHED_KIND, SENSORS, write_corpus
+from xml_corpus import FAR, MATCHED_KIND, SENSORS, write_corpus, write_far
 
 import cameras
 import renderer
@@ -168,6 +168,21 @@ def test_far_scene_error_stays_within_the_float32_bound(corpus):
     assert ours.max <= ours.bound and ours.below_float32 and not ours.ok, ours.row()
     assert ours.max > 1e-3 and theirs.max > 1e-3  # neither is within 1e-3 px this far out
     assert ours.max < 4 * theirs.max, (ours.max, theirs.max)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("far", [1e3, 1e4, 1e5])
+def test_precision_far_from_the_origin(tmp_path, far):
+    """The README's numbers: the `far` scene moved 1e3 / 1e4 / 1e5 units out, lincam's pinhole against Mitsuba's
+    perspective on the same camera (printed with -s; measured 1.35e-3 / 7.4e-3 / 6.6e-2 px against
+    6.5e-4 / 6.6e-3 / 4.1e-2): both grow with the distance, lincam's stays within its bound and within 4x."""
+    path = write_far(tmp_path, far)
+    cam = default_camera(str(path), "pinhole", None, None)
+    ours = check_scene(load_scene(str(path), cam, spp=1), cam)
+    theirs = check_scene(mi.load_file(str(path)), cam)
+    print(f"far {far:g}: lincam {ours.max:.3g} px, Mitsuba perspective {theirs.max:.3g} px, bound {ours.bound:.3g}")
+    assert ours.max <= ours.bound and ours.max < 4 * theirs.max, (ours.row(), theirs.max)
+    assert 1e-7 * far < ours.max < 1e-5 * far  # grows with the distance (about 1.4e-6 x far at 11 px per unit)
 
 
 # ------------------------------------------------------------------ renders

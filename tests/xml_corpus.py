@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_corpus", "write_serialized", "SENSORS", "MATCHED_KIND", "FAR"]
+__all__ = ["write_corpus", "write_far", "write_serialized", "SENSORS", "MATCHED_KIND", "FAR"]
 
 #: The sensor types of each corpus scene, in Mitsuba's order (``mi.load_file(...).sensors()``).
 SENSORS = {
@@ -296,11 +296,11 @@ def _meter(root: Path) -> Path:
     return d / "scene.xml"
 
 
-def _far(root: Path) -> Path:
-    """A 2-unit scene and its sensor moved :data:`FAR` units from the origin (sensor clips widened to match)."""
-    d = root / "scenes" / "far"
+def write_far(root: Path, far: float = FAR) -> Path:
+    """A 2-unit scene and its sensor (40 x 30, about 11 px per unit) moved ``far`` units from the origin."""
+    d = root / "scenes" / ("far" if far == FAR else f"far_{far:g}")
     d.mkdir(parents=True, exist_ok=True)
-    o = np.array([0.6, 0.48, -0.64]) * FAR
+    o = np.array([0.6, 0.48, -0.64]) * far
     t = f'<translate x="{o[0]}" y="{o[1]}" z="{o[2]}"/>'
     (d / "scene.xml").write_text(f"""<scene version="3.0.0">
     <sensor type="perspective"><float name="fov" value="40"/>
@@ -351,4 +351,4 @@ def write_corpus(root: Path) -> dict[str, Path]:
     root = Path(root)
     _common(root)
     return {"studio": _studio(root), "envlit": _envlit(root), "films": _films(root), "meter": _meter(root),
-            "far": _far(root), "graze": _graze(root)}
+            "far": write_far(root), "graze": _graze(root)}
