@@ -152,7 +152,7 @@ def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray |
     float32 costs in reprojection, ``u (2 (|p| + |y|) |J(p)| + W + H)``.
 
     It bounds the reprojection of points on the sensor's float32 rays (:func:`check_scene` measures those):
-    measured at 0.04 to 0.38 of it for every kind on the standard scenes, the user scenes of the tests and
+    measured at 0.04 to 0.49 of it for every kind on the standard scenes, the user scenes of the tests and
     grazing views (a 40-unit floor seen edge-on). It does not bound the reprojection of Mitsuba's
     intersection points ``si.p``, which a shape's own transform and grazing incidence move off the ray (the
     street's ground seen grazing: 1.7e-4 px against 5.7e-5; a grazing floor 1.3e-3 px against 2.3e-4).
