@@ -22,6 +22,7 @@ import functools
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ import scenes
 from cameras import LinearCamera
 
 from ..errors import RendererError, UnknownSceneError
+from ..plugins import PLUGINS, format_map, parse_map
 from ..plugins.defaults import FILTERS
 from ..plugins.variants import set_variant
 
@@ -55,6 +57,26 @@ RETINA_DISTANCE = 1e-3
 TWO_SLIT_SEPARATION = 0.4
 
 
+#: Mitsuba's own clip distances of a projective sensor that gives none (``near_clip``, ``far_clip``).
+MITSUBA_CLIP = (1e-2, 1e4)
+
+#: Scene sensor types whose ``near_clip``/``far_clip`` are depth planes (distances along the view direction).
+_DEPTH_CLIPPED = ("perspective", "orthographic", "thinlens")
+
+#: Properties of the scene's sensor that lincam's sensor takes over as they are (Mitsuba's ``Sensor`` reads them:
+#: the spectral response and the shutter interval).
+_CARRIED = ("srf", "shutter_open", "shutter_close")
+
+
+class LightTracerWarning(UserWarning):
+    """The light tracer's result is biased for this camera (shown as one ``lincam: warning:`` line)."""
+
+
+#: Integrators that connect an infinite emitter (environment map, constant) to the sensor from one reference
+#: point, the sensor's ``to_world`` translation (Mitsuba's ``ptracer``): exact for a camera centred there only.
+LIGHT_TRACERS = ("ptracer",)
+
+
 def is_xml_scene(scene: str | os.PathLike) -> bool:
     """True when ``scene`` is not a standard scene name (``random:SEED`` included); it is then read as a
     Mitsuba XML file."""
@@ -68,25 +90,48 @@ def _mi() -> Any:
 
 
 def _clean(e: BaseException) -> str:
-    """Mitsuba's error text on one line, without the ``[file.cpp:123]`` source tags."""
-    text = re.sub(r"\[[A-Za-z_]+\.cpp:\d+\]\s*", "", str(e))
+    """Mitsuba's error text on one line, without the ``[file.cpp:123]`` source tags; a Python plugin's
+    traceback inside it (lincam's sensors) is reduced to its last line, the error itself."""
+    text = re.sub(r"\[[A-Za-z_]+\.(cpp|h):\d+\]\s*", "", str(e))
+    if "Traceback (most recent call last):" in text:
+        head, _, tb = text.partition("Traceback (most recent call last):")
+        last = [t.strip() for t in tb.splitlines() if t.strip() and not t.startswith((" ", "\t"))]
+        text = head + (last[-1] if last else "")
     return " ".join(t.strip() for t in text.splitlines() if t.strip())[:500]
 
 
+def _sample_count(value: Any, where: str) -> int:
+    """A scene sampler's ``sample_count``, refused in one line unless it is a positive integer."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise RendererError(f"{where}: `sample_count`: expected a positive integer, got {value!r} (or give "
+                            "--spp)")
+    return int(value)
+
+
 class _Resolver:
-    """Prepend the scene's folder to Mitsuba's file resolver (as ``mi.load_file`` does), restore on exit."""
+    """Mitsuba's file resolver for one scene, restored on exit.
 
-    def __init__(self, folder: Path) -> None:
+    Given a folder: a copy of the current resolver with the scene's folder in front (as ``mi.load_file``
+    does); the parser adds the scene's ``<path value="..."/>`` folders to it, and :attr:`resolver` keeps
+    them for the instantiation. Given a resolver (that one, after parsing): it is used as it is.
+    """
+
+    def __init__(self, folder: Path | None = None, resolver: Any = None) -> None:
         self.folder = folder
+        self.resolver = resolver
 
-    def __enter__(self) -> None:
+    def __enter__(self) -> _Resolver:
         mi = _mi()
         self.old = mi.file_resolver()
-        fr = mi.FileResolver(self.old)
-        fr.prepend(str(self.folder))
-        mi.set_file_resolver(fr)
+        if self.resolver is None:
+            self.resolver = mi.FileResolver(self.old)
+            self.resolver.prepend(str(self.folder))
+        mi.set_file_resolver(self.resolver)
+        return self
 
     def __exit__(self, *exc: Any) -> None:
+        # the parser edits the resolver in place (<path>): the scene's own resolver, what it holds now
+        self.resolver = _mi().file_resolver()
         _mi().set_file_resolver(self.old)
 
 
@@ -104,15 +149,18 @@ def _config() -> Any:
     return mi.parser.ParserConfig(mi.variant())
 
 
-def _parse(path: Path, params: dict[str, Any] | None) -> tuple[Any, Any]:
+def _parse(path: Path, params: dict[str, Any] | None) -> tuple[Any, Any, Any]:
+    """Parse the file as ``mi.load_file`` does: ``(config, parser state, file resolver)``; the resolver holds
+    the scene's folder and its ``<path>`` folders, for :func:`_instantiate`."""
     mi = _mi()
     cfg = _config()
+    res = _Resolver(path.parent)
     try:
-        with _Resolver(path.parent):
+        with res:
             st = mi.parser.parse_file(cfg, str(path), **{k: str(v) for k, v in (params or {}).items()})
-    except RuntimeError as e:
+    except (RuntimeError, ValueError, TypeError) as e:
         raise RendererError(f"scene {str(path)!r}: Mitsuba cannot parse it: {_clean(e)}") from None
-    return cfg, st
+    return cfg, st, res.resolver
 
 
 def _ref_index(st: Any, value: Any) -> int | None:
@@ -148,18 +196,25 @@ def _child_of_type(st: Any, index: int, typ: Any) -> tuple[str, int] | None:
     return None
 
 
-def _value(v: Any) -> Any:
+def _value(props: Any, key: str) -> Any:
+    """Property ``key`` as a plain value: bool/int/float/str, a transform as a 4x4 list, a point, vector or
+    colour as a list of floats, anything else (a spectrum, an object) as text; a reference: None."""
     mi = _mi()
+    v = props[key]
     if isinstance(v, (bool, int, float, str)):
         return v
     if isinstance(v, (mi.Properties.ResolvedReference, mi.Properties.Reference)):
         return None
-    if hasattr(v, "matrix"):
-        return np.array(v.matrix, dtype=np.float64).reshape(4, 4).tolist()
+    T = mi.Properties.Type
+    typ = props.type(key)
     try:
-        return [float(x) for x in v]
-    except TypeError:
-        return str(v)
+        if typ == T.Transform:
+            return np.array(v.matrix, dtype=np.float64).reshape(4, 4).tolist()
+        if typ in (T.Vector, T.Color):
+            return [float(x) for x in v]
+    except (TypeError, ValueError, AttributeError):
+        pass
+    return str(v)
 
 
 _NAMES = {"reconstructionfilter": "rfilter"}
@@ -176,7 +231,7 @@ def _describe(st: Any, index: int, depth: int = 0) -> dict[str, Any]:
                 name = str(st.nodes[i].type).split(".")[-1].lower()
                 d[k if not k.startswith("_arg_") else _NAMES.get(name, name)] = _describe(st, i, depth + 1)
         else:
-            v = _value(node.props[k])
+            v = _value(node.props, k)
             if isinstance(v, (bool, int, float, str, list)):
                 d[k] = v
     return d
@@ -201,6 +256,113 @@ def _graft(st: Any, cfg: Any, obj: dict[str, Any]) -> int:
     return base + int(top)
 
 
+@dataclass(frozen=True)
+class _Clip:
+    """The depth slab a scene sensor sees: its near clip plane through ``point`` with unit normal ``normal`` (the
+    view direction), ``thickness`` = far - near; ``explicit``: the file gives near_clip or far_clip."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    thickness: float
+    near: float
+    far: float
+    explicit: bool
+
+
+def _sensor_clip(props: Any) -> _Clip | None:
+    """The clip slab of a perspective / orthographic / thinlens scene sensor (Mitsuba's defaults when it gives
+    none), None for other sensor types."""
+    if props.plugin_name() not in _DEPTH_CLIPPED:
+        return None
+    keys = set(props.keys())
+    try:
+        near = float(props["near_clip"]) if "near_clip" in keys else MITSUBA_CLIP[0]
+        far = float(props["far_clip"]) if "far_clip" in keys else MITSUBA_CLIP[1]
+        T = np.array(props["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in keys else np.eye(4)
+    except (TypeError, ValueError, AttributeError):
+        return None  # Mitsuba refuses such a sensor itself
+    f = T[:3, 2] / np.linalg.norm(T[:3, 2])
+    p0 = (T @ np.array([0.0, 0.0, near, 1.0]))[:3]
+    return _Clip(p0, f, far - near, near, far, bool(keys & {"near_clip", "far_clip"}))
+
+
+def _retina_normal(sensor: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """(retina origin, unit normal on the rays' side) of a lincam sensor dict in world coordinates, or None."""
+    if sensor.get("type") not in PLUGINS or "to_world" in sensor or \
+            not all(k in sensor for k in ("retina_origin", "retina_ex", "retina_ey")):
+        return None
+    o, ex, ey = (np.asarray(sensor[k], dtype=np.float64) for k in ("retina_origin", "retina_ex", "retina_ey"))
+    n = np.cross(ex, ey)
+    return o, n / np.linalg.norm(n)
+
+
+def _clip_props(sensor: dict[str, Any], clip: _Clip, where: str) -> dict[str, Any] | None:
+    """``near_clip``/``far_clip``/``clip_depth`` of lincam's sensor that clip as the scene's sensor ``clip`` does,
+    when its retina is parallel to that sensor's image plane; None when it is not (or the dict sets its own)."""
+    rn = _retina_normal(sensor)
+    if rn is None or float(sensor.get("near_clip") or 0.0) != 0.0 or sensor.get("far_clip") is not None:
+        return None
+    o, n = rn
+    if float(n @ clip.normal) < 1 - 1e-9:
+        return None
+    near = float((clip.point - o) @ n)
+    far = near + clip.thickness
+    if far <= max(near, 0.0):
+        raise RendererError(f"{where}: its far_clip {clip.far:g} ends in front of this camera's retina (the "
+                            f"camera starts its rays {-near:g} units beyond the sensor's near clip plane): nothing "
+                            "would be seen; raise far_clip or move the camera")
+    return {"clip_depth": True, "near_clip": max(near, 0.0), "far_clip": far}
+
+
+def _centred(sensor: dict[str, Any]) -> dict[str, Any]:
+    """A world-space ``linear`` pinhole sensor dict given locally about its centre, with ``to_world`` the
+    translation to it (rounded to float32 first, so float32 holds it exactly: the same rays).
+
+    Mitsuba's ``ptracer`` connects an environment map to the sensor from the sensor's ``to_world``
+    translation; for a central camera that is exact only when the translation is the centre, as for
+    Mitsuba's own ``perspective``. Other dicts are returned as they are.
+    """
+    if sensor.get("type") != "linear" or "to_world" in sensor:
+        return sensor
+    film = sensor.get("film") or {}
+    try:
+        cam = LinearCamera(parse_map(sensor["map"]), sensor["retina_origin"], sensor["retina_ex"],
+                           sensor["retina_ey"], int(film.get("width", 1)), int(film.get("height", 1)))
+    except (KeyError, TypeError, ValueError):
+        return sensor  # the plugin refuses it, in its own words
+    c = cam.centre
+    if c is None or c[3] == 0:
+        return sensor
+    c32 = np.asarray(c[:3] / c[3], dtype=np.float32).astype(np.float64)
+    if not np.all(np.isfinite(c32)):
+        return sensor
+    T = np.eye(4)
+    T[:3, 3] = -c32
+    local = cam.transformed(T)
+    return dict(sensor, map=format_map(local.map), retina_origin=local.retina_origin.tolist(),
+                retina_ex=local.ex.tolist(), retina_ey=local.ey.tolist(),
+                to_world=_mi().ScalarTransform4f().translate(c32.tolist()))
+
+
+def _check_unclipped(sc: Any, clip: _Clip, where: str, kind: str) -> None:
+    """Refuse in one line when the scene sensor's explicit clip planes cut the scene for a camera whose retina
+    is not parallel to them (lincam's sensors clip at planes parallel to their retina)."""
+    if not clip.explicit:
+        return
+    bb = sc.bbox()
+    if not bb.valid():
+        return
+    lo, hi = np.array(bb.min, dtype=np.float64), np.array(bb.max, dtype=np.float64)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    dep = (corners - clip.point) @ clip.normal
+    if dep.min() >= 0 and dep.max() <= clip.thickness:
+        return
+    raise RendererError(f"{where}: its near_clip {clip.near:g} / far_clip {clip.far:g} (depth planes along its "
+                        f"view) cut the scene, and this {kind} camera's retina is not parallel to them (lincam's "
+                        "sensors clip at planes parallel to their retina): use a camera facing the sensor's view "
+                        "direction, or clip distances that do not cut the scene")
+
+
 @dataclass
 class XMLSettings:
     """What a render of an XML scene used: the scene's sensor and the film, filter, sampler, integrator."""
@@ -220,7 +382,7 @@ class XMLSettings:
 
 def sensor_count(scene: str | os.PathLike, params: dict[str, Any] | None = None) -> int:
     """The number of ``<sensor>`` objects of the scene (includes followed)."""
-    _, st = _parse(_path(scene), params)
+    _, st, _ = _parse(_path(scene), params)
     return len(_sensor_nodes(st))
 
 
@@ -270,16 +432,27 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
     """
     mi = _mi()
     path = _path(scene)
-    cfg, st = _parse(path, params)
+    cfg, st, fr = _parse(path, params)
     sens = _sensor_nodes(st)
     _check_index(path, len(sens), sensor_index)
+    _validate_sensors(path, params)
     sensor = dict(sensor)
     film_over = dict(sensor.pop("film", None) or {})
     sensor.pop("sampler", None)
     scene_sensor = None
     film_i = smp_i = None
+    carried: dict[str, Any] = {}
+    clip = None
+    where = ""
     if sens:
         s_i = sens[sensor_index][1]
+        sp = st.nodes[s_i].props
+        where = f"sensor {sensor_index} ({sp.plugin_name()}) of {path.name!r}"
+        carried = {k: sp[k] for k in _CARRIED if k in sp.keys()}
+        if sp.plugin_name() in PLUGINS:  # lincam's own: its clip distances as it has them
+            carried.update({k: sp[k] for k in ("near_clip", "far_clip", "clip_depth") if k in sp.keys()})
+        else:
+            clip = _sensor_clip(sp)
         scene_sensor = _describe(st, s_i)
         for k in [k for k in scene_sensor if isinstance(scene_sensor[k], dict)]:
             scene_sensor.pop(k)
@@ -332,12 +505,17 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
             P(smp_i)["sample_count"] = 4  # Mitsuba's default
         # the sampler's own `seed` property stays as the scene has it: mi.render(seed=...) adds to it, so the
         # render seed means what it means to Mitsuba (and `seed` here is only recorded)
-    used_spp = int(P(smp_i)["sample_count"]) if "sample_count" in P(smp_i).keys() else int(spp or 4)
+    used_spp = _sample_count(P(smp_i)["sample_count"], f"the sampler of {where or path.name!r}") \
+        if "sample_count" in P(smp_i).keys() else int(spp or 4)
     # the sensors
     if not keep_sensors:
         for k, _ in sens:
             del P(0)[k]
-    s_new = _graft(st, cfg, sensor)
+    clip_set = _clip_props(sensor, clip, where) if clip is not None else None
+    s_new = _graft(st, cfg, _centred(dict(sensor, **(clip_set or {}))))
+    for k, v in carried.items():
+        if k in _CARRIED or sensor.get("type") in PLUGINS:
+            P(s_new)[k] = v
     P(s_new)["film"] = mi.Properties.ResolvedReference(film_i)
     P(s_new)["sampler"] = mi.Properties.ResolvedReference(smp_i)
     # put the lincam sensor first: rebuild the root's children with it in front
@@ -369,10 +547,43 @@ def load_xml(scene: str | os.PathLike, sensor: dict[str, Any], *, sensor_index: 
                            film=_describe(st, film_i), sampler=_describe(st, smp_i),
                            integrator=_describe(st, integ_i),
                            spp=used_spp)
-    obj = _instantiate(path, cfg, st)
+    obj = _instantiate(path, cfg, st, fr)
     if not isinstance(obj, mi.Scene):
         raise RendererError(f"scene {str(path)!r}: the root element is not a <scene>")
+    if clip is not None and clip_set is None and _retina_normal(sensor) is not None:
+        _check_unclipped(obj, clip, where, str(sensor.get("type")))
+    _warn_light_tracer(obj, settings.integrator, st.nodes[s_new].props)
     return obj, settings
+
+
+def _a(word: str) -> str:
+    return ("an " if word[:1] in "aeiou" else "a ") + word
+
+
+def _warn_light_tracer(sc: Any, integrator: dict[str, Any] | None, sensor_props: Any) -> None:
+    """Warn once per load when a light tracer renders an environment map seen through a camera that has no
+    centre at its ``to_world`` translation (every non-central kind): those pixels are biased."""
+    mi = _mi()
+    d, types = integrator or {}, set()
+    while isinstance(d, dict):
+        types.add(d.get("type"))
+        d = d.get("integrator")
+    if not types & set(LIGHT_TRACERS):
+        return
+    if not any(mi.has_flag(e.flags(), mi.EmitterFlags.Infinite) for e in sc.emitters()):
+        return
+    sensor = sc.sensors()[0]
+    cam = sensor.world_camera() if hasattr(sensor, "world_camera") else None
+    T = np.array(sensor.world_transform().matrix, dtype=np.float64).reshape(4, 4)
+    c = None if cam is None else cam.centre
+    if c is not None and c[3] != 0 and np.linalg.norm(c[:3] / c[3] - T[:3, 3]) <= 1e-6 * max(
+            1.0, float(np.linalg.norm(T[:3, 3]))):
+        return
+    kind = cam.type if cam is not None else sensor_props.plugin_name()
+    warnings.warn(f"the {'/'.join(sorted(types & set(LIGHT_TRACERS)))} integrator connects the environment "
+                  f"map to the sensor from one point (the sensor's to_world translation), and {_a(kind)} camera does "
+                  "not see it from there: the pixels that see the environment map directly are biased (use "
+                  "--integrator path for them)", LightTracerWarning, stacklevel=2)
 
 
 # ---------------------------------------------------------------------------------------------- views
@@ -408,6 +619,8 @@ class SensorView:
     extent: float
     bbox: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(3), np.zeros(3)))
     mirrored: bool = False
+    #: The sensor's own camera (world coordinates) when the scene's sensor is one of lincam's; else None.
+    camera: LinearCamera | None = None
 
     @property
     def up(self) -> np.ndarray:
@@ -430,16 +643,38 @@ class SensorView:
                             view={"extent": self.extent})
 
 
-def _instantiate(path: Path, cfg: Any, st: Any) -> Any:
-    """``transform_all`` + ``instantiate`` of a parsed scene, as ``mi.load_file`` does, with the scene's folder
-    on the file resolver; Mitsuba's failure becomes one line naming the file."""
+def _instantiate(path: Path, cfg: Any, st: Any, resolver: Any) -> Any:
+    """``transform_all`` + ``instantiate`` of a parsed scene, as ``mi.load_file`` does, with the scene's file
+    resolver (its folder and ``<path>`` folders, from :func:`_parse`); Mitsuba's failure becomes one line naming
+    the file."""
     mi = _mi()
     try:
-        with _Resolver(path.parent):
+        with _Resolver(resolver=resolver):
             mi.parser.transform_all(cfg, st)
             return mi.parser.instantiate(cfg, st)
     except RuntimeError as e:
         raise RendererError(f"scene {str(path)!r}: Mitsuba cannot load it: {_clean(e)}") from None
+
+
+def _validate_sensors(scene: str | os.PathLike, params: dict[str, Any] | None) -> None:
+    """Instantiate the scene's sensors alone (films, samplers), as ``mi.load_file`` would: a sensor Mitsuba
+    refuses (near_clip > far_clip, a scaled perspective ``to_world``, ...) is refused with Mitsuba's reason even
+    though lincam's sensor replaces it. Cached per file and parameters."""
+    _validate_key(_key(scene, params), _mi().variant())
+
+
+@functools.lru_cache(maxsize=32)
+def _validate_key(key: tuple, variant: str) -> None:
+    path = Path(key[0])
+    cfg, st, fr = _parse(path, dict(key[3]))
+    root = st.nodes[0].props
+    sensors = {k for k, _ in _sensor_nodes(st)}
+    if not sensors:
+        return
+    for k in list(root.keys()):
+        if k not in sensors:
+            del root[k]
+    _instantiate(path, cfg, st, fr)
 
 
 def _np(v: Any) -> np.ndarray:
@@ -470,26 +705,29 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     mi = _mi()
     path = Path(key[0])
     params = dict(key[3])
-    cfg, st = _parse(path, params)
+    cfg, st, fr = _parse(path, params)
     sens = _sensor_nodes(st)
     if not sens:
         raise RendererError(f"scene {path.name!r} has no <sensor>: a camera kind needs the scene's sensor to "
                             "place it; give a camera file (see `lincam camera`)")
     _check_index(path, len(sens), sensor_index)
     typ = st.nodes[sens[sensor_index][1]].props.plugin_name()
-    if typ not in LINEAR_SOURCES:
+    if typ not in LINEAR_SOURCES and typ not in PLUGINS:
         raise RendererError(f"sensor {sensor_index} of {path.name!r} is a {typ!r} sensor, which has no linear "
-                            f"camera equivalent (a camera kind can be matched to: {', '.join(LINEAR_SOURCES)}); "
-                            "give a camera file instead")
+                            f"camera equivalent (a camera kind can be matched to: {', '.join(LINEAR_SOURCES)}, "
+                            f"or one of lincam's sensors: {', '.join(PLUGINS)}); give a camera file instead")
     for k, i in sens:  # keep the chosen sensor only
         if i != sens[sensor_index][1]:
             del st.nodes[0].props[k]
-    sc = _instantiate(path, cfg, st)
+    sc = _instantiate(path, cfg, st, fr)
     sensor = sc.sensors()[0]
     size = sensor.film().size()
     W, H = int(size[0]), int(size[1])
+    if W < 1 or H < 1:
+        raise RendererError(f"sensor {sensor_index} of {path.name!r}: its film is {W}x{H}: expected a width and "
+                            "height of at least 1 pixel (the camera takes the film's size)")
     params_t = mi.traverse(sensor)
-    near = float(params_t["near_clip"]) if "near_clip" in params_t else 0.0
+    near = float(np.ravel(np.array(params_t["near_clip"], dtype=np.float64))[0]) if "near_clip" in params_t else 0.0
 
     def rays(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if not str(mi.variant()).startswith(("llvm", "cuda")):  # scalar variants: one ray at a time
@@ -510,48 +748,59 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
     uu, vv = np.meshgrid(g, g)
     uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
     go, gd = rays(uv)
-    if typ == "perspective":
-        T = np.array(params_t["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in params_t \
-            else np.eye(4)
-        eye = T[:3, 3]
-        node_T = st.nodes[sens[sensor_index][1]].props
-        if "to_world" in node_T.keys():  # float64, as written in the file
-            try:
-                eye = np.array(node_T["to_world"].matrix, dtype=np.float64).reshape(4, 4)[:3, 3]
-            except (TypeError, ValueError, AttributeError):
-                pass
-        forward = T[:3, 2] / np.linalg.norm(T[:3, 2])
-    else:
+    own = sensor.world_camera() if typ in PLUGINS else None
+    if own is not None:  # one of lincam's sensors: its camera, and a view of it for the other kinds
         forward = d[3]
-        eye = o[3]
-    ortho = typ == "orthographic"
-    right = o[1] + d[1] - (o[0] + d[0]) if ortho else d[1] - d[0]
-    right = right - (right @ forward) * forward
-    right /= np.linalg.norm(right)
-    down_rays = o[2] + d[2] - (o[0] + d[0]) if ortho else d[2] - d[0]
-    # a to_world with a negative determinant (e.g. <scale x="-1"/>) mirrors the image; a linear camera's rays
-    # leave its retina on the side of ex x ey, so its image frame is right-handed: the camera made from such
-    # a sensor is the unmirrored one (stated in its note)
-    mirrored = bool(np.cross(right, down_rays) @ forward < 0)
-    if mirrored:
-        right = -right
-    down = np.cross(forward, right)
-    if ortho:
-        # the near-plane rectangle of the rays
-        corners = o
+        eye = own.centre[:3] / own.centre[3] if own.type == "pinhole" else o[3]
+        right = own.ex - (own.ex @ forward) * forward
+        right /= np.linalg.norm(right)
+        down = np.cross(forward, right)
+        mirrored = False
+        retina = (own.retina_origin, own.ex, own.ey)
+        rdist = float((o[3] - eye) @ forward) if own.type == "pinhole" else 0.0
     else:
-        rdist = 1.0
-        corners = eye + d * (rdist / (d @ forward))[:, None]
-    # pixel (0, 0), one pixel along x, one down y; mirrored: from the other end of the rows
-    c0, cx = (corners[1], corners[0]) if mirrored else (corners[0], corners[1])
-    cy = corners[2] + (corners[1] - corners[0] if mirrored else 0.0)
-    ex, ey = (cx - c0) / W, (cy - c0) / H
-    if ortho:
-        c0 = c0 - ((c0 - eye) @ forward) * forward
-        ex -= (ex @ forward) * forward
-        ey -= (ey @ forward) * forward
-        rdist = 0.0
-    retina = (c0, ex, ey)
+        if typ == "perspective":
+            T = np.array(params_t["to_world"].matrix, dtype=np.float64).reshape(4, 4) if "to_world" in params_t \
+                else np.eye(4)
+            eye = T[:3, 3]
+            node_T = st.nodes[sens[sensor_index][1]].props
+            if "to_world" in node_T.keys():  # float64, as written in the file
+                try:
+                    eye = np.array(node_T["to_world"].matrix, dtype=np.float64).reshape(4, 4)[:3, 3]
+                except (TypeError, ValueError, AttributeError):
+                    pass
+            forward = T[:3, 2] / np.linalg.norm(T[:3, 2])
+        else:
+            forward = d[3]
+            eye = o[3]
+        ortho = typ == "orthographic"
+        right = o[1] + d[1] - (o[0] + d[0]) if ortho else d[1] - d[0]
+        right = right - (right @ forward) * forward
+        right /= np.linalg.norm(right)
+        down_rays = o[2] + d[2] - (o[0] + d[0]) if ortho else d[2] - d[0]
+        # a to_world with a negative determinant (e.g. <scale x="-1"/>) mirrors the image; a linear camera's rays
+        # leave its retina on the side of ex x ey, so its image frame is right-handed: the camera made from such
+        # a sensor is the unmirrored one (stated in its note)
+        mirrored = bool(np.cross(right, down_rays) @ forward < 0)
+        if mirrored:
+            right = -right
+        down = np.cross(forward, right)
+        if ortho:
+            # the near-plane rectangle of the rays
+            corners = o
+        else:
+            rdist = 1.0
+            corners = eye + d * (rdist / (d @ forward))[:, None]
+        # pixel (0, 0), one pixel along x, one down y; mirrored: from the other end of the rows
+        c0, cx = (corners[1], corners[0]) if mirrored else (corners[0], corners[1])
+        cy = corners[2] + (corners[1] - corners[0] if mirrored else 0.0)
+        ex, ey = (cx - c0) / W, (cy - c0) / H
+        if ortho:
+            c0 = c0 - ((c0 - eye) @ forward) * forward
+            ex -= (ex @ forward) * forward
+            ey -= (ey @ forward) * forward
+            rdist = 0.0
+        retina = (c0, ex, ey)
     if str(mi.variant()).startswith(("llvm", "cuda")):
         si = sc.ray_intersect(mi.Ray3f(mi.Point3f(*[mi.Float(go[:, k].astype(np.float32)) for k in range(3)]),
                                        mi.Vector3f(*[mi.Float(gd[:, k].astype(np.float32)) for k in range(3)])))
@@ -575,7 +824,12 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         depth = (max(zc - r, 1e-3 * zc), zc, zc + r)
     else:
         raise RendererError(f"scene {path.name!r}: nothing to see (no shapes), so no depth to place a camera at")
-    if typ == "orthographic":
+    if own is not None:
+        ol, dl = rays(np.array([[0.0, 0.5], [1.0, 0.5]]))
+        at = ol + dl * ((depth[1] - (ol - eye) @ forward) / (dl @ forward))[:, None]  # at the median depth
+        extent = float(np.linalg.norm(at[1] - at[0]))
+        fov = math.degrees(2 * math.atan(0.5 * extent / depth[1]))
+    elif typ == "orthographic":
         width_world = float(np.linalg.norm(retina[1])) * W
         fov = math.degrees(2 * math.atan(0.5 * width_world / depth[1]))
         extent = width_world
@@ -588,7 +842,7 @@ def _scene_view(key: tuple, sensor_index: int, variant: str) -> SensorView:
         retina = (eye + (retina[0] - eye) * rdist, retina[1] * rdist, retina[2] * rdist)
     return SensorView(scene=str(path), sensor_index=sensor_index, sensor_type=typ, width=W, height=H, eye=eye,
                       right=right, down=down, forward=forward, fov=fov, retina=retina, retina_distance=rdist,
-                      depth=depth, extent=extent, bbox=(lo, hi), mirrored=mirrored)
+                      depth=depth, extent=extent, bbox=(lo, hi), mirrored=mirrored, camera=own)
 
 
 def camera_from_sensor(kind: str, view: SensorView, width: int | None = None,
@@ -615,6 +869,9 @@ def camera_from_sensor(kind: str, view: SensorView, width: int | None = None,
     o, ex, ey = view.retina
     ex, ey = ex * sx, ey * sy
     D = view.depth[1]
+    if view.camera is not None and kind == view.camera.type:  # the scene's own lincam sensor, as it is
+        cam = view.camera
+        return cam if (W, H) == (cam.width, cam.height) else cam.reframed(W, H)
     if kind == "pinhole":
         if view.sensor_type == "perspective":
             return cameras.pinhole(view.eye, retina=(o, ex, ey), width=W, height=H)
@@ -661,6 +918,8 @@ def camera_note(kind: str, view: SensorView) -> str:
         "oblique": f"Twist {0.5 / view.extent:.6g} rad/unit about the viewing axis (0.5 / the view's width "
                    f"{view.extent:.6g}).",
     }[kind]
+    if view.camera is not None and kind == view.camera.type:
+        extra = f"The scene's own {view.sensor_type} sensor's camera, unchanged (lincam's sensor plugin)."
     if view.mirrored:
         extra += (" The scene's sensor mirrors its image (to_world with a negative determinant); this camera "
                   "does not, so its image is the mirror image of the scene's render.")
@@ -673,7 +932,7 @@ def scene_settings(scene: str | os.PathLike, sensor_index: int = 0,
     integrator, each as ``{"type": ..., properties}``; ``spp`` is the sampler's count (Mitsuba's default 4)."""
     mi = _mi()
     path = _path(scene)
-    _, st = _parse(path, params)
+    _, st, _ = _parse(path, params)
     sens = _sensor_nodes(st)
     _check_index(path, len(sens), sensor_index)
     out: dict[str, Any] = {"sensors": len(sens), "sensor": None, "film": None, "sampler": None}
@@ -685,7 +944,8 @@ def scene_settings(scene: str | os.PathLike, sensor_index: int = 0,
         out["sensor"] = d
     integ = [i for _, i in _children(st, 0) if st.nodes[i].type == mi.ObjectType.Integrator]
     out["integrator"] = _describe(st, integ[0]) if integ else {"type": "path"}
-    out["spp"] = int((out["sampler"] or {}).get("sample_count", 4))
+    out["spp"] = _sample_count((out["sampler"] or {}).get("sample_count", 4),
+                               f"the sampler of sensor {sensor_index} of {path.name!r}")
     return out
 
 
