@@ -35,6 +35,8 @@ _EXPORTS: dict[str, str] = {
         "EstimationFailure", "ransac", "LinearCongruence", "glc_congruence", "CameraError", "CameraFileError",
         "NotAdmissibleError", "IllConditionedWarning",
     ], "cameras"),
+    **dict.fromkeys(["stereo_compatible", "rectify", "stereo_partner", "StereoCompatibility", "RectifiedPair"],
+                    "cameras.epipolar"),
     # rendering (Mitsuba)
     **dict.fromkeys(["set_variant", "choose_variant", "DEFAULT_VARIANT", "sensor_dict", "set_camera",
                      "RendererError", "UnknownSceneError", "UnknownVariantError", "LLVMUnavailableError",
@@ -74,6 +76,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # what type checkers and IDEs see (the same names, imported eagerly)
     from cameras import *  # noqa: F403
+    from cameras.epipolar import RectifiedPair, StereoCompatibility, rectify, stereo_compatible, stereo_partner  # noqa: F401
     from renderer import *  # noqa: F403
     from renderer.cli import main  # noqa: F401
     from renderer.pipeline.check import CheckResult, check_scene  # noqa: F401

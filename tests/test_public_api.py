@@ -25,7 +25,7 @@ PUBLIC = {
     "direct_projection", "inverse_projection", "lift", "fundamental_matrix", "essential_matrix",
     "estimate_relative_pose", "relative_pose", "RelativePose", "RelativePoseEstimate", "EstimationFailure",
     "ransac", "LinearCongruence", "glc_congruence", "CameraError", "CameraFileError", "NotAdmissibleError",
-    "IllConditionedWarning",
+    "IllConditionedWarning", "stereo_compatible", "rectify", "stereo_partner", "StereoCompatibility", "RectifiedPair",
     # rendering
     "set_variant", "choose_variant", "DEFAULT_VARIANT", "sensor_dict", "set_camera", "render", "RenderResult",
     "save_result", "load_scene", "default_camera", "check_scene", "CheckResult", "read_exr", "write_exr",
