@@ -95,3 +95,9 @@ def test_old_module_paths_still_import_and_say_where_the_code_went(old):
     public = [n for n in getattr(new, "__all__", dir(new)) if not n.startswith("_")]
     assert public and all(getattr(alias, n) is getattr(new, n) for n in public)
     assert new.__name__ == MOVED[old]  # the module itself is untouched by the alias
+
+
+def test_the_api_page_lists_every_public_name():
+    page = (ROOT / "docs" / "api" / "lincam.md").read_text()
+    listed = set(re.findall(r"^\| `(\w+)` \|", page, re.M))
+    assert listed == PUBLIC - {"__version__"}
