@@ -71,7 +71,7 @@ class CheckResult:
 
 
 def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None,
-                        on_ray: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                        on_ray: bool = False, normals: bool = False) -> tuple[np.ndarray, ...]:
     """Cast the scene's sensor ray through each crop-relative film position and intersect the scene.
 
     Parameters
@@ -88,17 +88,26 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
         hit distance, combined in float64), instead of Mitsuba's ``si.p``: a point exactly on the ray the
         sensor made, so that its reprojection measures the sensor's ray and not the intersection's rounding
         (``si.p`` is interpolated on the shape and lies up to ~1e-4 scene units off a grazing ray).
+    normals : bool
+        Also return the geometric normals ``si.n`` of the hit surfaces and the rays' directions (a third and a
+        fourth array); the sign of ``normal . direction`` says from which side of the surface the ray comes.
+        Off by default: the two-array result is unchanged.
 
     Returns
     -------
     points : (N, 3) ndarray
         The hit points, as float64 (undefined where not ``valid``).
     valid : (N,) ndarray of bool
+    normals : (N, 3) ndarray
+        Only with ``normals``: unit geometric normals at the hits (float64 of float32; undefined where not
+        ``valid``).
+    directions : (N, 3) ndarray
+        Only with ``normals``: the sensor rays' unit directions.
     """
     sensor = scene.sensors()[0]
     s2 = np.asarray(s2, dtype=np.float64).reshape(-1, 2)
     if not mi.variant().startswith(("llvm", "cuda")):  # scalar variants: one ray at a time (slow)
-        pts, ok = [], []
+        pts, ok, nrm, dirs = [], [], [], []
         for u, v in s2:
             ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(float(u), float(v)), mi.Point2f(0.5, 0.5))
             si = scene.ray_intersect(ray)
@@ -108,7 +117,13 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
                 pts.append([float(ray.o[k]) + t * float(ray.d[k]) for k in range(3)])
             else:
                 pts.append([float(si.p[0]), float(si.p[1]), float(si.p[2])])
-        return np.array(pts, dtype=np.float64).reshape(-1, 3), np.array(ok, dtype=bool)
+            if normals:
+                nrm.append([float(si.n[k]) for k in range(3)])
+                dirs.append([float(ray.d[k]) for k in range(3)])
+        out = (np.array(pts, dtype=np.float64).reshape(-1, 3), np.array(ok, dtype=bool))
+        if normals:
+            out += (np.array(nrm, dtype=np.float64).reshape(-1, 3), np.array(dirs, dtype=np.float64).reshape(-1, 3))
+        return out
     n = len(s2)
     if pad_to is not None and pad_to > n:
         s2 = np.concatenate([s2, np.full((pad_to - n, 2), 0.5)])
@@ -118,6 +133,12 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), sample2, mi.Point2f(0.5, 0.5))
     si = scene.ray_intersect(ray)
     valid = np.array(si.is_valid(), dtype=bool)[:n]
+    extra: tuple[np.ndarray, ...] = ()
+    if normals:
+        nrm = np.array(dr.detach(si.n), dtype=np.float64).reshape(3, -1).T
+        dirs = np.array(dr.detach(ray.d), dtype=np.float64).reshape(3, -1).T
+        extra = (np.broadcast_to(nrm, (max(len(nrm), n), 3))[:n].copy(),
+                 np.broadcast_to(dirs, (max(len(dirs), n), 3))[:n].copy())
     if on_ray:
         o = np.array(dr.detach(ray.o), dtype=np.float64).reshape(3, -1).T
         d = np.array(dr.detach(ray.d), dtype=np.float64).reshape(3, -1).T
@@ -126,25 +147,25 @@ def cast_film_positions(scene: object, s2: np.ndarray, pad_to: int | None = None
         d = np.broadcast_to(d, (len(t), 3))
         with np.errstate(invalid="ignore", over="ignore"):
             p = (o + t[:, None] * d)[:n]
-        return p, valid
+        return (p, valid) + extra
     p = np.array(dr.detach(si.p), dtype=np.float64).reshape(3, -1).T[:n]
-    return p, valid
+    return (p, valid) + extra
 
 
-def cast_pixel_centres(scene: object, camera: LinearCamera,
-                       on_ray: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def cast_pixel_centres(scene: object, camera: LinearCamera, on_ray: bool = False,
+                       normals: bool = False) -> tuple[np.ndarray, ...]:
     """Cast the sensor's ray through every pixel centre with Mitsuba; returns (centres, hit points, valid).
 
     The rays come from the scene's own sensor (the plugin under test), not from ``camera.rays``;
-    ``on_ray``: the points on the rays (see :func:`cast_film_positions`).
+    ``on_ray``: the points on the rays; ``normals``: also the hits' geometric normals and the rays' directions
+    (a fourth and fifth array; see :func:`cast_film_positions`).
     """
     film = scene.sensors()[0].film()
     off = np.array([int(v) for v in film.crop_offset()], dtype=float)
     size = np.array([int(v) for v in film.crop_size()], dtype=float)
     jj, ii = np.meshgrid(np.arange(int(size[1])) + off[1], np.arange(int(size[0])) + off[0], indexing="ij")
     centres = np.stack([ii.ravel() + 0.5, jj.ravel() + 0.5], axis=1)
-    p, valid = cast_film_positions(scene, (centres - off) / size, on_ray=on_ray)
-    return centres, p, valid
+    return (centres,) + cast_film_positions(scene, (centres - off) / size, on_ray=on_ray, normals=normals)
 
 
 def float32_bound(camera: LinearCamera, points: np.ndarray, pixels: np.ndarray | None = None) -> float:

@@ -18,7 +18,8 @@ __all__ = ["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "dense_ground_t
 NO_HIT, OUTSIDE, OCCLUDED, VISIBLE = 0, 64, 128, 255
 STATUS = {NO_HIT: "no hit: the pixel's ray leaves the scene",
           OUTSIDE: "outside the other view: the hit point projects outside its image or behind its retina",
-          OCCLUDED: "occluded in the other view: its ray through the projection hits something else first",
+          OCCLUDED: "occluded in the other view: its ray through the projection hits something else first, or hits "
+                    "the point from the other side of its surface",
           VISIBLE: "visible in both views"}
 #: Occlusion test: the other view's hit must lie within this fraction of the distance (+ 1e-5 units).
 SAME_POINT_RTOL = 1e-3
@@ -30,7 +31,11 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     The scene's ``linear`` sensor is moved to ``cam`` and its own pixel-centre rays are cast (the renderer's
     rays, not the model's); each hit point ``X`` is projected into ``other`` with the closed-form direct
     projection, and ``other``'s own ray through that position is cast: ``X`` is visible there when that ray
-    hits ``X`` first (within ``1e-3`` of the distance, + 1e-5 units). The sensor is left at ``other``.
+    hits ``X`` first (within ``1e-3`` of the distance, + 1e-5 units) *and from the same side of the surface*:
+    the signs of ``n . d`` (``n`` the geometric normal at ``X``, ``d`` each view's ray direction) must agree. A
+    point that the two views see from opposite sides (a thin wall between them, a non-central view whose rays
+    run behind a surface) is :data:`OCCLUDED`: one of them sees its back face, whose shading has nothing to
+    do with the other's. The sensor is left at ``other``.
 
     Parameters
     ----------
@@ -52,7 +57,7 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     W, H = cam.width, cam.height
     sensor = scene_obj.sensors()[0]
     set_camera(sensor, cam)
-    centres, pts, valid = cast_pixel_centres(scene_obj, cam)
+    centres, pts, valid, nrm, dirs = cast_pixel_centres(scene_obj, cam, normals=True)
     pts = np.where(valid[:, None], pts, np.nan)
     depth = np.full(W * H, np.inf)
     depth[valid] = np.linalg.norm(pts[valid] - cam.retina_points(centres[valid]), axis=1)
@@ -64,9 +69,13 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     status[idx[~inside]] = OUTSIDE
     cand, qc = idx[inside], q[inside]
     set_camera(sensor, other)
-    hit, hv = cast_film_positions(scene_obj, qc / [other.width, other.height], pad_to=other.width * other.height)
+    hit, hv, _, dir_other = cast_film_positions(scene_obj, qc / [other.width, other.height],
+                                                pad_to=other.width * other.height, normals=True)
     scale = np.maximum(np.linalg.norm(pts[cand] - other.retina_points(qc), axis=1), 1e-6)
     same = hv & (np.linalg.norm(hit - pts[cand], axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
+    # the same side of the surface: n . d of both views' rays of the same sign (a back face is not "visible")
+    n = nrm[cand]
+    same &= np.sum(n * dirs[cand], axis=1) * np.sum(n * dir_other, axis=1) > 0
     status[cand[~same]] = OCCLUDED
     status[cand[same]] = VISIBLE
     corr[cand[same]] = qc[same]
