@@ -43,7 +43,14 @@ from ...pipeline.render import film_channels, load_scene, scene_viewpoint
 from ...pipeline.xmlscene import is_xml_scene, look_at_units
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
-from .truth import STATUS, VISIBLE, dense_ground_truth, middlebury_calib, opencv_calibration, ray_field
+from .rectified import (
+    check_rectified_kind_pairs,
+    middlebury_mask,
+    pinhole_rectification,
+    rectified_cameras,
+    write_rectified,
+)
+from .truth import STATUS, VISIBLE, dense_ground_truth, opencv_calibration, ray_field
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
            "Dataset", "Pair", "pair_cameras", "ground_truth_matches", "pair_state", "DatasetLock", "LOCK_NAME",
@@ -87,18 +94,22 @@ def _viewpoint(sc: scenes.Scene, rng: np.random.Generator, viewpoints: str) -> t
 
 def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rng: np.random.Generator, *,
                  baseline: tuple[float, float] = DEFAULT_BASELINE, baseline_in: str = "depth",
-                 viewpoints: str = "default", rectified: bool = False
+                 viewpoints: str = "default", rectified: bool = False, with_rectification: bool = False
                  ) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
     """Two overlapping cameras of the given kinds, and their relative pose.
 
     View 0 looks from the scene's viewpoint (``viewpoints="default"``: jittered by 2 % of the viewing
     distance; ``"random"``: anywhere in the scene's ``eye_region``). View 1 is view 0's camera moved by a
     random rigid motion: a baseline drawn uniformly in ``baseline`` (scene units, or fractions of the viewing
-    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (pinholes only)
-    view 1 is view 0 translated by the baseline along its image rows (``ex``): both retinas in one plane,
-    rows parallel to the baseline, as in Middlebury's rectified pairs (view 1 to the right).
+    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (same-kind pairs
+    of :data:`~renderer.products.stereo.rectified.RECTIFIED_KINDS`) view 1 is view 0 translated by the baseline:
+    for pinholes along its image rows (``ex``), both retinas in one plane, rows parallel to the baseline, as in
+    Middlebury's rectified pairs (view 1 to the right); for the other kinds along the line their rays share
+    (``cameras.epipolar.stereo_partner``), and both views are then rectified with linear cameras
+    (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes).
 
-    Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``).
+    Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
+    ``with_rectification`` (and ``rectified``) a fourth item, the pair's ``cameras.epipolar.RectifiedPair``.
     """
     from scipy.spatial.transform import Rotation  # heavy: SciPy loads only when a pair is planned
 
@@ -119,8 +130,14 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
     Wm = np.eye(4)
     if rectified:
+        if cam0.type != "pinhole":
+            rp, Wm = rectified_cameras(cam0, b)
+            out = (rp.cam0, rp.cam1, np.linalg.inv(Wm))
+            return out + (rp,) if with_rectification else out
         Wm[:3, 3] = b * cam0.ex / np.linalg.norm(cam0.ex)
-        return cam0, cam0.transformed(Wm), np.linalg.inv(Wm)
+        cam1 = cam0.transformed(Wm)
+        out = (cam0, cam1, np.linalg.inv(Wm))
+        return out + (pinhole_rectification(cam0, cam1),) if with_rectification else out
     # camera 1 in world: its own kind's look-at camera, moved by the world motion W about the eye
     cam1_nominal = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     Wm[:3, :3] = rot
@@ -622,8 +639,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     cams = pair_cameras(scene, (k0, k1), width, height, rng,
                         baseline=tuple(settings.get("baseline") or DEFAULT_BASELINE),
                         baseline_in=settings.get("baseline_in", "depth"),
-                        viewpoints=settings.get("viewpoints", "default"), rectified=rectified)
-    cam0, cam1, T = cams
+                        viewpoints=settings.get("viewpoints", "default"), rectified=rectified,
+                        with_rectification=rectified)
+    cam0, cam1, T = cams[:3]
     tmp = _pair_tmpdir(outp, pid)
     try:
         rgbs, truth = [], []
@@ -659,16 +677,13 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
         del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
         m = ground_truth_matches(None, cam0, cam1, stride, truth=truth[0])
         rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
-        write_png(tmp / "mask0nocc.png", _mono8(m["mask"] * 255), linear=False)  # one grey channel, as Middlebury
+        for view in (0, 1):  # one grey channel, 0 / 128 / 255 (invalid / occluded / visible) as MiddEval3
+            write_png(tmp / f"mask{view}nocc.png", _mono8(middlebury_mask(truth[view]["status"])), linear=False)
         savez(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"], view1_px1=rev["px0"],
               view1_px0=rev["px1"], view1_points=rev["points"])
-        if rectified:
-            disp = np.full((height, width), np.inf)
-            hit = np.isfinite(truth[0]["depth"])
-            x0 = np.arange(width) + 0.5
-            disp[hit] = np.broadcast_to(x0, (height, width))[hit] - cam1.project(truth[0]["points"][hit])[:, 0]
-            write_pfm(tmp / "disp0.pfm", disp)
-            write_text_atomic(tmp / "calib.txt", middlebury_calib(cam0, cam1, disp))
+        if rectified:  # disp0/disp1, the masks again (epipoles), calib.txt, rows.npz, rectification.json
+            b = float(-T[:3, 3] @ cams[3].e_s)  # signed along the rows: view 0's in-plane centres + b e_s = view 1's
+            entry["rectification"] = write_rectified(tmp, cams[3], truth, b, cam0.type == "pinhole")
         ep = _epipolar_json(cam0, cam1, T, m)
         write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
         if len(m["px0"]):
@@ -762,11 +777,8 @@ def _check_options(kinds: list[str], kind_pairs: list[tuple[str, str]] | None, b
         raise RendererError(f"`viewpoints`: expected one of {', '.join(VIEWPOINTS)}, got {viewpoints!r}")
     if kind_sampling not in ("cycle", "random"):
         raise RendererError(f"`kind_sampling`: expected 'cycle' or 'random', got {kind_sampling!r}")
-    if rectified:
-        used = set(kinds) if kind_pairs is None else {k for p in kind_pairs for k in p}
-        if used != {"pinhole"}:
-            raise RendererError(f"`rectified`: rectified pairs are pinhole/pinhole (Middlebury layout); got kinds "
-                                f"{sorted(used)}: use --kinds pinhole")
+    if rectified:  # same-kind pairs of RECTIFIED_KINDS only, refused before any work with the reason
+        check_rectified_kind_pairs(kind_pairs if kind_pairs is not None else _kind_pairs(kinds))
     if split is not None:
         if len(split) != 3 or not all(np.isfinite(x) and x >= 0 for x in split) or abs(sum(split) - 1) > 1e-9:
             raise RendererError(f"`split`: expected three fractions TRAIN,VAL,TEST >= 0 summing to 1, got {split}")
@@ -877,8 +889,8 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                     state, rec = pair_state(outp / entry["id"])
                     if state == "complete":
                         entry = dict(rec["entry"])
-                entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "split", "matches")
-                                        if k in entry}
+                entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "split", "matches",
+                                                              "rectification") if k in entry}
                 write_manifest()
                 done += not skipped
                 bar.update()

@@ -1,0 +1,231 @@
+"""Rectified stereo pairs beyond pinholes: which kind pairs, their cameras, disparities, masks and calibration.
+
+The geometry is :mod:`cameras.epipolar.stereo` (``stereo_partner``, ``rectify``, ``RectifiedPair``); this module
+turns it into the Middlebury layout of a dataset pair: ``disp0.pfm``, ``disp1.pfm``, ``mask0nocc.png``,
+``mask1nocc.png`` (0 / 128 / 255), ``calib.txt``, ``rows.npz`` (the per-row model) and ``rectification.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cameras import LinearCamera
+from cameras.camfile import write_text_atomic
+from cameras.epipolar import RectifiedPair, rectify, stereo_partner
+from cameras.errors import CameraError
+
+from ...errors import RendererError
+from ...pipeline.imageio import write_pfm, write_png
+from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
+
+__all__ = ["RECTIFIED_KINDS", "check_rectified_kind_pairs", "rectified_cameras", "pinhole_rectification",
+           "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
+           "write_rectified", "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
+
+#: Kinds whose same-kind pairs ``--rectified`` makes: view 1 is ``stereo_partner(view 0, baseline)`` and both are
+#: rectified with linear cameras (no resampling).
+RECTIFIED_KINDS = ("pinhole", "two-slit", "pushbroom", "pencil")
+#: MiddEval3's ``mask0nocc.png`` values: invalid (no ground truth), occluded, visible (non-occluded).
+MASK_INVALID, MASK_OCCLUDED, MASK_VISIBLE = 0, 128, 255
+#: Pixels this close (rectified pixels) to an in-row epipole are invalid in the masks: depth is undetermined there.
+EPIPOLE_MARGIN = 2.0
+
+_WHY_NOT = {
+    "oblique": "an oblique camera has no real line that meets all its rays, so no translation makes a pencil of "
+               "epipolar planes (its compatible partners share doubly ruled quadrics, which no plane retina turns "
+               "into rows)",
+    "orthographic": "a translated orthographic camera has the same rays (no parallax)",
+}
+
+
+def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
+    """Refuse, before any work, a kind pair that ``--rectified`` cannot make, with the reason.
+
+    Rectified pairs are same-kind pairs of :data:`RECTIFIED_KINDS` (view 1 = view 0 moved along the line its
+    rays share: the baseline, a slit, the axis, or across a pushbroom's path).
+
+    Raises
+    ------
+    RendererError
+        A mixed pair (e.g. pinhole/two-slit) or a kind without a planes partner (oblique, orthographic).
+    """
+    for a, b in pairs:
+        if a != b:
+            raise RendererError(
+                f"`rectified`: the kind pair {a}/{b} is not made rectified (rectified pairs are pinhole/pinhole, "
+                "two-slit/two-slit, pushbroom/pushbroom or pencil/pencil: view 1 is view 0 moved along the line "
+                "their rays share); --kinds A,B makes every ordered pair, so give --kind-pairs A/A,B/B")
+        if a not in RECTIFIED_KINDS:
+            raise RendererError(f"`rectified`: {a}/{a} cannot be rectified with linear cameras: {_WHY_NOT.get(a, a)}; "
+                                f"rectified kinds: {', '.join(RECTIFIED_KINDS)}")
+
+
+def _translation(cam0: LinearCamera, cam1: LinearCamera) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = cam1.retina_origin - cam0.retina_origin
+    return T
+
+
+def pinhole_rectification(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
+    """The :class:`RectifiedPair` of an already rectified pinhole pair (view 1 = view 0 translated along its rows),
+    holding exactly these two cameras (``rectify`` would rebuild them to 1e-12)."""
+    rp = rectify(cam0, cam1)
+    h = float(np.linalg.norm(cam0.ex))
+    shift = float((cam1.retina_origin - cam0.retina_origin) @ (cam0.ex / h) / h)
+    for v, (a, b) in enumerate(((rp.cam0, cam0), (rp.cam1, cam1))):
+        gap = max(np.abs(a.retina_origin - b.retina_origin).max(), np.abs(a.ex - b.ex).max(),
+                  np.abs(a.ey - b.ey).max())
+        if gap > 1e-9 * max(1.0, float(np.abs(b.retina_origin).max())) or (a.width, a.height) != (b.width, b.height):
+            raise RendererError(f"view {v}: the pinhole pair is not rectified (its rectification moves the retina "
+                                f"by {gap:.3g})")
+    return dataclasses.replace(rp, cam0=cam0, cam1=cam1, pixel_size=h, shift=shift)
+
+
+def rectified_cameras(cam0: LinearCamera, baseline: float) -> tuple[RectifiedPair, np.ndarray]:
+    """The rectified pair of a non-pinhole view 0 and its ``stereo_partner`` moved by ``baseline``, and the motion.
+
+    Returns ``(rp, Wm)``: ``rp.cam0``, ``rp.cam1`` are the linear cameras to render (the original maps on new
+    retinas, no resampling) and ``Wm`` the world translation from view 0 to view 1.
+
+    Raises
+    ------
+    RendererError
+        ``rectify`` found no linear rectified view for this viewpoint (the message says why).
+    """
+    try:
+        cam1 = stereo_partner(cam0, float(baseline))
+        rp = rectify(cam0, cam1)
+    except CameraError as e:
+        raise RendererError(f"`rectified`: a {cam0.type} pair cannot be rectified here: {e}") from None
+    return rp, _translation(cam0, cam1)
+
+
+def disparities(rp: RectifiedPair, points0: np.ndarray, points1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``disp0``, ``disp1`` (H, W) float64, MiddEval3's sign (``x_left = x_right + d``), ``inf`` where no hit.
+
+    ``disp0 = x0 - corr0.x`` at view 0's pixel centres ``x0`` with ``corr0 = cam1.project(X)`` of the hit point
+    ``X`` (occluded pixels keep their geometric disparity); ``disp1 = corr1.x - x1`` at view 1's pixel centres.
+    """
+    out = []
+    for v, (pts, other) in enumerate(((points0, rp.cam1), (points1, rp.cam0))):
+        h, w = pts.shape[:2]
+        d = np.full((h, w), np.inf)
+        hit = np.all(np.isfinite(pts), axis=2)
+        x = np.broadcast_to(np.arange(w) + 0.5, (h, w))[hit]
+        px = other.project(pts[hit])[:, 0]
+        d[hit] = x - px if v == 0 else px - x
+        out.append(d)
+    return out[0], out[1]
+
+
+def middlebury_mask(status: np.ndarray, near_epipole: np.ndarray | None = None) -> np.ndarray:
+    """MiddEval3 mask from the status codes: 255 visible in both, 128 occluded or outside the other view (its
+    disparity is known, its match is not), 0 no hit; pixels ``near_epipole`` are 0 (depth undetermined)."""
+    m = np.full(status.shape, MASK_INVALID, dtype=np.uint8)
+    m[status == VISIBLE] = MASK_VISIBLE
+    m[(status == OCCLUDED) | (status == OUTSIDE)] = MASK_OCCLUDED
+    m[status == NO_HIT] = MASK_INVALID
+    if near_epipole is not None:
+        m[near_epipole] = MASK_INVALID
+    return m
+
+
+def _near_epipole(rp: RectifiedPair, view: int) -> np.ndarray | None:
+    py = np.arange(rp.height) + 0.5
+    e = rp.row_epipoles(py)[:, view]
+    if not np.any(np.isfinite(e)):
+        return None
+    x = np.arange(rp.width) + 0.5
+    return np.abs(x[None, :] - e[:, None]) < EPIPOLE_MARGIN
+
+
+def row_formula(rp: RectifiedPair, baseline: float) -> dict[str, np.ndarray]:
+    """The per-row Middlebury model of a pair translated along its shared line (``rows.npz``).
+
+    Adds to :meth:`RectifiedPair.row_model` ``f`` (H,) (signed distance in pixels from the row to the line through
+    view 0's in-plane centre ``Q0(py)`` parallel to it), ``s0`` (H,) (``Q0``'s position along the row, world
+    units from the row origin), ``baseline`` and ``doffs = baseline / h - shift``: with them
+    ``tau = f baseline / (d + doffs) - f h``, ``g_v = (a_v - s_v) / (f h)`` (``a0 = px0 h``,
+    ``a1 = (px1 + shift) h``, ``s1 = s0 + baseline``) and ``depth_v = tau sqrt(1 + g_v^2)``
+    (:func:`depth_from_rows`).
+    """
+    rows = rp.row_model()
+    h = rp.pixel_size
+    Q0 = rows["Q0"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rows["f"] = -Q0[:, 1] / (Q0[:, 2] * h)
+        rows["s0"] = Q0[:, 0] / Q0[:, 2]
+    rows["baseline"] = np.float64(baseline)
+    rows["doffs"] = np.float64(baseline / h - rp.shift)
+    return rows
+
+
+def depth_from_rows(rows: dict[str, np.ndarray], pixels: np.ndarray, disparity: np.ndarray,
+                    view: int = 0) -> np.ndarray:
+    """Distance along view ``view``'s ray from its retina, from ``rows.npz`` alone (no camera), for pixel centres
+    ``pixels`` (N, 2) (``py = j + 0.5``) and their disparities (the formula of :func:`row_formula`)."""
+    p = np.asarray(pixels, dtype=np.float64)
+    j = np.floor(p[:, 1]).astype(int)
+    f, s0 = rows["f"][j], rows["s0"][j]
+    h, B, doffs, shift = (float(rows[k]) for k in ("pixel_size", "baseline", "doffs", "shift"))
+    d = np.asarray(disparity, dtype=np.float64)
+    tau = f * B / (d + doffs) - f * h
+    if view == 0:
+        g = (p[:, 0] * h - s0) / (f * h)
+    else:
+        g = ((p[:, 0] + shift) * h - (s0 + B)) / (f * h)
+    return tau * np.sqrt(1.0 + g * g)
+
+
+def rectified_calib(rp: RectifiedPair, rows: dict[str, np.ndarray], disp: np.ndarray) -> str:
+    """``calib.txt`` of a non-pinhole rectified pair: Middlebury's keys that apply (no ``cam0``/``cam1``: the views
+    have no intrinsic matrix) and the per-row model's name; ``f`` is written when it is the same for every row."""
+    fin = disp[np.isfinite(disp)]
+    vmin, vmax = (float(np.floor(fin.min())), float(np.ceil(fin.max()))) if fin.size else (0.0, 0.0)
+    f = rows["f"]
+    const = bool(np.all(np.isfinite(f)) and np.ptp(f) <= 1e-9 * np.abs(f).max())
+    kinds = f"{rp.cam0.type}/{rp.cam1.type}"
+    return (f"model={kinds}, planes through a shared line, per-row Z = baseline*f/(d+doffs) (rows.npz)\n"
+            f"doffs={_clean(float(rows['doffs']))}\nbaseline={float(rows['baseline']):.10g}\n"
+            f"pixel_size={rp.pixel_size:.10g}\n" + (f"f={float(f[0]):.10g}\n" if const else "f=rows.npz\n")
+            + f"width={rp.width}\nheight={rp.height}\nndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\n"
+            f"vmin={vmin:.10g}\nvmax={vmax:.10g}\ndyavg=0\ndymax=0\n")
+
+
+def _clean(x: float) -> str:
+    return "0" if abs(x) < 1e-9 else f"{x:.10g}"
+
+
+def write_rectified(folder: Path, rp: RectifiedPair, truth: list[dict[str, np.ndarray]], baseline: float,
+                    pinhole: bool) -> dict[str, Any]:
+    """Write a rectified pair's Middlebury files into ``folder`` and return its manifest summary.
+
+    Files: ``disp0.pfm``, ``disp1.pfm`` (:func:`disparities`), ``mask0nocc.png``, ``mask1nocc.png``
+    (:func:`middlebury_mask`), ``calib.txt`` (pinholes: :func:`~renderer.products.stereo.truth.middlebury_calib`,
+    as before; else :func:`rectified_calib`), ``rows.npz`` (:func:`row_formula`) and ``rectification.json`` (the
+    family, case, shared line, ``linear: true``, ``resampled: false``, shift, pixel size, baseline, doffs).
+    """
+    d0, d1 = disparities(rp, truth[0]["points"], truth[1]["points"])
+    write_pfm(folder / "disp0.pfm", d0)
+    write_pfm(folder / "disp1.pfm", d1)
+    for v in (0, 1):
+        mask = middlebury_mask(truth[v]["status"], _near_epipole(rp, v))
+        write_png(folder / f"mask{v}nocc.png", mask[:, :, None], linear=False)
+    rows = row_formula(rp, baseline)
+    if pinhole:
+        write_text_atomic(folder / "calib.txt", middlebury_calib(rp.cam0, rp.cam1, d0))
+    else:
+        write_text_atomic(folder / "calib.txt", rectified_calib(rp, rows, d0))
+    with open(folder / "rows.npz", "wb") as fh:
+        np.savez(fh, **rows)
+    info = {k: v for k, v in rp.to_dict().items() if k not in ("cam0", "cam1")}
+    info.update(kinds=[rp.cam0.type, rp.cam1.type], baseline=float(baseline), doffs=float(rows["doffs"]),
+                epipoles_in_rows=bool(np.any(np.isfinite(rp.row_epipoles(rows["py"])))))
+    write_text_atomic(folder / "rectification.json",
+                      json.dumps(dict(info, compatibility=rp.compatibility.to_dict()), indent=1) + "\n")
+    return {k: info[k] for k in ("family", "case", "linear", "resampled", "shift", "doffs", "baseline")}
