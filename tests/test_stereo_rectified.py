@@ -40,3 +40,115 @@ def test_a_wall_seen_from_its_two_sides_is_not_visible_in_both(kind):
     # the control: a view on the same side sees those points, and they stay visible
     control = dense_ground_truth(sc, front, same_side)
     assert np.count_nonzero(control["status"] == VISIBLE) > 0.3 * W * H
+
+
+# ------------------------------------------------------------------------------------------- rectified datasets
+KIND_PAIRS = [("two-slit", "two-slit"), ("pushbroom", "pushbroom"), ("pencil", "pencil"), ("pinhole", "pinhole")]
+
+
+@pytest.fixture(scope="module")
+def rect(tmp_path_factory):
+    from renderer.products.stereo import dataset as stereo
+
+    out = tmp_path_factory.mktemp("st") / "rect"
+    stereo.generate(out, pairs=4, rectified=True, kind_pairs=KIND_PAIRS, scene_names=["checker-room", "cornell-box"],
+                    width=W, height=H, spp=1, seed=5, stream=open("/dev/null", "w"))  # noqa: SIM115
+    return out
+
+
+def _depth_from_rows(rows, x, y, d, view):
+    """The formula of docs/stereo-format.md ("Rectified pairs beyond pinholes"), written out from rows.npz alone."""
+    j = np.floor(y).astype(int)
+    f, s0 = rows["f"][j], rows["s0"][j]
+    h, B, doffs, shift = (float(rows[k]) for k in ("pixel_size", "baseline", "doffs", "shift"))
+    tau = f * B / (d + doffs) - f * h
+    g = (x * h - s0) / (f * h) if view == 0 else ((x + shift) * h - (s0 + B)) / (f * h)
+    return tau * np.sqrt(1 + g * g)
+
+
+def test_rectified_pairs_of_every_family_have_middlebury_ground_truth(rect):
+    import json
+
+    from renderer.pipeline.imageio import read_pfm, read_pixels
+    from renderer.products.stereo import dataset as stereo
+
+    ds = stereo.load(rect)
+    assert [tuple(p.info["kinds"]) for p in ds.pairs] == KIND_PAIRS
+    for pr in ds.pairs:
+        info = pr.info["rectification"]
+        assert info["family"] == "planes" and info["linear"] is True and info["resampled"] is False
+        assert json.loads((pr.path / "rectification.json").read_text())["case"] == info["case"]
+        rows = dict(np.load(pr.path / "rows.npz"))
+        cams = pr.cameras
+        for v in (0, 1):
+            gt = pr.truth(v)
+            disp = read_pfm(pr.path / f"disp{v}.pfm")
+            h_, w_ = disp.shape
+            assert (w_, h_) == (cams[v].width, cams[v].height)
+            y, x = np.meshgrid(np.arange(h_) + 0.5, np.arange(w_) + 0.5, indexing="ij")
+            vis = gt["status"] == VISIBLE
+            assert vis.sum() > 0.2 * w_ * h_, pr.info
+            # rows agree and x0 - disp0 = corr0.x (x1 + disp1 = corr1.x): the issue's 1e-4 px
+            assert np.abs(gt["corr"][..., 1] - y)[vis].max() <= 1e-4
+            xo = x - disp if v == 0 else x + disp
+            assert np.abs(xo - gt["corr"][..., 0])[vis].max() <= 1e-4
+            hit = np.isfinite(gt["depth"])
+            assert np.all(np.isinf(disp[~hit])) and np.all(np.isfinite(disp[hit]))
+            # the formula against the ray-cast depth: the point at the cast depth on the pixel's ray, its disparity
+            # from the other view's projection, the depth back from rows.npz alone (1e-6 relative; measured 1e-13)
+            o, dirs = cams[v].rays(np.stack([x[hit], y[hit]], 1))
+            X = o + gt["depth"][hit][:, None] * dirs
+            u = cams[1 - v].project(X)[:, 0]
+            d = x[hit] - u if v == 0 else u - x[hit]
+            back = _depth_from_rows(rows, x[hit], y[hit], d, v)
+            np.testing.assert_allclose(back, gt["depth"][hit], rtol=1e-6)
+            # the stored float32 disparity is that disparity to 1e-4 px (float32 hit points: ~1e-5 px measured)
+            assert np.abs(disp[hit] - d).max() <= 1e-4
+            # MiddEval3 masks: 0 no hit, 128 occluded / outside, 255 visible
+            m = read_pixels(pr.path / f"mask{v}nocc.png", "uint8")[0][..., 0]
+            assert set(np.unique(m)) <= {0, 128, 255}
+            np.testing.assert_array_equal(m == 255, vis)
+            np.testing.assert_array_equal(m == 0, ~hit)
+        cal = dict(line.split("=", 1) for line in (pr.path / "calib.txt").read_text().splitlines())
+        assert float(cal["baseline"]) == pytest.approx(float(rows["baseline"]), rel=1e-9)
+        assert abs(float(cal["doffs"])) < 1e-6 and int(cal["width"]) == cams[0].width
+        assert ("cam0" in cal) == (pr.info["kinds"][0] == "pinhole")
+
+
+@pytest.mark.parametrize("kw, msg", [
+    ({"kinds": ["oblique"]}, "oblique camera has no real line"),
+    ({"kinds": ["orthographic"]}, "same rays"),
+    ({"kinds": ["pinhole", "two-slit"]}, "pinhole/two-slit is not made rectified"),
+    ({"kind_pairs": [("two-slit", "pencil")]}, "two-slit/pencil is not made rectified"),
+])
+def test_incompatible_kind_pairs_are_refused_before_writing(tmp_path, kw, msg):
+    from renderer.products.stereo import dataset as stereo
+
+    with pytest.raises(renderer.RendererError, match=msg):
+        stereo.generate(tmp_path / "x", pairs=1, width=8, height=6, spp=1, rectified=True, **kw)
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_refuses_an_incompatible_rectified_pair_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "renderer.cli", "stereo", "--out", str(tmp_path / "x"), "--rectified",
+                        "--kinds", "oblique", "--width", "8", "--height", "6"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "oblique" in r.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_cast_normals_are_optional_and_leave_the_default_unchanged():
+    from renderer.pipeline.check import cast_pixel_centres
+
+    cam = cameras.look_at("pinhole", [0.0, 0.0, 3.0], [0, 0, 0], fov=40, width=16, height=12)
+    sc = _wall_scene(cam)
+    c, p, v = cast_pixel_centres(sc, cam)
+    c2, p2, v2, n, d = cast_pixel_centres(sc, cam, normals=True)
+    np.testing.assert_array_equal(p[v], p2[v2])
+    np.testing.assert_allclose(np.abs(n[v][:, 2]), 1, atol=1e-6)  # the wall's normal is +-z
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1, atol=1e-6)
+    assert np.all(d[:, 2] < 0)  # looking down -z at the wall
