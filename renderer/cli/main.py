@@ -210,7 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
     st.add_argument("--variant", default=None, help=VARIANT_HELP)
     st.add_argument("--rectified", action="store_const", const=True, default=None,
-                    help="rectified pinhole pairs (Middlebury layout: disp0.pfm, calib.txt)")
+                    help="rectified same-kind pairs of pinhole, two-slit, pushbroom or pencil cameras "
+                         "(Middlebury layout: disp0/disp1.pfm, masks, calib.txt, rows.npz)")
     st.add_argument("--rays", action="store_const", const=True, default=None,
                     help="also write each view's ray field at pixel centres (rays0.npz, rays1.npz)")
     st.add_argument("--baseline", type=_floats, default=None, metavar="MIN,MAX",

@@ -703,8 +703,14 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
 def dataset_readme(settings: dict[str, Any]) -> str:
     """The ``README.md`` written into every dataset: files, codes and conventions (format version 2)."""
     codes = "\n".join(f"| {k} | {v} |" for k, v in STATUS.items())
-    rect = ("\n- `disp0.pfm`: disparity of view 0, `x0 - x1` in pixels at every hit pixel (`inf` where none); "
-            "`calib.txt`: Middlebury 2014 calibration (`Z = baseline * f / (d + doffs)`)."
+    rect = ("\n- `disp0.pfm`, `disp1.pfm`: disparities of both views, `x0 - x1` in pixels (MiddEval3: `x_left = "
+            "x_right + d`) at every hit pixel (`inf` where none), rows shared: `corr0.x = x - disp0`, "
+            "`corr1.x = x + disp1`. `calib.txt`: Middlebury 2014 calibration (pinholes: `Z = baseline * f / "
+            "(d + doffs)`; other families: no `cam0`/`cam1`, `f` per row in `rows.npz`). `rows.npz`: the per-row "
+            "model (`f`, `s0`, `pixel_size`, `shift`, `baseline`, `doffs`, ...); depth along the ray: "
+            "`tau = f B / (d + doffs) - f h`, `g = (x h - s0) / (f h)` (view 1: `((x + shift) h - s0 - B) / (f h)`), "
+            "`depth = tau sqrt(1 + g^2)`. `rectification.json`: family, case, shared line; the rectified views are "
+            "linear cameras (`linear: true`, `resampled: false`)."
             if settings.get("rectified") else "")
     rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
             if settings.get("rays") else "")
@@ -727,7 +733,8 @@ place when complete.
 - `depth{{v}}.pfm`: `depth.Z` as PFM (Middlebury's format; `inf` = no hit). `status{{v}}.png`: the status codes.
 - `matches.npz`: sparse exact matches, float64: `px0`, `px1`, `points` from view 0's pixel centres and
   `view1_px1`, `view1_px0`, `view1_points` from view 1's (every `stride`-th pixel, visible in both).
-- `mask0nocc.png`: single-channel 8-bit, 255 where view 0's pixel is visible in view 1, else 0.
+- `mask0nocc.png`, `mask1nocc.png`: single-channel 8-bit, MiddEval3's values: 255 where the view's pixel is visible
+  in the other view (same point, same side of its surface), 128 occluded or outside it, 0 invalid (no hit).
 - `epipolar.json`: 6x6 fundamental `F` (`lift(u0)^T F lift(u1) = 0`), essential `E`, `K0`, `K1`, `M0`, `M1`,
   relative pose (`X1 = T X0`), residuals on the ground truth; `epipolar.png`: a few matches and their
   epipolar curves.{rect}{rays}

@@ -1,0 +1,90 @@
+"""A real consumer of rectified pairs: OpenCV's StereoSGBM on pinhole and non-central rectified pairs.
+
+Generates (or reuses) one ``lincam stereo --rectified`` dataset whose kind pairs cycle through pinhole/pinhole,
+two-slit/two-slit, pushbroom/pushbroom and pencil/pencil over the same scenes (pair ``i``: kind pair ``i % 4``,
+scene shifted after each cycle, so every family meets every scene), runs ``cv2.StereoSGBM`` on ``im0.png`` /
+``im1.png`` of every pair and scores it against ``disp0.pfm`` on the non-occluded pixels (``mask0nocc.png`` = 255)
+as Middlebury does: bad-1 and bad-2 (% of pixels whose error exceeds 1 or 2 px; pixels SGBM leaves invalid count
+as bad) and the average absolute error (over the pixels SGBM gives). The disparity range is calib.txt's
+``vmin``..``vmax`` (widened by 2 px each side, rounded to a multiple of 16), as MiddEval3 gives it.
+
+Needs ``opencv-python-headless`` (``pip install -e '.[bench]'``).
+
+    nice -n 10 .venv/bin/python benchmarks/bench_rectified.py [--out DIR] [--pairs 12] [--size 320x240] [--spp 16]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+KIND_PAIRS = [("pinhole", "pinhole"), ("two-slit", "two-slit"), ("pushbroom", "pushbroom"), ("pencil", "pencil")]
+
+
+def sgbm(im0: np.ndarray, im1: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
+    import cv2
+
+    lo = int(np.floor(vmin)) - 2
+    n = int(16 * np.ceil((np.ceil(vmax) + 2 - lo) / 16))
+    bs = 5
+    m = cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=bs, P1=8 * 3 * bs * bs,
+                              P2=32 * 3 * bs * bs, disp12MaxDiff=1, uniquenessRatio=10, speckleWindowSize=100,
+                              speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM)
+    d = m.compute(im0, im1).astype(np.float64) / 16.0
+    d[d < lo] = np.nan  # SGBM's invalid marker is minDisparity - 1
+    return d
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="/tmp/lincam_bench_rectified")
+    ap.add_argument("--pairs", type=int, default=12)
+    ap.add_argument("--size", default="320x240")
+    ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenes", default="checker-room,cornell-box,street")
+    a = ap.parse_args()
+    import cv2
+
+    import renderer
+    from renderer.pipeline.imageio import read_pfm
+    from renderer.products.stereo import dataset as stereo
+
+    renderer.set_variant("llvm_ad_rgb")
+    W, H = (int(v) for v in a.size.split("x"))
+    stereo.generate(a.out, pairs=a.pairs, rectified=True, kind_pairs=KIND_PAIRS, scene_names=a.scenes.split(","),
+                    width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
+    rows = defaultdict(list)
+    print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
+          f"{'avgerr':>7s} {'density %':>9s}")
+    for pr in stereo.load(a.out).pairs:
+        p = Path(pr.path)
+        gt = read_pfm(p / "disp0.pfm")
+        mask = cv2.imread(str(p / "mask0nocc.png"), cv2.IMREAD_GRAYSCALE) == 255
+        cal = dict(line.split("=", 1) for line in (p / "calib.txt").read_text().splitlines())
+        im0, im1 = (cv2.imread(str(p / f"im{v}.png"), cv2.IMREAD_COLOR) for v in (0, 1))
+        est = sgbm(im0, im1, float(cal["vmin"]), float(cal["vmax"]))
+        err = np.abs(est - gt)[mask]
+        ok = np.isfinite(err)
+        bad1 = 100 * np.mean(~ok | (err > 1))
+        bad2 = 100 * np.mean(~ok | (err > 2))
+        avg = float(np.mean(err[ok])) if ok.any() else float("nan")
+        dens = 100 * ok.mean()
+        fam = "/".join(pr.info["kinds"])
+        rows[fam].append((bad1, bad2, avg, dens))
+        print(f"{pr.info['id']:10s} {pr.info['scene']:13s} {fam:20s} {gt.shape[1]:4d}x{gt.shape[0]:<4d} "
+              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f}")
+    print("\nper family (mean over its pairs):")
+    ref = np.mean([r[1] for r in rows.get("pinhole/pinhole", [])]) if rows.get("pinhole/pinhole") else float("nan")
+    for fam, rs in rows.items():
+        m = np.mean(rs, axis=0)
+        print(f"  {fam:20s} pairs {len(rs)}  bad-1 {m[0]:5.1f} %  bad-2 {m[1]:5.1f} %  avgerr {m[2]:5.2f} px  "
+              f"density {m[3]:5.1f} %  bad-2 / pinhole's {m[1] / ref:4.2f}")
+
+
+if __name__ == "__main__":
+    main()
