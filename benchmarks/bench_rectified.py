@@ -5,7 +5,8 @@ two-slit/two-slit, pushbroom/pushbroom and pencil/pencil over the same scenes (p
 scene shifted after each cycle, so every family meets every scene), runs ``cv2.StereoSGBM`` on ``im0.png`` /
 ``im1.png`` of every pair and scores it against ``disp0.pfm`` on the non-occluded pixels (``mask0nocc.png`` = 255)
 as Middlebury does: bad-1 and bad-2 (% of pixels whose error exceeds 1 or 2 px; pixels SGBM leaves invalid count
-as bad) and the average absolute error (over the pixels SGBM gives). The disparity range is calib.txt's
+as bad; "bad-2 given" counts only the pixels SGBM gives), the average absolute error (over the pixels SGBM gives)
+and the density (share of non-occluded pixels SGBM gives). The disparity range is calib.txt's
 ``vmin``..``vmax`` (widened by 2 px each side, rounded to a multiple of 16), as MiddEval3 gives it.
 
 Needs ``opencv-python-headless`` (``pip install -e '.[bench]'``).
@@ -60,7 +61,7 @@ def main() -> None:
                     width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
     rows = defaultdict(list)
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
-          f"{'avgerr':>7s} {'density %':>9s}")
+          f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s}")
     for pr in stereo.load(a.out).pairs:
         p = Path(pr.path)
         gt = read_pfm(p / "disp0.pfm")
@@ -74,16 +75,19 @@ def main() -> None:
         bad2 = 100 * np.mean(~ok | (err > 2))
         avg = float(np.mean(err[ok])) if ok.any() else float("nan")
         dens = 100 * ok.mean()
+        bad2g = 100 * np.mean(err[ok] > 2) if ok.any() else float("nan")
         fam = "/".join(pr.info["kinds"])
-        rows[fam].append((bad1, bad2, avg, dens))
+        rows[fam].append((bad1, bad2, avg, dens, bad2g))
         print(f"{pr.info['id']:10s} {pr.info['scene']:13s} {fam:20s} {gt.shape[1]:4d}x{gt.shape[0]:<4d} "
-              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f}")
+              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f}")
     print("\nper family (mean over its pairs):")
-    ref = np.mean([r[1] for r in rows.get("pinhole/pinhole", [])]) if rows.get("pinhole/pinhole") else float("nan")
+    pin = rows.get("pinhole/pinhole")
+    ref = np.mean(pin, axis=0) if pin else np.full(5, np.nan)
     for fam, rs in rows.items():
         m = np.mean(rs, axis=0)
         print(f"  {fam:20s} pairs {len(rs)}  bad-1 {m[0]:5.1f} %  bad-2 {m[1]:5.1f} %  avgerr {m[2]:5.2f} px  "
-              f"density {m[3]:5.1f} %  bad-2 / pinhole's {m[1] / ref:4.2f}")
+              f"density {m[3]:5.1f} %  bad-2 given {m[4]:5.1f} %  bad-2 / pinhole's {m[1] / ref[1]:4.2f} "
+              f"(given: {m[4] / ref[4]:4.2f})")
 
 
 if __name__ == "__main__":

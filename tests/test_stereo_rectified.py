@@ -152,3 +152,25 @@ def test_cast_normals_are_optional_and_leave_the_default_unchanged():
     np.testing.assert_allclose(np.abs(n[v][:, 2]), 1, atol=1e-6)  # the wall's normal is +-z
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1, atol=1e-6)
     assert np.all(d[:, 2] < 0)  # looking down -z at the wall
+
+
+def test_masks_are_invalid_near_the_in_row_epipoles_of_a_mixed_pair():
+    # a pinhole and a two-slit camera whose slit passes through the centre (benchmarks/bench_rectify_families.py):
+    # each row has an epipole, where depth is undetermined; the masks drop the pixels within EPIPOLE_MARGIN of it
+    from cameras.epipolar import rectify
+    from renderer.products.stereo import rectified as rect_mod
+
+    ret = cameras.look_at_retina([0, 0, 0], [0, 0, 1], [0, 1, 0], 2.0, W, H)
+    ret1 = cameras.look_at_retina([-0.3, 0, 0], [-0.3, 0, 1], [0, 1, 0], 2.0, W, H)
+    c0 = cameras.pinhole([0, 0, -1.0], retina=ret, width=W, height=H)
+    c1 = cameras.two_slit(([-0.3, 0, -1.0], [1.0, 0, 0]), ([-0.3, 0, -2.5], [0, 1.0, 0]), retina=ret1, width=W,
+                          height=H)
+    rp = rectify(c0, c1)
+    near = rect_mod._near_epipole(rp, 0)
+    assert near is not None and near.any()
+    e = rp.row_epipoles(np.arange(rp.height) + 0.5)[:, 0]
+    x = np.arange(rp.width) + 0.5
+    np.testing.assert_array_equal(near, np.abs(x[None, :] - e[:, None]) < rect_mod.EPIPOLE_MARGIN)
+    status = np.full((rp.height, rp.width), VISIBLE, dtype=np.uint8)
+    m = rect_mod.middlebury_mask(status, near)
+    assert np.all(m[near] == rect_mod.MASK_INVALID) and np.all(m[~near] == rect_mod.MASK_VISIBLE)
