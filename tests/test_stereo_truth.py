@@ -1,6 +1,7 @@
 """Stereo datasets for training: dense exact ground truth, rectified pairs, calibrations, loader, variety."""
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import mitsuba as mi
@@ -294,6 +295,23 @@ def test_every_kind_pair_meets_every_scene():
         e = stereo.pair_plan(settings, i)
         seen.setdefault(tuple(e["kinds"]), set()).add(e["scene"])
     assert len(seen) == 36 and all(s == set(stereo.DEFAULT_SCENES) for s in seen.values())
+
+
+@pytest.mark.parametrize("kind_pairs, scene_list", [
+    ([("pinhole", "pinhole")], ["random", "street", "checker-room"]),  # every --rectified --kinds pinhole run
+    ([("pinhole", "pinhole")], ["checker-room", "street"]),  # gave checker-room only
+    ([("two-slit", "pencil"), ("pencil", "oblique")], ["checker-room", "cornell-box", "street", "markers"]),
+    (None, list(stereo.DEFAULT_SCENES)),
+])
+def test_every_listed_scene_comes_in_turn_and_balanced(kind_pairs, scene_list):
+    """With one kind pair, (i + i // K) % S stepped by two: only even-indexed scenes (issue 26)."""
+    settings = {"kinds": list(cameras.VIEW_KINDS), "scenes": scene_list, "seed": 0, "kind_pairs": kind_pairs}
+    k = len(kind_pairs) if kind_pairs else 36
+    n = k * len(scene_list) * 2
+    counts = Counter(stereo.pair_plan(settings, i)["scene"].split(":")[0] for i in range(n))
+    assert set(counts) == set(scene_list) and len(set(counts.values())) == 1, counts  # each scene as often
+    first = [stereo.pair_plan(settings, i)["scene"].split(":")[0] for i in range(len(scene_list))]
+    assert sorted(first) == sorted(scene_list) or k > 1  # with one kind pair: every scene in the first S pairs
 
 
 @pytest.mark.parametrize("kw, msg", [

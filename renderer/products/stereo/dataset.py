@@ -444,8 +444,9 @@ def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
     else:
         k0, k1 = kp[i % len(kp)]
     # scenes cycle with a shift of one per full cycle of kind pairs, so that every kind pair meets every
-    # scene (plain i % len(scenes) ties a kind pair to one scene when len(scenes) divides len(kind pairs))
-    scene = settings["scenes"][(i + i // len(kp)) % len(settings["scenes"])]
+    # scene (plain i % len(scenes) ties a kind pair to one scene when len(scenes) divides len(kind pairs)) and
+    # every scene comes in turn (format 2's (i + i // K) % S stepped by two with one kind pair: every other scene)
+    scene = settings["scenes"][(i % len(kp) + i // len(kp)) % len(settings["scenes"])]
     if scene == "random":
         scene = f"random:{int(np.random.default_rng([seed, i, 4]).integers(2**31 - 1))}"
     entry = {"id": f"pair_{i:04d}", "scene": scene, "kinds": [k0, k1], "seed": [seed, i]}
