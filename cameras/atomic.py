@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import secrets
 import shutil
 import socket
+import stat
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TMP_TAG", "host_tag", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
+__all__ = ["TMP_TAG", "NAME_MAX", "tmp_stem", "check_output",
+           "host_tag", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
            "pid_alive", "is_stale_tmp", "remove_stale_tmps", "mkdir_mode", "fsync_dir", "os_reason"]
 
 #: Every temporary file or folder lincam writes has this in its name, followed by ``-<host>-<pid>-<random>``,
@@ -27,9 +30,27 @@ def owner_tag() -> str:
     return f"{host_tag()}-{os.getpid()}"
 
 
+#: Longest file name (bytes) most file systems take (``NAME_MAX``).
+NAME_MAX = 255
+
+
+def tmp_stem(name: str, suffix: str = "") -> str:
+    """``name`` as it appears in its temporaries: itself, or, when ``.<name>.lincam-tmp-<host>-<pid>-<random>
+    <suffix>`` would pass :data:`NAME_MAX` bytes (a pid takes up to 10 digits), its start and a hash of the whole,
+    ``<start>~<8 hex>``, so that a target name of up to 255 bytes still has a temporary beside it."""
+    room = NAME_MAX - len(f".{TMP_TAG}-{host_tag()}-{'0' * 10}-{'0' * 8}".encode()) - len(suffix.encode())
+    if len(name.encode()) <= room:
+        return name
+    digest = hashlib.sha1(name.encode("utf-8", "surrogateescape")).hexdigest()[:8]
+    keep = max(room - 9, 1)
+    start = name.encode("utf-8", "surrogateescape")[:keep].decode("utf-8", "ignore")
+    return f"{start}~{digest}"
+
+
 def tmp_name(name: str, suffix: str = "") -> str:
-    """A temporary name for ``name``: ``.<name>.lincam-tmp-<host>-<pid>-<random><suffix>``."""
-    return f".{name}{TMP_TAG}-{owner_tag()}-{secrets.token_hex(4)}{suffix}"
+    """A temporary name for ``name``: ``.<name>.lincam-tmp-<host>-<pid>-<random><suffix>`` (``name`` shortened
+    by :func:`tmp_stem` where the whole would be too long for the file system)."""
+    return f".{tmp_stem(name, suffix)}{TMP_TAG}-{owner_tag()}-{secrets.token_hex(4)}{suffix}"
 
 
 def pid_alive(pid: int) -> bool:
@@ -124,8 +145,44 @@ def fsync_dir(folder: str | os.PathLike) -> None:
 
 
 def _check_target(path: Path) -> None:
-    if path.is_dir():
+    """Refuse a target that is not a regular file or absent: a folder, a symbolic link (replacing it would
+    cut the link; following it could write anywhere, ``/proc/self/fd/1`` included), a device, FIFO or socket
+    (renaming over ``/dev/null`` would replace the node itself)."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    except OSError as e:
+        _raise_write_error(path, e)
+    if stat.S_ISREG(st.st_mode):
+        return
+    if stat.S_ISDIR(st.st_mode):
         raise IsADirectoryError(errno.EISDIR, f"cannot write {path}: it is a folder", str(path))
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            to = os.readlink(path)
+        except OSError:
+            to = "?"
+        raise FileExistsError(errno.EEXIST, f"cannot write {path}: it is a symbolic link (to {to}); lincam replaces "
+                              "only regular files: write to the link's target, or remove the link", str(path))
+    from .safeio import file_kind
+
+    raise FileExistsError(errno.EEXIST, f"cannot write {path}: it is {file_kind(st.st_mode)}, not a regular file; "
+                          "lincam replaces only regular files", str(path))
+
+
+def check_output(path: str | os.PathLike) -> None:
+    """Refuse an output path before any work: a folder, symbolic link, device, FIFO or socket is in the way
+    (see :func:`atomic_path`), or the name is empty.
+
+    Raises
+    ------
+    OSError
+        ``cannot write <path>: <why>``.
+    """
+    if str(path) == "":
+        raise FileNotFoundError(errno.ENOENT, "cannot write '': an empty file name", "")
+    _check_target(Path(path))
 
 
 class atomic_path:  # noqa: N801 - used as a context manager like open()
@@ -135,6 +192,10 @@ class atomic_path:  # noqa: N801 - used as a context manager like open()
     The previous ``path`` stays intact until the rename. Stale temporaries of the same target left by a dead
     process of this host are removed on entry. ``check`` (a callable of the temporary path) runs before the
     rename and may raise to refuse the result.
+
+    Only a regular file (or nothing) is replaced: a folder, a symbolic link, a device, a FIFO or a socket
+    at ``path`` is refused with ``cannot write <path>: it is ...`` (on entry, and again just before the
+    rename), so ``--out`` onto ``/dev/null`` or a link never replaces the node or the link.
     """
 
     def __init__(self, path: str | os.PathLike, *, parents: bool = True, check: Any = None) -> None:
@@ -146,7 +207,7 @@ class atomic_path:  # noqa: N801 - used as a context manager like open()
         _check_target(self.path)
         if self.parents:
             mkdir_mode(self.path.parent)
-        remove_stale_tmps(self.path.parent, prefix=f".{self.path.stem}{TMP_TAG}-")
+        remove_stale_tmps(self.path.parent, prefix=f".{tmp_stem(self.path.stem, self.path.suffix)}{TMP_TAG}-")
         self.tmp = self.path.parent / tmp_name(self.path.stem, self.path.suffix)
         try:
             fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
@@ -165,6 +226,7 @@ class atomic_path:  # noqa: N801 - used as a context manager like open()
                     os.fsync(fd)
                 finally:
                     os.close(fd)
+                _check_target(self.path)
                 os.replace(self.tmp, self.path)
             except BaseException as e:
                 self._discard()

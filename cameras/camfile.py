@@ -15,6 +15,7 @@ from .admissible import classify
 from .atomic import write_text_atomic
 from .camera import CAMERA_TYPES, LinearCamera
 from .errors import CameraError, CameraFileError, NotAdmissibleError
+from .safeio import MAX_DATA_FILE, read_input
 
 __all__ = ["camera_from_dict", "load_camera", "save_camera", "write_text_atomic", "read_data_file"]
 
@@ -52,6 +53,17 @@ def camera_from_dict(d: dict[str, Any]) -> LinearCamera:
     if typ is not None and typ not in CAMERA_TYPES:
         raise CameraFileError(f"camera file: `type` must be one of {', '.join(CAMERA_TYPES)}, got {typ!r}")
     width, height = _get(d, "width"), _get(d, "height")
+    for k in ("width", "height"):
+        v = d[k]
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise CameraFileError(f"camera file: `{k}` must be a positive integer, got {v!r}")
+    _check_numbers(d, ("map", "centre", "target", "up", "fov", "direction", "distance"))
+    if isinstance(d.get("retina"), dict):
+        _check_numbers(d["retina"], ("origin", "ex", "ey"), "camera file `retina`")
+    if isinstance(d.get("slits"), list):
+        for sl in d["slits"]:
+            if isinstance(sl, dict):
+                _check_numbers(sl, ("point", "direction"), "camera file `slits`")
     try:
         if "map" not in d:
             cam = _typed(d, typ, width, height)
@@ -87,11 +99,19 @@ def camera_from_dict(d: dict[str, Any]) -> LinearCamera:
 
 
 def _is_numeric(x: Any) -> bool:
-    try:
-        np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
+    """Whether ``x`` is a number or nested lists of numbers (``bool`` and numeric strings are not numbers)."""
+    if isinstance(x, (list, tuple)):
+        return all(_is_numeric(v) for v in x)
+    if isinstance(x, np.ndarray):
+        return x.dtype.kind in "iuf"
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _check_numbers(d: dict, keys: tuple[str, ...], where: str = "camera file") -> None:
+    for k in keys:
+        if k in d and not _is_numeric(d[k]):
+            raise CameraFileError(f"{where}: `{k}` must be numbers, got {repr(d[k])[:60]} (strings and booleans "
+                                  "are not numbers)")
 
 
 def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:
@@ -111,33 +131,34 @@ def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:
                           "orthographic with direction, two-slit with slits)")
 
 
-#: Largest settings file (camera, batch, suite, mosaic, config) read, in bytes.
-MAX_DATA_FILE = 64 * 2**20
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    d: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in d:
+            raise ValueError(f"duplicate key {k!r}")
+        d[k] = v
+    return d
 
 
 def read_data_file(path: str | os.PathLike, what: str = "camera file", error: type[Exception] = CameraFileError,
-                   max_bytes: int = MAX_DATA_FILE) -> Any:
+                   max_bytes: int = MAX_DATA_FILE, *, follow_symlinks: bool = True) -> Any:
     """Parse a JSON file (TOML when the name ends in ``.toml``), every failure as one ``error`` message.
 
-    Unreadable, too large (> ``max_bytes``), not UTF-8 text (binary, UTF-16), not valid JSON/TOML, or nested
-    too deeply: ``error("<what> '<path>': ...")``.
+    Not a regular file (a device, FIFO, socket or folder: refused without reading, see
+    :mod:`cameras.safeio`), unreadable, too large (> ``max_bytes``), not UTF-8 text (binary, UTF-16), not
+    valid JSON/TOML, a key given twice in one object, or nested too deeply: ``error("<what> '<path>': ...")``.
     """
     p = Path(path)
     lang = "TOML" if p.suffix.lower() == ".toml" else "JSON"
     try:
-        size = p.stat().st_size
-        if size > max_bytes:
-            raise error(f"{what} {str(p)!r}: {size} bytes, more than a {what} can be ({max_bytes})")
-        text = p.read_bytes().decode("utf-8")
-    except OSError as e:
-        raise error(f"{what} {str(p)!r}: cannot read it ({e.strerror or e})") from None
+        text = read_input(p, what, max_bytes, error, follow_symlinks=follow_symlinks).decode("utf-8")
     except UnicodeDecodeError as e:
         raise error(f"{what} {str(p)!r}: not UTF-8 text (byte {e.start}: {e.reason}); save it as UTF-8 "
                     f"{lang}") from None
     try:
         if lang == "TOML":
             return tomllib.loads(text)
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_no_duplicates)
     except ValueError as e:
         raise error(f"{what} {str(p)!r}: not valid {lang}: {e}") from None
     except RecursionError:

@@ -31,10 +31,14 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def _floats(text: str) -> tuple[float, ...]:
+    items = [t.strip() for t in text.split(",")]
     try:
-        return tuple(float(t) for t in text.split(",") if t.strip())
+        v = tuple(float(t) for t in items)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}") from None
+    if not all(math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}")
+    return v
 
 
 def _kind_pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import errno
 import os
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -13,7 +14,8 @@ from typing import Any
 
 import cameras
 from cameras import CameraError
-from cameras.atomic import os_reason
+from cameras.atomic import check_output, os_reason
+from cameras.safeio import InputFileError
 
 from ..errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
 from ..pipeline.limits import check_render_size
@@ -150,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("matrix", nargs="+", metavar="MATRIX", help="16 numbers (row-major) or a file")
     k.add_argument("--rtol", type=_UNIT, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
     k.add_argument("--json", action="store_true")
+    # a matrix entry such as -1e-3 or -inf is a number, not an option (argparse knows only -1 and -0.001)
+    k._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
     k.set_defaults(func=cmd_classify)
 
     m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view, or "
@@ -302,17 +306,82 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _outputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """The files a command will write, named by the option that gives them (before any work)."""
+    out = getattr(args, "out", None)
+    cmd = args.command
+    if not isinstance(out, str) or cmd not in ("render", "camera", "panorama", "mosaic"):
+        return []
+    o = Path(out)
+    if cmd == "mosaic" and args.mosaic == "faux-animation":
+        files: list[tuple[str, Path]] = []
+    elif cmd == "panorama" and args.stereo:
+        files = [("--out", o.with_name(o.stem + "_left.png")), ("--out", o.with_name(o.stem + "_right.png"))]
+    else:
+        files = [("--out", o)]
+        if cmd in ("render", "panorama") and o.suffix.lower() == ".exr":
+            files.append(("--out (its .png preview)", o.with_suffix(".png")))
+    if cmd == "mosaic" and args.save_mosaic is not None:
+        files.append(("--save-mosaic", Path(args.save_mosaic)))
+    return files
+
+
+def _inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """The files a command reads, named by the option that gives them (names that are not files are left out)."""
+    found = []
+    for attr, what in (("scene", "SCENE"), ("camera", "--camera"), ("mosaic", "PRESET_OR_FILE"),
+                       ("config", "CONFIG"), ("file", "FILE"), ("suite", "SUITE"), ("test", "TEST"), ("ref", "REF"),
+                       ("ref_var", "--ref-var")):
+        v = getattr(args, attr, None)
+        if isinstance(v, str) and v and os.path.lexists(v):
+            found.append((("--scene" if args.command in ("camera", "panorama", "mosaic") else what)
+                          if attr == "scene" else what, Path(v)))
+    for v in getattr(args, "matrix", None) or ():
+        if isinstance(v, str) and os.path.lexists(v):
+            found.append(("MATRIX", Path(v)))
+    return found
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b):
+            return True
+    except OSError:
+        pass
+    return os.path.abspath(a) == os.path.abspath(b) or a.resolve() == b.resolve()
+
+
 def _preflight(args: argparse.Namespace) -> None:
     """Checks common to every command, before any work: the image size and samples of commands that take
-    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits, and an output file name that
-    cannot be written (a folder of that name, a wrong suffix) before minutes of rendering."""
+    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits; an output file name that
+    cannot be written (empty, a folder, a symbolic link, a device or FIFO of that name, a wrong suffix) or
+    that is also an input of the command (it would be overwritten) before minutes of rendering."""
     out = getattr(args, "out", None)
+    if isinstance(out, str) and out == "" and args.command != "compare":
+        raise CLIError("--out: expected a file or folder name, got ''")
     if args.command in ("render", "camera", "panorama", "mosaic") and isinstance(out, str):
         faux = args.command == "mosaic" and args.mosaic == "faux-animation"
         if Path(out).is_dir() and not faux:
             raise IsADirectoryError(errno.EISDIR, f"cannot write {out}: it is a folder", out)
         if args.command == "render" and Path(out).suffix.lower() not in (".exr", ".png"):
             raise CLIError(f"--out: expected a file name ending in .exr or .png, got {out!r}")
+        if args.command == "panorama" and not args.stereo and Path(out).suffix.lower() not in (".exr", ".png"):
+            raise CLIError(f"--out: expected a file name ending in .exr (with a .png preview) or .png, got {out!r}")
+        if args.command == "mosaic" and not faux and Path(out).suffix.lower() != ".png":
+            raise CLIError(f"--out: expected a file name ending in .png, got {out!r}")
+    if args.command == "mosaic" and getattr(args, "save_mosaic", None) is not None:
+        if args.save_mosaic == "" or Path(args.save_mosaic).suffix.lower() != ".json":
+            raise CLIError(f"--save-mosaic: expected a file name ending in .json, got {args.save_mosaic!r}")
+    outputs, inputs = _outputs(args), _inputs(args)
+    for i, (what, o) in enumerate(outputs):
+        check_output(o)
+        for what2, o2 in outputs[:i]:
+            if _same_file(o, o2):
+                raise CLIError(f"{what}: {str(o)!r} is also the file of {what2}; give them different names")
+        for iwhat, ip in inputs:
+            if _same_file(o, ip):
+                raise CLIError(f"{what}: {str(o)!r} is also the input {iwhat} ({str(ip)!r}); writing it would "
+                               "destroy the input: give another output name")
 
     w, h, spp = getattr(args, "width", None), getattr(args, "height", None), getattr(args, "spp", None)
     if isinstance(w, int) and isinstance(h, int) and isinstance(spp, int):  # commands that render
@@ -390,7 +459,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"lincam: error: {_message(e)}", file=sys.stderr)
         return EXIT_USAGE if verdict else EXIT_FAILED
     except (CLIError, CameraError, RendererError, UnknownSceneError, UnknownVariantError, ImageIOError,
-            PropertyError, FileNotFoundError, UnicodeError) as e:
+            PropertyError, InputFileError, FileNotFoundError, UnicodeError) as e:
         print(f"lincam: error: {_message(e)}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as e:  # writing: read-only folder, full disk, a folder in the way, ...
