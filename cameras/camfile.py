@@ -55,8 +55,8 @@ def camera_from_dict(d: dict[str, Any]) -> LinearCamera:
     width, height = _get(d, "width"), _get(d, "height")
     for k in ("width", "height"):
         v = d[k]
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise CameraFileError(f"camera file: `{k}` must be a positive integer, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= MAX_SIDE:
+            raise CameraFileError(f"camera file: `{k}` must be an integer in [1, {MAX_SIDE}], got {v!r}")
     _check_numbers(d, ("map", "centre", "target", "up", "fov", "direction", "distance"))
     if isinstance(d.get("retina"), dict):
         _check_numbers(d["retina"], ("origin", "ex", "ey"), "camera file `retina`")
@@ -107,11 +107,23 @@ def _is_numeric(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
 
 
+#: Largest image side of a camera file (Mitsuba's film sizes are 32-bit).
+MAX_SIDE = 2**31 - 1
+#: Largest magnitude of a number in a camera file: products of two such numbers stay finite in float64.
+MAX_COORDINATE = 1e100
+
+
 def _check_numbers(d: dict, keys: tuple[str, ...], where: str = "camera file") -> None:
     for k in keys:
-        if k in d and not _is_numeric(d[k]):
+        if k not in d:
+            continue
+        if not _is_numeric(d[k]):
             raise CameraFileError(f"{where}: `{k}` must be numbers, got {repr(d[k])[:60]} (strings and booleans "
                                   "are not numbers)")
+        a = np.asarray(d[k], dtype=float)
+        if a.size and not np.all(np.abs(a) <= MAX_COORDINATE):
+            raise CameraFileError(f"{where}: `{k}` must be finite numbers of magnitude at most {MAX_COORDINATE:g} "
+                                  f"(larger ones overflow in float64), got {repr(d[k])[:60]}")
 
 
 def _typed(d: dict, typ: str | None, width: Any, height: Any) -> LinearCamera:

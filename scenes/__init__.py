@@ -147,8 +147,11 @@ def get(name: str) -> Scene:
     if isinstance(name, str) and name.startswith("random:"):
         try:
             seed = int(name.split(":", 1)[1])
+            if not 0 <= seed < 2**63:
+                raise ValueError(seed)
         except ValueError:
-            raise KeyError(f"unknown scene {name!r}: expected `random:SEED` with an integer seed") from None
+            raise KeyError(f"unknown scene {name!r}: expected `random:SEED` with an integer seed in "
+                           "[0, 2^63)") from None
         return replace(SCENES["random"], name=name, build=partial(random_scene, seed))
     try:
         return SCENES[name]

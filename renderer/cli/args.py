@@ -49,15 +49,15 @@ def _kind_pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
     return pairs
 
 
-def _integer(lo: int, what: str):  # noqa: ANN202 - an argparse type factory
-    """An argparse type: an integer >= ``lo``, the error saying ``expected {what}``."""
+def _integer(lo: int, what: str, hi: int | None = None):  # noqa: ANN202 - an argparse type factory
+    """An argparse type: an integer in ``[lo, hi]``, the error saying ``expected {what}``."""
 
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if v < lo:
+        if v < lo or (hi is not None and v > hi):
             raise argparse.ArgumentTypeError(f"expected {what}, got {v}")
         return v
 
@@ -66,6 +66,10 @@ def _integer(lo: int, what: str):  # noqa: ANN202 - an argparse type factory
 
 _positive = _integer(1, "a positive integer")
 _nonneg = _integer(0, "an integer >= 0")
+#: An image side: Mitsuba's film sizes are 32-bit (a larger one is refused here, before any arithmetic on it).
+_size = _integer(1, "a positive integer of at most 2^31 - 1", hi=2**31 - 1)
+#: Mitsuba's ``max_depth``: -1 (no limit) or a depth, a 32-bit integer.
+_max_depth = _integer(-1, "-1 (no limit) or an integer in [0, 2^31 - 1]", hi=2**31 - 1)
 
 
 def _param(text: str) -> tuple[str, str]:

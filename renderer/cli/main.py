@@ -39,11 +39,13 @@ from .args import (
     _csv_nonempty,
     _floats,
     _kind_pairs_arg,
+    _max_depth,
     _nonneg,
     _number,
     _positive,
     _scene_args,
     _seed,
+    _size,
     _vec,
 )
 from .batch import cmd_batch
@@ -94,8 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="render every camera kind on the standard scenes, contact sheet and checks")
     d.add_argument("--out", default="outputs/demo", help="output folder (default: outputs/demo)")
-    d.add_argument("--width", type=_positive, default=192)
-    d.add_argument("--height", type=_positive, default=144)
+    d.add_argument("--width", type=_size, default=192)
+    d.add_argument("--height", type=_size, default=144)
     d.add_argument("--spp", type=_positive, default=256,
                    help="samples per pixel (default: 256, enough for a clean contact sheet)")
     d.add_argument("--scenes", type=_csv_nonempty, default=None,
@@ -109,11 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scene", metavar="SCENE", help="standard scene name (see `lincam scenes`) or Mitsuba XML file")
         sp.add_argument("--camera", required=True, metavar="CAMERA",
                         help="camera file (JSON/TOML), or a kind name for the scene's default view")
-        sp.add_argument("--width", type=_positive, default=None,
+        sp.add_argument("--width", type=_size, default=None,
                         help="image width (default: 320 for a kind, the XML sensor's film or the camera file's; "
                              "one of --width/--height alone keeps the aspect ratio; a camera file given another "
                              "aspect is reframed: its horizontal extent kept, more or less seen above and below)")
-        sp.add_argument("--height", type=_positive, default=None, help="image height (default: 240, as --width)")
+        sp.add_argument("--height", type=_size, default=None, help="image height (default: 240, as --width)")
         sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
         _scene_args(sp)
 
@@ -124,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="samples per pixel (default: 64; an XML scene: its sampler's sample_count)")
     r.add_argument("--integrator", default=None, metavar="TYPE",
                    help="Mitsuba integrator plugin replacing the scene's (path, ptracer, volpath, direct, ...)")
-    r.add_argument("--max-depth", type=int, default=None, help="max_depth of --integrator")
+    r.add_argument("--max-depth", type=_max_depth, default=None, help="max_depth of --integrator")
     r.add_argument("--filter", choices=FILTERS, default=None,
                    help=f"reconstruction filter (default: {DEFAULT_FILTER} for standard scenes, as tiles, stereo "
                         f"and regress references; an XML scene: its film's)")
@@ -160,8 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "matched to an XML scene's sensor")
     m.add_argument("kind", choices=cameras.VIEW_KINDS)
     m.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file")
-    m.add_argument("--width", type=_positive, default=None, help="default 320 (an XML scene: its film's)")
-    m.add_argument("--height", type=_positive, default=None, help="default 240 (an XML scene: its film's)")
+    m.add_argument("--width", type=_size, default=None, help="default 320 (an XML scene: its film's)")
+    m.add_argument("--height", type=_size, default=None, help="default 240 (an XML scene: its film's)")
     m.add_argument("--sensor-index", type=_nonneg, default=0, metavar="N",
                    help="XML scenes: the sensor to match (default 0)")
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
@@ -203,8 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--kinds", type=_csv_nonempty, default=None, help="camera kinds, comma-separated (default: all)")
     st.add_argument("--scenes", type=_csv_nonempty, default=None,
                     help="scenes (default: checker-room,cornell-box,street)")
-    st.add_argument("--width", type=_positive, default=None)
-    st.add_argument("--height", type=_positive, default=None)
+    st.add_argument("--width", type=_size, default=None)
+    st.add_argument("--height", type=_size, default=None)
     st.add_argument("--spp", type=_positive, default=None)
     st.add_argument("--seed", type=_seed, default=None)
     st.add_argument("--stride", type=_positive, default=None, help="match every N-th pixel (default 1)")
@@ -247,8 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--scene", default="street", help="standard scene name or Mitsuba XML file (the path then "
                     "runs along its sensor's right vector)")
     pa.add_argument("--out", required=True, help="output .png or .exr (with --stereo: NAME_left/right.png)")
-    pa.add_argument("--width", type=_positive, default=1024)
-    pa.add_argument("--height", type=_positive, default=160)
+    pa.add_argument("--width", type=_size, default=1024)
+    pa.add_argument("--height", type=_size, default=160)
     pa.add_argument("--spp", type=_positive, default=64)
     pa.add_argument("--seed", type=_seed, default=0)
     pa.add_argument("--start", type=_vec, default=None, help="path start x,y,z (default -16,1.2,3)")
@@ -283,8 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "around its sensor's view)")
     mo.add_argument("--out", required=True, help="PNG (faux-animation: a folder for frame_0000.png, ..., or x.png "
                     "for x_000.png, ...)")
-    mo.add_argument("--width", type=_positive, default=320)
-    mo.add_argument("--height", type=_positive, default=240)
+    mo.add_argument("--width", type=_size, default=320)
+    mo.add_argument("--height", type=_size, default=240)
     mo.add_argument("--grid", type=_positive, nargs=2, default=(8, 6), metavar=("NX", "NY"))
     mo.add_argument("--strength", type=_FINITE, default=0.04, help="ray-field perturbation (default 0.04)")
     mo.add_argument("--frames", type=_positive, default=24, help="faux-animation frames")
@@ -351,6 +353,20 @@ def _same_file(a: Path, b: Path) -> bool:
     return os.path.abspath(a) == os.path.abspath(b) or a.resolve() == b.resolve()
 
 
+#: Mitsuba integrators that need nested properties a command line cannot give (``--integrator TYPE`` only
+#: sets ``type`` and ``max_depth``).
+NESTED_INTEGRATORS = {"aov": "its `aovs` list (use --aov with another integrator)", "moment": "a nested integrator",
+                      "stokes": "a nested integrator"}
+
+
+def _mitsuba_input_error(e: BaseException) -> bool:
+    """Whether ``e`` is Mitsuba refusing to build a scene from what the user gave (an unknown plugin, a
+    property out of range): its parser's messages name the node and the property."""
+    msg = str(e)
+    return isinstance(e, RuntimeError) and ("[parser.cpp" in msg or "failed to instantiate" in msg
+                                            or "[PluginManager]" in msg)
+
+
 def _preflight(args: argparse.Namespace) -> None:
     """Checks common to every command, before any work: the image size and samples of commands that take
     ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits; an output file name that
@@ -372,6 +388,14 @@ def _preflight(args: argparse.Namespace) -> None:
     if args.command == "mosaic" and getattr(args, "save_mosaic", None) is not None:
         if args.save_mosaic == "" or Path(args.save_mosaic).suffix.lower() != ".json":
             raise CLIError(f"--save-mosaic: expected a file name ending in .json, got {args.save_mosaic!r}")
+    integ = getattr(args, "integrator", None)
+    if isinstance(integ, str):
+        if integ in NESTED_INTEGRATORS:
+            raise CLIError(f"--integrator: {integ!r} needs {NESTED_INTEGRATORS[integ]}, which --integrator cannot "
+                           "give; use it in an XML scene")
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", integ):
+            raise CLIError(f"--integrator: expected a Mitsuba integrator plugin name (path, volpath, direct, ptracer, "
+                           f"...), got {integ!r}")
     outputs, inputs = _outputs(args), _inputs(args)
     for i, (what, o) in enumerate(outputs):
         check_output(o)
@@ -475,6 +499,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:
         if os.environ.get("LINCAM_DEBUG"):
             raise
+        if _mitsuba_input_error(e):
+            print(f"lincam: error: Mitsuba cannot build the scene: {_message(e)[:400]}", file=sys.stderr)
+            return EXIT_USAGE
         print(f"lincam: internal error: {type(e).__name__}: {_message(e)[:300]} (a bug in lincam; "
               "LINCAM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL

@@ -116,6 +116,7 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     base, f, smp = tile_settings(scene, rfilter=rfilter, sampler=sampler, sensor_index=sensor_index, params=params)
     base = int(seed) if base is None else base
     W, H = camera.width, camera.height
+    tile = min(int(tile), max(W, H))  # a tile larger than the image is the image (its buffer is tile x tile)
     crops = tiles(W, H, tile)
 
     settings = {"scene": scene, "spp": int(spp), "seed": int(seed), "variant": mi.variant(), "tile": int(tile),
@@ -147,7 +148,8 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
                 spec.attribute("lincam:settings", json.dumps(settings))
                 o = oiio.ImageOutput.create(str(tmp))
                 if o is None or not o.open(str(tmp), spec):
-                    raise WriteError(f"cannot write {out}: {oiio.geterror()}")
+                    why = oiio.geterror() or "the image library refused a tiled EXR"
+                    raise WriteError(f"cannot write {out}: {why}")
             if o is not None:
                 buf = np.zeros((tile, tile, data.shape[2]), dtype=np.float32)
                 buf[:h, :w] = data

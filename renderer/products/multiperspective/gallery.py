@@ -108,6 +108,9 @@ def ods_pair(scene: str, width: int, height: int, radius: float, *, centre: tupl
         out[eye] = film_channels(sc.sensors()[0].film())["rgb"]
         c, pts, valid = cast_pixel_centres(sc, None)
         T = np.array(sc.sensors()[0].m_to_world.matrix, dtype=np.float64).reshape(4, 4)
+        if not np.any(valid):
+            raise RendererError(f"`radius` {radius:g}: no pixel centre of the {eye} panorama hits {scene!r} (a "
+                                "viewing circle larger than the scene sees nothing); give a radius inside the scene")
         loc = (np.c_[pts, np.ones(len(pts))] @ np.linalg.inv(T).T)[:, :3][valid]
         own = ods_project(loc, width, height, radius, eye)
         other = ods_project(loc, width, height, radius, "right" if eye == "left" else "left")
