@@ -18,6 +18,7 @@ from cameras.atomic import check_output, os_reason
 from cameras.safeio import InputFileError
 
 from ..errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
+from ..pipeline.executor import check_gpus
 from ..pipeline.limits import check_render_size
 from ..pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, PASS_SAMPLES, PASSES, SAMPLERS
 from ..pipeline.xmlscene import FILTERS
@@ -388,6 +389,8 @@ def _preflight(args: argparse.Namespace) -> None:
     if args.command == "mosaic" and getattr(args, "save_mosaic", None) is not None:
         if args.save_mosaic == "" or Path(args.save_mosaic).suffix.lower() != ".json":
             raise CLIError(f"--save-mosaic: expected a file name ending in .json, got {args.save_mosaic!r}")
+    if getattr(args, "executor", None) == "ray":
+        check_gpus(args.gpus, args.address)
     integ = getattr(args, "integrator", None)
     if isinstance(integ, str):
         if integ in NESTED_INTEGRATORS:

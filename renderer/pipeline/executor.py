@@ -10,16 +10,17 @@ Dr.Jit's on-disk cache), so only the first task of a worker pays for compilation
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from ..errors import RendererError
 
-__all__ = ["run_tasks", "ray_available", "FAULT_ENV"]
+__all__ = ["run_tasks", "ray_available", "FAULT_ENV", "local_gpus", "check_gpus"]
 
 #: Fault injection for tests: when this environment variable names an existing file, the first task to claim
 #: it (by renaming it) has its worker process killed (SIGKILL) a moment after it starts.
@@ -53,13 +54,43 @@ def ray_available() -> bool:
     return True
 
 
-def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None = None, workers: int | None = None,
+def local_gpus() -> int:
+    """How many CUDA GPUs this machine offers (0 without a CUDA driver); Dr.Jit's own probe, no Ray needed."""
+    try:
+        import drjit as dr
+    except ImportError:  # pragma: no cover - drjit comes with mitsuba
+        return 0
+    try:
+        if not dr.has_backend(dr.JitBackend.CUDA):
+            return 0
+    except Exception:  # a broken driver: no usable GPU
+        return 0
+    visible = os.environ.get("CUDA_VISIBLE_DEVICES")
+    if visible is not None:
+        return len([d for d in visible.split(",") if d.strip() and d.strip() != "-1"])
+    return 1  # at least one; Ray counts them itself when it starts
+
+
+def check_gpus(gpus_per_task: float, address: str | None = None, what: str = "--gpus") -> None:
+    """Refuse, before any work, tasks that ask for GPUs a local cluster cannot have: Ray would queue them
+    forever without a word. A remote cluster (``address``) is checked when joined (:func:`run_tasks`)."""
+    if not gpus_per_task:
+        return
+    if address in (None, "local") and local_gpus() == 0:
+        raise RendererError(f"{what} {gpus_per_task:g}: this machine has no CUDA GPU, so a local Ray cluster has none "
+                            "and every task would wait forever; give --gpus 0, or --address of a cluster with GPUs")
+
+
+def run_tasks(fn: Callable, arg_tuples: Iterable[tuple], *, address: str | None = None, workers: int | None = None,
               gpus_per_task: float = 0.0, max_retries: int = 3, stream: Any = None) -> Iterator[Any]:
     """Run ``fn(*args)`` for every tuple as Ray tasks; yield the results as they complete.
 
     ``address``: ``None`` or ``"local"`` starts a local cluster on this machine with ``workers`` CPUs (default:
-    all); ``"auto"`` or ``HOST:PORT`` joins an existing one.
+    all); ``"auto"`` or ``HOST:PORT`` joins an existing one. ``arg_tuples`` is consumed lazily: at most a few
+    tasks per CPU of the cluster are in flight, so a plan of 10^11 tasks starts at once in flat memory. Tasks
+    asking for more GPUs than the cluster has are refused at once (Ray would queue them forever).
     """
+    check_gpus(gpus_per_task, address)
     try:
         import ray  # optional: the `ray` extra
     except ImportError:
@@ -83,12 +114,21 @@ def run_tasks(fn: Callable, arg_tuples: Sequence[tuple], *, address: str | None 
         def run_one(*a: Any) -> Any:
             return task(*a)
 
+        res = ray.cluster_resources()
+        have_gpus = float(res.get("GPU", 0))
+        if gpus_per_task and have_gpus < gpus_per_task:
+            raise RendererError(f"--gpus {gpus_per_task:g}: the Ray cluster has {have_gpus:g} GPUs, so every task "
+                                "would wait forever; give --gpus 0 or at most the cluster's GPUs")
+        cpus = max(int(res.get("CPU", 0)), 1)
         remote = ray.remote(num_cpus=1, num_gpus=gpus_per_task, max_retries=max_retries)(run_one)
-        pending = [remote.remote(*a) for a in arg_tuples]
-        print(f"ray: {len(pending)} tasks on {ray.cluster_resources().get('CPU', 0):.0f} CPUs", file=stream,
-              flush=True)
+        todo = iter(arg_tuples)
+        window = 4 * cpus  # tasks in flight: enough to keep every CPU busy, bounded whatever the plan's length
+        pending = [remote.remote(*a) for a in itertools.islice(todo, window)]
+        total = len(arg_tuples) if isinstance(arg_tuples, Sequence) else None
+        print(f"ray: {total if total is not None else 'a stream of'} tasks on {cpus} CPUs", file=stream, flush=True)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
+            pending += [remote.remote(*a) for a in itertools.islice(todo, 1)]
             try:
                 result = ray.get(ready[0])
             except ray.exceptions.RayTaskError as e:  # the task's own error, as if it had run here

@@ -35,7 +35,7 @@ from cameras.epipolar import (
 )
 
 from ...errors import DatasetBusyError, RendererError
-from ...pipeline.executor import run_tasks
+from ...pipeline.executor import check_gpus, run_tasks
 from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_pfm, write_png
 from ...pipeline.limits import check_render_size, check_seed
 from ...pipeline.progress import Progress
@@ -819,6 +819,8 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
 
     check_seed(seed, "`seed`")
     check_render_size(width, height, spp, what="stereo view")
+    if executor == "ray":
+        check_gpus(gpus_per_task, address, "`gpus_per_task`")
     if not isinstance(stride, int) or not 1 <= stride <= min(width, height):
         raise RendererError(f"`stride`: expected an integer in [1, {min(width, height)}] (at most the image's "
                             f"smaller side, {width}x{height}), got {stride!r}")
@@ -853,20 +855,18 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
             manifest["pairs"] = [entries[k] for k in sorted(entries)]
             write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
 
-        todo = []
-        for i in range(pairs):
-            e = pair_plan(settings, i)
-            if e["id"] in entries:
-                print(f"[{i + 1}/{pairs}] {e['id']} exists, skipped", file=stream, flush=True)
-            else:
-                todo.append(i)
+        for pid in sorted(entries):
+            print(f"[{int(pid[5:]) + 1}/{pairs}] {pid} exists, skipped", file=stream, flush=True)
+        # the plan is lazy: pair i is planned when it is about to be made, so a dataset of 10^11 pairs starts at
+        # once in flat memory (the pairs already made are those of `entries`, all below `pairs`)
+        todo = (i for i in range(pairs) if f"pair_{i:04d}" not in entries)
         t_start = time.perf_counter()
         done = 0
 
-        bar = Progress(len(todo), "pairs", records=False)
+        bar = Progress(pairs - len(entries), "pairs", records=False)
         worker_settings = dict(settings, worker_variant=variant)
         if executor == "ray":
-            results = run_tasks(generate_pair, [(str(outp), i, worker_settings) for i in todo], address=address,
+            results = run_tasks(generate_pair, ((str(outp), i, worker_settings) for i in todo), address=address,
                                 workers=workers, gpus_per_task=gpus_per_task, stream=stream)
         else:
             results = (generate_pair(outp, i, worker_settings) for i in todo)
