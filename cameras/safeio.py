@@ -150,7 +150,13 @@ def load_npz(path: str | os.PathLike, what: str = "array file", max_array_bytes:
                                 f"{max_array_bytes + 4096}")
                 with zf.open(info) as f:
                     version = np.lib.format.read_magic(f)
-                    shape, fortran, dtype = np.lib.format._read_array_header(f, version)  # noqa: SLF001
+                    if version == (1, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+                    elif version == (2, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                    else:
+                        raise error(f"{what} {str(p)!r}: member {name!r} is a .npy of version {version}, not 1.0 "
+                                    "or 2.0")
                     if dtype.hasobject:
                         raise error(f"{what} {str(p)!r}: member {name!r} holds Python objects (pickled data)")
                     nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize

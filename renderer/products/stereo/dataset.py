@@ -6,8 +6,10 @@ import errno
 import fcntl
 import json
 import os
+import re
 import shutil
 import socket
+import stat
 import sys
 import time
 import zipfile
@@ -33,6 +35,7 @@ from cameras.epipolar import (
     fundamental_matrix,
     sampson_residuals,
 )
+from cameras.safeio import MAX_IMAGE_FILE, check_input, load_npz
 
 from ...errors import DatasetBusyError, RendererError
 from ...pipeline.executor import check_gpus, run_tasks
@@ -249,6 +252,33 @@ def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1:
     return np.concatenate([a, gap, b], axis=1)
 
 
+#: A pair folder's name: ``pair_`` and its index, at least four digits (``pair_0000``).
+PAIR_ID = re.compile(r"pair_\d{4,}")
+
+
+def _pair_camera(folder: Path, v: int) -> LinearCamera:
+    p = folder / f"cam{v}.json"
+    d = read_data_file(p, "camera file", RendererError, follow_symlinks=False)
+    try:
+        return cameras.camera_from_dict(d)
+    except cameras.CameraFileError as e:
+        raise RendererError(f"{p}: {e}") from None
+
+
+def _read_pair_exr(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """An EXR of a pair: a regular file inside the pair folder (no link), of a bounded size."""
+    check_input(path, "pair image", MAX_IMAGE_FILE, RendererError, follow_symlinks=False)
+    return read_exr(path)
+
+
+def _is_pair_folder(f: Path) -> bool:
+    """A real folder (not a link to one) whose name is a pair id."""
+    try:
+        return PAIR_ID.fullmatch(f.name) is not None and stat.S_ISDIR(os.lstat(f).st_mode)
+    except OSError:
+        return False
+
+
 @dataclass
 class Pair:
     """One stereo pair of a dataset (files loaded lazily)."""
@@ -258,16 +288,18 @@ class Pair:
 
     @cached_property
     def cameras(self) -> tuple[LinearCamera, LinearCamera]:
-        return cameras.load_camera(self.path / "cam0.json"), cameras.load_camera(self.path / "cam1.json")
+        return _pair_camera(self.path, 0), _pair_camera(self.path, 1)
 
     @cached_property
     def matches(self) -> dict[str, np.ndarray]:
-        with np.load(self.path / "matches.npz") as z:
-            return {k: z[k] for k in z.files}
+        W, H = self.cameras[0].width, self.cameras[0].height
+        # each array holds at most one row of <= 3 float64 per pixel of a view
+        return load_npz(self.path / "matches.npz", "matches file", 24 * W * H, RendererError,
+                        max_file_bytes=6 * (24 * W * H + 4096) + 2**16, follow_symlinks=False)
 
     @cached_property
     def epipolar(self) -> dict[str, Any]:
-        return json.loads((self.path / "epipolar.json").read_text())
+        return read_data_file(self.path / "epipolar.json", "epipolar file", RendererError, follow_symlinks=False)
 
     def view(self, i: int) -> dict[str, np.ndarray]:
         """View ``i``: ``rgb`` (H, W, 3), ``depth`` (H, W), ``position`` (H, W, 3: world hit points).
@@ -275,7 +307,7 @@ class Pair:
         Format 2 reads the exact pixel-centre ground truth of ``gt{i}.exr``; format 1 the filtered AOVs that
         ``im{i}.exr`` held then.
         """
-        ch, _ = read_exr(self.path / f"im{i}.exr")
+        ch, _ = _read_pair_exr(self.path / f"im{i}.exr")
         rgb = np.stack([ch[c] for c in "RGB"], axis=2)
         if (self.path / f"gt{i}.exr").exists():
             gt = self.truth(i)
@@ -285,7 +317,7 @@ class Pair:
     def truth(self, i: int) -> dict[str, np.ndarray]:
         """Dense ground truth of view ``i`` (``gt{i}.exr``, format 2): ``depth``, ``points``, ``corr``,
         ``status`` and, for pinholes, ``zdepth`` (see :func:`renderer.products.stereo.truth.dense_ground_truth`)."""
-        ch, _ = read_exr(self.path / f"gt{i}.exr")
+        ch, _ = _read_pair_exr(self.path / f"gt{i}.exr")
         out = {"depth": ch["depth.Z"], "points": np.stack([ch[f"points.{c}"] for c in "XYZ"], axis=2),
                "corr": np.stack([ch["corr.X"], ch["corr.Y"]], axis=2), "status": ch["status"].astype(np.uint8)}
         if "zdepth" in ch:
@@ -303,7 +335,7 @@ class Dataset:
     @property
     def pairs(self) -> list[Pair]:
         return [Pair(self.path / p["id"], p) for p in self.manifest["pairs"]
-                if pair_state(self.path / p["id"])[0] in ("complete", "legacy")]
+                if pair_state(self.path / p["id"])[0] in ("complete", "legacy")]  # ids checked by load()
 
     def __len__(self) -> int:
         return len(self.pairs)
@@ -376,7 +408,7 @@ class StereoDataset:
         p = self.pair(i)
         out: dict[str, np.ndarray] = {}
         for v in (0, 1):
-            ch, _ = read_exr(p.path / f"im{v}.exr")
+            ch, _ = _read_pair_exr(p.path / f"im{v}.exr")
             out[f"image{v}"] = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float32)
             gt = p.truth(v)
             out[f"depth{v}"] = gt["depth"].astype(np.float32)
@@ -390,17 +422,37 @@ class StereoDataset:
 
 
 def load(path: str | os.PathLike) -> Dataset:
-    """Open a dataset folder written by :func:`generate` (checks the format and version)."""
+    """Open a dataset folder written by :func:`generate` (checks the format and version).
+
+    A dataset from someone else is safe to open: ``dataset.json`` is a bounded regular file (no link), every
+    pair id is a plain ``pair_NNNN`` name (no ``..``, no absolute path), and a pair folder or file that is a
+    symbolic link counts as missing; every file of a pair is read only when bounded (see :mod:`cameras.safeio`).
+    Any malformed manifest is one :class:`~renderer.errors.RendererError`.
+    """
     p = Path(path)
-    try:
-        manifest = json.loads((p / "dataset.json").read_text())
-    except OSError:
-        raise RendererError(f"{p}: not a lincam stereo dataset (no readable dataset.json)") from None
+    mpath = p / "dataset.json"
+    if not os.path.lexists(mpath):
+        raise RendererError(f"{p}: not a lincam stereo dataset (no dataset.json)")
+    manifest = read_data_file(mpath, "dataset manifest", RendererError, follow_symlinks=False)
+    if not isinstance(manifest, dict):
+        raise RendererError(f"{mpath}: expected a JSON object, got {type(manifest).__name__}")
     if manifest.get("format") != FORMAT:
-        raise RendererError(f"{p}/dataset.json: format {manifest.get('format')!r}, expected {FORMAT!r}")
-    if int(manifest.get("version", 0)) > FORMAT_VERSION:
-        raise RendererError(f"{p}/dataset.json: format version {manifest['version']} is newer than this lincam "
-                            f"reads ({FORMAT_VERSION})")
+        raise RendererError(f"{mpath}: format {str(manifest.get('format'))[:60]!r}, expected {FORMAT!r}")
+    version = manifest.get("version", 0)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise RendererError(f"{mpath}: `version` must be an integer, got {str(version)[:60]!r}")
+    if version > FORMAT_VERSION:
+        raise RendererError(f"{mpath}: format version {version} is newer than this lincam reads ({FORMAT_VERSION})")
+    if not isinstance(manifest.get("settings", {}), dict):
+        raise RendererError(f"{mpath}: `settings` must be an object")
+    pairs = manifest.get("pairs")
+    if not isinstance(pairs, list):
+        raise RendererError(f"{mpath}: `pairs` must be a list of pair entries, got {type(pairs).__name__}")
+    for k, e in enumerate(pairs):
+        if not isinstance(e, dict) or not isinstance(e.get("id"), str) or not PAIR_ID.fullmatch(e["id"]):
+            got = e.get("id") if isinstance(e, dict) else e
+            raise RendererError(f"{mpath}: pair entry #{k + 1}: `id` must be a pair folder name such as pair_0000 "
+                                f"(inside the dataset), got {str(got)[:80]!r}")
     return Dataset(p, manifest)
 
 
@@ -511,20 +563,38 @@ def pair_state(folder: str | os.PathLike) -> tuple[str, Any]:
     """Whether a pair folder is whole: ``("complete", record)``, ``("legacy", None)`` (all files, written by
     a lincam without complete-markers), ``("absent", None)`` or ``("incomplete", reason)``."""
     f = Path(folder)
-    if not f.is_dir():
+    try:
+        st = os.lstat(f)
+    except OSError:
         return "absent", None
-    marker = f / COMPLETE_NAME
-    if marker.is_file():
+    if stat.S_ISLNK(st.st_mode):
+        return "incomplete", "a symbolic link, not a pair folder"
+    if not stat.S_ISDIR(st.st_mode):
+        return "absent", None
+
+    def regular(name: str) -> os.stat_result | None:
         try:
-            rec = json.loads(marker.read_text())
-            files = rec["files"]
-            wrong = [n for n, size in files.items() if not (f / n).is_file() or (f / n).stat().st_size != size]
-        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            s = os.lstat(f / name)
+        except OSError:
+            return None
+        return s if stat.S_ISREG(s.st_mode) else None
+
+    marker = f / COMPLETE_NAME
+    if os.path.lexists(marker):
+        try:
+            rec = read_data_file(marker, COMPLETE_NAME, RendererError, follow_symlinks=False)
+            files, entry = rec["files"], rec["entry"]
+            if not isinstance(files, dict) or not isinstance(entry, dict) or entry.get("id") != f.name:
+                raise TypeError("not a complete-marker of this pair")
+            if any(not isinstance(n, str) or "/" in n or n in ("", ".", "..") for n in files):
+                raise TypeError("a file name outside the pair folder")
+            wrong = [n for n, size in files.items() if (r := regular(n)) is None or r.st_size != size]
+        except (RendererError, KeyError, TypeError, AttributeError):
             return "incomplete", f"unreadable {COMPLETE_NAME}"
         if wrong:
             return "incomplete", f"missing or changed: {', '.join(sorted(wrong))}"
         return "complete", rec
-    missing = [n for n in PAIR_FILES if not (f / n).is_file() or (f / n).stat().st_size == 0]
+    missing = [n for n in PAIR_FILES if (r := regular(n)) is None or r.st_size == 0]
     if missing:
         return "incomplete", f"missing: {', '.join(missing)}"
     return "legacy", None
@@ -545,8 +615,15 @@ class DatasetLock:
 
     def __enter__(self) -> DatasetLock:
         try:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            # never through a link (it would lock and overwrite its target); only a regular file is the lock
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY, 0o666)
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                raise OSError(errno.EEXIST, "it is not a regular file")
         except OSError as e:
+            if e.errno == errno.ELOOP:
+                raise FileExistsError(errno.EEXIST, f"cannot create {self.path}: it is a symbolic link; a dataset's "
+                                      "lock is a regular file (remove the link)", str(self.path)) from None
             raise type(e)(e.errno, f"cannot create {self.path}: {e.strerror}", str(self.path)) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -877,8 +954,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                     state, rec = pair_state(outp / entry["id"])
                     if state == "complete":
                         entry = dict(rec["entry"])
-                entries[entry["id"]] = {k: entry[k] for k in ("id", "scene", "kinds", "seed", "split", "matches")
-                                        if k in entry}
+                entries[entry["id"]] = {k: entry[k] for k in ENTRY_KEYS if k in entry}
                 write_manifest()
                 done += not skipped
                 bar.update()
@@ -900,6 +976,15 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     if done:
         print(f"{done} pairs in {total:.1f} s ({60 * done / total:.1f} pairs/min)", file=stream)
     return load(outp)
+
+
+#: The keys of a pair's manifest entry.
+ENTRY_KEYS = ("id", "scene", "kinds", "seed", "split", "matches")
+
+
+def _entry(e: dict[str, Any], pid: str) -> dict[str, Any]:
+    """A manifest entry taken from a pair folder: its known keys only, its id the folder's own name."""
+    return dict({k: e[k] for k in ENTRY_KEYS if k in e}, id=pid)
 
 
 def _resume(outp: Path, settings: dict[str, Any], stream: Any) -> dict[str, dict]:
@@ -929,7 +1014,13 @@ def _resume(outp: Path, settings: dict[str, Any], stream: Any) -> dict[str, dict
     entries: dict[str, dict] = {}
     ids = set()
     for f in sorted(outp.glob("pair_*")):
-        if not f.is_dir() or not f.name[5:].isdigit():
+        if not PAIR_ID.fullmatch(f.name) or f.name != f"pair_{int(f.name[5:]):04d}":
+            continue
+        if os.path.islink(f):  # never followed: the link goes, whatever it points to stays
+            print(f"{f.name}: a symbolic link, not a pair folder; removed to be made again", file=stream, flush=True)
+            f.unlink()
+            continue
+        if not f.is_dir():
             continue
         state, info = pair_state(f)
         if state == "incomplete":
@@ -940,14 +1031,16 @@ def _resume(outp: Path, settings: dict[str, Any], stream: Any) -> dict[str, dict
             prev = {k: info.get("settings", {}).get(k) for k in _SAME_SETTINGS}
             if prev != now:
                 raise RendererError(f"{f}: a pair made with other settings ({prev}); use a new --out")
-            entries[f.name] = dict(info["entry"])
+            entries[f.name] = _entry(info["entry"], f.name)
         else:  # legacy: complete files, no marker (an older lincam); take the entry from the manifest
             i = int(f.name[5:])
             e = old_entries.get(f.name) or pair_plan(settings, i)
             if "matches" not in e:
-                with np.load(f / "matches.npz") as z:
-                    e = dict(e, matches=int(len(z["px0"])))
-            entries[f.name] = e
+                W, H = settings["width"], settings["height"]
+                z = load_npz(f / "matches.npz", "matches file", 24 * W * H, RendererError,
+                             max_file_bytes=6 * (24 * W * H + 4096) + 2**16, follow_symlinks=False)
+                e = dict(e, matches=int(len(z.get("px0", ()))))
+            entries[f.name] = _entry(e, f.name)
         ids.add(int(f.name[5:]))
     if ids and max(ids) >= settings["pairs"]:
         raise RendererError(f"{outp}: the dataset has {max(ids) + 1} pairs, more than --pairs {settings['pairs']}; "
