@@ -12,6 +12,8 @@ import stat
 from pathlib import Path
 from typing import Any
 
+from .safeio import file_kind
+
 __all__ = ["TMP_TAG", "NAME_MAX", "tmp_stem", "check_output",
            "host_tag", "atomic_path", "write_text_atomic", "write_bytes_atomic", "tmp_name", "owner_tag",
            "pid_alive", "is_stale_tmp", "remove_stale_tmps", "mkdir_mode", "fsync_dir", "os_reason"]
@@ -165,8 +167,6 @@ def _check_target(path: Path) -> None:
             to = "?"
         raise FileExistsError(errno.EEXIST, f"cannot write {path}: it is a symbolic link (to {to}); lincam replaces "
                               "only regular files: write to the link's target, or remove the link", str(path))
-    from .safeio import file_kind
-
     raise FileExistsError(errno.EEXIST, f"cannot write {path}: it is {file_kind(st.st_mode)}, not a regular file; "
                           "lincam replaces only regular files", str(path))
 

@@ -23,14 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["InputFileError", "MAX_DATA_FILE", "MAX_IMAGE_FILE", "file_kind", "check_input", "read_input",
-           "load_npz"]
+__all__ = ["InputFileError", "MAX_DATA_FILE", "MAX_IMAGE_FILE", "MAX_XML_FILE", "file_kind", "check_input",
+           "read_input", "load_npz"]
 
 #: Largest settings file (camera, batch, suite, mosaic, config, manifest) read, in bytes.
 MAX_DATA_FILE = 64 * 2**20
 #: Largest image or XML scene file handed to OpenImageIO or Mitsuba, in bytes (a 16k x 16k float32 RGBA EXR
 #: with 8 AOV channels is ~12 GiB uncompressed; sparse or device files of any size are refused).
 MAX_IMAGE_FILE = 16 * 2**30
+
+#: Largest Mitsuba XML scene file handed to Mitsuba's parser, in bytes.
+MAX_XML_FILE = 2**30
 
 
 class InputFileError(ValueError):

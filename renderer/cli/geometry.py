@@ -11,6 +11,7 @@ import numpy as np
 import cameras
 import scenes
 from cameras.camfile import read_data_file, write_text_atomic
+from cameras.safeio import read_input
 
 from ..pipeline.render import (
     default_camera,
@@ -39,7 +40,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
             A = d["map"]
         else:
             try:
-                A = p.read_bytes().decode("utf-8").replace(",", " ").split()
+                A = read_input(p, "MATRIX file", error=CLIError).decode("utf-8").replace(",", " ").split()
             except (OSError, UnicodeDecodeError) as e:
                 raise CLIError(f"MATRIX file {str(p)!r}: cannot read it as text: {e}") from None
     else:

@@ -57,7 +57,7 @@ def ray_available() -> bool:
 def local_gpus() -> int:
     """How many CUDA GPUs this machine offers (0 without a CUDA driver); Dr.Jit's own probe, no Ray needed."""
     try:
-        import drjit as dr
+        import drjit as dr  # deferred: only a --gpus check needs it
     except ImportError:  # pragma: no cover - drjit comes with mitsuba
         return 0
     try:

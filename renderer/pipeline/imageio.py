@@ -12,6 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from cameras.atomic import atomic_path, write_bytes_atomic
+from cameras.safeio import MAX_IMAGE_FILE, check_input
 
 from ..errors import ImageIOError, WriteError
 
@@ -119,6 +120,7 @@ def read_pixels(path: str | os.PathLike, pixel_type: str = "float") -> tuple[np.
     """Every pixel of an image file as ``(H, W, C)`` of ``pixel_type`` (OpenImageIO's name: ``"float"``,
     ``"uint8"``) and its ``ImageSpec``; any failure (unreadable, truncated, short) as one :class:`ImageIOError`."""
     oiio = _oiio()
+    check_input(path, "image", MAX_IMAGE_FILE, ImageIOError)  # a regular file of bounded size: no FIFO to block on
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
         raise ImageIOError(f"cannot read {path}: {oiio.geterror().strip()[:300]}")

@@ -33,6 +33,7 @@ import numpy as np
 import cameras
 import scenes
 from cameras import LinearCamera
+from cameras.safeio import MAX_XML_FILE, check_input
 
 from ..errors import RendererError, UnknownSceneError
 from ..plugins.defaults import FILTERS
@@ -95,6 +96,7 @@ def _path(scene: str | os.PathLike) -> Path:
     if not p.is_file():
         raise UnknownSceneError(f"unknown scene {str(scene)!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
                                 "and not a Mitsuba XML file")
+    check_input(p, "XML scene", MAX_XML_FILE, UnknownSceneError)  # bounded: no device, FIFO or sparse giant
     return p.resolve()
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from cameras.atomic import write_text_atomic
+from cameras.safeio import read_input
 
 from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
@@ -335,9 +336,11 @@ def report_paths(test_path: str | Path, out: str | Path | None = None) -> tuple[
 
 
 def _written_by_us(p: Path) -> bool:
+    if not p.is_file() or p.is_symlink():  # a FIFO or device is never opened (it could block), a link never ours
+        return False
     if p.suffix == ".json":
         try:
-            return json.loads(p.read_text()).get("tool") == REPORT_TOOL
+            return json.loads(read_input(p, "report", follow_symlinks=False)).get("tool") == REPORT_TOOL
         except (OSError, ValueError, AttributeError, UnicodeDecodeError):
             return False
 
