@@ -105,7 +105,8 @@ def test_the_public_api_stays_where_users_find_it() -> None:
     assert entry.value == "renderer.products.regression.pytest_plugin"
     assert hasattr(importlib.import_module(entry.value), "lincam_image_regression")
     script = {e.name: e for e in metadata.entry_points(group="console_scripts")}["lincam"]
-    assert script.load() is importlib.import_module("renderer.cli").main
+    # lincam.py: a light entry point that holds back a Ctrl-C while renderer.cli imports, then calls its main
+    assert script.value == "lincam:main" and script.load() is importlib.import_module("lincam").main
 
 
 def test_importing_renderer_registers_every_plugin_in_each_variant() -> None:
