@@ -90,6 +90,10 @@ def load_image(path: str | Path) -> Image:
         raise UnusableInputError(str(e)) from None
     if all(f"mean.{c}" in ch for c in "RGB"):
         mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+        has_var = [f"var.{c}" in ch for c in "RGB"]
+        if any(has_var) and not all(has_var):
+            raise UnusableInputError(f"{p}: a reference needs var.R, var.G and var.B, it has only "
+                                     f"{', '.join(f'var.{c}' for c, h in zip('RGB', has_var) if h)}")
         var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
         return Image(mean, var, meta.get("space", "xyz").lower(), meta)
     if all(c in ch for c in "RGB"):
@@ -213,6 +217,9 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
         if not n_spp:
             raise UnusableInputError("z-test: the test image's samples per pixel are unknown (no lincam:settings in "
                                      "its header): pass --spp")
+        if n_spp < 0 or not np.all(np.isfinite(ref.var)) or np.any(ref.var < 0):  # NaN z would reject nothing
+            raise UnusableInputError(f"z-test: spp {n_spp} (from {'--spp' if spp else 'its header'}) and the "
+                                     "reference's variance must be positive and finite")
         z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
         n = z.size
         alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
