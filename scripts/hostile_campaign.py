@@ -253,7 +253,7 @@ def generate(ws: Workspace, rng: random.Random) -> list[str]:
         argv = ["render", "cornell-box", "--camera", "pinhole", "--out", rng.choice(["o.png", "o.exr", o()])]
         argv += rng.choice([["--width", n(), "--height", "6", "--spp", "1"], small + ["--max-depth", n(),
                             "--integrator", rng.choice(["path", "bogus", "aov", "moment", "direct", "a b"])],
-                            small + ["--tile", n()], small + ["--seed", n()], small + ["--passes", n()]])
+                            small + ["--tile", rng.choice(["0", "-1", "4", "65536", "1e400", "nan", str(2**70)])], small + ["--seed", n()], small + ["--passes", n()]])
     elif t == 2:
         argv = ["check", scene(), "--camera", rng.choice([f(), "pinhole"]), "--width", "8", "--height", "6"]
     elif t == 3:
@@ -355,8 +355,8 @@ def run_one(ws: Workspace, argv: list[str], k: int, *, timeout: float = 60.0, me
                 changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
                 outcome, detail = "foreign", f"{name}/: {changed[:5]}"
                 break
-    if outcome == "ok":
-        left = [str(p) for p in ws.root.rglob("*") if ".lincam-tmp" in p.name]
+    if outcome == "ok":  # this run's own temporaries (its pid in the name; parallel runs have theirs)
+        left = [str(p) for p in ws.root.rglob("*") if ".lincam-tmp" in p.name and f"-{proc.pid}-" in p.name]
         if left:
             outcome, detail = "temporary", str(left[:3])
     return Result(argv, outcome, rc, dt, e[-2000:], noisy, detail)

@@ -89,6 +89,9 @@ def _show_defaults(parser: argparse.ArgumentParser) -> None:
         a.help = f"{a.help} (default: {shown})" if a.help else f"default: {shown}"
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="lincam", description="Multiperspective rendering with linear cameras "
                 "(pinhole, orthographic, two-slit, pushbroom, pencil, oblique) in Mitsuba 3.")
@@ -155,8 +158,6 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("matrix", nargs="+", metavar="MATRIX", help="16 numbers (row-major) or a file")
     k.add_argument("--rtol", type=_UNIT, default=cameras.admissible.DEFAULT_RTOL, help="rank tolerance")
     k.add_argument("--json", action="store_true")
-    # a matrix entry such as -1e-3 or -inf is a number, not an option (argparse knows only -1 and -0.001)
-    k._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
     k.set_defaults(func=cmd_classify)
 
     m = sub.add_parser("camera", help="write the camera file of a kind at a standard scene's default view, or "
@@ -306,6 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
     _show_defaults(p)
+    # -1e-3 or -inf (a matrix entry, a --strength) is a number, not an option: argparse knows only -1 and -0.001
+    for parser in (p, *sub.choices.values()):
+        parser._negative_number_matcher = _NEGATIVE_NUMBER
     return p
 
 
