@@ -112,7 +112,6 @@ def write_zip_bomb(path: Path, nbytes: int, name: str = "px0.npy") -> None:
 
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as z:
         with z.open(name, "w", force_zip64=True) as f:
-            f.write(np.lib.format.magic(1, 0))
             np.lib.format.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False,
                                                      "shape": (nbytes // 24, 3)})
             chunk = bytes(1 << 20)

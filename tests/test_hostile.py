@@ -20,6 +20,7 @@ import stat
 import sys
 import time
 import tracemalloc
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -176,14 +177,13 @@ def test_npz_arrays_are_bounded_before_allocation(tmp_path, campaign):
     tracemalloc.stop()
     assert peak < 16 * 2**20, peak  # refused from the zip directory, nothing inflated
     # a header that claims more than the member holds
-    lying = tmp_path / "lying.npz"
-    np.savez(lying, px0=np.zeros((4, 3)))
-    data = bytearray(lying.read_bytes())
-    i = data.find(b"(4, 3)")
-    data[i:i + 6] = b"(9, 3)"
-    lying.write_bytes(bytes(data))
-    with pytest.raises(InputFileError, match=r"claims shape \(9, 3\)"):
-        load_npz(lying)
+    for shape, why in (((9, 3), "has 96 bytes of data, its header says 216"), ((2**30, 3), r"claims shape")):
+        lying = tmp_path / "lying.npz"
+        with zipfile.ZipFile(lying, "w") as z, z.open("px0.npy", "w") as f:
+            np.lib.format.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False, "shape": shape})
+            f.write(np.zeros((4, 3)).tobytes())  # 4 rows whatever the header says: np.load allocated them all
+        with pytest.raises(InputFileError, match=why):
+            load_npz(lying)
     np.savez(tmp_path / "obj.npz", a=np.array([{}, 1], dtype=object))
     with pytest.raises(InputFileError, match="Python objects"):
         load_npz(tmp_path / "obj.npz")
