@@ -139,6 +139,10 @@ def make_workspace(root: Path) -> Workspace:
     write_exr(inp / "t.exr", {"rgb": img}, {"settings": json.dumps({"spp": 4})})
     write_exr(inp / "ref.exr", {"mean": img, "var": np.full_like(img, 0.01)}, {"space": "rgb"})
     write_png(inp / "t.png", img)
+    for name, header in (("hdr_list.exr", "[1, 2]"), ("hdr_inf.exr", '{"spp": 1e400}'),
+                         ("hdr_neg.exr", '{"spp": -5}'), ("hdr_deep.exr", "[" * 100000)):
+        write_exr(inp / name, {"rgb": img * 50 + 3}, {"settings": header, "camera": header})
+    write_exr(inp / "var_nan.exr", {"mean": img, "var": np.full_like(img, np.nan)}, {"space": "rgb"})
     (inp / "scene.xml").write_text('<scene version="3.0.0"><sensor type="perspective"><float name="fov" '
                                    'value="40"/><transform name="to_world"><lookat origin="0,0,4" target="0,0,0" '
                                    'up="0,1,0"/></transform><film type="hdrfilm"><integer name="width" value="8"/>'
@@ -215,7 +219,8 @@ def make_workspace(root: Path) -> Workspace:
                      link("to_stdout.json", "/proc/self/fd/1"), link("dangling.json", out / "nothing.json")]
     # "@NAME": a copy of inp/NAME in the run's own folder (batch, regress and compare write beside their input)
     valid = [f"@{n}" for n in ("cam.json", "t.exr", "ref.exr", "t.png", "scene.xml", "batch.json", "suite.toml",
-                               "stereo.toml")]
+                               "stereo.toml", "hdr_list.exr", "hdr_inf.exr", "hdr_neg.exr", "hdr_deep.exr",
+                               "var_nan.exr")]
     ws.files = {"special": special, "garbage": [str(h / n) for n in list(garbage) + ["truncated.exr"]],
                 "links": outside_links, "valid": valid}
     ws.outs = nodes + [str(h / "fifo.png"), str(h / "fifo.json"), str(h / "dir.json")] + outside_links + [
@@ -252,7 +257,8 @@ def generate(ws: Workspace, rng: random.Random) -> list[str]:
         argv = ["render", "cornell-box", "--camera", "pinhole", "--out", rng.choice(["o.png", "o.exr", o()])]
         argv += rng.choice([["--width", n(), "--height", "6", "--spp", "1"], small + ["--max-depth", n(),
                             "--integrator", rng.choice(["path", "bogus", "aov", "moment", "direct", "a b"])],
-                            small + ["--tile", rng.choice(["0", "-1", "4", "65536", "1e400", "nan", str(2**70)])], small + ["--seed", n()], small + ["--passes", n()]])
+                            small + ["--tile", rng.choice(["0", "-1", "4", "65536", "1e400", "nan", str(2**70)])],
+                            small + ["--seed", n()], small + ["--passes", n()]])
     elif t == 2:
         argv = ["check", scene(), "--camera", rng.choice([f(), "pinhole"]), "--width", "8", "--height", "6"]
     elif t == 3:
@@ -261,7 +267,8 @@ def generate(ws: Workspace, rng: random.Random) -> list[str]:
     elif t == 4:
         argv = ["classify", f()] if rng.random() < 0.5 else ["classify"] + [n() or "0" for _ in range(16)]
     elif t == 5:
-        argv = ["compare", rng.choice([f(), "@t.exr"]), rng.choice([f(), "@ref.exr"])]
+        hdr = ["@t.exr", "@hdr_list.exr", "@hdr_inf.exr", "@hdr_neg.exr", "@hdr_deep.exr"]
+        argv = ["compare", rng.choice([f()] + hdr), rng.choice([f(), "@ref.exr", "@var_nan.exr"])]
         argv += rng.choice([[], ["--spp", n()], ["--ref-var", f()], ["--alpha", n()]])
     elif t == 6:
         argv = ["batch", f()]

@@ -360,6 +360,8 @@ CLI_CASES = [  # (argv, exit status, fragment of the one error line); each was a
       "p.png"], 2, "`radius` 1e+300: no pixel centre"),
     (["compare", "t.exr", "refR.exr"], 2, "needs var.R, var.G and var.B"),
     (["compare", "t50.exr", "ref.exr"], 2, "spp -5 (from its header)"),  # was SAME, exit 0
+    (["compare", "s12.exr", "ref.exr"], 2, "samples per pixel are unknown"),  # settings [1,2]: exit 70
+    (["compare", "s400.exr", "ref.exr"], 2, "samples per pixel are unknown"),  # "spp": 1e400: exit 70
     (["classify", "1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "-1e-3"], 0, ""),
     (["render", "cornell-box", "--camera", "pinhole", "--tile", "65536", "--out", "tiled.exr"] + SMALL, 0, ""),
     (["camera", "pinhole", "--out", "b" * 245 + ".json"], 0, ""),
@@ -385,6 +387,8 @@ def cli_dir(tmp_path_factory):
     write_exr(d / "ref.exr", {"mean": img, "var": np.full_like(img, 0.01)}, {"space": "rgb"})
     write_exr(d / "t50.exr", {"rgb": img * 50 + 3}, {"settings": json.dumps({"spp": -5})})
     write_exr(d / "t.exr", {"rgb": img}, {"settings": json.dumps({"spp": 4})})
+    write_exr(d / "s12.exr", {"rgb": img}, {"settings": "[1,2]"})
+    write_exr(d / "s400.exr", {"rgb": img}, {"settings": '{"spp": 1e400}'})
     spec = oiio.ImageSpec(8, 6, 4, "float")
     spec.channelnames = ("mean.R", "mean.G", "mean.B", "var.R")
     o = oiio.ImageOutput.create(str(d / "refR.exr"))

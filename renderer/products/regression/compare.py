@@ -58,11 +58,11 @@ class Image:
             if key in self.meta:
                 try:
                     return int(self.meta[key])
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):
                     pass
-        try:
+        try:  # a header that is not an object or whose spp is not a number: unknown (--spp gives it)
             return int(json.loads(self.meta.get("settings", "{}")).get("spp"))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError, AttributeError, RecursionError):
             return None
 
 
