@@ -33,6 +33,7 @@ import os
 import random
 import resource
 import shlex
+import shutil
 import socket
 import stat
 import subprocess
@@ -155,6 +156,17 @@ def make_workspace(root: Path) -> Workspace:
     (inp / "stereo.toml").write_text('pairs = 1\nkinds = ["pinhole"]\nscenes = ["cornell-box"]\nwidth = 8\n'
                                      'height = 6\nspp = 1\n')
     (out / "secret.json").write_text('{"secret": true}\n')
+    (out / "pairdir").mkdir()
+    (out / "pairdir" / "im0.exr").write_bytes((inp / "t.exr").read_bytes())
+    # dataset folders to resume into: a lock that is a link, a pair folder that is a link, crafted manifests
+    for name in ("ds_lock", "ds_pairlink", "ds_list", "ds_ids", "ds_deep"):
+        (inp / name).mkdir()
+    os.symlink(out / "secret.json", inp / "ds_lock" / "dataset.lock")
+    os.symlink(out / "pairdir", inp / "ds_pairlink" / "pair_0000")
+    (inp / "ds_list" / "dataset.json").write_text("[1, 2]")
+    (inp / "ds_ids" / "dataset.json").write_text(json.dumps({"format": "lincam-stereo", "version": 2, "settings": {},
+                                                             "pairs": [{"id": "../../outside/pairdir"}]}))
+    (inp / "ds_deep" / "dataset.json").write_text("[" * 100000)
     (out / "secret.png").write_bytes((inp / "t.png").read_bytes())
 
     def link(name: str, to: str | Path) -> str:
@@ -275,7 +287,8 @@ def generate(ws: Workspace, rng: random.Random) -> list[str]:
     elif t == 7:
         argv = ["regress", f()]
     elif t == 8:
-        argv = ["stereo", rng.choice([f(), "@stereo.toml"]), "--out", rng.choice(["ds", o()])]
+        dsets = ["@ds_lock", "@ds_pairlink", "@ds_list", "@ds_ids", "@ds_deep"]
+        argv = ["stereo", rng.choice([f(), "@stereo.toml", "@stereo.toml"]), "--out", rng.choice(["ds", o()] + dsets)]
         argv += rng.choice([[], ["--baseline", rng.choice([",", "0.1,nan", "1e300,1e301", "0.05,0.04"])],
                             ["--split", rng.choice([",", "1,0,0", "nan,0,1"])], ["--stride", n()]])
     elif t == 9:
@@ -311,7 +324,9 @@ def run_one(ws: Workspace, argv: list[str], k: int, *, timeout: float = 60.0, me
     cwd.mkdir(parents=True, exist_ok=True)
     local = []
     for a in argv:
-        if a.startswith("@"):
+        if a.startswith("@") and (ws.inp / a[1:]).is_dir():
+            shutil.copytree(ws.inp / a[1:], cwd / a[1:], symlinks=True)
+        elif a.startswith("@"):
             (cwd / a[1:]).write_bytes((ws.inp / a[1:]).read_bytes())
         local.append(a[1:] if a.startswith("@") else a)
     guarded = {"inp": _fs_state(ws.inp), "hostile": _fs_state(ws.hostile), "outside": _fs_state(ws.outside)}
