@@ -357,11 +357,17 @@ CLI_CASES = [  # (argv, exit status, fragment of the one error line); each was a
     (["camera", "pinhole", "--out", "a.json", "--width", str(2**70)], 2, "--width: expected a positive integer"),
     (["render", "cornell-box", "--camera", "fov.json", "--out", "a.png"], 2, "`fov` must be numbers"),
     (["panorama", "--stereo", "--radius", "1e300", "--width", "16", "--height", "8", "--spp", "1", "--out",
-      "p.png"], 2, "`radius` 1e+300: no pixel centre"),
+      "p.png"], 2, "--radius: expected a finite number"),
+    (["panorama", "--stereo", "--radius", "1e6", "--width", "16", "--height", "8", "--spp", "1", "--out",
+      "p.png"], 2, "`radius` 1e+06: no pixel centre"),  # a circle larger than the scene: nanmax of nothing
     (["compare", "t.exr", "refR.exr"], 2, "needs var.R, var.G and var.B"),
     (["compare", "t50.exr", "ref.exr"], 2, "spp -5 (from its header)"),  # was SAME, exit 0
     (["compare", "s12.exr", "ref.exr"], 2, "samples per pixel are unknown"),  # settings [1,2]: exit 70
     (["compare", "s400.exr", "ref.exr"], 2, "samples per pixel are unknown"),  # "spp": 1e400: exit 70
+    (["render", "cornell-box", "--camera", "pinhole", "--width", "1", "--height", "1", "--spp", str(2**32), "--out",
+      "a.png"], 2, "not below Mitsuba's limit of 2^32"),  # was Dr.Jit's "Could not initialize element"
+    (["mosaic", "cubist", "--strength", "1e300", "--out", "m.png"], 2, "--strength: expected a finite number"),
+    (["panorama", "--start", "1e300,0,0", "--out", "p.png"] + SMALL, 2, "--start: expected three"),
     (["classify", "1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "-1e-3"], 0, ""),
     (["render", "cornell-box", "--camera", "pinhole", "--tile", "65536", "--out", "tiled.exr"] + SMALL, 0, ""),
     (["camera", "pinhole", "--out", "b" * 245 + ".json"], 0, ""),

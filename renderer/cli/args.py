@@ -36,8 +36,9 @@ def _floats(text: str) -> tuple[float, ...]:
         v = tuple(float(t) for t in items)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}") from None
-    if not all(math.isfinite(x) for x in v):
-        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}")
+    if not all(math.isfinite(x) and abs(x) <= MAX_NUMBER for x in v):
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers (magnitude at most "
+                                         f"{MAX_NUMBER:g}), got {text!r}")
     return v
 
 
@@ -111,9 +112,14 @@ def _seed(text: str) -> int:
     return v
 
 
-def _number(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False, hi_open: bool = False,
+#: Largest magnitude of a number on the command line: Mitsuba renders in float32, and products of numbers
+#: beyond this overflow or lose every digit (1e300 gave overflow warnings and garbage images).
+MAX_NUMBER = 1e15
+
+
+def _number(lo: float = -MAX_NUMBER, hi: float = MAX_NUMBER, *, lo_open: bool = False, hi_open: bool = False,
             nonzero: bool = False):  # noqa: ANN202 - an argparse type factory
-    """An argparse type: a finite float in the interval [lo, hi] (ends open when asked)."""
+    """An argparse type: a finite float in the interval [lo, hi] (ends open when asked; default +-1e15)."""
     lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
     what = f"a finite number in {lb}{lo:g}, {hi:g}{rb}" + (", not 0" if nonzero else "")
 
@@ -153,6 +159,7 @@ def _vec(text: str) -> tuple[float, float, float]:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected x,y,z, got {text!r}") from None
-    if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        raise argparse.ArgumentTypeError(f"expected three comma-separated finite numbers, got {text!r}")
+    if len(v) != 3 or not all(math.isfinite(x) and abs(x) <= MAX_NUMBER for x in v):
+        raise argparse.ArgumentTypeError(f"expected three comma-separated finite numbers of magnitude at most "
+                                         f"{MAX_NUMBER:g}, got {text!r}")
     return v  # type: ignore[return-value]

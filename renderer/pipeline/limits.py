@@ -73,7 +73,7 @@ def check_render_size(width: int, height: int, spp: int = 1, *, what: str = "ima
                       factor: float = 1.0) -> None:
     """Refuse a render whose size cannot work before anything is allocated.
 
-    Needs ``spp * W * H <= 2^32`` (:data:`MAX_SAMPLES`) and the memory estimate
+    Needs ``spp * W * H < 2^32`` (:data:`MAX_SAMPLES`) and the memory estimate
     ``factor * W * H * BYTES_PER_PIXEL`` bytes below :func:`available_memory`.
 
     Raises
@@ -83,8 +83,8 @@ def check_render_size(width: int, height: int, spp: int = 1, *, what: str = "ima
     """
     W, H, n = int(width), int(height), int(spp)
     samples = W * H * n
-    if samples > MAX_SAMPLES:
-        raise RendererError(f"{what} {W}x{H} at {n} spp: {samples:.3g} samples in one pass, more than Mitsuba's "
+    if samples >= MAX_SAMPLES:  # Mitsuba counts samples (and spp) in 32-bit unsigned integers
+        raise RendererError(f"{what} {W}x{H} at {n} spp: {samples:.3g} samples in one pass, not below Mitsuba's "
                             f"limit of 2^32 ({MAX_SAMPLES}); lower --spp or the size")
     need = factor * W * H * BYTES_PER_PIXEL
     have = available_memory()
