@@ -436,7 +436,11 @@ def ws(campaign, tmp_path_factory):
     return campaign.make_workspace(tmp_path_factory.mktemp("hostile"))
 
 
-OOP_CASES = [  # (argv with {h}: the hostile folder, fragment); each hung, was OOM-killed or replaced a node before
+# (argv with {h}: the hostile folder, fragment). Before: the camera/batch/regress/mosaic reads of /dev/zero and
+# /dev/urandom ran out of memory, the FIFO camera and stereo config hung, the outputs through links wrote
+# through them; the FIFO and sparse XML scenes, the FIFO compare input and the sparse MATRIX file were refused
+# already (other words), and stay here as guards.
+OOP_CASES = [
     (["render", "cornell-box", "--camera", "{h}/zero.json", "--out", "x.png"], "character device"),
     (["render", "cornell-box", "--camera", "{h}/fifo.json", "--out", "x.png"], "named pipe"),
     (["render", "cornell-box", "--camera", "{h}/urandom.json", "--out", "x.png"], "character device"),
