@@ -418,6 +418,8 @@ def main() -> int:
           f"{a.memory} MiB each): " + ", ".join(f"{k} {counts.get(k, 0)}" for k in
                                                 ("ok",) + FAILURES + ("exit 0", "exit 1", "exit 2", "noisy")))
     bad = [r for r in results if r.outcome in FAILURES]
+    for r in [r for r in results if r.noisy][:5]:
+        print(f"noisy: lincam {shlex.join(r.argv)} -> {r.rc}: {' | '.join(r.stderr.strip().splitlines())[:300]}")
     for r in bad:
         tail = r.stderr.strip().splitlines()[-1:] or [""]
         print(f"{r.outcome}: lincam {shlex.join(r.argv)} -> {r.rc} {r.detail} {tail[0][:200]}")
