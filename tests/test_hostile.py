@@ -504,17 +504,22 @@ def test_huge_pair_count_starts_at_once_in_flat_memory(campaign, ws, tmp_path):
 
 
 def test_ctrl_c_during_start_up_is_one_line(tmp_path):
+    """A Ctrl-C while the renderer imports (3 of 3 tracebacks at 0.3 s before). The child says when lincam.py is
+    loaded, so the interrupt lands in the import of renderer.cli, not in Python's own start-up (which no code of
+    lincam can reach), whatever the machine's load."""
     import subprocess
 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    for delay in (0.15, 0.3):  # while NumPy, Mitsuba and Dr.Jit import: 3 of 3 tracebacks at 0.3 s before
-        proc = subprocess.Popen([sys.executable, "-c", "import sys, lincam; sys.exit(lincam.main())", "scenes"],
-                                env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    code = "import sys, lincam; print('ready', flush=True); sys.exit(lincam.main())"
+    for delay in (0.05, 0.1):  # the import of Mitsuba and Dr.Jit takes 0.3 s or more
+        proc = subprocess.Popen([sys.executable, "-c", code, "scenes"], env=env, cwd=tmp_path, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == "ready"
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
         assert "Traceback" not in err, err
-        assert (proc.returncode, err.strip()) in ((130, "lincam: interrupted"), (0, "")), (proc.returncode, err)
+        assert (proc.returncode, err.strip()) == (130, "lincam: interrupted"), (proc.returncode, err)
 
 
 # ------------------------------------------------------------------ the campaign
