@@ -31,6 +31,7 @@ import argparse
 import json
 import os
 import random
+import re
 import resource
 import shlex
 import shutil
@@ -350,7 +351,8 @@ def run_one(ws: Workspace, argv: list[str], k: int, *, timeout: float = 60.0, me
     dt = time.perf_counter() - t0
     e = err.decode("utf-8", "replace")
     lines = [x for x in e.splitlines() if x.strip()]
-    mine = [x for x in lines if x.startswith("lincam: ") or x.startswith("lincam ")]
+    progress = re.compile(r"^(tiles|pairs|renders|passes) \d+/\d+")  # lincam's own progress lines
+    mine = [x for x in lines if x.startswith("lincam: ") or x.startswith("lincam ") or progress.match(x)]
     noisy = len(mine) != len(lines)
     outcome, detail = "ok", ""
     if rc is None:
