@@ -3,7 +3,8 @@
 ``import lincam`` gives the stated public API: what :data:`__all__` lists stays importable from here across
 releases, wherever its code lives (``tests/test_public_api.py`` keeps the list). The modules behind it
 (:mod:`cameras`, :mod:`renderer`, :mod:`scenes`) are the implementation: their paths may move.
-``python -m lincam`` is the ``lincam`` command.
+``python -m lincam`` is the ``lincam`` command (:func:`lincam.command.main`: a Ctrl-C while the renderer
+imports is one line and exit 130).
 
 Imports: :mod:`cameras`, :mod:`renderer`, :mod:`scenes`, lazily — the geometry names load NumPy only;
 the first rendering name (or :func:`set_variant`) loads Mitsuba and registers lincam's plugins.
@@ -52,7 +53,7 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["render_panorama", "PanoramaSpec"], "renderer.products.multiperspective.panorama"),
     # scenes and the command line
     "scene_names": "scenes",
-    "main": "renderer.cli",
+    "main": "lincam.command",
 }
 #: Public names whose definition has another name in its module.
 _RENAMED = {"generate_stereo": "generate", "scene_names": "names"}
@@ -77,8 +78,8 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # what type checkers and IDEs see (the same names, imported eagerly)
     from cameras import *  # noqa: F403
     from cameras.epipolar import RectifiedPair, StereoCompatibility, rectify, stereo_compatible, stereo_partner  # noqa: F401
+    from lincam.command import main  # noqa: F401
     from renderer import *  # noqa: F403
-    from renderer.cli import main  # noqa: F401
     from renderer.pipeline.check import CheckResult, check_scene  # noqa: F401
     from renderer.pipeline.imageio import read_exr, write_exr, write_png  # noqa: F401
     from renderer.pipeline.render import RenderResult, default_camera, load_scene, render, save_result  # noqa: F401

@@ -2,6 +2,6 @@
 
 import sys
 
-from renderer.cli import main
+from lincam.command import main
 
 sys.exit(main())

@@ -213,6 +213,8 @@ def violations(graph: Graph) -> list[str]:
     """
     out = [f"import cycle: {' <-> '.join(c)}" for c in cycles(with_local_imports(graph))]
     for module, target, line, comment in graph.local:
+        if module.split(".")[0] == "lincam":  # the users' namespace defers every import by design (lazy names)
+            continue
         where = f"{module}:{line}"
         if target in graph.modules:
             out.append(f"{where}: function-local import of project module {target}")

@@ -49,10 +49,10 @@ def test_all_is_the_stated_api_and_every_name_resolves():
 def test_the_names_are_the_implementations_objects():
     import cameras
     import renderer.products.stereo
-    from renderer.cli import main
     from renderer.pipeline.render import render
 
-    assert lincam.LinearCamera is cameras.LinearCamera and lincam.render is render and lincam.main is main
+    assert lincam.LinearCamera is cameras.LinearCamera and lincam.render is render
+    assert lincam.main is importlib.import_module("lincam.command").main  # the light entry point, then main
     assert lincam.generate_stereo is renderer.products.stereo.generate
     assert lincam.scene_names() == __import__("scenes").names()
     assert lincam.__version__ == __import__("importlib.metadata").metadata.version("lincam")

@@ -32,10 +32,15 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def _floats(text: str) -> tuple[float, ...]:
+    items = [t.strip() for t in text.split(",")]
     try:
-        return tuple(float(t) for t in text.split(",") if t.strip())
+        v = tuple(float(t) for t in items)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers, got {text!r}") from None
+    if not all(math.isfinite(x) and abs(x) <= MAX_NUMBER for x in v):
+        raise argparse.ArgumentTypeError(f"expected comma-separated finite numbers (magnitude at most "
+                                         f"{MAX_NUMBER:g}), got {text!r}")
+    return v
 
 
 def _kind_pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
@@ -46,15 +51,15 @@ def _kind_pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
     return pairs
 
 
-def _integer(lo: int, what: str):  # noqa: ANN202 - an argparse type factory
-    """An argparse type: an integer >= ``lo``, the error saying ``expected {what}``."""
+def _integer(lo: int, what: str, hi: int | None = None):  # noqa: ANN202 - an argparse type factory
+    """An argparse type: an integer in ``[lo, hi]``, the error saying ``expected {what}``."""
 
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if v < lo:
+        if v < lo or (hi is not None and v > hi):
             raise argparse.ArgumentTypeError(f"expected {what}, got {v}")
         return v
 
@@ -63,6 +68,10 @@ def _integer(lo: int, what: str):  # noqa: ANN202 - an argparse type factory
 
 _positive = _integer(1, "a positive integer")
 _nonneg = _integer(0, "an integer >= 0")
+#: An image side: Mitsuba's film sizes are 32-bit (a larger one is refused here, before any arithmetic on it).
+_size = _integer(1, "a positive integer of at most 2^31 - 1", hi=2**31 - 1)
+#: Mitsuba's ``max_depth``: -1 (no limit) or a depth, a 32-bit integer.
+_max_depth = _integer(-1, "-1 (no limit) or an integer in [0, 2^31 - 1]", hi=2**31 - 1)
 
 
 def _param(text: str) -> tuple[str, str]:
@@ -104,9 +113,14 @@ def _seed(text: str) -> int:
     return v
 
 
-def _number(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False, hi_open: bool = False,
+#: Largest magnitude of a number on the command line: Mitsuba renders in float32, and products of numbers
+#: beyond this overflow or lose every digit (1e300 gave overflow warnings and garbage images).
+MAX_NUMBER = 1e15
+
+
+def _number(lo: float = -MAX_NUMBER, hi: float = MAX_NUMBER, *, lo_open: bool = False, hi_open: bool = False,
             nonzero: bool = False):  # noqa: ANN202 - an argparse type factory
-    """An argparse type: a finite float in the interval [lo, hi] (ends open when asked)."""
+    """An argparse type: a finite float in the interval [lo, hi] (ends open when asked; default +-1e15)."""
     lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
     what = f"a finite number in {lb}{lo:g}, {hi:g}{rb}" + (", not 0" if nonzero else "")
 
@@ -161,6 +175,7 @@ def _vec(text: str) -> tuple[float, float, float]:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected x,y,z, got {text!r}") from None
-    if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        raise argparse.ArgumentTypeError(f"expected three comma-separated finite numbers, got {text!r}")
+    if len(v) != 3 or not all(math.isfinite(x) and abs(x) <= MAX_NUMBER for x in v):
+        raise argparse.ArgumentTypeError(f"expected three comma-separated finite numbers of magnitude at most "
+                                         f"{MAX_NUMBER:g}, got {text!r}")
     return v  # type: ignore[return-value]

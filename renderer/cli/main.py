@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import errno
 import os
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -13,9 +14,11 @@ from typing import Any
 
 import cameras
 from cameras import CameraError
-from cameras.atomic import os_reason
+from cameras.atomic import check_output, os_reason
+from cameras.safeio import InputFileError
 
 from ..errors import ImageIOError, RendererError, UnknownSceneError, UnknownVariantError, WriteError
+from ..pipeline.executor import check_gpus
 from ..pipeline.limits import check_render_size
 from ..pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, PASS_SAMPLES, PASSES, SAMPLERS
 from ..pipeline.xmlscene import FILTERS
@@ -38,11 +41,13 @@ from .args import (
     _floats,
     _GridAction,
     _kind_pairs_arg,
+    _max_depth,
     _nonneg,
     _number,
     _positive,
     _scene_args,
     _seed,
+    _size,
     _vec,
 )
 from .batch import cmd_batch
@@ -87,6 +92,7 @@ def _show_defaults(parser: argparse.ArgumentParser) -> None:
 
 #: The help of every command's ``--variant``.
 VARIANT_HELP = "Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb; scalar_rgb is ~60x slower)"
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,8 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="render every camera kind on the standard scenes, contact sheet and checks")
     d.add_argument("--out", default="outputs/demo", help="output folder (default: outputs/demo)")
-    d.add_argument("--width", type=_positive, default=192)
-    d.add_argument("--height", type=_positive, default=144)
+    d.add_argument("--width", type=_size, default=192)
+    d.add_argument("--height", type=_size, default=144)
     d.add_argument("--spp", type=_positive, default=256,
                    help="samples per pixel (default: 256, enough for a clean contact sheet)")
     d.add_argument("--scenes", type=_csv_nonempty, default=None,
@@ -111,11 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scene", metavar="SCENE", help="standard scene name (see `lincam scenes`) or Mitsuba XML file")
         sp.add_argument("--camera", required=True, metavar="CAMERA",
                         help="camera file (JSON/TOML), or a kind name for the scene's default view")
-        sp.add_argument("--width", type=_positive, default=None,
+        sp.add_argument("--width", type=_size, default=None,
                         help="image width (default: 320 for a kind, the XML sensor's film or the camera file's; "
                              "one of --width/--height alone keeps the aspect ratio; a camera file given another "
                              "aspect is reframed: its horizontal extent kept, more or less seen above and below)")
-        sp.add_argument("--height", type=_positive, default=None, help="image height (default: 240, as --width)")
+        sp.add_argument("--height", type=_size, default=None, help="image height (default: 240, as --width)")
         sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb, cuda_ad_rgb, scalar_rgb, ...)")
         _scene_args(sp)
 
@@ -126,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="samples per pixel (default: 64; an XML scene: its sampler's sample_count)")
     r.add_argument("--integrator", default=None, metavar="TYPE",
                    help="Mitsuba integrator plugin replacing the scene's (path, ptracer, volpath, direct, ...)")
-    r.add_argument("--max-depth", type=int, default=None, help="max_depth of --integrator")
+    r.add_argument("--max-depth", type=_max_depth, default=None, help="max_depth of --integrator")
     r.add_argument("--filter", choices=FILTERS, default=None,
                    help=f"reconstruction filter (default: {DEFAULT_FILTER} for standard scenes, as tiles, stereo "
                         f"and regress references; an XML scene: its film's)")
@@ -160,8 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "matched to an XML scene's sensor")
     m.add_argument("kind", choices=cameras.VIEW_KINDS, help="camera kind: " + ", ".join(cameras.VIEW_KINDS))
     m.add_argument("--scene", default="cornell-box", help="standard scene name or Mitsuba XML file")
-    m.add_argument("--width", type=_positive, default=None, help="default 320 (an XML scene: its film's)")
-    m.add_argument("--height", type=_positive, default=None, help="default 240 (an XML scene: its film's)")
+    m.add_argument("--width", type=_size, default=None, help="default 320 (an XML scene: its film's)")
+    m.add_argument("--height", type=_size, default=None, help="default 240 (an XML scene: its film's)")
     _scene_args(m)
     m.add_argument("--out", default=None, help="camera file to write (default: print it)")
     m.set_defaults(func=cmd_camera)
@@ -202,8 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--kinds", type=_csv_nonempty, default=None, help="camera kinds, comma-separated (default: all)")
     st.add_argument("--scenes", type=_csv_nonempty, default=None,
                     help="scenes (default: checker-room,cornell-box,street)")
-    st.add_argument("--width", type=_positive, default=None, help="image width of each view (default 320)")
-    st.add_argument("--height", type=_positive, default=None, help="image height of each view (default 240)")
+    st.add_argument("--width", type=_size, default=None, help="image width of each view (default 320)")
+    st.add_argument("--height", type=_size, default=None, help="image height of each view (default 240)")
     st.add_argument("--spp", type=_positive, default=None, help="samples per pixel (default 64)")
     st.add_argument("--seed", type=_seed, default=None,
                     help="seed of the dataset: cameras, scenes and renders (default 0; one seed, one dataset)")
@@ -248,8 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("--scene", default="street", help="standard scene name or Mitsuba XML file (the path then "
                     "runs along its sensor's right vector)")
     pa.add_argument("--out", required=True, help="output .png or .exr (with --stereo: NAME_left/right.png)")
-    pa.add_argument("--width", type=_positive, default=1024)
-    pa.add_argument("--height", type=_positive, default=160)
+    pa.add_argument("--width", type=_size, default=1024)
+    pa.add_argument("--height", type=_size, default=160)
     pa.add_argument("--spp", type=_positive, default=64)
     pa.add_argument("--seed", type=_seed, default=0)
     pa.add_argument("--start", type=_vec, default=None, help="path start x,y,z (default -16,1.2,3)")
@@ -285,8 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "around its sensor's view)")
     mo.add_argument("--out", required=True, help="PNG (faux-animation: a folder for frame_0000.png, ..., or x.png "
                     "for x_000.png, ...)")
-    mo.add_argument("--width", type=_positive, default=320)
-    mo.add_argument("--height", type=_positive, default=240)
+    mo.add_argument("--width", type=_size, default=320)
+    mo.add_argument("--height", type=_size, default=240)
     mo.add_argument("--grid", nargs="+", action=_GridAction, default=(8, 6), metavar="NX,NY",
                     help="cells across and down, each split into two triangular tiles")
     mo.add_argument("--strength", type=_FINITE, default=0.04, help="ray-field perturbation (default 0.04)")
@@ -306,20 +312,112 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
     _show_defaults(p)
+    # -1e-3 or -inf (a matrix entry, a --strength) is a number, not an option: argparse knows only -1 and -0.001
+    for parser in (p, *sub.choices.values()):
+        parser._negative_number_matcher = _NEGATIVE_NUMBER
     return p
+
+
+def _outputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """The files a command will write, named by the option that gives them (before any work)."""
+    out = getattr(args, "out", None)
+    cmd = args.command
+    if not isinstance(out, str) or cmd not in ("render", "camera", "panorama", "mosaic"):
+        return []
+    o = Path(out)
+    if cmd == "mosaic" and args.mosaic == "faux-animation":
+        files: list[tuple[str, Path]] = []
+    elif cmd == "panorama" and args.stereo:
+        files = [("--out", o.with_name(o.stem + "_left.png")), ("--out", o.with_name(o.stem + "_right.png"))]
+    else:
+        files = [("--out", o)]
+        if cmd in ("render", "panorama") and o.suffix.lower() == ".exr":
+            files.append(("--out (its .png preview)", o.with_suffix(".png")))
+    if cmd == "mosaic" and args.save_mosaic is not None:
+        files.append(("--save-mosaic", Path(args.save_mosaic)))
+    return files
+
+
+def _inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """The files a command reads, named by the option that gives them (names that are not files are left out)."""
+    found = []
+    for attr, what in (("scene", "SCENE"), ("camera", "--camera"), ("mosaic", "PRESET_OR_FILE"),
+                       ("config", "CONFIG"), ("file", "FILE"), ("suite", "SUITE"), ("test", "TEST"), ("ref", "REF"),
+                       ("ref_var", "--ref-var")):
+        v = getattr(args, attr, None)
+        if isinstance(v, str) and v and os.path.lexists(v):
+            found.append((("--scene" if args.command in ("camera", "panorama", "mosaic") else what)
+                          if attr == "scene" else what, Path(v)))
+    for v in getattr(args, "matrix", None) or ():
+        if isinstance(v, str) and os.path.lexists(v):
+            found.append(("MATRIX", Path(v)))
+    return found
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b):
+            return True
+    except OSError:
+        pass
+    return os.path.abspath(a) == os.path.abspath(b) or a.resolve() == b.resolve()
+
+
+#: Mitsuba integrators that need nested properties a command line cannot give (``--integrator TYPE`` only
+#: sets ``type`` and ``max_depth``).
+NESTED_INTEGRATORS = {"aov": "its `aovs` list (use --aov with another integrator)", "moment": "a nested integrator",
+                      "stokes": "a nested integrator"}
+
+
+def _mitsuba_input_error(e: BaseException) -> bool:
+    """Whether ``e`` is Mitsuba refusing to build a scene from what the user gave (an unknown plugin, a
+    property out of range): its parser's messages name the node and the property."""
+    msg = str(e)
+    return isinstance(e, RuntimeError) and ("[parser.cpp" in msg or "failed to instantiate" in msg
+                                            or "[PluginManager]" in msg)
 
 
 def _preflight(args: argparse.Namespace) -> None:
     """Checks common to every command, before any work: the image size and samples of commands that take
-    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits, and an output file name that
-    cannot be written (a folder of that name, a wrong suffix) before minutes of rendering."""
+    ``--width``/``--height`` (and ``--spp``) against memory and Mitsuba's limits; an output file name that
+    cannot be written (empty, a folder, a symbolic link, a device or FIFO of that name, a wrong suffix) or
+    that is also an input of the command (it would be overwritten) before minutes of rendering."""
     out = getattr(args, "out", None)
+    if isinstance(out, str) and out == "" and args.command != "compare":
+        raise CLIError("--out: expected a file or folder name, got ''")
     if args.command in ("render", "camera", "panorama", "mosaic") and isinstance(out, str):
         faux = args.command == "mosaic" and args.mosaic == "faux-animation"
         if Path(out).is_dir() and not faux:
             raise IsADirectoryError(errno.EISDIR, f"cannot write {out}: it is a folder", out)
         if args.command == "render" and Path(out).suffix.lower() not in (".exr", ".png"):
             raise CLIError(f"--out: expected a file name ending in .exr or .png, got {out!r}")
+        if args.command == "panorama" and not args.stereo and Path(out).suffix.lower() not in (".exr", ".png"):
+            raise CLIError(f"--out: expected a file name ending in .exr (with a .png preview) or .png, got {out!r}")
+        if args.command == "mosaic" and not faux and Path(out).suffix.lower() != ".png":
+            raise CLIError(f"--out: expected a file name ending in .png, got {out!r}")
+    if args.command == "mosaic" and getattr(args, "save_mosaic", None) is not None:
+        if args.save_mosaic == "" or Path(args.save_mosaic).suffix.lower() != ".json":
+            raise CLIError(f"--save-mosaic: expected a file name ending in .json, got {args.save_mosaic!r}")
+    if getattr(args, "executor", None) == "ray":
+        check_gpus(args.gpus, args.address)
+    integ = getattr(args, "integrator", None)
+    if isinstance(integ, str):
+        if integ in NESTED_INTEGRATORS:
+            raise CLIError(f"--integrator: {integ!r} needs {NESTED_INTEGRATORS[integ]}, which --integrator cannot "
+                           "give; use it in an XML scene")
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", integ):
+            raise CLIError(f"--integrator: expected a Mitsuba integrator plugin name (path, volpath, direct, ptracer, "
+                           f"...), got {integ!r}")
+    outputs, inputs = _outputs(args), _inputs(args)
+    for i, (what, o) in enumerate(outputs):
+        check_output(o)
+        for what2, o2 in outputs[:i]:
+            if _same_file(o, o2):
+                raise CLIError(f"{what}: {str(o)!r} is also the file of {what2}; give them different names")
+        for iwhat, ip in inputs:
+            if _same_file(o, ip):
+                raise CLIError(f"{what}: {str(o)!r} is also the input {iwhat} ({str(ip)!r}); writing it would "
+                               "destroy the input: give another output name")
 
     w, h, spp = getattr(args, "width", None), getattr(args, "height", None), getattr(args, "spp", None)
     if isinstance(w, int) and isinstance(h, int) and isinstance(spp, int):  # commands that render
@@ -397,7 +495,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"lincam: error: {_message(e)}", file=sys.stderr)
         return EXIT_USAGE if verdict else EXIT_FAILED
     except (CLIError, CameraError, RendererError, UnknownSceneError, UnknownVariantError, ImageIOError,
-            PropertyError, FileNotFoundError, UnicodeError) as e:
+            PropertyError, InputFileError, FileNotFoundError, UnicodeError) as e:
         print(f"lincam: error: {_message(e)}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as e:  # writing: read-only folder, full disk, a folder in the way, ...
@@ -413,6 +511,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as e:
         if os.environ.get("LINCAM_DEBUG"):
             raise
+        if _mitsuba_input_error(e):
+            print(f"lincam: error: Mitsuba cannot build the scene: {_message(e)[:400]}", file=sys.stderr)
+            return EXIT_USAGE
         print(f"lincam: internal error: {type(e).__name__}: {_message(e)[:300]} (a bug in lincam; "
               "LINCAM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL

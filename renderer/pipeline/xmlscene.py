@@ -34,6 +34,7 @@ import numpy as np
 import cameras
 import scenes
 from cameras import LinearCamera
+from cameras.safeio import MAX_XML_FILE, check_input
 
 from ..errors import RendererError, UnknownSceneError
 from ..plugins import PLUGINS, format_map, parse_map
@@ -141,6 +142,7 @@ def _path(scene: str | os.PathLike) -> Path:
         why = "not a regular file" if os.path.lexists(p) else "no such file"
         raise UnknownSceneError(f"unknown scene {str(scene)!r}: not a standard scene ({', '.join(scenes.SCENES)}), "
                                 f"and as a Mitsuba XML file: {why}")
+    check_input(p, "XML scene", MAX_XML_FILE, UnknownSceneError)  # bounded: no device, FIFO or sparse giant
     return p.resolve()
 
 

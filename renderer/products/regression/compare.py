@@ -12,6 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from cameras.atomic import write_text_atomic
+from cameras.safeio import read_input
 
 from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
@@ -57,11 +58,11 @@ class Image:
             if key in self.meta:
                 try:
                     return int(self.meta[key])
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):
                     pass
-        try:
+        try:  # a header that is not an object or whose spp is not a number: unknown (--spp gives it)
             return int(json.loads(self.meta.get("settings", "{}")).get("spp"))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError, AttributeError, RecursionError):
             return None
 
 
@@ -89,6 +90,10 @@ def load_image(path: str | Path) -> Image:
         raise UnusableInputError(str(e)) from None
     if all(f"mean.{c}" in ch for c in "RGB"):
         mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+        has_var = [f"var.{c}" in ch for c in "RGB"]
+        if any(has_var) and not all(has_var):
+            raise UnusableInputError(f"{p}: a reference needs var.R, var.G and var.B, it has only "
+                                     f"{', '.join(f'var.{c}' for c, h in zip('RGB', has_var) if h)}")
         var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
         return Image(mean, var, meta.get("space", "xyz").lower(), meta)
     if all(c in ch for c in "RGB"):
@@ -212,6 +217,9 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
         if not n_spp:
             raise UnusableInputError("z-test: the test image's samples per pixel are unknown (no lincam:settings in "
                                      "its header): pass --spp")
+        if n_spp < 0 or not np.all(np.isfinite(ref.var)) or np.any(ref.var < 0):  # NaN z would reject nothing
+            raise UnusableInputError(f"z-test: spp {n_spp} (from {'--spp' if spp else 'its header'}) and the "
+                                     "reference's variance must be positive and finite")
         z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
         n = z.size
         alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
@@ -335,9 +343,11 @@ def report_paths(test_path: str | Path, out: str | Path | None = None) -> tuple[
 
 
 def _written_by_us(p: Path) -> bool:
+    if not p.is_file() or p.is_symlink():  # a FIFO or device is never opened (it could block), a link never ours
+        return False
     if p.suffix == ".json":
         try:
-            return json.loads(p.read_text()).get("tool") == REPORT_TOOL
+            return json.loads(read_input(p, "report", follow_symlinks=False)).get("tool") == REPORT_TOOL
         except (OSError, ValueError, AttributeError, UnicodeDecodeError):
             return False
 
