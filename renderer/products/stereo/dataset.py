@@ -60,7 +60,7 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_p
            "COMPLETE_NAME", "PAIR_FILES"]
 
 FORMAT = "lincam-stereo"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 DEFAULT_SCENES = ("checker-room", "cornell-box", "street")
 #: The writer's lock file in a dataset folder (holds the owner's pid, host, start time and command).
 LOCK_NAME = "dataset.lock"
@@ -378,7 +378,7 @@ class StereoDataset:
     Parameters
     ----------
     path : str or path-like
-        A dataset folder written by ``lincam stereo`` (format version 2).
+        A dataset folder written by ``lincam stereo`` (format version 2 or 3).
     split : {"train", "val", "test"}, optional
         Only the pairs of that split (the dataset must have been made with ``--split``).
 
@@ -779,7 +779,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
 
 
 def dataset_readme(settings: dict[str, Any]) -> str:
-    """The ``README.md`` written into every dataset: files, codes and conventions (format version 2)."""
+    """The ``README.md`` written into every dataset: files, codes and conventions (format version 3)."""
     codes = "\n".join(f"| {k} | {v} |" for k, v in STATUS.items())
     rect = ("\n- `disp0.pfm`, `disp1.pfm`: disparities of both views, `x0 - x1` in pixels (MiddEval3: `x_left = "
             "x_right + d`) at every hit pixel (`inf` where none), rows shared: `corr0.x = x - disp0`, "
