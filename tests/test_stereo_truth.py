@@ -353,3 +353,35 @@ def test_an_xml_scene_that_cannot_be_used_is_refused_before_writing(tmp_path):
         with pytest.raises(renderer.RendererError, match=msg):
             stereo.generate(tmp_path / "out", pairs=1, scene_names=[str(path)], width=16, height=12, spp=1, **kw)
         assert not (tmp_path / "out").exists()
+
+
+def test_items_carry_kinds_scene_split_flow_and_a_transform(dataset):
+    """Issue 26 item 6: what a training loop needs beside the arrays, from the files (checked independently)."""
+    ds = stereo.StereoDataset(dataset)
+    man = json.loads((dataset / "dataset.json").read_text())
+    for i in range(len(ds)):
+        item, entry = ds[i], man["pairs"][i]
+        for v in (0, 1):
+            assert item[f"kind{v}"] == cameras.load_camera(dataset / entry["id"] / f"cam{v}.json").type
+            ok = np.isfinite(item[f"corr{v}"][..., 0])
+            jj, ii = np.nonzero(ok)  # flow = corr - (column + 0.5, row + 0.5)
+            np.testing.assert_allclose(item[f"flow{v}"][ok], item[f"corr{v}"][ok] - np.stack([ii, jj], 1) - 0.5,
+                                       atol=1e-4)
+            assert np.isnan(item[f"flow{v}"][~ok]).all() and f"disp{v}" not in item  # not rectified
+        assert item["scene"] == entry["scene"] and item["split"] == entry["split"] in ("train", "val", "test")
+    seen = []
+    t = stereo.StereoDataset(dataset, transform=lambda it: (seen.append(it["scene"]), it["image0"].shape)[1])
+    assert t[0] == (H, W, 3) and seen == [man["pairs"][0]["scene"]]
+    with pytest.raises(TypeError, match="`transform`: expected a callable"):
+        stereo.StereoDataset(dataset, transform="crop")
+
+
+def test_rectified_items_carry_the_disparities(rectified):
+    ds = stereo.StereoDataset(rectified)
+    item = ds[0]
+    pair = ds.pair(0).path
+    for v in (0, 1):
+        np.testing.assert_array_equal(item[f"disp{v}"], read_pfm(pair / f"disp{v}.pfm").astype(np.float32))
+    ok = np.isfinite(item["corr0"][..., 0])  # x0 - disp0 = corr0.x (MiddEval3: x_left = x_right + d)
+    x0 = np.broadcast_to(np.arange(W) + 0.5, (H, W))
+    np.testing.assert_allclose((x0 - item["disp0"])[ok], item["corr0"][..., 0][ok], atol=1e-4)

@@ -13,7 +13,7 @@ import stat
 import sys
 import time
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import product
@@ -39,7 +39,7 @@ from cameras.safeio import MAX_IMAGE_FILE, check_input, load_npz
 
 from ...errors import DatasetBusyError, RendererError
 from ...pipeline.executor import check_gpus, run_tasks
-from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_pfm, write_png
+from ...pipeline.imageio import read_exr, read_pfm, to_srgb8, write_exr, write_pfm, write_png
 from ...pipeline.limits import check_render_size, check_seed
 from ...pipeline.progress import Progress
 from ...pipeline.render import film_channels, load_scene, scene_viewpoint
@@ -288,6 +288,12 @@ def _read_pair_exr(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     return read_exr(path)
 
 
+def _read_pair_pfm(path: Path) -> np.ndarray:
+    """A PFM of a pair (``disp{v}.pfm``): a regular file inside the pair folder (no link), of a bounded size."""
+    check_input(path, "pair disparity", MAX_IMAGE_FILE, RendererError, follow_symlinks=False)
+    return read_pfm(path)
+
+
 def _is_pair_folder(f: Path) -> bool:
     """A real folder (not a link to one) whose name is a pair id."""
     try:
@@ -373,7 +379,11 @@ class StereoDataset:
     pixel's point in the other view, pixel (i, j) centred at (i + 0.5, j + 0.5); ``nan`` unless visible in
     both), ``status0``, ``status1`` (H, W uint8, codes :data:`renderer.products.stereo.truth.STATUS`), ``map0``,
     ``map1`` (4, 4 admissible maps) and ``retina0``, ``retina1`` (3, 3: rows origin, ex, ey), all in world
-    coordinates of the pair.
+    coordinates of the pair; ``flow0``, ``flow1`` (H, W, 2 float32): ``corr - pixel centre``, the optical flow
+    into the other view (``nan`` where ``corr`` is); ``disp0``, ``disp1`` (H, W float32) where the pair is
+    rectified (``disp{v}.pfm``: view 0's ``x0 - x1``, MiddEval3's convention for both views, ``inf`` where no
+    hit); and the strings ``kind0``, ``kind1`` (camera types), ``scene`` and ``split`` (``""`` without
+    splits), which PyTorch's default collate gathers into lists.
 
     Parameters
     ----------
@@ -381,6 +391,8 @@ class StereoDataset:
         A dataset folder written by ``lincam stereo`` (format version 2 or 3).
     split : {"train", "val", "test"}, optional
         Only the pairs of that split (the dataset must have been made with ``--split``).
+    transform : callable, optional
+        Applied to every item (the dict above) before it is returned, e.g. cropping or conversion to tensors.
 
     Examples
     --------
@@ -389,7 +401,11 @@ class StereoDataset:
     (240, 320, 2)
     """
 
-    def __init__(self, path: str | os.PathLike, split: str | None = None) -> None:
+    def __init__(self, path: str | os.PathLike, split: str | None = None,
+                 transform: Callable[[dict[str, Any]], Any] | None = None) -> None:
+        if transform is not None and not callable(transform):
+            raise TypeError(f"`transform`: expected a callable taking an item dict, got {type(transform).__name__}")
+        self.transform = transform
         self._ds = load(path)
         version = int(self._ds.manifest.get("version", 0))
         if version < 2:
@@ -435,7 +451,15 @@ class StereoDataset:
             cam = p.cameras[v]
             out[f"map{v}"] = cam.map.astype(np.float64)
             out[f"retina{v}"] = np.stack([cam.retina_origin, cam.ex, cam.ey]).astype(np.float64)
-        return out
+            h, w = gt["corr"].shape[:2]
+            centres = np.stack(np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5), axis=2)
+            out[f"flow{v}"] = (gt["corr"] - centres).astype(np.float32)
+            if (p.path / f"disp{v}.pfm").exists():
+                out[f"disp{v}"] = _read_pair_pfm(p.path / f"disp{v}.pfm").astype(np.float32)
+            out[f"kind{v}"] = cam.type
+        out["scene"] = str(p.info.get("scene", ""))
+        out["split"] = str(p.info.get("split", ""))
+        return self.transform(out) if self.transform is not None else out
 
 
 def load(path: str | os.PathLike) -> Dataset:
