@@ -385,3 +385,28 @@ def test_rectified_items_carry_the_disparities(rectified):
     ok = np.isfinite(item["corr0"][..., 0])  # x0 - disp0 = corr0.x (MiddEval3: x_left = x_right + d)
     x0 = np.broadcast_to(np.arange(W) + 0.5, (H, W))
     np.testing.assert_allclose((x0 - item["disp0"])[ok], item["corr0"][..., 0][ok], atol=1e-4)
+
+
+def test_splits_by_scene_keep_every_scene_in_one_split():
+    """Issue 26 item 5: split by pair, the three standard scenes leak across train and test; by scene, none."""
+    base = {"kinds": list(cameras.VIEW_KINDS), "scenes": ["checker-room", "cornell-box", "street", "markers",
+                                                          "random"], "seed": 4, "split": [0.6, 0.2, 0.2]}
+    by_pair, by_scene = {}, {}
+    for i in range(200):
+        for plan, kw in ((by_pair, {}), (by_scene, {"split_by": "scene"})):
+            e = stereo.pair_plan(dict(base, **kw), i)
+            plan.setdefault(e["scene"], set()).add(e["split"])
+    assert any(len(s) > 1 for s in by_pair.values())  # the leak split by pair has
+    assert all(len(s) == 1 for s in by_scene.values())
+    named = {sc: next(iter(by_scene[sc])) for sc in base["scenes"] if sc != "random"}
+    assert set(named.values()) == {"train", "val", "test"}  # 4 scenes shared 2/1/1: every split has one
+    randoms = [next(iter(s)) for sc, s in by_scene.items() if sc.startswith("random:")]
+    assert len(randoms) == 40 and set(randoms) == {"train", "val", "test"}  # each random scene its own draw
+
+
+def test_split_by_scene_is_checked(tmp_path):
+    for kw, msg in (({"split_by": "scene"}, "needs `split`"), ({"split": (0.5, 0.5, 0), "split_by": "x"},
+                                                             "expected 'pair' or 'scene'")):
+        with pytest.raises(renderer.RendererError, match=msg):
+            stereo.generate(tmp_path / "x", pairs=1, width=8, height=6, spp=1, **kw)
+        assert not (tmp_path / "x").exists()

@@ -232,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="cycle through the kind pairs (default) or draw one per pair")
     st.add_argument("--split", type=_floats, default=None, metavar="TRAIN,VAL,TEST",
                     help="assign pairs to train/val/test splits with these fractions (in dataset.json)")
+    st.add_argument("--split-by", dest="split_by", choices=("pair", "scene"), default=None,
+                    help="--split: draw each pair into a split (pair, default), or every pair of a scene into one "
+                         "split, so that no scene is in two (scene)")
 
     def executor_args(sp: argparse.ArgumentParser) -> None:
         sp.add_argument("--executor", choices=("ray",), default=None,

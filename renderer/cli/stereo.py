@@ -25,7 +25,7 @@ def cmd_stereo(args: argparse.Namespace) -> int:
         cfg = read_data_file(args.config, "CONFIG", CLIError)
         unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride",
                               "rectified", "rays", "baseline", "baseline_in", "viewpoints", "kind_pairs",
-                              "kind_sampling", "split"}
+                              "kind_sampling", "split", "split_by"}
         if unknown:
             raise CLIError(f"CONFIG {args.config}: unknown key(s) {sorted(unknown)}")
 
@@ -48,7 +48,8 @@ def cmd_stereo(args: argparse.Namespace) -> int:
                                                    for x in v)):
             raise CLIError(f"CONFIG {args.config}: `{name}`: expected a list of numbers such as "
                            f"{'[0.03, 0.08]' if name == 'baseline' else '[0.8, 0.1, 0.1]'}, got {v!r}")
-        if name in cfg and name in ("baseline_in", "viewpoints", "kind_sampling") and not isinstance(v, str):
+        if name in cfg and name in ("baseline_in", "viewpoints", "kind_sampling", "split_by") and \
+                not isinstance(v, str):
             raise CLIError(f"CONFIG {args.config}: `{name}`: expected a string, got {v!r}")
         if name in cfg and name == "kind_pairs" and (
                 not isinstance(v, list) or not v or not all(isinstance(p, list) and len(p) == 2
@@ -70,5 +71,5 @@ def cmd_stereo(args: argparse.Namespace) -> int:
              rectified=bool(opt("rectified", False)), rays=bool(opt("rays", False)), baseline=opt("baseline", None),
              baseline_in=opt("baseline_in", "depth"), viewpoints=opt("viewpoints", "default"),
              kind_pairs=opt("kind_pairs", None), kind_sampling=opt("kind_sampling", "cycle"),
-             split=opt("split", None))
+             split=opt("split", None), split_by=opt("split_by", "pair"))
     return 0

@@ -13,6 +13,7 @@ import stat
 import sys
 import time
 import zipfile
+import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -73,7 +74,7 @@ PAIR_FILES = ("im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.jso
               "status1.png")
 #: The settings a rerun must repeat to extend or complete a dataset.
 _SAME_SETTINGS = ("kinds", "scenes", "width", "height", "spp", "seed", "stride", "variant", "rectified", "rays",
-                  "baseline", "baseline_in", "viewpoints", "kind_pairs", "kind_sampling", "split")
+                  "baseline", "baseline_in", "viewpoints", "kind_pairs", "kind_sampling", "split", "split_by")
 
 
 #: Baseline defaults: a fraction of the viewing distance (``baseline_in="depth"``).
@@ -527,9 +528,45 @@ def pair_plan(settings: dict[str, Any], i: int) -> dict[str, Any]:
         scene = f"random:{int(np.random.default_rng([seed, i, 4]).integers(2**31 - 1))}"
     entry = {"id": f"pair_{i:04d}", "scene": scene, "kinds": [k0, k1], "seed": [seed, i]}
     if settings.get("split"):
-        u = np.random.default_rng([seed, i, 2]).random()
-        entry["split"] = SPLITS[int(np.searchsorted(np.cumsum(settings["split"]), u, side="right").clip(0, 2))]
+        if settings.get("split_by", "pair") == "scene":
+            entry["split"] = scene_split(settings, scene)
+        else:
+            u = np.random.default_rng([seed, i, 2]).random()
+            entry["split"] = SPLITS[int(np.searchsorted(np.cumsum(settings["split"]), u, side="right").clip(0, 2))]
     return entry
+
+
+def _apportion(fractions: Sequence[float], n: int) -> list[int]:
+    """``n`` items shared out by ``fractions`` (largest remainders), each nonzero fraction given at least one
+    item while ``n`` allows."""
+    want = np.asarray(fractions, float) * n
+    counts = np.floor(want).astype(int)
+    for j in np.argsort(-(want - counts), kind="stable")[: n - counts.sum()]:
+        counts[j] += 1
+    for j in np.flatnonzero((np.asarray(fractions) > 0) & (counts == 0)):
+        donor = int(np.argmax(counts))
+        if counts[donor] > 1:
+            counts[donor] -= 1
+            counts[j] += 1
+    return counts.tolist()
+
+
+def scene_split(settings: dict[str, Any], scene: str) -> str:
+    """The split of every pair of ``scene`` when a dataset is split by scene (``split_by="scene"``): no scene
+    is in two splits, so a model is tested on scenes it never saw.
+
+    The listed scenes (but ``random``) are shared out by the split fractions, each nonzero fraction getting at
+    least one scene while there are enough, in an order drawn from the dataset's seed; each random scene
+    (``random:SEED``, one per pair) is a scene of its own, drawn into a split by its seed.
+    """
+    fractions, seed = settings["split"], settings["seed"]
+    listed = sorted({s for s in settings["scenes"] if s != "random"})
+    if scene not in listed:  # random:SEED
+        u = np.random.default_rng([seed, 5, zlib.crc32(scene.encode())]).random()
+        return SPLITS[int(np.searchsorted(np.cumsum(fractions), u, side="right").clip(0, 2))]
+    order = [listed[j] for j in np.random.default_rng([seed, 6]).permutation(len(listed))]
+    bounds = np.cumsum(_apportion(fractions, len(listed)))
+    return SPLITS[int(np.searchsorted(bounds, order.index(scene), side="right").clip(0, 2))]
 
 
 def _mono8(mask: np.ndarray) -> np.ndarray:
@@ -900,7 +937,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
              workers: int | None = None, gpus_per_task: float = 0.0, rectified: bool = False, rays: bool = False,
              baseline: tuple[float, float] | None = None, baseline_in: str = "depth", viewpoints: str = "default",
              kind_pairs: Sequence[Sequence[str]] | None = None, kind_sampling: str = "cycle",
-             split: Sequence[float] | None = None) -> Dataset:
+             split: Sequence[float] | None = None, split_by: str = "pair") -> Dataset:
     """Write (or complete) a dataset of ``pairs`` stereo pairs under ``out``; see docs/stereo-format.md.
 
     Pair ``i`` uses the RNG seeded by ``(seed, i)``; its kinds cycle through all ordered pairs of ``kinds``
@@ -909,7 +946,8 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     viewing distance (``baseline_in="depth"``, default 0.03-0.08) or scene units (``"scene"``);
     ``viewpoints="random"`` draws view 0's eye in the scene's eye region; ``rectified`` makes pinhole pairs
     in Middlebury's rectified layout with ``disp0.pfm`` and ``calib.txt``; ``rays`` writes each view's ray
-    field; ``split`` = (train, val, test) fractions assigns each pair to a split in the manifest.
+    field; ``split`` = (train, val, test) fractions assigns each pair to a split in the manifest, each pair on
+    its own (``split_by="pair"``) or every pair of a scene to one split (``"scene"``, :func:`scene_split`).
 
     A finished pair folder is skipped on a rerun; each pair is written into a temporary folder, given a
     complete-marker (``complete.json``) and renamed into place, and ``dataset.json`` is rebuilt from the
@@ -927,6 +965,10 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     baseline = tuple(float(x) for x in (baseline or DEFAULT_BASELINE))
     split = tuple(float(x) for x in split) if split is not None else None
     _check_options(kinds, kp, baseline, baseline_in, viewpoints, rectified, split, kind_sampling, explicit_kinds)
+    if split_by not in ("pair", "scene"):
+        raise RendererError(f"`split_by`: expected 'pair' or 'scene', got {split_by!r}")
+    if split_by == "scene" and split is None:
+        raise RendererError("`split_by`: 'scene' needs `split` fractions (--split TRAIN,VAL,TEST)")
     scene_names = list(scene_names or DEFAULT_SCENES)
     bad = [s for s in scene_names if not scenes.is_standard(s) and not Path(s).is_file()]
     if bad:
@@ -962,7 +1004,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
                 "seed": seed, "stride": stride, "variant": v, "rectified": bool(rectified), "rays": bool(rays),
                 "baseline": list(baseline), "baseline_in": baseline_in, "viewpoints": viewpoints,
                 "kind_pairs": [list(p) for p in kp] if kp else None, "kind_sampling": kind_sampling,
-                "split": list(split) if split else None}
+                "split": list(split) if split else None, "split_by": split_by if split else None}
     with DatasetLock(outp, command or "renderer.products.stereo.generate"):
         _remove_leftovers(outp)
         entries = _resume(outp, settings, stream)
