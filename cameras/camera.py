@@ -603,3 +603,42 @@ class LinearCamera:
         return LinearCamera(A, o, T[:3, :3] @ self._ex, T[:3, :3] @ self._ey, self._width, self._height,
                             rtol=self._rtol)
 
+
+    def local(self) -> tuple[LinearCamera, np.ndarray]:
+        """The camera in its own rigid frame, and that frame: what :func:`cameras.epipolar.estimate_relative_pose`
+        takes.
+
+        The frame ``F`` (4x4, world point ``X_w = F @ X_l`` of local point ``X_l``) is rigid (a rotation and a
+        translation, no scale, unlike :attr:`retina_frame`): origin at the retina's centre, axes ``ex / |ex|``,
+        ``n x ex / |ex|`` and the retina normal ``n`` (the camera looks along local ``+z``). The local camera is
+        ``self.transformed(inv(F))``: the same rays, expressed in ``F``.
+
+        **Relative pose.** For two cameras with frames ``F0``, ``F1``, a point ``X0`` of camera 0's local frame
+        is ``X1 = R @ X0 + t`` in camera 1's, with ``[[R, t], [0, 1]] = inv(F1) @ F0`` (the convention of
+        ``estimate_relative_pose``'s ``R``, ``t``); the world pose of camera 1 from an estimate is
+        ``F1 = F0 @ inv([[R, t], [0, 1]])``. A scaled frame (``retina_frame``) would change the motion's
+        rotation and the metric ``t``.
+
+        Returns
+        -------
+        camera : LinearCamera
+            The camera in ``F``.
+        frame : (4, 4) ndarray
+            ``F``, world from local.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from cameras import look_at
+        >>> cam = look_at("two-slit", [1, 2, 3], [1, 2, 8], width=64, height=48)
+        >>> loc, F = cam.local()
+        >>> bool(np.allclose(F[:3, :3].T @ F[:3, :3], np.eye(3))), bool(np.allclose(loc.normal, [0, 0, 1]))
+        (True, True)
+        """
+        e1 = self._ex / np.linalg.norm(self._ex)
+        F = np.eye(4)
+        F[:3, :3] = np.stack([e1, np.cross(self._n, e1), self._n], axis=1)
+        F[:3, 3] = self._o + 0.5 * self._width * self._ex + 0.5 * self._height * self._ey
+        Fi = np.eye(4)
+        Fi[:3, :3], Fi[:3, 3] = F[:3, :3].T, -F[:3, :3].T @ F[:3, 3]
+        return self.transformed(Fi), F

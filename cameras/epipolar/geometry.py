@@ -437,6 +437,18 @@ class CalibratedEssentialModel:
         return np.abs(q) / np.maximum(np.linalg.norm(g, axis=1), 1e-300)
 
 
+def _trials_needed(w: float, min_samples: int, stop_probability: float, cap: int) -> int:
+    """``ceil(log(1 - p) / log(1 - w^k))`` samples, at most ``cap``: the adaptive RANSAC count.
+
+    ``log1p(-w^k)`` keeps its value where ``1 - w^k`` rounds to 1 (``w^k < 1e-16``: a best sample with a
+    handful of inliers among hundreds of matches), where ``log(1 - w^k)`` was 0 and the count ``inf``.
+    """
+    denom = np.log1p(-(w ** min_samples))
+    if not denom < 0:  # w^k below the smallest double or w = 0: no finite count
+        return cap
+    return int(min(np.ceil(np.log1p(-stop_probability) / denom), cap))
+
+
 def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, residual_threshold: float,
            max_trials: int = 1000, rng: Any = 0, fit: Callable | None = None,
            stop_probability: float = 0.999, refit: Callable | None = None,
@@ -514,7 +526,7 @@ def ransac(model_class: Any, data: tuple[np.ndarray, ...], *, min_samples: int, 
             best_mask, best_score, best_model = mask, sc, model
             w = int(mask.sum()) / n
             if 0 < w < 1:
-                needed = int(np.ceil(np.log(1 - stop_probability) / np.log(max(1 - w ** min_samples, 1e-300))))
+                needed = _trials_needed(w, min_samples, stop_probability, max_trials)
             elif w == 1:
                 needed = trials
     if best_mask is None:

@@ -15,7 +15,7 @@ from ..lines import line_map, reciprocal_product
 from ..projection import lift
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
-__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose", "sampson_leverage"]
+__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose", "sampson_distances", "sampson_leverage"]
 
 @dataclass
 class RelativePose:
@@ -219,6 +219,60 @@ def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndar
     return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
 
 
+def _symmetric_sampson_batch(F: np.ndarray, lift0: np.ndarray, px0: np.ndarray, lift1: np.ndarray,
+                             px1: np.ndarray) -> np.ndarray:
+    """Signed symmetric Sampson distances (K, N): ``q / sqrt(|grad_u0 q|^2 + |grad_u1 q|^2)``.
+
+    ``q = lift(u0) F lift(u1)``; the gradient over both pixels of a match is that of the epipolar variety in the
+    4D space of ``(px0, px1)``, so this is the first-order distance of the match to it: the maximum-likelihood
+    criterion (to first order) for isotropic Gaussian noise of the same sigma in both images.
+    """
+    K, n = len(F), len(px0)
+    c1 = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)  # conic in u1 of each u0
+    c0 = np.einsum("kij,nj->kni", F, lift1).reshape(-1, 6)  # conic in u0 of each u1
+    u0 = np.broadcast_to(px0, (K,) + px0.shape).reshape(-1, 2)
+    u1 = np.broadcast_to(px1, (K,) + px1.shape).reshape(-1, 2)
+    q, g1x, g1y = _conic_terms(c1, u1)
+    _, g0x, g0y = _conic_terms(c0, u0)
+    return (q / np.maximum(np.sqrt(g0x * g0x + g0y * g0y + g1x * g1x + g1y * g1y), 1e-300)).reshape(K, n)
+
+
+def _conic_terms(c: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value and gradient at pixels ``p`` (M, 2) of conics ``c . lift(x, y, 1)`` (M, 6)."""
+    x, y = p[:, 0], p[:, 1]
+    q = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
+    return q, 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2], c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
+
+
+def sampson_distances(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike,
+                      *, symmetric: bool = True) -> np.ndarray:
+    """Sampson distances (N,) in pixels of the matches under the motion ``X1 = R X0 + t``.
+
+    ``symmetric=True``: the first-order distance of each match ``(px0, px1)`` to the epipolar variety, for noise
+    in both images (see :func:`refine_sampson`); ``False``: the distance of ``px1`` to the epipolar conic of
+    ``px0`` (noise in image 1 only).
+
+    Parameters
+    ----------
+    P0, P1 : (6, 6) ndarray
+        ``inverse_projection_matrix()`` of the cameras in their local frames.
+    px0, px1 : (N, 2) array_like
+    R, t : the motion.
+    symmetric : bool
+
+    Returns
+    -------
+    (N,) ndarray
+    """
+    u1, L0, R, t = _pose_inputs(px0, px1, R, t)
+    F = _pose_fundamentals(P0, P1, R[None], t[None])
+    if symmetric:
+        u0 = np.asarray(px0, dtype=np.float64)
+        L1 = lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1))
+        return np.abs(_symmetric_sampson_batch(F, L0, u0, L1, u1)[0])
+    return np.abs(_sampson_batch(F, L0, u1)[0])
+
+
 def _pose_inputs(px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, ...]:
     """``(px1, lift(px0, 1), R, t)`` as float64 arrays: the inputs of the Sampson residuals of a motion."""
     u0 = np.asarray(px0, dtype=np.float64)
@@ -229,11 +283,18 @@ def _pose_inputs(px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike) -> 
 
 def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
                    max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
-                   t_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
-    """Levenberg-Marquardt on the Sampson distances in pixels of image 1 over the motion (6 parameters).
+                   t_floor: float = 0.0, symmetric: bool = False,
+                   gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Levenberg-Marquardt on the Sampson distances in pixels over the motion (6 parameters).
 
     Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
-    (the polish criterion of :func:`relative_pose`), ``R <- exp([w]x) R``, ``t <- t + dt``; the Jacobian is
+    and the gradient over ``u1`` (``symmetric=False``: the polish criterion of :func:`relative_pose`, the
+    maximum-likelihood one for noise in image 1 only) or over both ``u0`` and ``u1`` (``symmetric=True``:
+    ``s_i^2 = q_i^2 / (|grad_u0 q_i|^2 + |grad_u1 q_i|^2)``, the first-order distance of the match to the
+    epipolar variety in the 4D joint image space, i.e. the first-order maximum-likelihood criterion for isotropic
+    Gaussian noise of one sigma in both images; the cost is one more conic per match, about 1.5x a one-sided
+    evaluation). ``R <- exp([w]x) R``, ``t <- t + dt``; the Jacobian is
     a forward difference, its seven poses evaluated in one batch. Steps are shortened so that ``|t|`` stays
     below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs (two-slit cameras with a short
     baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a local refinement must stop in
@@ -251,6 +312,11 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         Stop when the relative decrease of the cost is below ``tol``.
     max_growth, t_floor : float
         Bound on ``|t|`` (see above; ``t_floor`` in world units lets a start at ``t = 0`` move).
+    symmetric : bool
+        Noise in both images (see above).
+    gauge : (g0, g1)
+        Ray direction of an orthographic camera 0 (``g0``, its frame) or 1 (``g1``), else None: ``t`` has no
+        component along ``R g0`` (or ``g1``), which no match observes (it is kept at 0).
 
     Returns
     -------
@@ -262,18 +328,37 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
     h = 1e-7
     eye = np.eye(6) * h
+    if symmetric:
+        u0 = np.asarray(px0, dtype=np.float64)
+        L1 = lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1))
+
+        def residuals(F: np.ndarray) -> np.ndarray:
+            return _symmetric_sampson_batch(F, L0, u0, L1, u1)
+    else:
+        def residuals(F: np.ndarray) -> np.ndarray:
+            return _sampson_batch(F, L0, u1)
+
+    g0, g1 = gauge
+
+    def canonical(Rs: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """``t`` less its unobservable component (an orthographic camera's rays)."""
+        if g0 is None and g1 is None:
+            return ts
+        g = np.broadcast_to(g1, ts.shape) if g1 is not None else Rs @ g0
+        return ts - np.einsum("ki,ki->k", ts, g)[:, None] * g
 
     def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
-        return Rs, t + steps[:, 3:]
+        return Rs, canonical(Rs, t + steps[:, 3:])
 
+    t = canonical(R[None], t[None])[0]
     t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
-    r = _sampson_batch(_pose_fundamentals(P0, P1, R[None], t[None]), L0, u1)[0]
+    r = residuals(_pose_fundamentals(P0, P1, R[None], t[None]))[0]
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(max_iter):
         Rs, ts = poses(R, t, eye)
-        J = ((_sampson_batch(_pose_fundamentals(P0, P1, Rs, ts), L0, u1) - r) / h).T  # (N, 6)
+        J = ((residuals(_pose_fundamentals(P0, P1, Rs, ts)) - r) / h).T  # (N, 6)
         A, g = J.T @ J, J.T @ r
         improved = False
         for _inner in range(10):
@@ -290,7 +375,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
                 a = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
                 step = step * min(max(a, 0.0), 1.0)
             Rn, tn = poses(R, t, step[None])
-            rn = _sampson_batch(_pose_fundamentals(P0, P1, Rn, tn), L0, u1)[0]
+            rn = residuals(_pose_fundamentals(P0, P1, Rn, tn))[0]
             cn = float(rn @ rn)
             if np.isfinite(cn) and cn < cost:
                 improved = True

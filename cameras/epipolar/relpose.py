@@ -11,13 +11,13 @@ from numpy.typing import ArrayLike
 
 from ..camera import LinearCamera
 from ..projection import lift
-from .geometry import CalibratedEssentialModel, EstimationFailure, _conic_coeffs, _signed_sampson, ransac
+from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
 from .refine import (
     RelativePose,
-    _pose_fundamental,
     _pose_fundamentals,
     _rotation,
     _sampson_batch,
+    _symmetric_sampson_batch,
     front_of_both,
     refine_sampson,
     relative_pose,
@@ -53,11 +53,23 @@ def _rotations(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * Kx + c * (Kx @ Kx)
 
 
-#: Starting rotations of the 6-match solver in :func:`estimate_relative_pose`: the identity and 10 degrees
-#: about each of the +-x, +-y, +-z axes (cameras that look roughly the same way; Newton from the identity
-#: alone reaches the true root of only a few two-slit/two-slit samples).
-DEFAULT_ROTATIONS = (np.eye(3),) + tuple(_rotation(s * np.radians(10.0) * np.eye(3)[i]) for i in range(3)
-                                         for s in (-1.0, 1.0))
+def _spread_rotations(angles_deg: tuple[float, ...]) -> tuple[np.ndarray, ...]:
+    """The identity and turns by each angle about the 6 face axes (10 degrees and less) or the 14 face and corner
+    axes of a cube (more): starting rotations spread over the part of SO(3) within the largest angle."""
+    faces = [s * np.eye(3)[i] for i in range(3) for s in (-1.0, 1.0)]
+    corners = [np.array([a, b, c]) / np.sqrt(3) for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)]
+    out = [np.eye(3)]
+    for ang in angles_deg:
+        out += [_rotation(np.radians(ang) * v) for v in (faces if ang <= 10 else faces + corners)]
+    return tuple(out)
+
+
+#: Starting rotations of the 6-match solver in :func:`estimate_relative_pose`: the identity, 10 degrees about
+#: the +-x, +-y, +-z axes and 25 and 45 degrees about those and the 8 cube diagonals (35 starts, a turn of up to
+#: ~55 degrees between the local frames is within ~15 degrees of one). The minimal problem has many roots: from
+#: the identity alone Newton reaches the true one for only part of the samples, and from the identity and the
+#: 10-degree starts for 60-70 % of exact samples of a 20-30 degree turn (a wrong root close to a right one).
+DEFAULT_ROTATIONS = _spread_rotations((10.0, 25.0, 45.0))
 
 
 def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
@@ -75,41 +87,70 @@ def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.n
     return f, J
 
 
+def _gauge_dirs(g0: np.ndarray | None, g1: np.ndarray | None, R: np.ndarray) -> np.ndarray | None:
+    """Unit directions (K, 3) in camera 1's frame along which ``t`` is unobservable at the rotations ``R``
+    (K, 3, 3): ``R g0`` for an orthographic camera 0 with ray direction ``g0``, ``g1`` for camera 1."""
+    if g1 is not None:
+        return np.broadcast_to(g1, (len(R), 3))
+    if g0 is not None:
+        return R @ g0
+    return None
+
+
+def _project_gauge(t: np.ndarray, g: np.ndarray | None) -> np.ndarray:
+    """``t`` less its components along the gauge directions ``g`` (K, 3): the canonical representative."""
+    if g is None:
+        return t
+    return t - np.einsum("ki,ki->k", t, g)[:, None] * g
+
+
 def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 max_iter: int, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts at once."""
+                 max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts at once.
+
+    Only the starts still iterating are computed (most stop after a few steps). With a gauge direction (an
+    orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
+    plane (a rank-5 problem: 5 equations determine it)."""
+    R, t = R.copy(), _project_gauge(t.copy(), _gauge_dirs(*gauge, R))
+    K, n = len(R), len(o0)
     f, J = _gec(o0, d0, o1, d1, R, t)
     cost = np.einsum("kn,kn->k", f, f)
-    mu = np.full(len(R), 1e-6)
-    active = np.ones(len(R), bool)
-    converged = np.zeros(len(R), bool)
+    mu = np.full(K, 1e-6)
+    converged = np.zeros(K, bool)
+    idx = np.arange(K)  # the starts still iterating
     for _ in range(max_iter):
-        A = np.einsum("kni,knj->kij", J, J)
-        g = np.einsum("kni,kn->ki", J, f)
-        D = np.maximum(np.einsum("kii->ki", A), 1e-12 * np.max(np.einsum("kii->ki", A), axis=1, keepdims=True))
-        M = A + (mu[:, None] * D)[:, :, None] * np.eye(6)
+        if not len(idx):
+            break
+        Ra, ta, fa, Ja, ca, ma = R[idx], t[idx], f[idx], J[idx], cost[idx], mu[idx]
+        g = _gauge_dirs(*gauge, Ra)
+        if g is not None:  # t steps orthogonal to the gauge: project the t columns of J
+            Ja = Ja.copy()
+            Ja[..., 3:] -= np.einsum("kni,ki->kn", Ja[..., 3:], g)[..., None] * g[:, None, :]
+        A = np.einsum("kni,knj->kij", Ja, Ja)
+        gr = np.einsum("kni,kn->ki", Ja, fa)
+        dg = np.einsum("kii->ki", A)
+        D = np.maximum(dg, 1e-12 * np.max(dg, axis=1, keepdims=True) + 1e-300)
+        M = A + (ma[:, None] * D)[:, :, None] * np.eye(6)
         try:
-            step = np.linalg.solve(M, -g[..., None])[..., 0]
+            step = np.linalg.solve(M, -gr[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            step = np.stack([np.linalg.lstsq(m, -v, rcond=None)[0] for m, v in zip(M, g)])
-        step[~active] = 0.0
-        Rn = _rotations(step[:, :3]) @ R
-        tn = t + step[:, 3:]
+            step = np.stack([np.linalg.lstsq(m, -v, rcond=None)[0] for m, v in zip(M, gr)])
+        Rn = _rotations(step[:, :3]) @ Ra
+        tn = _project_gauge(ta + step[:, 3:], _gauge_dirs(*gauge, Rn))
         fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
         cn = np.einsum("kn,kn->k", fn, fn)
-        ok = active & np.isfinite(cn) & (cn <= cost)
+        ok = np.isfinite(cn) & (cn <= ca)
         small = ok & ((np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
-                      | (cost - cn <= 1e-12 * cost) | (cn <= 1e-30 * f.shape[1]))
-        R, t, f, J, cost = (np.where(ok[:, None, None], Rn, R), np.where(ok[:, None], tn, t),
-                            np.where(ok[:, None], fn, f), np.where(ok[:, None, None], Jn, J), np.where(ok, cn, cost))
-        mu = np.where(ok, np.maximum(mu / 10, 1e-12), mu * 10)
+                      | (ca - cn <= 1e-12 * ca) | (cn <= 1e-30 * n))
+        upd = idx[ok]
+        R[upd], t[upd], f[upd], J[upd], cost[upd] = Rn[ok], tn[ok], fn[ok], Jn[ok], cn[ok]
+        mu[idx] = np.where(ok, np.maximum(ma / 10, 1e-12), ma * 10)
         # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
-        done = small | (active & ~ok & (mu > 1e3)) | (cost == 0)
-        converged |= done
-        active &= ~done
-        if not active.any():
-            break
-    return R, t, np.sqrt(cost / max(f.shape[1], 1)), converged
+        done = small | (~ok & (mu[idx] > 1e3)) | (cost[idx] == 0)
+        converged[idx[done]] = True
+        idx = idx[~done]
+    return R, t, np.sqrt(cost / max(n, 1)), converged
 
 
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
@@ -190,26 +231,35 @@ class GeneralizedEpipolarModel:
     @classmethod
     def for_cameras(cls, cam0_local: LinearCamera, cam1_local: LinearCamera, *,
                     rotations: tuple[np.ndarray, ...] = (np.eye(3),), tol: float = 1e-9,
-                    threshold: float = 1.0) -> Any:
+                    threshold: float = 1.0, symmetric: bool = False) -> Any:
         P0 = cam0_local.inverse_projection_matrix()
         P1 = cam1_local.inverse_projection_matrix()
         R0s = np.stack([np.asarray(R, dtype=np.float64) for R in rotations])
+        gauge = (_ortho_direction(cam0_local), _ortho_direction(cam1_local))
+        minimal = 6 if gauge[0] is None and gauge[1] is None else 5
+
+        sym = symmetric
 
         class Bound(cls):
+            min_samples = minimal
+            symmetric = sym
+
             @classmethod
             def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
                               o1: np.ndarray, d1: np.ndarray, parallel_tol: Any = 0.0) -> Any:
                 scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
                 roots: list[tuple[np.ndarray, np.ndarray, float]] = []
-                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12)
+                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 25, 1e-12, gauge)
                 for R, t, rms, ok in zip(Rs, ts, rmss, oks):
-                    if ok and np.all(np.isfinite(t)) and (len(o0) > 6 or rms <= tol * scale):
+                    if ok and np.all(np.isfinite(t)) and (len(o0) > minimal or rms <= tol * scale):
                         if not any(np.abs(R - Q).max() < 1e-7 and np.abs(t - u).max() < 1e-7 * scale
                                    for Q, u, _ in roots):
-                            roots.append((R, t, rms))
+                            # a root that puts a sample match behind a retina cannot be the motion
+                            if front_of_both(o0, d0, o1, d1, R, t, parallel_tol).all():
+                                roots.append((R, t, rms))
                 if not roots:
                     return EstimationFailure(f"Newton's method on the generalized epipolar constraint of "
-                                             f"{len(o0)} matches did not converge")
+                                             f"{len(o0)} matches reached no root in front of both cameras")
                 roots.sort(key=lambda r: r[2])
                 return klass(roots[0][0], roots[0][1], P0, P1, [(R, t) for R, t, _ in roots], threshold)
 
@@ -219,18 +269,28 @@ class GeneralizedEpipolarModel:
     def from_pose(cls, pose: RelativePose, P0: np.ndarray, P1: np.ndarray) -> GeneralizedEpipolarModel:
         return cls(pose.R, pose.t, P0, P1)
 
+    #: Whether :meth:`sampson` is the symmetric Sampson distance (noise in both images) or that of image 1.
+    symmetric = False
+
+    def _distances(self, Rs: np.ndarray, ts: np.ndarray, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
+        """Sampson distances (K, N) of the matches under K motions (no cheirality)."""
+        F = _pose_fundamentals(self.P0, self.P1, Rs, ts)
+        L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
+        if self.symmetric:
+            L1 = lift(np.concatenate([px1, np.ones((len(px1), 1))], axis=1))
+            return np.abs(_symmetric_sampson_batch(F, L0, px0, L1, px1))
+        return np.abs(_sampson_batch(F, L0, px1))
+
     def sampson(self, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
-        """Sampson distances in pixels of image 1 (no cheirality), (N,)."""
-        F = _pose_fundamental(self.P0, self.P1, self.R, self.t)
-        return np.abs(_signed_sampson(_conic_coeffs(F, px0), px1))
+        """Sampson distances in pixels (symmetric, or of image 1: :attr:`symmetric`; no cheirality), (N,)."""
+        return self._distances(self.R[None], np.asarray(self.t, dtype=np.float64)[None], px0, px1)[0]
 
     def residuals(self, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray,
                   d1: np.ndarray, parallel_tol: Any = 0.0) -> np.ndarray:
         if self._candidates is not None:
             Rs = np.stack([R for R, _ in self._candidates])
             ts = np.stack([t for _, t in self._candidates])
-            L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
-            r = np.abs(_sampson_batch(_pose_fundamentals(self.P0, self.P1, Rs, ts), L0, px1))
+            r = self._distances(Rs, ts, px0, px1)
             for k in range(len(Rs)):
                 r[k, ~front_of_both(o0, d0, o1, d1, Rs[k], ts[k], parallel_tol)] = np.inf
             k = int(np.argmin(np.sum(np.minimum(r, self._threshold) ** 2, axis=1)))
@@ -253,7 +313,8 @@ class RelativePoseEstimate:
     inliers : (N,) bool ndarray
         Matches with a Sampson residual below the threshold whose rays meet in front of both retinas.
     residuals : (N,) ndarray
-        Sampson distances in pixels of image 1 under the pose (all matches).
+        Sampson distances in pixels under the pose (all matches): symmetric (noise in both images) with
+        ``noise="both"``, of image 1 with ``noise="image1"``.
     in_front : (N,) bool ndarray
         Matches whose rays meet in front of both retinas.
     trials : int
@@ -263,6 +324,10 @@ class RelativePoseEstimate:
     left_out : (N,) bool ndarray
         Matches left out of the final fit for their leverage (the fit depended on each alone; they may
         still be ``inliers`` of the final motion).
+    gauge : (3,) ndarray or None
+        With an orthographic camera, the unit direction (camera 1's frame) along which ``t`` is unobservable
+        (a shift of the orthographic camera along its rays moves none of them): every ``t + s * gauge`` fits
+        the matches equally, and ``t`` is the one orthogonal to ``gauge``. None when ``t`` is fully observable.
     """
 
     R: np.ndarray
@@ -273,6 +338,7 @@ class RelativePoseEstimate:
     trials: int
     iterations: int
     left_out: np.ndarray | None = None
+    gauge: np.ndarray | None = None
 
     @property
     def matrix(self) -> np.ndarray:
@@ -288,6 +354,20 @@ class RelativePoseEstimate:
 
     def __bool__(self) -> bool:
         return True
+
+
+def _permutations(n: int) -> list[np.ndarray]:
+    """Three fixed random pairings of ``n`` matches (the chance test of :func:`estimate_relative_pose`)."""
+    rng = np.random.default_rng(20261218)
+    return [rng.permutation(n) for _ in range(3)]
+
+
+def _ortho_direction(cam: LinearCamera) -> np.ndarray | None:
+    """Unit ray direction of an orthographic camera (translations along it move no ray), else None."""
+    if cam.type != "orthographic":
+        return None
+    d = np.asarray(cam.centre[:3], dtype=np.float64)
+    return d / np.linalg.norm(d)
 
 
 def _pixel_angle(cam: LinearCamera, px: np.ndarray, d: np.ndarray, shift: float) -> np.ndarray:
@@ -320,7 +400,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
-                           max_pruned: int = 10, final_iter: int = 200) -> RelativePoseEstimate | Any:
+                           max_pruned: int = 10, final_iter: int = 200,
+                           noise: str = "both") -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -421,6 +502,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             "`cam0_local`, `cam1_local`: two central cameras (pinhole/orthographic) have no metric relative pose "
             "from rays (any motion that brings the centres together fits); use a classical essential-matrix "
             "decomposition (t up to scale)")
+    if noise not in ("both", "image1"):
+        return EstimationFailure(f"`noise`: expected one of 'both', 'image1', got {noise!r}")
     if solver not in ("6pt", "essential"):
         return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
     if not (np.isfinite(max_leverage) and max_leverage > 0):
@@ -458,7 +541,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr / 2), _pixel_angle(cam1_local, p1, d1, thr / 2))
     if rotations is None:
         rotations = DEFAULT_ROTATIONS
-    Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr)
+    sym = noise == "both"
+    Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr,
+                                                 symmetric=sym)
+    gauge = (_ortho_direction(cam0_local), _ortho_direction(cam1_local))
     trials_box = [0]
 
     def attempt(tol: np.ndarray) -> RelativePoseEstimate | EstimationFailure:
@@ -468,7 +554,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
             """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
             :func:`refine_sampson`, ``|t|`` at most doubled)."""
-            R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter)
+            R, t, _ = refine_sampson(P0, P1, p0[inl], p1[inl], model.R, model.t, t_floor=0.1, max_iter=max_iter,
+                                     symmetric=sym, gauge=gauge)
             return Model(R, t, P0, P1)
 
         excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
@@ -501,8 +588,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
                 return best
 
-            model, _ = ransac(Model, data, min_samples=6, residual_threshold=thr, max_trials=max_trials, rng=rng,
-                              fit=counted, refit=keep, local=local, local_top=local_top, score="msac",
+            model, _ = ransac(Model, data, min_samples=Model.min_samples, residual_threshold=thr,
+                              max_trials=max_trials, rng=rng, fit=counted, refit=keep, local=local,
+                              local_top=local_top, score="msac",
                               stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
         else:
             E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
@@ -556,7 +644,27 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         if front[epi].mean() < 0.5:
             return EstimationFailure(f"the best motion puts only {front[epi].mean():.0%} of its epipolar inliers in "
                                      f"front of both cameras (a pose looking backwards)")
-        return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded)
+        # confidence: RANSAC that ran out of samples before its stopping rule held for the inlier ratio it found
+        # has not found the motion with the asked probability (an all-inlier sample of a smaller ratio was unlikely)
+        k = Model.min_samples
+        if solver == "6pt" and trials_box[0] >= max_trials and \
+                _trials_needed(count / len(p0), k, stop_probability, 2 ** 62) > trials_box[0]:
+            return EstimationFailure(
+                f"no confident motion: the best one explains {count} of {len(p0)} matches ({count / len(p0):.0%}), "
+                f"too few for {trials_box[0]} samples of {k} to have found it with probability {stop_probability:g} "
+                f"(raise `max_trials`, or the cameras share too few true matches)")
+        # chance: the motion must explain far more matches than it does of the same pixels paired at random
+        chance = []
+        for perm in _permutations(len(p0)):
+            rp = model.sampson(p0, p1[perm])
+            chance.append(int(np.sum((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t, tol))))
+        c = float(np.mean(chance))
+        if count < 2 * c + 3 * np.sqrt(c) + 6:
+            return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
+                                     f"and {c:.0f} of them when image 1's pixels are paired at random")
+        g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
+        return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded,
+                                    None if g is None else g[0].copy())
 
     res = attempt(tol)
     if res:
