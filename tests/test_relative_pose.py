@@ -66,7 +66,8 @@ def test_noise_and_outliers_failure_rate(k0, k1, max_failures):
     failures, trials = [], 5
     for seed in range(trials):
         c0, c1l, T, p0, p1, h0, h1, good = _matches(k0, k1, seed, n=120, sigma=1.0, frac=0.3)
-        res = estimate_relative_pose(c0, c1l, p0, p1, rng=seed, residual_threshold=3.0)
+        # synthetic_matches puts the noise in image 1 only: its maximum-likelihood criterion is noise="image1"
+        res = estimate_relative_pose(c0, c1l, p0, p1, rng=seed, residual_threshold=3.0, noise="image1")
         orc = relative_pose(c0, c1l, p0[good], p1[good], starts=0, init=RelativePose(T[:3, :3], T[:3, 3], 0.0))
         o_rot, o_t = _rot_err(orc.R, T[:3, :3]), np.linalg.norm(orc.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
         if not res:
@@ -232,10 +233,11 @@ def test_an_outlier_the_fit_depends_on_alone_is_left_out():
     def t_err(res):
         return np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
 
-    res = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5)
-    kept = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=1.0)
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, noise="image1")
+    kept = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=1.0, noise="image1")
     assert res and kept
-    assert (res.left_out & ~good).sum() == 1 and not (res.left_out & good).any()
+    # at least the one outlier of leverage ~1 is left out (which others follow depends on the sampler), no true match
+    assert (res.left_out & ~good).sum() >= 1 and not (res.left_out & good).any()
     assert not kept.left_out.any()
     assert t_err(res) < 0.5 and _rot_err(res.R, T[:3, :3]) < 1.0
     assert t_err(kept) > 2.0  # the same data with nothing left out

@@ -1,0 +1,163 @@
+"""estimate_relative_pose on cameras drawn over each kind's family: large turns, the orthographic gauge, failures
+with a reason, noise in both images, LinearCamera.local(), and RANSAC's trial count."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from conftest import random_camera, random_relpose_problem, random_rigid
+from scipy.spatial.transform import Rotation
+
+import cameras
+from cameras.epipolar import estimate_relative_pose, ransac
+from cameras.epipolar.refine import sampson_distances
+
+
+def _rot_err(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec())))
+
+
+def test_ransac_count_with_a_tiny_inlier_ratio_is_no_overflow():
+    # the best sample explains 1 of 1000 matches: w^6 = 1e-18 rounds 1 - w^6 to 1, and log(1) = 0 made the count
+    # inf (OverflowError in int()); the count is now capped at max_trials
+    class One:
+        def __init__(self, x):
+            self.x = x
+
+        @classmethod
+        def from_estimate(cls, x):
+            return cls(x[0])
+
+        def residuals(self, x):
+            return np.where(x == self.x, 0.0, 10.0)
+
+    calls = []
+    model, inl = ransac(One, (np.arange(1000.0),), min_samples=6, residual_threshold=1.0, max_trials=40,
+                        fit=lambda x: calls.append(1) or One.from_estimate(x))
+    assert len(calls) == 41 and inl.sum() == 1  # 40 samples, then the refit on the consensus set
+
+
+def test_local_frame_is_rigid_and_gives_the_relative_pose():
+    rng = np.random.default_rng(5)
+    c0w = random_camera("two-slit", rng).transformed(random_rigid(rng))
+    c1w = random_camera("pencil", rng).transformed(random_rigid(rng))
+    (l0, F0), (l1, F1) = c0w.local(), c1w.local()
+    for F, loc, cw in ((F0, l0, c0w), (F1, l1, c1w)):
+        np.testing.assert_allclose(F[:3, :3].T @ F[:3, :3], np.eye(3), atol=1e-12)  # rigid: no scale
+        assert np.linalg.det(F[:3, :3]) > 0
+        np.testing.assert_allclose(loc.normal, [0, 0, 1], atol=1e-12)  # looks along local +z
+        px = np.array([[10.0, 20.0], [100.0, 50.0]])
+        o, d = loc.rays(px)
+        ow, dw = cw.rays(px)
+        np.testing.assert_allclose(o @ F[:3, :3].T + F[:3, 3], ow, atol=1e-9)  # the same rays, in F
+        np.testing.assert_allclose(d @ F[:3, :3].T, dw, atol=1e-9)
+    # exact matches of world points: the estimate is inv(F1) @ F0, the documented convention
+    X = np.zeros((0, 3))
+    sub = np.random.default_rng(1)
+    while len(X) < 60:
+        px = sub.uniform([0, 0], [c0w.width, c0w.height], (400, 2))
+        o, d = c0w.rays(px)
+        Y = o + d * sub.uniform(2, 12, (400, 1))
+        u = c1w.project(Y)
+        X = np.concatenate([X, Y[c1w.visible(Y) & c1w.in_image(np.nan_to_num(u, nan=-1))]])
+    T = np.linalg.inv(F1) @ F0
+    res = estimate_relative_pose(l0, l1, c0w.project(X[:60]), c1w.project(X[:60]), rng=0)
+    assert res, res.message
+    np.testing.assert_allclose(res.matrix, T, atol=1e-7)
+
+
+def test_a_large_turn_is_found_not_a_confident_wrong_pose():
+    # two-slit / pencil turned by 22 degrees, exact matches, 40 % outliers: with the old starts (identity and 10
+    # degrees) Newton reached other roots 27-50 degrees off from every exact sample and the pipeline returned a
+    # pose 15 degrees off with 18 inliers after 5000 samples (43 s)
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(1010), 200, frac=0.4, max_turn_deg=50)
+    assert P["theta_deg"] > 20
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], rng=0, residual_threshold=1.5)
+    assert res, res.message
+    # within 0.5 degrees: image 0 is 320 px wide, image 1 1024, so 47 near misses (3-10 px in image 1) lie within
+    # 1.5 px of the truth by the symmetric distance (an image-0 shift of 1-3 px explains them) and bias it by 0.3
+    assert _rot_err(res.R, P["T"][:3, :3]) < 0.5
+    assert res.inliers[P["good"]].mean() > 0.95 and res.trials < 1000
+
+
+@pytest.mark.parametrize("k0, k1", [("orthographic", "two-slit"), ("pencil", "orthographic")])
+def test_orthographic_translation_gauge_is_reported_not_guessed(k0, k1):
+    P = random_relpose_problem(k0, k1, np.random.default_rng(7), 150, sigma=0.0)
+    T = P["T"]
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], rng=0)
+    assert res, res.message
+    g = res.gauge
+    assert g is not None and abs(np.linalg.norm(g) - 1) < 1e-12
+    # the orthographic camera's ray direction in camera 1's frame (independent: from the cameras themselves)
+    d = (P["c0"] if k0 == "orthographic" else P["c1"]).centre[:3]
+    d = T[:3, :3] @ d if k0 == "orthographic" else d
+    assert abs(abs(g @ d) / np.linalg.norm(d) - 1) < 1e-9
+    assert abs(res.t @ g) < 1e-9  # the representative orthogonal to the gauge
+    err = res.t - T[:3, 3]
+    np.testing.assert_allclose(err - (err @ g) * g, 0, atol=1e-7)  # exact up to the gauge
+    assert _rot_err(res.R, T[:3, :3]) < 1e-6
+    # any shift along the gauge fits: the exact matches' Sampson distances do not move
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    for s in (0.5, 10.0):
+        assert sampson_distances(P0, P1, P["px0"], P["px1"], res.R, res.t + s * g).max() < 1e-6
+
+
+def test_orthographic_pair_with_noise_answers_fast():
+    # before: "RANSAC found no motion ... 5000 trials" after 15-45 s at >= 0.5 px (no 6-match root: rank 5)
+    P = random_relpose_problem("orthographic", "oblique", np.random.default_rng(3), 200, sigma=1.0, frac=0.3)
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], rng=0, residual_threshold=3.0)
+    assert res, res.message
+    assert res.trials < 500 and _rot_err(res.R, P["T"][:3, :3]) < 1.0
+
+
+@pytest.mark.parametrize("k0, k1", [("pinhole", "orthographic"), ("orthographic", "orthographic")])
+def test_two_central_cameras_fail_with_the_reason(k0, k1):
+    rng = np.random.default_rng(2)
+    c0, c1 = random_camera(k0, rng), random_camera(k1, rng)
+    px = rng.uniform(0, 200, (30, 2))
+    res = estimate_relative_pose(c0, c1, px, px + 1.0)
+    assert not res and "central" in res.message and "scale" not in res.message.lower() or "t up to scale" in \
+        res.message
+
+
+def test_matches_of_no_common_scene_fail_with_a_reason():
+    # pixels paired at random: no motion explains them; falsy with a reason, not a pose
+    rng = np.random.default_rng(4)
+    c0, c1 = random_camera("two-slit", rng), random_camera("oblique", rng)
+    px0 = rng.uniform([0, 0], [c0.width, c0.height], (150, 2))
+    px1 = rng.uniform([0, 0], [c1.width, c1.height], (150, 2))
+    res = estimate_relative_pose(c0, c1, px0, px1, rng=0, max_trials=300)
+    assert not res
+    assert re.search("no confident motion|no motion stands out|found no motion", res.message), res.message
+
+
+def test_symmetric_sampson_is_the_first_order_distance_in_both_images():
+    P = random_relpose_problem("pushbroom", "pencil", np.random.default_rng(9), 30, sigma=2.0)
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    R, t = P["T"][:3, :3], P["T"][:3, 3]
+    # independent: q from the 6x6 fundamental matrix of the moved camera, its 4D gradient by central differences
+    F = cameras.epipolar.fundamental_matrix(P["c0"], P["c1"].transformed(np.linalg.inv(P["T"])))
+
+    def q(u0, u1):
+        a = cameras.projection.lift(np.concatenate([u0, np.ones((len(u0), 1))], 1))
+        b = cameras.projection.lift(np.concatenate([u1, np.ones((len(u1), 1))], 1))
+        return np.einsum("ni,ij,nj->n", a, F, b)
+
+    u0, u1, h = P["px0"], P["px1"], 1e-4
+    grads = []
+    for k in range(4):
+        e = np.zeros((len(u0), 4))
+        e[:, k] = h
+        grads.append((q(u0 + e[:, :2], u1 + e[:, 2:]) - q(u0 - e[:, :2], u1 - e[:, 2:])) / (2 * h))
+    expected = np.abs(q(u0, u1)) / np.linalg.norm(np.stack(grads, 1), axis=1)
+    np.testing.assert_allclose(sampson_distances(P0, P1, u0, u1, R, t), expected, rtol=1e-5)
+    one_sided = np.abs(q(u0, u1)) / np.linalg.norm(np.stack(grads[2:], 1), axis=1)
+    np.testing.assert_allclose(sampson_distances(P0, P1, u0, u1, R, t, symmetric=False), one_sided, rtol=1e-5)
+
+
+def test_bad_noise_option_is_refused_with_the_choices():
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], noise="left")
+    assert not res and "'both', 'image1'" in res.message
