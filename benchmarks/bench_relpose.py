@@ -1,0 +1,239 @@
+"""Relative pose over a distribution of linear cameras and setups, against an oracle and PoseLib (issue 23).
+
+Run: ``.venv/bin/pip install -e '.[bench]' && nice -n 10 .venv/bin/python benchmarks/bench_relpose.py
+[--trials 4] [--seed0 10000]``. Every kind pair (all 6 kinds, central/non-central included; the 3 central/central
+pairs are checked for a falsy refusal only) gets ``--trials`` problems of ``tests/conftest.py::random_relpose_problem``:
+cameras drawn over each kind's whole family (``random_camera``: field of view, retina size and tilt, slit
+depths and directions, twist, image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
+scene depth, and per trial a condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of
+sigma in {0.5, 1, 2} px on *both* images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px
+from the right pixel), the rest uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default
+``seed0 = 10000`` is the held-out range (the code was developed on seeds below 2000 and the tests' seeds).
+
+Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
+
+* **oracle**: SciPy least squares on the symmetric Sampson distances (written here, from the 6x6 fundamental
+  matrix; first-order maximum likelihood for noise in both images) from the true motion on the true inliers;
+* **lincam**: ``estimate_relative_pose`` (defaults: ``noise="both"``);
+* **PoseLib+S**: an adaptive RANSAC loop (stop at 0.999 confidence, at most 2000 samples) around
+  ``poselib.gen_relpose_6pt`` on the rays, candidates scored by MSAC on the same symmetric Sampson distances,
+  then the same least squares as the oracle on its inliers (PoseLib's RANSAC + pixel-Sampson refinement, the
+  stronger anchor of the issue; PoseLib's own generalized RANSAC never returns with one camera per ray).
+
+Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation error <= 2x the oracle's + 0.05
+(with an orthographic camera, the translation error is measured orthogonal to the unobservable direction, and
+relative to the true ``t``'s part there). A pose is **backwards** when fewer than half of 40 exact held-out matches
+triangulate in front of both retinas. A falsy result counts as a failure (not backwards). Per pair: success
+rate of lincam and PoseLib+S, backwards count, median / max time (s); then success by noise and outlier rate over
+all pairs. Times are wall clock on the machine it runs on, in one process, one after the other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+from conftest import KINDS, random_relpose_problem  # noqa: E402
+
+from cameras.epipolar import OMEGA, estimate_relative_pose  # noqa: E402
+from cameras.lines import line_map  # noqa: E402
+
+CENTRAL = ("pinhole", "orthographic")
+
+
+def rot_err(Ra, Rb):
+    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec())))
+
+
+def pose_F(P0, P1, R, t):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return P0.T @ OMEGA @ line_map(np.linalg.inv(T)) @ P1
+
+
+def sym_sampson(F, u0, u1):
+    """Signed symmetric Sampson distance: q / |grad q| over (x0, y0, x1, y1), q = lift(u0) F lift(u1)."""
+    def lifts(u):
+        x, y = u[:, 0], u[:, 1]
+        one, zero = np.ones_like(x), np.zeros_like(x)
+        L = np.stack([x * x, x * y, x, y * y, y, one], 1)
+        Lx = np.stack([2 * x, y, one, zero, zero, zero], 1)
+        Ly = np.stack([zero, x, zero, 2 * y, one, zero], 1)
+        return L, Lx, Ly
+
+    a, ax, ay = lifts(u0)
+    b, bx, by = lifts(u1)
+    Fb, aF = b @ F.T, a @ F
+    q = np.einsum("ni,ni->n", a, Fb)
+    g = np.stack([np.einsum("ni,ni->n", ax, Fb), np.einsum("ni,ni->n", ay, Fb),
+                  np.einsum("ni,ni->n", aF, bx), np.einsum("ni,ni->n", aF, by)], 1)
+    return q / np.maximum(np.linalg.norm(g, axis=1), 1e-300)
+
+
+def sampson_ls(P0, P1, u0, u1, R, t, gauge=None):
+    """Levenberg-Marquardt on the symmetric Sampson distances from (R, t) (the oracle's and PoseLib+S's)."""
+    def res(q):
+        return sym_sampson(pose_F(P0, P1, Rotation.from_rotvec(q[:3]).as_matrix() @ R, t + q[3:]), u0, u1)
+
+    sol = least_squares(res, np.zeros(6), method="lm", x_scale=np.r_[np.full(3, 1e-3), np.full(3, 1e-2)])
+    return Rotation.from_rotvec(sol.x[:3]).as_matrix() @ R, t + sol.x[3:]
+
+
+def front_fraction(c0, c1, R, t, px0, px1):
+    o0, d0 = c0.rays(px0)
+    o1, d1 = c1.rays(px1)
+    a, u = o0 @ R.T + t, d0 @ R.T
+    w0 = a - o1
+    b = np.einsum("ij,ij->i", u, d1)
+    d = np.einsum("ij,ij->i", u, w0)
+    e = np.einsum("ij,ij->i", d1, w0)
+    den = np.maximum(1 - b * b, 1e-15)
+    return float(np.mean(((b * e - d) / den > 0) & ((e - b * d) / den > 0)))
+
+
+def poselib_s(c0, c1, px0, px1, thr, rng, max_trials=2000):
+    import poselib
+
+    o0, d0 = c0.rays(px0)
+    o1, d1 = c1.rays(px1)
+    P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
+    n = len(px0)
+    best, best_cost, trials, needed = None, np.inf, 0, max_trials
+    while trials < min(needed, max_trials):
+        trials += 1
+        idx = rng.choice(n, 6, replace=False)
+        for pose in poselib.gen_relpose_6pt(list(o0[idx]), list(d0[idx]), list(o1[idx]), list(d1[idx])):
+            R, t = np.asarray(pose.R), np.asarray(pose.t)
+            r = np.abs(sym_sampson(pose_F(P0, P1, R, t), px0, px1))
+            cost = float(np.sum(np.minimum(r, thr) ** 2))
+            if cost < best_cost:
+                best, best_cost = (R, t), cost
+                w = float(np.mean(r < thr))
+                if 0 < w < 1:
+                    den = np.log1p(-(w ** 6))
+                    needed = int(min(np.ceil(np.log(0.001) / den), max_trials)) if den < 0 else max_trials
+    if best is None:
+        return None
+    R, t = best
+    for _ in range(2):  # least squares on the inliers, re-selected once
+        inl = np.abs(sym_sampson(pose_F(P0, P1, R, t), px0, px1)) < thr
+        if inl.sum() < 6:
+            break
+        R, t = sampson_ls(P0, P1, px0[inl], px1[inl], R, t)
+    return R, t
+
+
+def errors(P, est, gauge):
+    """Rotation error (deg) and relative translation error (orthogonal to the gauge direction, if any)."""
+    T = P["T"]
+    R, t = est
+    e, tt = t - T[:3, 3], T[:3, 3].copy()
+    if gauge is not None:
+        e, tt = e - (e @ gauge) * gauge, tt - (tt @ gauge) * gauge
+    return rot_err(R, T[:3, :3]), float(np.linalg.norm(e) / max(np.linalg.norm(tt), 1e-12))
+
+
+def ortho_gauge(P):
+    """The unobservable translation direction in camera 1's frame (independent of lincam's)."""
+    for k, cam in ((0, P["c0"]), (1, P["c1"])):
+        if cam.type == "orthographic":
+            d = cam.centre[:3] / np.linalg.norm(cam.centre[:3])
+            return P["T"][:3, :3] @ d if k == 0 else d
+    return None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=4)
+    ap.add_argument("--seed0", type=int, default=10000)
+    ap.add_argument("--pairs", default="all")
+    ap.add_argument("--no-poselib", action="store_true")
+    args = ap.parse_args()
+    have_poselib = not args.no_poselib
+    if have_poselib:
+        try:
+            import poselib  # noqa: F401
+        except ImportError:
+            have_poselib = False
+            print("(poselib not installed: `pip install -e '.[bench]'` for the PoseLib+S columns)")
+    pairs = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]]
+    if args.pairs != "all":
+        pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
+    rows = []
+    print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")
+    print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max s':>13s} {'PL+S med/max s':>15s}")
+    for p, (k0, k1) in enumerate(pairs):
+        if k0 in CENTRAL and k1 in CENTRAL:
+            rng = np.random.default_rng(args.seed0 + p)
+            P = random_relpose_problem(k0, k1, rng, 50, sigma=1.0)
+            res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"])
+            print(f"{k0 + '/' + k1:26s} refused: {not res} ({getattr(res, 'message', '')[:60]}...)")
+            continue
+        cell = []
+        for i in range(args.trials):
+            rng = np.random.default_rng(args.seed0 + 100 * i + p)
+            n = int(rng.choice([30, 100, 300, 1000, 2000]))
+            sigma = float(rng.choice([0.5, 1.0, 2.0]))
+            frac = float(rng.choice([0.0, 0.2, 0.4]))
+            P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=frac)
+            thr = max(1.5, 3 * sigma)
+            g = ortho_gauge(P)
+            c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
+            P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
+            orc = errors(P, sampson_ls(P0, P1, px0[good], px1[good], P["T"][:3, :3], P["T"][:3, 3]), g)
+            t0 = time.perf_counter()
+            res = estimate_relative_pose(c0, c1, px0, px1, rng=i, residual_threshold=thr)
+            t_lc = time.perf_counter() - t0
+            row = dict(pair=f"{k0}/{k1}", n=n, sigma=sigma, frac=frac, t_lc=t_lc, theta=P["theta_deg"],
+                       baseline=P["baseline"], ok_lc=False, back=False, ok_pl=False, t_pl=np.nan,
+                       msg="" if res else res.message)
+            row["trials"] = res.trials if res else -1
+            if res:
+                e = errors(P, (res.R, res.t), g)
+                row["ok_lc"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
+                row["back"] = front_fraction(c0, c1, res.R, res.t, P["held0"], P["held1"]) < 0.5
+                row["err_lc"] = tuple(round(x, 3) for x in e)
+            if have_poselib:
+                t0 = time.perf_counter()
+                est = poselib_s(c0, c1, px0, px1, thr, np.random.default_rng(i))
+                row["t_pl"] = time.perf_counter() - t0
+                if est is not None:
+                    e = errors(P, est, g)
+                    row["ok_pl"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
+            row["orc"] = orc
+            cell.append(row)
+            rows.append(row)
+            if not row["ok_lc"]:
+                print(f"    miss: n={n} sigma={sigma} out={frac} turn={P['theta_deg']:.1f} b={P['baseline']:.3f} "
+                      f"oracle={orc[0]:.3f}deg/{orc[1]:.3f} lincam={row.get('err_lc')} samples={row['trials']} "
+                      f"{t_lc:.1f}s {row['msg'][:70]}")
+        lc = np.mean([r["ok_lc"] for r in cell])
+        pl = np.mean([r["ok_pl"] for r in cell]) if have_poselib else np.nan
+        tl = [r["t_lc"] for r in cell]
+        tp = [r["t_pl"] for r in cell]
+        print(f"{k0 + '/' + k1:26s} {lc:7.0%} {pl:7.0%} {sum(r['back'] for r in cell):5d} "
+              f"{np.median(tl):6.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):7.2f}/{np.nanmax(tp):6.1f}", flush=True)
+    print("\nby condition (all pairs):")
+    for key, vals in (("sigma", (0.5, 1.0, 2.0)), ("frac", (0.0, 0.2, 0.4)), ("n", (30, 100, 300, 1000, 2000))):
+        for v in vals:
+            sel = [r for r in rows if r[key] == v]
+            if sel:
+                print(f"  {key}={v:<6} trials {len(sel):3d}  lincam {np.mean([r['ok_lc'] for r in sel]):5.0%}  "
+                      f"PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
+                      f"median s lincam {np.median([r['t_lc'] for r in sel]):.2f} "
+                      f"PoseLib+S {np.nanmedian([r['t_pl'] for r in sel]):.2f}")
+    print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
+          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, backwards {sum(r['back'] for r in rows)}, lincam median "
+          f"{np.median([r['t_lc'] for r in rows]):.2f} s (max {np.max([r['t_lc'] for r in rows]):.1f}), PoseLib+S "
+          f"median {np.nanmedian([r['t_pl'] for r in rows]):.2f} s")
+
+
+if __name__ == "__main__":
+    main()
