@@ -17,7 +17,8 @@ Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 * **lincam**: ``estimate_relative_pose`` (defaults: ``noise="both"``);
 * **PoseLib+S**: an adaptive RANSAC loop (stop at 0.999 confidence, at most 2000 samples) around
   ``poselib.gen_relpose_6pt`` on the rays, candidates scored by MSAC on the same symmetric Sampson distances,
-  then the same least squares as the oracle on its inliers (PoseLib's RANSAC + pixel-Sampson refinement, the
+  (200 with an orthographic camera: its gauge leaves the 6-ray problem without a solution), then the same least
+  squares as the oracle on its inliers (PoseLib's RANSAC + pixel-Sampson refinement, the
   stronger anchor of the issue; PoseLib's own generalized RANSAC never returns with one camera per ray).
 
 Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation error <= 2x the oracle's + 0.05
@@ -202,7 +203,9 @@ def main() -> None:
                 row["err_lc"] = tuple(round(x, 3) for x in e)
             if have_poselib:
                 t0 = time.perf_counter()
-                est = poselib_s(c0, c1, px0, px1, thr, np.random.default_rng(i))
+                # with an orthographic camera the 6-ray problem has a gauge (rank 5): gen_relpose_6pt finds no
+                # motion, and 2000 samples took 44-57 s a call, so it gets 200 samples there
+                est = poselib_s(c0, c1, px0, px1, thr, np.random.default_rng(i), 200 if g is not None else 2000)
                 row["t_pl"] = time.perf_counter() - t0
                 if est is not None:
                     e = errors(P, est, g)
