@@ -212,7 +212,7 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
     ``max_turn_deg``, random axis) about the point of camera 0's axis at ``lam D`` that gives that baseline
     (``lam`` at most 2; the rest of the baseline, if any, is a shift backwards and somewhat sideways).
     ``n`` matches and ``held`` held-out exact matches are drawn among the points both cameras see (drawn again,
-    up to 20 times, when too few are seen). Both images get Gaussian noise ``sigma`` px; a fraction ``frac`` of
+    up to 40 times, when too few are seen; after 10, 20 and 30 draws with halved turn and baseline). Both images get Gaussian noise ``sigma`` px; a fraction ``frac`` of
     the matches are outliers, a share ``near_miss`` of them near misses (image-1 pixel moved 3-8 sigma plus
     3-10 px in a random direction: a wrong match close to the right one), the rest uniform over image 1.
 
@@ -220,14 +220,15 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
     ``held1``, ``good`` (inlier mask), ``theta_deg``, ``baseline`` (``|t| / D``), ``depth`` (``D``).
     """
     c0, c1 = random_camera(k0, rng), random_camera(k1, rng)
-    for _ in range(20):
+    for attempt in range(40):
+        shrink = 0.5 ** (attempt // 10)  # after 10, 20, 30 draws without a common view: half the turn and baseline
         z0 = rng.uniform(2, 8)
         z1 = z0 * rng.uniform(1.5, 3)
         D = 0.5 * (z0 + z1)
-        theta = np.radians(rng.uniform(0, max_turn_deg))
+        theta = np.radians(rng.uniform(0, max_turn_deg)) * shrink
         axis = rng.standard_normal(3)
         Q = Rotation.from_rotvec(axis / np.linalg.norm(axis) * theta).as_matrix()  # camera 1's axes in frame 0
-        b = np.exp(rng.uniform(*np.log(baseline))) * D
+        b = np.exp(rng.uniform(*np.log(baseline))) * D * shrink
         # orbit about a point of camera 0's axis at lam D (the scene stays in view), lam up to 2; the rest of the
         # baseline a shift backwards and sideways (a shift across the view loses narrow, orthographic-like views)
         lam = min(b / max(2 * D * np.sin(theta / 2), 1e-12), 2.0)
@@ -257,7 +258,7 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
         if len(X) >= n + held:
             break
     else:
-        raise RuntimeError(f"no co-visible scene for {k0}/{k1} after 20 draws")
+        raise RuntimeError(f"no co-visible scene for {k0}/{k1} after 40 draws")
     X = X[rng.permutation(len(X))[: n + held]]
     u0, u1 = c0.project(X), c1w.project(X)
     p0 = u0[:n] + rng.normal(0, sigma, (n, 2))

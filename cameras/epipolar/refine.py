@@ -285,7 +285,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
                    max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
                    t_floor: float = 0.0, symmetric: bool = False,
                    gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
-                   weights: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
     """Levenberg-Marquardt on the Sampson distances in pixels over the motion (6 parameters).
 
     Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
@@ -317,9 +317,6 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     gauge : (g0, g1)
         Ray direction of an orthographic camera 0 (``g0``, its frame) or 1 (``g1``), else None: ``t`` has no
         component along ``R g0`` (or ``g1``), which no match observes (it is kept at 0).
-    weights : (N,) array_like, optional
-        Non-negative weights ``w_i``: minimizes ``sum_i w_i s_i^2`` (one step of iteratively reweighted least
-        squares).
 
     Returns
     -------
@@ -340,13 +337,6 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     else:
         def residuals(F: np.ndarray) -> np.ndarray:
             return _sampson_batch(F, L0, u1)
-
-    if weights is not None:
-        sw = np.sqrt(np.asarray(weights, dtype=np.float64))
-        plain = residuals
-
-        def residuals(F: np.ndarray) -> np.ndarray:
-            return plain(F) * sw
 
     g0, g1 = gauge
 

@@ -401,7 +401,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
                            max_pruned: int = 10, final_iter: int = 200,
-                           noise: str = "both", final_weights: bool = True) -> RelativePoseEstimate | Any:
+                           noise: str = "both") -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -560,22 +560,6 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
         excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
 
-        def tukey_stage(model: GeneralizedEpipolarModel, inl: np.ndarray) -> GeneralizedEpipolarModel:
-            """Final stage: iteratively reweighted Sampson least squares with Tukey's biweight of scale ``thr``
-            (weights ``(1 - (r / thr)^2)^2`` from the current residuals, 3 rounds): a match near the threshold,
-            most often a near miss that fits by chance, weighs little; the cost is kept only if it decreases."""
-            cand = model
-            for _ in range(3):
-                r = cand.sampson(p0, p1)
-                use = inl & (r < thr)
-                if use.sum() < 6:
-                    break
-                w = (1 - (r[use] / thr) ** 2) ** 2
-                R, t, _ = refine_sampson(P0, P1, p0[use], p1[use], cand.R, cand.t, t_floor=0.1, max_iter=final_iter,
-                                         symmetric=sym, gauge=gauge, weights=w)
-                cand = Model(R, t, P0, P1)
-            return cand
-
         def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
             """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
             r = model.residuals(*data)
@@ -651,9 +635,6 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
             model, inl, more = fixed_point(model)
             rounds += more
-        if final_weights and inl.sum() >= 6:
-            model = tukey_stage(model, inl)
-            inl, _ = msac(model)
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
