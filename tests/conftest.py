@@ -212,8 +212,8 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
     ``max_turn_deg``, random axis) about the point of camera 0's axis at ``lam D`` that gives that baseline
     (``lam`` at most 2; the rest of the baseline, if any, is a shift backwards and somewhat sideways).
     ``n`` matches and ``held`` held-out exact matches are drawn among the points both cameras see (drawn again,
-    up to 40 times, when too few are seen; after 10, 20 and 30 draws with halved turn and baseline). Both images get Gaussian noise ``sigma`` px; a fraction ``frac`` of
-    the matches are outliers, a share ``near_miss`` of them near misses (image-1 pixel moved 3-8 sigma plus
+    up to 40 times, when too few are seen; after 10, 20 and 30 draws with halved turn and baseline). Both images
+    get Gaussian noise ``sigma`` px; a fraction ``frac`` of the matches are outliers, a share ``near_miss`` of them near misses (image-1 pixel moved 3-8 sigma plus
     3-10 px in a random direction: a wrong match close to the right one), the rest uniform over image 1.
 
     Returns a dict: ``c0``, ``c1`` (local cameras), ``T`` (``X1 = T X0``), ``px0``, ``px1``, ``held0``,
