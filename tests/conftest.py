@@ -213,8 +213,9 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
     (``lam`` at most 2; the rest of the baseline, if any, is a shift backwards and somewhat sideways).
     ``n`` matches and ``held`` held-out exact matches are drawn among the points both cameras see (drawn again,
     up to 40 times, when too few are seen; after 10, 20 and 30 draws with halved turn and baseline). Both images
-    get Gaussian noise ``sigma`` px; a fraction ``frac`` of the matches are outliers, a share ``near_miss`` of them near misses (image-1 pixel moved 3-8 sigma plus
-    3-10 px in a random direction: a wrong match close to the right one), the rest uniform over image 1.
+    get Gaussian noise ``sigma`` px; a fraction ``frac`` of the matches are outliers, a share ``near_miss`` of
+    them near misses (image-1 pixel moved 3-8 sigma plus 3-10 px in a random direction: a wrong match close to
+    the right one), the rest uniform over image 1.
 
     Returns a dict: ``c0``, ``c1`` (local cameras), ``T`` (``X1 = T X0``), ``px0``, ``px1``, ``held0``,
     ``held1``, ``good`` (inlier mask), ``theta_deg``, ``baseline`` (``|t| / D``), ``depth`` (``D``).
