@@ -28,7 +28,14 @@ from .geometry import (
     trilinear_residuals,
     trilinear_tensors,
 )
-from .refine import RelativePose, front_of_both, refine_sampson, relative_pose, sampson_leverage
+from .refine import (
+    RelativePose,
+    front_of_both,
+    refine_sampson,
+    relative_pose,
+    sampson_distances,
+    sampson_leverage,
+)
 from .relpose import (
     DEFAULT_ROTATIONS,
     GeneralizedEpipolarModel,
@@ -44,6 +51,7 @@ __all__ = [
     "algebraic_residuals", "epipolar_conic", "epipolar_curve", "essential_matrix", "estimate_relative_pose",
     "fundamental_matrix", "front_of_both", "lift_matrix", "plucker_primal", "ransac", "ray_distances",
     "RectifiedPair", "StereoCompatibility", "rectify", "stereo_compatible", "stereo_partner",
-    "refine_sampson", "relative_pose", "sampson_leverage", "sampson_residuals", "solve_generalized_epipolar",
+    "refine_sampson", "relative_pose", "sampson_distances", "sampson_leverage", "sampson_residuals",
+    "solve_generalized_epipolar",
     "trilinear_residuals", "trilinear_tensors",
 ]

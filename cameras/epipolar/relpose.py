@@ -212,12 +212,14 @@ class GeneralizedEpipolarModel:
     ``GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local)`` returns a class whose
     ``from_estimate(px0, px1, o0, d0, o1, d1)`` runs :func:`solve_generalized_epipolar` on the matches'
     rays (``o, d`` of :meth:`LinearCamera.rays` in each camera's local frame) from each starting rotation,
-    and whose ``residuals(...)`` are the Sampson distances in pixels of image 1 under the pose's 6x6
-    fundamental matrix, ``inf`` for a match whose rays meet behind either retina (cheirality is part of every
-    score; an optional 7th data array, per-match angles in radians, is the ``parallel_tol`` of
-    :func:`front_of_both`). A sample with several distinct roots gives one model holding them all; its first
-    ``residuals`` call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the data
-    (as a complete minimal solver's roots are all scored).
+    and whose ``residuals(...)`` are the Sampson distances in pixels under the pose's 6x6 fundamental matrix
+    (of image 1, or symmetric over both images with ``symmetric=True``), ``inf`` for a match whose rays meet
+    behind either retina (cheirality is part of every score; an optional 7th data array, per-match angles in
+    radians, is the ``parallel_tol`` of :func:`front_of_both`). A root that puts one of its own sample's matches
+    behind a retina is dropped. A sample with several distinct roots gives one model holding them all; its
+    first ``residuals`` call keeps the root with the lowest truncated cost ``sum(min(r, threshold)^2)`` on the
+    data (as a complete minimal solver's roots are all scored). With an orthographic camera the translation
+    along its rays is unobservable (a gauge): the solver keeps ``t`` orthogonal to it and ``min_samples`` is 5.
     """
 
     min_samples = 6
@@ -411,8 +413,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        ``log(1 - p) / log(1 - w^6)`` samples): each sample of 6 matches gives up to ``len(rotations)``
        roots of :func:`solve_generalized_epipolar` (linearized generalized epipolar constraint, then Newton;
        see its derivation), and the root kept is the one with the lowest MSAC score: the truncated sum
-       ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels of image 1, where a match whose rays
-       meet behind either retina counts as an outlier (:func:`front_of_both`: cheirality in every score).
+       ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels (see *noise* below), where a match
+       whose rays meet behind either retina counts as an outlier (:func:`front_of_both`: cheirality in every
+       score; a root behind its own sample's cameras is dropped). With an orthographic camera the samples have
+       5 matches.
        Every sample among the ``local_top`` best so far is locally optimized (two rounds of Sampson least
        squares on its inliers, re-selected), and the best optimum is kept. With ``solver="essential"`` the
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
@@ -430,6 +434,23 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     4. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
        front by the *strict* test (no tolerance, below), steps 1-3 run again with the strict test.
+    5. **Confidence checks** (see Returns): a motion that RANSAC could not have found with
+       ``stop_probability`` or that does not stand out from chance is a falsy result, not a pose.
+
+    **Noise in both images** (``noise="both"``, the default): every score and every least squares above uses
+    the symmetric Sampson distance ``|q| / sqrt(|grad_u0 q|^2 + |grad_u1 q|^2)`` of a match, its first-order
+    distance in pixels to the epipolar variety in the joint image space (``q = lift(u0) F lift(u1)``), the
+    first-order maximum-likelihood criterion for isotropic Gaussian noise of the same sigma in both images; so
+    the final stage (step 2's last Levenberg-Marquardt run on the inliers) minimizes that criterion. It costs
+    one more conic per match than the one-sided distance (about 1.5x per evaluation). ``noise="image1"`` keeps
+    the distance of ``px1`` to the epipolar conic of ``px0`` (the maximum-likelihood criterion when image 0's
+    pixels are exact). With matches from images of different resolutions, the symmetric distance is smaller
+    than image 1's alone (a shift in the coarser image explains more), so a near miss in the finer image is
+    harder to reject.
+
+    **Orthographic cameras.** A shift of an orthographic camera along its rays moves none of them: that part
+    of ``t`` is unobservable; the samples then have 5 matches, ``t`` is the representative orthogonal to the
+    unobservable direction and ``res.gauge`` is that direction (camera 1's frame).
 
     "In front" tolerates nearly parallel rays: a match whose rays (camera 0's moved by the motion) are within
     ``hypot(a0, a1)`` of parallel and point the same way counts as in front, ``a0``, ``a1`` the angles by
@@ -448,7 +469,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     rng : int or Generator
         Seed of the sampler (the result is reproducible).
     residual_threshold : float
-        Inlier threshold in pixels of image 1 (about 3 sigma of the pixel noise, at least 1).
+        Inlier threshold in pixels (about 3 sigma of the pixel noise, at least 1).
     solver : {"6pt", "essential"}
     max_trials : int
         At most this many RANSAC samples.
@@ -457,9 +478,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     max_rounds : int
         Refinement rounds at most.
     rotations : tuple of (3, 3) ndarray, optional
-        Starting rotations of the 6-match solver (default :data:`DEFAULT_ROTATIONS`: the identity and
-        10 degrees about each axis, for cameras that look roughly the same way; give others, e.g. a rough
-        prior, for cameras rotated by more than some tens of degrees: every sample tries each).
+        Starting rotations of the 6-match solver (default :data:`DEFAULT_ROTATIONS`: 35 rotations spread over
+        the turns of up to 45 degrees about any axis; give others, e.g. a rough prior, for local frames turned
+        by more than ~60 degrees: every sample tries each).
     min_trials : int
         At least this many samples (the local 6-match solver reaches the true root from only part of the
         all-inlier samples, so the adaptive count alone stops too early on clean data).
@@ -472,11 +493,17 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         At most this many matches left out for their leverage.
     final_iter : int
         Iterations of each Levenberg-Marquardt run of step 2.
+    noise : {"both", "image1"}
+        Which images carry the pixel noise (see above).
 
     Returns
     -------
     RelativePoseEstimate or EstimationFailure
-        Falsy with ``.message`` on bad input or when no motion is found.
+        Falsy with ``.message`` on bad input, for a degenerate problem (two central cameras: no metric
+        scale), and when no motion is found with confidence: RANSAC ran out of ``max_trials`` before its
+        stopping rule held for the inlier ratio it found (``no confident motion``), or the best motion
+        explains hardly more matches than it does of the same pixels paired at random (``no motion stands
+        out``: ``count < 2 c + 3 sqrt(c) + 4``, ``c`` the mean count over 3 fixed random pairings).
 
     Examples
     --------
