@@ -25,8 +25,10 @@ Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation e
 (with an orthographic camera, the translation error is measured orthogonal to the unobservable direction, and
 relative to the true ``t``'s part there). A pose is **backwards** when fewer than half of 40 exact held-out matches
 triangulate in front of both retinas. A falsy result counts as a failure (not backwards). Per pair: success
-rate of lincam and PoseLib+S, backwards count, median / max time (s); then success by noise and outlier rate over
-all pairs. Times are wall clock on the machine it runs on, in one process, one after the other.
+rate of lincam and PoseLib+S, backwards count, median / max CPU time (s, ``time.process_time``: the machine this
+was measured on was shared, wall clock ran 3-5x the CPU time); then success by noise, outlier rate and match count
+over all pairs, and the totals (with wall-clock medians). A problem whose two views share no scene (two narrow
+views) is redrawn with another seed (counted).
 """
 
 from __future__ import annotations
@@ -167,9 +169,9 @@ def main() -> None:
     pairs = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]]
     if args.pairs != "all":
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
-    rows = []
+    rows, redraws = [], [0]
     print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")
-    print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max s':>13s} {'PL+S med/max s':>15s}")
+    print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max cpu s':>17s} {'PL+S med/max cpu s':>19s}")
     for p, (k0, k1) in enumerate(pairs):
         if k0 in CENTRAL and k1 in CENTRAL:
             rng = np.random.default_rng(args.seed0 + p)
@@ -179,20 +181,27 @@ def main() -> None:
             continue
         cell = []
         for i in range(args.trials):
-            rng = np.random.default_rng(args.seed0 + 100 * i + p)
-            n = int(rng.choice([30, 100, 300, 1000, 2000]))
-            sigma = float(rng.choice([0.5, 1.0, 2.0]))
-            frac = float(rng.choice([0.0, 0.2, 0.4]))
-            P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=frac)
+            for redraw in range(5):  # two narrow views (orthographic / pushbroom) may share no scene: redraw
+                rng = np.random.default_rng(args.seed0 + 100 * i + p + 1_000_000 * redraw)
+                n = int(rng.choice([30, 100, 300, 1000, 2000]))
+                sigma = float(rng.choice([0.5, 1.0, 2.0]))
+                frac = float(rng.choice([0.0, 0.2, 0.4]))
+                try:
+                    P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=frac)
+                    break
+                except RuntimeError:
+                    redraws[0] += 1
+            else:
+                raise RuntimeError(f"{k0}/{k1}: no problem with a common view in 5 seeds")
             thr = max(1.5, 3 * sigma)
             g = ortho_gauge(P)
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
             P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
             orc = errors(P, sampson_ls(P0, P1, px0[good], px1[good], P["T"][:3, :3], P["T"][:3, 3]), g)
-            t0 = time.perf_counter()
+            t0, c0_ = time.perf_counter(), time.process_time()
             res = estimate_relative_pose(c0, c1, px0, px1, rng=i, residual_threshold=thr)
-            t_lc = time.perf_counter() - t0
-            row = dict(pair=f"{k0}/{k1}", n=n, sigma=sigma, frac=frac, t_lc=t_lc, theta=P["theta_deg"],
+            t_lc, cpu_lc = time.perf_counter() - t0, time.process_time() - c0_
+            row = dict(pair=f"{k0}/{k1}", n=n, sigma=sigma, frac=frac, t_lc=t_lc, cpu_lc=cpu_lc, cpu_pl=np.nan, theta=P["theta_deg"],
                        baseline=P["baseline"], ok_lc=False, back=False, ok_pl=False, t_pl=np.nan,
                        msg="" if res else res.message)
             row["trials"] = res.trials if res else -1
@@ -202,11 +211,11 @@ def main() -> None:
                 row["back"] = front_fraction(c0, c1, res.R, res.t, P["held0"], P["held1"]) < 0.5
                 row["err_lc"] = tuple(round(x, 3) for x in e)
             if have_poselib:
-                t0 = time.perf_counter()
+                t0, c0_ = time.perf_counter(), time.process_time()
                 # with an orthographic camera the 6-ray problem has a gauge (rank 5): gen_relpose_6pt finds no
                 # motion, and 2000 samples took 44-57 s a call, so it gets 200 samples there
                 est = poselib_s(c0, c1, px0, px1, thr, np.random.default_rng(i), 200 if g is not None else 2000)
-                row["t_pl"] = time.perf_counter() - t0
+                row["t_pl"], row["cpu_pl"] = time.perf_counter() - t0, time.process_time() - c0_
                 if est is not None:
                     e = errors(P, est, g)
                     row["ok_pl"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
@@ -219,10 +228,10 @@ def main() -> None:
                       f"{t_lc:.1f}s {row['msg'][:70]}")
         lc = np.mean([r["ok_lc"] for r in cell])
         pl = np.mean([r["ok_pl"] for r in cell]) if have_poselib else np.nan
-        tl = [r["t_lc"] for r in cell]
-        tp = [r["t_pl"] for r in cell]
+        tl = [r["cpu_lc"] for r in cell]
+        tp = [r["cpu_pl"] for r in cell]
         print(f"{k0 + '/' + k1:26s} {lc:7.0%} {pl:7.0%} {sum(r['back'] for r in cell):5d} "
-              f"{np.median(tl):6.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):7.2f}/{np.nanmax(tp):6.1f}", flush=True)
+              f"{np.median(tl):10.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):11.2f}/{np.nanmax(tp):6.1f}", flush=True)
     print("\nby condition (all pairs):")
     for key, vals in (("sigma", (0.5, 1.0, 2.0)), ("frac", (0.0, 0.2, 0.4)), ("n", (30, 100, 300, 1000, 2000))):
         for v in vals:
@@ -230,12 +239,15 @@ def main() -> None:
             if sel:
                 print(f"  {key}={v:<6} trials {len(sel):3d}  lincam {np.mean([r['ok_lc'] for r in sel]):5.0%}  "
                       f"PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
-                      f"median s lincam {np.median([r['t_lc'] for r in sel]):.2f} "
-                      f"PoseLib+S {np.nanmedian([r['t_pl'] for r in sel]):.2f}")
+                      f"median cpu s lincam {np.median([r['cpu_lc'] for r in sel]):.2f} "
+                      f"PoseLib+S {np.nanmedian([r['cpu_pl'] for r in sel]):.2f}")
     print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
-          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, backwards {sum(r['back'] for r in rows)}, lincam median "
-          f"{np.median([r['t_lc'] for r in rows]):.2f} s (max {np.max([r['t_lc'] for r in rows]):.1f}), PoseLib+S "
-          f"median {np.nanmedian([r['t_pl'] for r in rows]):.2f} s")
+          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, backwards {sum(r['back'] for r in rows)}, falsy "
+          f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}\n"
+          f"CPU s: lincam median {np.median([r['cpu_lc'] for r in rows]):.2f} (max "
+          f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median {np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
+          f"; wall s: lincam median {np.median([r['t_lc'] for r in rows]):.2f}, PoseLib+S "
+          f"{np.nanmedian([r['t_pl'] for r in rows]):.2f}")
 
 
 if __name__ == "__main__":

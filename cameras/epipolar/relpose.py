@@ -503,7 +503,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         scale), and when no motion is found with confidence: RANSAC ran out of ``max_trials`` before its
         stopping rule held for the inlier ratio it found (``no confident motion``), or the best motion
         explains hardly more matches than it does of the same pixels paired at random (``no motion stands
-        out``: ``count < 2 c + 3 sqrt(c) + 4``, ``c`` the mean count over 3 fixed random pairings).
+        out``: ``count < c + 4 sqrt(c) + k``, ``c`` the mean count over 3 fixed random pairings, ``k`` the
+        sample size).
 
     Examples
     --------
@@ -687,7 +688,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             rp = model.sampson(p0, p1[perm])
             chance.append(int(np.sum((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t, tol))))
         c = float(np.mean(chance))
-        if count < 2 * c + 3 * np.sqrt(c) + 4:
+        if count < c + 4 * np.sqrt(c) + k:  # a wrong motion fits its own sample (k) and what chance gives
             return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
                                      f"and {c:.0f} of them when image 1's pixels are paired at random")
         g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
