@@ -171,7 +171,8 @@ def main() -> None:
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     rows, redraws = [], [0]
     print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")
-    print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max cpu s':>17s} {'PL+S med/max cpu s':>19s}")
+    print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max cpu s':>17s} "
+          f"{'PL+S med/max cpu s':>19s}")
     for p, (k0, k1) in enumerate(pairs):
         if k0 in CENTRAL and k1 in CENTRAL:
             rng = np.random.default_rng(args.seed0 + p)
@@ -201,7 +202,8 @@ def main() -> None:
             t0, c0_ = time.perf_counter(), time.process_time()
             res = estimate_relative_pose(c0, c1, px0, px1, rng=i, residual_threshold=thr)
             t_lc, cpu_lc = time.perf_counter() - t0, time.process_time() - c0_
-            row = dict(pair=f"{k0}/{k1}", n=n, sigma=sigma, frac=frac, t_lc=t_lc, cpu_lc=cpu_lc, cpu_pl=np.nan, theta=P["theta_deg"],
+            row = dict(pair=f"{k0}/{k1}", n=n, sigma=sigma, frac=frac, t_lc=t_lc, cpu_lc=cpu_lc, cpu_pl=np.nan,
+                       theta=P["theta_deg"],
                        baseline=P["baseline"], ok_lc=False, back=False, ok_pl=False, t_pl=np.nan,
                        msg="" if res else res.message)
             row["trials"] = res.trials if res else -1
@@ -245,7 +247,8 @@ def main() -> None:
           f"{np.mean([r['ok_pl'] for r in rows]):.0%}, backwards {sum(r['back'] for r in rows)}, falsy "
           f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}\n"
           f"CPU s: lincam median {np.median([r['cpu_lc'] for r in rows]):.2f} (max "
-          f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median {np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
+          f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median "
+          f"{np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
           f"; wall s: lincam median {np.median([r['t_lc'] for r in rows]):.2f}, PoseLib+S "
           f"{np.nanmedian([r['t_pl'] for r in rows]):.2f}")
 
