@@ -95,7 +95,7 @@ def test_the_six_match_solver_finds_the_exact_motion_from_minimal_samples(k0, k1
         o0, d0 = c0.rays(p0[6 * k:6 * k + 6])
         o1, d1 = c1l.rays(p1[6 * k:6 * k + 6])
         hit = False
-        for R0 in DEFAULT_ROTATIONS:
+        for R0 in DEFAULT_ROTATIONS[:7]:  # the identity and the 10-degree starts (the 25 and 45 follow)
             R, t, rms, ok = solve_generalized_epipolar(o0, d0, o1, d1, R0=R0)
             if ok and rms < 1e-12:
                 # a root: the generalized epipolar constraint holds for the 6 rays

@@ -40,9 +40,10 @@ def test_ransac_count_with_a_tiny_inlier_ratio_is_no_overflow():
 
 
 def test_local_frame_is_rigid_and_gives_the_relative_pose():
-    rng = np.random.default_rng(5)
-    c0w = random_camera("two-slit", rng).transformed(random_rigid(rng))
-    c1w = random_camera("pencil", rng).transformed(random_rigid(rng))
+    # a problem in local frames (X1 = T X0), both cameras then placed in a world frame by a random rigid W
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(5), 60)
+    W = random_rigid(np.random.default_rng(6))
+    c0w, c1w = P["c0"].transformed(W), P["c1"].transformed(W @ np.linalg.inv(P["T"]))
     (l0, F0), (l1, F1) = c0w.local(), c1w.local()
     for F, loc, cw in ((F0, l0, c0w), (F1, l1, c1w)):
         np.testing.assert_allclose(F[:3, :3].T @ F[:3, :3], np.eye(3), atol=1e-12)  # rigid: no scale
@@ -53,19 +54,11 @@ def test_local_frame_is_rigid_and_gives_the_relative_pose():
         ow, dw = cw.rays(px)
         np.testing.assert_allclose(o @ F[:3, :3].T + F[:3, 3], ow, atol=1e-9)  # the same rays, in F
         np.testing.assert_allclose(d @ F[:3, :3].T, dw, atol=1e-9)
-    # exact matches of world points: the estimate is inv(F1) @ F0, the documented convention
-    X = np.zeros((0, 3))
-    sub = np.random.default_rng(1)
-    while len(X) < 60:
-        px = sub.uniform([0, 0], [c0w.width, c0w.height], (400, 2))
-        o, d = c0w.rays(px)
-        Y = o + d * sub.uniform(2, 12, (400, 1))
-        u = c1w.project(Y)
-        X = np.concatenate([X, Y[c1w.visible(Y) & c1w.in_image(np.nan_to_num(u, nan=-1))]])
-    T = np.linalg.inv(F1) @ F0
-    res = estimate_relative_pose(l0, l1, c0w.project(X[:60]), c1w.project(X[:60]), rng=0)
+    # the documented convention: inv(F1) @ F0 is the motion X1 = T X0 the problem was built with
+    np.testing.assert_allclose(np.linalg.inv(F1) @ F0, P["T"], atol=1e-9)
+    res = estimate_relative_pose(l0, l1, P["px0"], P["px1"], rng=0)
     assert res, res.message
-    np.testing.assert_allclose(res.matrix, T, atol=1e-7)
+    np.testing.assert_allclose(res.matrix, np.linalg.inv(F1) @ F0, atol=1e-7)
 
 
 def test_a_large_turn_is_found_not_a_confident_wrong_pose():
