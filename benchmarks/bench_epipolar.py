@@ -103,7 +103,8 @@ def legacy_pose(c0, c1l, tr0, tr1, thr, trial):
 def new_pose(c0, c1l, tr0, tr1, thr, trial):
     from cameras.epipolar import estimate_relative_pose
 
-    res = estimate_relative_pose(c0, c1l, tr0, tr1, rng=trial, residual_threshold=thr)
+    # this benchmark puts the noise in image 1 only: its maximum-likelihood criterion is noise="image1"
+    res = estimate_relative_pose(c0, c1l, tr0, tr1, rng=trial, residual_threshold=thr, noise="image1")
     return (res.R, res.t) if res else None
 
 
