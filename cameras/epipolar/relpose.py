@@ -442,7 +442,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     distance in pixels to the epipolar variety in the joint image space (``q = lift(u0) F lift(u1)``), the
     first-order maximum-likelihood criterion for isotropic Gaussian noise of the same sigma in both images; so
     the final stage (step 2's last Levenberg-Marquardt run on the inliers) minimizes that criterion. It costs
-    one more conic per match than the one-sided distance (about 1.5x per evaluation). ``noise="image1"`` keeps
+    one more conic per match than the one-sided distance (1.7-2.2x its time per evaluation). ``noise="image1"`` keeps
     the distance of ``px1`` to the epipolar conic of ``px0`` (the maximum-likelihood criterion when image 0's
     pixels are exact). With matches from images of different resolutions, the symmetric distance is smaller
     than image 1's alone (a shift in the coarser image explains more), so a near miss in the finer image is
