@@ -296,9 +296,9 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     Gaussian noise of one sigma in both images; the cost is one more conic per match: 1.7-2.2x the time of a
     one-sided evaluation, measured for 1-35 motions and 200-2000 matches). ``R <- exp([w]x) R``,
     ``t <- t + dt``; the Jacobian is a forward difference, its seven poses evaluated in one batch. Steps are
-    shortened so that ``|t|`` stays below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs (two-slit cameras with a short
-    baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a local refinement must stop in
-    the minimum near its start instead of sliding down it.
+    shortened so that ``|t|`` stays below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs
+    (two-slit cameras with a short baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a
+    local refinement must stop in the minimum near its start instead of sliding down it.
 
     Parameters
     ----------
