@@ -76,13 +76,15 @@ def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.n
          t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (K, N) of K motions (K, 3, 3),
     (K, 3) and their Jacobians (K, N, 6) in ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``."""
-    p = np.einsum("nj,kij->kni", o0, R)
-    q = np.einsum("nj,kij->kni", d0, R)
-    a = p + t[:, None, :] - o1
+    n = len(o0)
+    pq = np.concatenate([o0, d0]) @ np.swapaxes(R, 1, 2)  # (K, 2N, 3): R o0 and R d0 in one product
+    p, q = pq[:, :n], pq[:, n:]
+    a = p + (t[:, None, :] - o1)
     b = _cross(q, d1)
-    f = np.einsum("kni,kni->kn", a, b)
+    f = (a * b).sum(axis=-1)
     J = np.empty(f.shape + (6,))
-    J[..., :3] = _cross(p, b) + _cross(q, _cross(d1, a))
+    # q x (d1 x a) = d1 (q . a) - a (q . d1)
+    J[..., :3] = _cross(p, b) + d1 * (q * a).sum(axis=-1)[..., None] - a * (q * d1).sum(axis=-1)[..., None]
     J[..., 3:] = b
     return f, J
 
