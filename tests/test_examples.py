@@ -57,9 +57,18 @@ def test_image_regression_test(tmp_path):
     assert rc == 1 and "1 failed, 1 passed" in out and "DIFFERENT" in out, out
 
 
+def test_relative_pose_from_dataset(tmp_path):
+    out = run(tmp_path, "relative_pose_from_dataset.py", "--out", "ds", "--width", "96", "--height", "72")
+    last = out.strip().splitlines()[-1]
+    angle = float(last.split("rotation error ")[1].split(" deg")[0])
+    t_err = float(last.split("translation error ")[1].split("%")[0]) / 100
+    assert angle < 2.0 and t_err < 0.25, out  # 0.5 px in both images, 20 % wrong: measured 0.3 deg, 3 % at 160x120
+
+
 #: example -> its test here (a new example without a test fails the check below)
 TESTED = {"cubist_mosaic.py": test_cubist_mosaic, "pushbroom_panorama_xml.py": test_pushbroom_panorama_of_an_xml_scene,
-          "stereo_loader.py": test_stereo_loader, "image_regression_test.py": test_image_regression_test}
+          "stereo_loader.py": test_stereo_loader, "image_regression_test.py": test_image_regression_test,
+          "relative_pose_from_dataset.py": test_relative_pose_from_dataset}
 
 
 def test_every_example_is_tested_and_documented():

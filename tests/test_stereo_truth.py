@@ -410,3 +410,16 @@ def test_split_by_scene_is_checked(tmp_path):
         with pytest.raises(renderer.RendererError, match=msg):
             stereo.generate(tmp_path / "x", pairs=1, width=8, height=6, spp=1, **kw)
         assert not (tmp_path / "x").exists()
+
+
+def test_local_pair_gives_the_true_relative_pose(dataset):
+    """X1 = R X0 + t between the local frames, checked on the dataset's own matched world points."""
+    ds = stereo.StereoDataset(dataset)
+    c0, c1, R, t = ds.local_pair(0)
+    (l0, F0), (l1, F1) = ds.camera(0, 0).local(), ds.camera(0, 1).local()
+    X = ds.pair(0).matches["points"][:50]
+    X0 = (np.linalg.inv(F0) @ np.c_[X, np.ones(len(X))].T).T[:, :3]
+    X1 = (np.linalg.inv(F1) @ np.c_[X, np.ones(len(X))].T).T[:, :3]
+    np.testing.assert_allclose(X0 @ R.T + t, X1, atol=1e-9)
+    np.testing.assert_allclose(c1.project(X1), ds.camera(0, 1).project(X), atol=1e-6)  # the same camera, local
+    assert np.allclose(R.T @ R, np.eye(3)) and c0.kind == ds.camera(0, 0).kind

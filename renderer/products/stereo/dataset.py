@@ -438,6 +438,17 @@ class StereoDataset:
             raise ValueError(f"`v`: expected view 0 or 1, got {v!r}")
         return self.pair(i).cameras[v]
 
+    def local_pair(self, i: int) -> tuple[LinearCamera, LinearCamera, np.ndarray, np.ndarray]:
+        """The cameras of item ``i`` in their own rigid frames (:meth:`cameras.LinearCamera.local`) and the true
+        relative pose between those frames: ``(cam0_local, cam1_local, R, t)`` with ``X1 = R @ X0 + t`` for a
+        point ``X0`` of camera 0's frame, ``[[R, t], [0, 1]] = inv(F1) @ F0`` — what
+        :func:`cameras.epipolar.estimate_relative_pose` takes and estimates (``t`` in scene units: metric for
+        non-central cameras)."""
+        cam0, cam1 = self.pair(i).cameras
+        (local0, F0), (local1, F1) = cam0.local(), cam1.local()
+        T = np.linalg.solve(F1, F0)
+        return local0, local1, T[:3, :3], T[:3, 3]
+
     def __getitem__(self, i: int) -> dict[str, np.ndarray]:
         p = self.pair(i)
         out: dict[str, np.ndarray] = {}
