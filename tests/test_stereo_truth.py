@@ -416,7 +416,7 @@ def test_local_pair_gives_the_true_relative_pose(dataset):
     """X1 = R X0 + t between the local frames, checked on the dataset's own matched world points."""
     ds = stereo.StereoDataset(dataset)
     c0, c1, R, t = ds.local_pair(0)
-    (l0, F0), (l1, F1) = ds.camera(0, 0).local(), ds.camera(0, 1).local()
+    (_, F0), (_, F1) = ds.camera(0, 0).local(), ds.camera(0, 1).local()
     X = ds.pair(0).matches["points"][:50]
     X0 = (np.linalg.inv(F0) @ np.c_[X, np.ones(len(X))].T).T[:, :3]
     X1 = (np.linalg.inv(F1) @ np.c_[X, np.ones(len(X))].T).T[:, :3]
