@@ -448,7 +448,7 @@ OOP_CASES = [
     (["regress", "{h}/zero.toml"], "character device"),
     (["stereo", "{h}/fifo.toml", "--out", "ds"], "named pipe"),
     (["mosaic", "{h}/zero.json", "--out", "m.png"], "character device"),
-    (["render", "{h}/fifo.xml", "--camera", "pinhole", "--out", "x.png"], "not a Mitsuba XML file"),
+    (["render", "{h}/fifo.xml", "--camera", "pinhole", "--out", "x.png"], "as a Mitsuba XML file: not a regular file"),
     (["compare", "{h}/fifo.exr", "@ref.exr"], "fifo.exr"),
     (["classify", "{h}/sparse.json"], "1099511627776 bytes"),
     (["render", "{h}/sparse.xml", "--camera", "pinhole", "--out", "x.png"], "1099511627776 bytes"),

@@ -76,7 +76,7 @@ def _film_format(metadata: dict[str, Any] | None) -> str | None:
     try:
         st = json.loads(st) if isinstance(st, str) else st
         fmt = ((st or {}).get("film") or {}).get("pixel_format")
-    except (ValueError, AttributeError, TypeError):
+    except (ValueError, AttributeError, TypeError, RecursionError):  # a header that is no settings object
         return None
     return fmt if isinstance(fmt, str) else None
 
