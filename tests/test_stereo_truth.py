@@ -423,3 +423,24 @@ def test_local_pair_gives_the_true_relative_pose(dataset):
     np.testing.assert_allclose(X0 @ R.T + t, X1, atol=1e-9)
     np.testing.assert_allclose(c1.project(X1), ds.camera(0, 1).project(X), atol=1e-6)  # the same camera, local
     assert np.allclose(R.T @ R, np.eye(3)) and c0.kind == ds.camera(0, 0).kind
+
+
+def test_flow_files_are_middlebury_flo_of_the_correspondences(tmp_path):
+    """Issue 26 item 5: `--flow` writes the correspondences as `.flo` (read here with the format's spec, not
+    lincam's code): magic 202021.25, width, height, rows of (u, v); 1e10 where not visible in both."""
+    out = tmp_path / "fl"
+    stereo.generate(out, pairs=1, kinds=["two-slit", "oblique"], width=W, height=H, spp=1, seed=2, flow=True,
+                    stream=open("/dev/null", "w"))  # noqa: SIM115
+    pair = stereo.load(out)[0]
+    for v in (0, 1):
+        raw = (pair.path / f"flow{v}.flo").read_bytes()
+        assert np.frombuffer(raw[:4], "<f4")[0] == 202021.25 and raw[:4] == b"PIEH"
+        w, h = np.frombuffer(raw[4:12], "<i4")
+        flo = np.frombuffer(raw[12:], "<f4").reshape(h, w, 2)
+        corr = pair.truth(v)["corr"]
+        ok = np.isfinite(corr[..., 0])
+        assert (w, h) == (W, H) and ok.any() and (~ok).any()
+        jj, ii = np.nonzero(ok)
+        np.testing.assert_allclose(flo[ok], corr[ok] - np.stack([ii, jj], 1) - 0.5, atol=1e-4)
+        assert (flo[~ok] == np.float32(1e10)).all()
+    assert json.loads((out / "dataset.json").read_text())["settings"]["flow"] is True

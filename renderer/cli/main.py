@@ -220,6 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "(Middlebury layout: disp0/disp1.pfm, masks, calib.txt, rows.npz)")
     st.add_argument("--rays", action="store_const", const=True, default=None,
                     help="also write each view's ray field at pixel centres (rays0.npz, rays1.npz)")
+    st.add_argument("--flow", action="store_const", const=True, default=None,
+                    help="also write each view's correspondences as optical flow (flow0.flo, flow1.flo: Middlebury)")
     st.add_argument("--baseline", type=_floats, default=None, metavar="MIN,MAX",
                     help="baseline range (default 0.03,0.08 of the viewing distance; see --baseline-in)")
     st.add_argument("--baseline-in", dest="baseline_in", choices=("depth", "scene"), default=None,

@@ -24,7 +24,7 @@ def cmd_stereo(args: argparse.Namespace) -> int:
             raise CLIError(f"CONFIG: expected a .toml file, got {args.config!r}")
         cfg = read_data_file(args.config, "CONFIG", CLIError)
         unknown = set(cfg) - {"out", "pairs", "kinds", "scenes", "width", "height", "spp", "seed", "stride",
-                              "rectified", "rays", "baseline", "baseline_in", "viewpoints", "kind_pairs",
+                              "rectified", "rays", "flow", "baseline", "baseline_in", "viewpoints", "kind_pairs",
                               "kind_sampling", "split", "split_by"}
         if unknown:
             raise CLIError(f"CONFIG {args.config}: unknown key(s) {sorted(unknown)}")
@@ -41,7 +41,7 @@ def cmd_stereo(args: argparse.Namespace) -> int:
             raise CLIError(f"CONFIG {args.config}: `{name}`: expected a non-empty list of names, got {v!r}")
         if name in cfg and name == "out" and (not isinstance(v, str) or not v.strip()):
             raise CLIError(f"CONFIG {args.config}: `out`: expected a folder name, got {v!r}")
-        if name in cfg and name in ("rectified", "rays") and not isinstance(v, bool):
+        if name in cfg and name in ("rectified", "rays", "flow") and not isinstance(v, bool):
             raise CLIError(f"CONFIG {args.config}: `{name}`: expected true or false, got {v!r}")
         if name in cfg and name in ("baseline", "split") and (
                 not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
@@ -68,7 +68,8 @@ def cmd_stereo(args: argparse.Namespace) -> int:
              height=opt("height", 240), spp=opt("spp", 64), seed=opt("seed", 0, 0, SEED_MAX),
              stride=opt("stride", 1), command="lincam " + " ".join(sys.argv[1:]), variant=args.variant,
              executor=args.executor, address=args.address, workers=args.workers, gpus_per_task=args.gpus,
-             rectified=bool(opt("rectified", False)), rays=bool(opt("rays", False)), baseline=opt("baseline", None),
+             rectified=bool(opt("rectified", False)), rays=bool(opt("rays", False)),
+             flow=bool(opt("flow", False)), baseline=opt("baseline", None),
              baseline_in=opt("baseline_in", "depth"), viewpoints=opt("viewpoints", "default"),
              kind_pairs=opt("kind_pairs", None), kind_sampling=opt("kind_sampling", "cycle"),
              split=opt("split", None), split_by=opt("split_by", "pair"))

@@ -17,7 +17,7 @@ from cameras.safeio import MAX_IMAGE_FILE, check_input
 from ..errors import ImageIOError, WriteError
 
 __all__ = ["PIXEL_FORMAT_CHANNELS", "write_exr", "exr_planes", "read_exr", "read_pixels", "write_png", "write_pfm",
-           "read_pfm", "to_srgb8", "atomic_path"]
+           "read_pfm", "write_flo", "FLO_MAGIC", "FLO_UNKNOWN", "to_srgb8", "atomic_path"]
 
 
 def _reason(path: Path, oiio_msg: str) -> str:
@@ -217,6 +217,26 @@ def write_pfm(path: str | os.PathLike, image: np.ndarray) -> None:
         raise ImageIOError(f"write_pfm: expected an (H, W) or (H, W, 3) image, got shape {a.shape}")
     header = f"{'PF' if a.ndim == 3 else 'Pf'}\n{a.shape[1]} {a.shape[0]}\n-1.0\n".encode("ascii")
     write_bytes_atomic(path, header + np.ascontiguousarray(a[::-1]).tobytes())
+
+
+#: Middlebury ``.flo`` files: the magic float (the bytes ``PIEH``), and the value of an unknown flow component
+#: (readers treat any ``|u| > 1e9`` as unknown).
+FLO_MAGIC, FLO_UNKNOWN = 202021.25, 1e10
+
+
+def write_flo(path: str | os.PathLike, flow: np.ndarray) -> None:
+    """Write an (H, W, 2) optical flow (u, v in pixels) as a Middlebury ``.flo`` file atomically.
+
+    The format: float32 :data:`FLO_MAGIC`, int32 width, int32 height, then the rows top to bottom of
+    interleaved float32 ``u, v`` (little-endian). NaN (no flow) is written as :data:`FLO_UNKNOWN`, as
+    Middlebury's own files mark unknown flow (OpenCV's ``readOpticalFlow`` reads the file as it is).
+    """
+    a = np.asarray(flow, dtype=np.float64)
+    if a.ndim != 3 or a.shape[2] != 2:
+        raise ImageIOError(f"write_flo: expected an (H, W, 2) flow, got shape {a.shape}")
+    a = np.where(np.isfinite(a), a, FLO_UNKNOWN).astype("<f4")
+    header = np.array([FLO_MAGIC], "<f4").tobytes() + np.array([a.shape[1], a.shape[0]], "<i4").tobytes()
+    write_bytes_atomic(path, header + np.ascontiguousarray(a).tobytes())
 
 
 def read_pfm(path: str | os.PathLike) -> np.ndarray:

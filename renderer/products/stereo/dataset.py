@@ -40,7 +40,7 @@ from cameras.safeio import MAX_IMAGE_FILE, check_input, load_npz
 
 from ...errors import DatasetBusyError, RendererError
 from ...pipeline.executor import check_gpus, run_tasks
-from ...pipeline.imageio import read_exr, read_pfm, to_srgb8, write_exr, write_pfm, write_png
+from ...pipeline.imageio import read_exr, read_pfm, to_srgb8, write_exr, write_flo, write_pfm, write_png
 from ...pipeline.limits import check_render_size, check_seed
 from ...pipeline.progress import Progress
 from ...pipeline.render import film_channels, load_scene, scene_viewpoint
@@ -73,7 +73,7 @@ PAIR_FILES = ("im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.jso
               "epipolar.json", "mask0nocc.png", "gt0.exr", "gt1.exr", "depth0.pfm", "depth1.pfm", "status0.png",
               "status1.png")
 #: The settings a rerun must repeat to extend or complete a dataset.
-_SAME_SETTINGS = ("kinds", "scenes", "width", "height", "spp", "seed", "stride", "variant", "rectified", "rays",
+_SAME_SETTINGS = ("kinds", "scenes", "width", "height", "spp", "seed", "stride", "variant", "rectified", "rays", "flow",
                   "baseline", "baseline_in", "viewpoints", "kind_pairs", "kind_sampling", "split", "split_by")
 
 
@@ -613,6 +613,8 @@ def _finalize_pair(tmp: Path, final: Path, entry: dict[str, Any], settings: dict
         need += ("disp0.pfm", "calib.txt")
     if settings.get("rays"):
         need += ("rays0.npz", "rays1.npz")
+    if settings.get("flow"):
+        need += ("flow0.flo", "flow1.flo")
     files = {}
     for name in need:
         try:
@@ -824,6 +826,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
             if settings.get("rays"):
                 rf = ray_field(cam)
                 np.savez_compressed(tmp / f"rays{view}.npz", **rf)
+            if settings.get("flow"):  # the correspondences as optical flow, for pairs no row-searching matcher can use
+                centres = np.stack(np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5), axis=2)
+                write_flo(tmp / f"flow{view}.flo", gt["corr"] - centres)
         del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
         m = ground_truth_matches(None, cam0, cam1, stride, truth=truth[0])
         rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
@@ -864,6 +869,9 @@ def dataset_readme(settings: dict[str, Any]) -> str:
             if settings.get("rectified") else "")
     rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
             if settings.get("rays") else "")
+    rays += ("\n- `flow0.flo`, `flow1.flo`: `corr - pixel centre` of each view as optical flow (Middlebury `.flo`: "
+             "float32 202021.25, int32 width, height, then rows of u, v; 1e10 where not visible in both)."
+             if settings.get("flow") else "")
     return f"""# lincam stereo dataset (format version {FORMAT_VERSION})
 
 Made by lincam {cameras.__version__}; settings in `dataset.json` (`settings`), one entry per pair in
@@ -946,6 +954,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
              seed: int = 0, stride: int = 1, command: str | None = None, stream: Any = None,
              variant: str | None = None, executor: str | None = None, address: str | None = None,
              workers: int | None = None, gpus_per_task: float = 0.0, rectified: bool = False, rays: bool = False,
+             flow: bool = False,
              baseline: tuple[float, float] | None = None, baseline_in: str = "depth", viewpoints: str = "default",
              kind_pairs: Sequence[Sequence[str]] | None = None, kind_sampling: str = "cycle",
              split: Sequence[float] | None = None, split_by: str = "pair") -> Dataset:
@@ -955,10 +964,12 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     (or ``kind_pairs``; drawn at random with ``kind_sampling="random"``) and its scene through
     ``scene_names`` (``random``: a new random scene per pair). ``baseline`` = (MIN, MAX) in fractions of the
     viewing distance (``baseline_in="depth"``, default 0.03-0.08) or scene units (``"scene"``);
-    ``viewpoints="random"`` draws view 0's eye in the scene's eye region; ``rectified`` makes pinhole pairs
-    in Middlebury's rectified layout with ``disp0.pfm`` and ``calib.txt``; ``rays`` writes each view's ray
-    field; ``split`` = (train, val, test) fractions assigns each pair to a split in the manifest, each pair on
-    its own (``split_by="pair"``) or every pair of a scene to one split (``"scene"``, :func:`scene_split`).
+    ``viewpoints="random"`` draws view 0's eye in the scene's eye region; ``rectified`` makes rectified pairs
+    of the stereo-compatible families (pinhole, two-slit, pushbroom, pencil same-kind pairs) in Middlebury's
+    layout (``disp0.pfm``, ``disp1.pfm``, ``calib.txt``, ``rows.npz``); ``rays`` writes each view's ray field;
+    ``flow`` each view's correspondences as Middlebury ``.flo`` optical flow; ``split`` = (train, val, test)
+    fractions assigns each pair to a split in the manifest, each pair on its own (``split_by="pair"``) or
+    every pair of a scene to one split (``"scene"``, :func:`scene_split`).
 
     A finished pair folder is skipped on a rerun; each pair is written into a temporary folder, given a
     complete-marker (``complete.json``) and renamed into place, and ``dataset.json`` is rebuilt from the
@@ -1013,6 +1024,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     mkdir_mode(outp)
     settings = {"pairs": pairs, "kinds": kinds, "scenes": scene_names, "width": width, "height": height, "spp": spp,
                 "seed": seed, "stride": stride, "variant": v, "rectified": bool(rectified), "rays": bool(rays),
+                "flow": bool(flow),
                 "baseline": list(baseline), "baseline_in": baseline_in, "viewpoints": viewpoints,
                 "kind_pairs": [list(p) for p in kp] if kp else None, "kind_sampling": kind_sampling,
                 "split": list(split) if split else None, "split_by": split_by if split else None}
