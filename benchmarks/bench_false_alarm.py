@@ -1,45 +1,189 @@
-"""False-alarm rate of `renderer.products.regression.compare` over same-distribution seeds (alpha 0.01, Sidak).
+"""False-alarm rate and power of lincam's image regression test (`renderer.products.regression.compare`).
 
-Run: ``.venv/bin/python benchmarks/bench_false_alarm.py [--seeds 50]``. For the Cornell box through a
-two-slit camera (40x30), one 16384-spp moment reference, then ``--seeds`` independent renders per spp:
-prints how many each criterion (``fwer``: any pixel value rejected; ``mitsuba``: < 99.75 % pass) calls
-different. A correct test sits near alpha; heavy-tailed Monte Carlo estimates push ``fwer`` above it at low spp.
+False alarms: for every (scene, camera kind) cell, one reference made as the docs say (``render_reference``:
+``--ref-spp`` samples in 256 batches, mean, per-sample variance and third moment, box filter, independent
+sampler), then ``--seeds`` independent same-distribution renders per ``spp``; each criterion's count of
+"different" verdicts is printed with the one-sided binomial p-value ``P(X >= count | seeds, alpha)`` (a cell
+whose p-value is below 0.01 is flagged ``EXCESS``).
+
+Power (``--power``): on ``--power-cells`` (default the Cornell box, pinhole and two-slit), the probability that
+the test says "different" for four regressions, by spp, over ``--power-seeds`` renders each: the camera moved by
+a quarter pixel (along its retina's x), the light 2 % brighter, the small box's albedo +5 % (the box covers the
+share of the image printed), the small box removed.
+
+Runs (2 shared cores; the whole grid is hours, ``--cells`` picks a part)::
+
+    .venv/bin/python benchmarks/bench_false_alarm.py --spp 16 64 256 --seeds 200 --json far.jsonl
+    .venv/bin/python benchmarks/bench_false_alarm.py --cells cornell-box:pinhole --spp 1024 4096 --seeds 200
+    .venv/bin/python benchmarks/bench_false_alarm.py --no-far --power --power-seeds 40
+
+Each result is one JSON line in ``--json`` (appended as it is measured, so a stopped run keeps its cells).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import json
+import math
+import time
+from typing import Any
 
 import mitsuba as mi
+import numpy as np
 
+import cameras
 import renderer
+import scenes
 from renderer.pipeline.render import default_camera, film_channels, scene_dict
-from renderer.products.regression.compare import Image, compare
-from renderer.products.regression.references import render_moments
+from renderer.products.regression.compare import CRITERIA, Image, compare
+from renderer.products.regression.references import render_reference
+
+
+def binom_sf(k: int, n: int, p: float) -> float:
+    """P(X >= k) for X ~ Binomial(n, p)."""
+    return float(sum(math.comb(n, i) * p ** i * (1 - p) ** (n - i) for i in range(k, n + 1)))
+
+
+def render(scene: str, cam: Any, spp: int, seed: int, edit: Any = None) -> np.ndarray:
+    d = scene_dict(scene, cam, spp=spp, seed=seed, rfilter={"type": "box"})
+    if edit is not None:
+        d = copy.deepcopy(d)
+        edit(d)
+    sc = mi.load_dict(d)
+    mi.render(sc, spp=spp, seed=seed)
+    return film_channels(sc.sensors()[0].film())["rgb"]
+
+
+class Renderer:
+    """One loaded scene re-rendered with many seeds (the kernel is compiled once)."""
+
+    def __init__(self, scene: str, cam: Any, spp: int, edit: Any = None) -> None:
+        d = scene_dict(scene, cam, spp=spp, seed=0, rfilter={"type": "box"})
+        if edit is not None:
+            edit(d)
+        self.sc, self.spp = mi.load_dict(d), spp
+
+    def __call__(self, seed: int) -> np.ndarray:
+        mi.render(self.sc, spp=self.spp, seed=seed)
+        return film_channels(self.sc.sensors()[0].film())["rgb"]
+
+
+def emit(path: str | None, rec: dict) -> None:
+    if path:
+        with open(path, "a") as f:
+            f.write(json.dumps(rec) + "\n")
+
+
+def make_ref(scene: str, cam: Any, ref_spp: int, seed: int) -> Image:
+    mean, var, m3 = render_reference(scene, cam, ref_spp, seed=seed)
+    return Image(mean, var, "xyz", {"spp": str(ref_spp)}, m3=m3)
+
+
+def false_alarms(args: argparse.Namespace) -> None:
+    cells = [c.split(":") for c in args.cells] if args.cells else [(s, k) for s in args.scenes for k in args.kinds]
+    for ci, (scene, kind) in enumerate(cells):
+        cam = default_camera(scene, kind, args.width, args.height)
+        t0 = time.perf_counter()
+        ref = make_ref(scene, cam, args.ref_spp, seed=900 + ci)
+        t_ref = time.perf_counter() - t0
+        for spp in args.spp:
+            r = Renderer(scene, cam, spp)
+            alarms = dict.fromkeys(args.criteria, 0)
+            t0 = time.perf_counter()
+            for s in range(args.seeds):
+                img = Image(r(100_000 + 1000 * spp + s))
+                for c in alarms:
+                    alarms[c] += not compare(img, ref, spp=spp, alpha=args.alpha, criterion=c)[0].same
+            pv = {c: binom_sf(a, args.seeds, args.alpha) for c, a in alarms.items()}
+            rec = {"kind": "far", "scene": scene, "camera": kind, "spp": spp, "seeds": args.seeds,
+                   "alpha": args.alpha, "ref_spp": args.ref_spp, "size": [args.width, args.height],
+                   "alarms": alarms, "p_value": pv, "seconds": round(time.perf_counter() - t0, 1),
+                   "ref_seconds": round(t_ref, 1)}
+            emit(args.json, rec)
+            txt = ", ".join(f"{c} {a}/{args.seeds}{' EXCESS' if pv[c] < 0.01 else ''}" for c, a in alarms.items())
+            print(f"{scene:13s} {kind:12s} {spp:5d} spp: false alarms {txt}  ({rec['seconds']} s)", flush=True)
+
+
+def _cornell_edits() -> dict[str, Any]:
+    def brighter(d: dict) -> None:
+        v = d["light"]["emitter"]["radiance"]["value"]
+        d["light"]["emitter"]["radiance"]["value"] = [1.02 * x for x in v]
+
+    def albedo(d: dict) -> None:
+        b = copy.deepcopy(d["white"])
+        b["reflectance"]["value"] = [1.05 * x for x in b["reflectance"]["value"]]
+        d["small-box"]["bsdf"] = b
+
+    def removed(d: dict) -> None:
+        del d["small-box"]
+
+    return {"light +2%": brighter, "small-box albedo +5%": albedo, "small-box removed": removed}
+
+
+def _coverage(cam: Any) -> float:
+    """Share of the image the Cornell box's small box covers (it alone, white and emitting, direct light only)."""
+    d = scene_dict("cornell-box", cam, spp=16, seed=0, rfilter={"type": "box"})
+    keep = {k: v for k, v in d.items() if k in ("type", "sensor", "small-box")}
+    keep["small-box"] = dict(keep["small-box"], bsdf={"type": "diffuse"}, emitter={"type": "area", "radiance": {"type": "rgb", "value": 1.0}})
+    keep["integrator"] = {"type": "direct"}
+    sc = mi.load_dict(keep)
+    mi.render(sc, spp=64, seed=0)
+    return float(np.mean(film_channels(sc.sensors()[0].film())["rgb"][:, :, 1] > 0.5))
+
+
+def power(args: argparse.Namespace) -> None:
+    for ci, cell in enumerate(args.power_cells):
+        scene, kind = cell.split(":")
+        if scene != "cornell-box":
+            raise SystemExit("--power-cells: the regressions are defined on the cornell-box scene")
+        cam = default_camera(scene, kind, args.width, args.height)
+        ref = make_ref(scene, cam, args.ref_spp, seed=700 + ci)
+        T = np.eye(4)
+        T[:3, 3] = 0.25 * np.asarray(cam.ex, dtype=np.float64)  # a quarter of a pixel along the retina's x
+        cases: list[tuple[str, Any, Any]] = [("camera moved 0.25 px", cam.transformed(T), None)]
+        cases += [(name, cam, e) for name, e in _cornell_edits().items()]
+        cover = _coverage(cam)
+        print(f"{scene} {kind}: the small box covers {cover:.1%} of the image", flush=True)
+        for name, c, edit in cases:
+            for spp in args.spp:
+                r = Renderer(scene, c, spp, edit)
+                hits = dict.fromkeys(args.criteria, 0)
+                for s in range(args.power_seeds):
+                    img = Image(r(200_000 + 1000 * spp + s))
+                    for crit in hits:
+                        hits[crit] += not compare(img, ref, spp=spp, alpha=args.alpha, criterion=crit)[0].same
+                rec = {"kind": "power", "scene": scene, "camera": kind, "change": name, "spp": spp,
+                       "seeds": args.power_seeds, "alpha": args.alpha, "ref_spp": args.ref_spp,
+                       "size": [args.width, args.height], "detected": hits, "small_box_cover": cover}
+                emit(args.json, rec)
+                txt = ", ".join(f"{k} {v}/{args.power_seeds}" for k, v in hits.items())
+                print(f"{scene:11s} {kind:9s} {name:22s} {spp:5d} spp: detected {txt}", flush=True)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument("--scenes", nargs="+", default=[s for s in scenes.names()])
+    ap.add_argument("--kinds", nargs="+", default=list(cameras.VIEW_KINDS))
+    ap.add_argument("--cells", nargs="+", default=None, help="SCENE:KIND pairs instead of --scenes x --kinds")
+    ap.add_argument("--spp", nargs="+", type=int, default=[16, 64, 256, 1024, 4096])
+    ap.add_argument("--seeds", type=int, default=200)
+    ap.add_argument("--ref-spp", type=int, default=16384)
+    ap.add_argument("--width", type=int, default=32)
+    ap.add_argument("--height", type=int, default=24)
     ap.add_argument("--alpha", type=float, default=0.01)
+    ap.add_argument("--criteria", nargs="+", default=list(CRITERIA), choices=CRITERIA)
+    ap.add_argument("--no-far", action="store_true", help="skip the false-alarm table")
+    ap.add_argument("--power", action="store_true", help="measure the power curves too")
+    ap.add_argument("--power-cells", nargs="+", default=["cornell-box:pinhole", "cornell-box:two-slit"])
+    ap.add_argument("--power-seeds", type=int, default=40)
+    ap.add_argument("--json", default=None, help="append one JSON line per measured cell to this file")
     args = ap.parse_args()
     renderer.set_variant("llvm_ad_rgb")
-    for scene, kind in (("cornell-box", "two-slit"), ("checker-room", "pencil")):
-        cam = default_camera(scene, kind, 40, 30)
-        mean, var = render_moments(scene, cam, 16384, seed=4242)
-        ref = Image(mean, var, "xyz")
-        for spp in (64, 256, 1024):
-            alarms = {"fwer": 0, "mitsuba": 0}
-            for s in range(args.seeds):
-                d = scene_dict(scene, cam, spp=spp, seed=10_000 + s, rfilter={"type": "box"})
-                sc = mi.load_dict(d)
-                mi.render(sc, spp=spp, seed=10_000 + s)
-                img = Image(film_channels(sc.sensors()[0].film())["rgb"])
-                for c in alarms:
-                    alarms[c] += not compare(img, ref, spp=spp, alpha=args.alpha, criterion=c)[0].same
-            print(f"{scene:13s} {kind:9s} {spp:5d} spp: false alarms fwer {alarms['fwer']}/{args.seeds} "
-                  f"({alarms['fwer'] / args.seeds:.0%}), mitsuba {alarms['mitsuba']}/{args.seeds} (alpha {args.alpha})",
-                  flush=True)
+    if not args.no_far:
+        false_alarms(args)
+    if args.power:
+        power(args)
 
 
 if __name__ == "__main__":

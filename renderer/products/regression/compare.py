@@ -15,14 +15,19 @@ from cameras.atomic import write_text_atomic
 
 from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
-from .stats import RGB_TO_XYZ, rgb_to_xyz
+from .stats import POOLED_BLOCK, POOLED_CLIP, RGB_TO_XYZ, pooled_test, rgb_to_xyz
 
-__all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
+__all__ = ["CRITERIA", "DEFAULT_CRITERION", "Image", "CompareResult", "load_image", "compare", "compare_files",
+           "heatmap", "DEFAULT_ALPHA",
            "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
            "heatmap_with_legend",
            "render_settings", "settings_differences"]
 
 DEFAULT_ALPHA = 0.01
+#: The z-test criteria: ``pooled`` (default, :func:`renderer.products.regression.stats.pooled_test`), ``fwer``
+#: (any pixel value rejected, Sidak) and ``mitsuba`` (fewer than 99.75 % of the pixels pass, Sidak).
+CRITERIA = ("pooled", "fwer", "mitsuba")
+DEFAULT_CRITERION = "pooled"
 #: Without variance: the images count as the same when PSNR >= this (dB, peak = the reference's 99.9th
 #: percentile) and relative MSE <= :data:`DEFAULT_REL_MSE`.
 DEFAULT_PSNR = 35.0
@@ -38,14 +43,15 @@ QUANTIZATION_MSE = 2.0 / 12.0
 @dataclass
 class Image:
     """A loaded image: ``rgb`` (H, W, 3) linear, optional per-sample ``var`` (H, W, 3), its colour ``space``
-    (``"rgb"`` or ``"xyz"``), metadata (``spp`` when known) and, for 8-bit files, the stored sRGB ``codes``
-    (H, W, 3) uint8."""
+    (``"rgb"`` or ``"xyz"``), metadata (``spp`` when known), for 8-bit files the stored sRGB ``codes``
+    (H, W, 3) uint8, and for references the per-sample third central moment ``m3`` (H, W, 3) when stored."""
 
     rgb: np.ndarray
     var: np.ndarray | None = None
     space: str = "rgb"
     meta: dict[str, Any] = field(default_factory=dict)
     codes: np.ndarray | None = None
+    m3: np.ndarray | None = None
 
     @property
     def eight_bit(self) -> bool:
@@ -90,7 +96,9 @@ def load_image(path: str | Path) -> Image:
     if all(f"mean.{c}" in ch for c in "RGB"):
         mean = np.stack([ch[f"mean.{c}"] for c in "RGB"], axis=2).astype(np.float64)
         var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
-        return Image(mean, var, meta.get("space", "xyz").lower(), meta)
+        m3 = (np.stack([ch[f"m3.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+              if all(f"m3.{c}" in ch for c in "RGB") else None)
+        return Image(mean, var, meta.get("space", "xyz").lower(), meta, m3=m3)
     if all(c in ch for c in "RGB"):
         rgb = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float64)
         return Image(rgb, None, "rgb", meta)
@@ -120,10 +128,20 @@ class CompareResult:
     region: tuple[int, int, int, int] | None = None  # x, y, w, h of the largest differing region
     thresholds: dict[str, float] = field(default_factory=dict)
     message: str = ""
+    pooled: dict[str, Any] | None = None  # the parts of the ``pooled`` criterion
 
     def summary(self) -> str:
         verdict = "SAME" if self.same else "DIFFERENT"
-        if self.method == "z-test":
+        if self.method == "z-test" and self.criterion == "pooled" and self.pooled is not None:
+            p = self.pooled
+            why = [w for w, k in (("global", "global_rejected"), ("local", "local_rejected"),
+                                  ("scatter", "scatter_rejected")) if p[k]]
+            s = (f"{verdict} (pooled z-test, alpha {self.alpha}{', rejected by ' + ' and '.join(why) if why else ''}):"
+                 f" global |Z| {p['global_z']:.2f} (limit {self.thresholds['global']:.2f}); "
+                 f"{p['local_rejected']} of {p['local_tested']} blocks rejected; scatter t {p['scatter_t']:.2f} "
+                 f"(limit {self.thresholds['scatter']:.2f}); worst pixel |z| {self.worst_z:.2f}"
+                 + ("" if p["skew_known"] else "; the reference has no third moment: no skew correction"))
+        elif self.method == "z-test":
             s = (f"{verdict} (z-test, {self.criterion}): {self.rejected_pixels} of {self.pixels} pixels rejected "
                  f"({self.rejected} of {self.values} channel values) at Sidak alpha {self.alpha_sidak:.2e} (alpha "
                  f"{self.alpha}); worst z {self.worst_z:.2f}")
@@ -156,15 +174,19 @@ def _largest_region(mask: np.ndarray) -> tuple[int, int, int, int] | None:
 
 
 def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = DEFAULT_ALPHA,
-            criterion: str = "fwer", psnr_min: float | None = None,
+            criterion: str = DEFAULT_CRITERION, psnr_min: float | None = None,
             rel_mse_max: float = DEFAULT_REL_MSE) -> tuple[CompareResult, np.ndarray]:
     """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (``|z|`` or ``|difference|``).
 
-    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator), each pixel value gets
-    ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``; the Sidak threshold is
-    ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values. ``criterion="fwer"`` (default) calls the
-    images different when any ``p < alpha_s`` (false-alarm rate ~ ``alpha``); ``"mitsuba"`` only when fewer
-    than 99.75 % of the pixels pass, as Mitsuba's render suite does. Without variance: PSNR (peak = the
+    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator): ``criterion="pooled"``
+    (default) is :func:`renderer.products.regression.stats.pooled_test` (global, block and clipped-scatter
+    parts at ``alpha / 3`` each, the reference's noise at its own ``spp`` and its third moment ``m3`` used when
+    stored): its false-alarm rate stays at most ``alpha`` with heavy-tailed Monte Carlo noise. The per-pixel
+    criteria: each pixel value gets ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``;
+    the Sidak threshold is ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values; ``"fwer"`` calls the
+    images different when any ``p < alpha_s`` (it false-alarms far more often than ``alpha`` at low ``spp``: one
+    rare sample on a light is enough); ``"mitsuba"`` only when fewer than 99.75 % of the pixels pass, as
+    Mitsuba's render suite does. Without variance: PSNR (peak = the
     reference's 99.9th percentile) and relative MSE ``mean((t - r)^2) / mean(r^2)`` against thresholds
     (``psnr_min`` default :data:`DEFAULT_PSNR`).
 
@@ -212,6 +234,8 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
         if not n_spp:
             raise UnusableInputError("z-test: the test image's samples per pixel are unknown (no lincam:settings in "
                                      "its header): pass --spp")
+        if criterion == "pooled":
+            return _compare_pooled(t, ref, int(n_spp), float(alpha))
         z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
         n = z.size
         alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
@@ -236,6 +260,28 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
     res = CompareResult(bool(same), "psnr", H * W, values=int(diff.size), psnr=psnr, rel_mse=rel, region=region,
                         thresholds={"psnr": psnr_min, "rel_mse": rel_mse_max})
     return res, score
+
+
+def _compare_pooled(t: np.ndarray, ref: Image, spp: int, alpha: float) -> tuple[CompareResult, np.ndarray]:
+    """The ``pooled`` criterion of :func:`compare` (the reference's sample count from its header, when known)."""
+    ref_spp = ref.spp if ref.spp and ref.spp > 0 else None
+    r = pooled_test(t, ref.rgb, ref.var, spp, ref_spp=ref_spp, ref_m3=ref.m3, alpha=alpha)
+    H, W = r.z.shape
+    region = _largest_region(r.local_mask) if r.local_rejected else _largest_region(r.z > 2 * POOLED_CLIP)
+    if region is not None and r.local_rejected:  # blocks -> pixels
+        b = POOLED_BLOCK
+        x, y, w, h = region
+        region = (x * b, y * b, min(w * b, W - x * b), min(h * b, H - y * b))
+    res = CompareResult(bool(r.passed), "z-test", H * W, alpha, None, "pooled", values=int(t.size),
+                        worst_z=float(r.z.max()), region=region,
+                        thresholds={"z": POOLED_CLIP, "global": r.global_q, "local": r.local_q,
+                                    "scatter": r.scatter_q},
+                        pooled={"global_z": r.global_z, "global_rejected": r.global_rejected,
+                                "local_rejected": r.local_rejected, "local_tested": r.local_tested,
+                                "local_worst": r.local_worst, "scatter_t": r.scatter_t,
+                                "scatter_rejected": r.scatter_rejected, "skew_known": r.skew_known,
+                                "ref_spp": ref_spp})
+    return res, r.z
 
 
 def _codes(im: Image) -> np.ndarray:
@@ -276,8 +322,8 @@ def _check_options(alpha: Any, criterion: Any, psnr_min: Any, rel_mse_max: Any, 
     a = num(alpha)
     if a is None or not 0 < a < 1:
         raise UnusableInputError(f"`alpha`: expected a significance level in (0, 1), got {alpha!r}")
-    if criterion not in ("fwer", "mitsuba"):
-        raise UnusableInputError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+    if not isinstance(criterion, str) or criterion not in CRITERIA:
+        raise UnusableInputError(f"`criterion`: expected one of {', '.join(map(repr, CRITERIA))}, got {criterion!r}")
     if psnr_min is not None and num(psnr_min) is None:
         raise UnusableInputError(f"`psnr_min`: expected a finite number of dB, got {psnr_min!r}")
     r = num(rel_mse_max)
@@ -435,7 +481,7 @@ def settings_differences(test: Image, ref: Image) -> list[str]:
 
 
 def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
-                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = "fwer",
+                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = DEFAULT_CRITERION,
                   psnr_min: float | None = None, rel_mse_max: float = DEFAULT_REL_MSE,
                   out: str | Path | None = None, ignore_settings: bool = False) -> tuple[CompareResult, Path, Path]:
     """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
