@@ -125,7 +125,8 @@ def _coverage(cam: Any) -> float:
     """Share of the image the Cornell box's small box covers (it alone, white and emitting, direct light only)."""
     d = scene_dict("cornell-box", cam, spp=16, seed=0, rfilter={"type": "box"})
     keep = {k: v for k, v in d.items() if k in ("type", "sensor", "small-box")}
-    keep["small-box"] = dict(keep["small-box"], bsdf={"type": "diffuse"}, emitter={"type": "area", "radiance": {"type": "rgb", "value": 1.0}})
+    light = {"type": "area", "radiance": {"type": "rgb", "value": 1.0}}
+    keep["small-box"] = dict(keep["small-box"], bsdf={"type": "diffuse"}, emitter=light)
     keep["integrator"] = {"type": "direct"}
     sc = mi.load_dict(keep)
     mi.render(sc, spp=64, seed=0)

@@ -11,4 +11,5 @@ __all__ = ["cmd_batch"]
 
 def cmd_batch(args: argparse.Namespace) -> int:
     return run_batch(args.file, executor=args.executor, address=args.address, workers=args.workers,
-                     gpus_per_task=args.gpus, allow_outside=args.allow_outside)
+                     gpus_per_task=args.gpus, allow_outside=args.allow_outside,
+                     force=args.force)

@@ -20,7 +20,14 @@ from ..pipeline.limits import check_render_size
 from ..pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, PASS_SAMPLES, PASSES, SAMPLERS
 from ..pipeline.xmlscene import FILTERS
 from ..plugins import PropertyError
-from ..products.regression.compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_PSNR_8BIT, DEFAULT_REL_MSE
+from ..products.regression.compare import (
+    CRITERIA,
+    DEFAULT_ALPHA,
+    DEFAULT_CRITERION,
+    DEFAULT_PSNR,
+    DEFAULT_PSNR_8BIT,
+    DEFAULT_REL_MSE,
+)
 from .args import (
     _ANGLE,
     _FINITE,
@@ -170,8 +177,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ref-var", metavar="VAR", default=None, help="per-sample variance image of the reference")
     q.add_argument("--spp", type=_positive, default=None, help="samples per pixel of TEST (default: its header)")
     q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
-    q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
-                   help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
+    q.add_argument("--criterion", choices=CRITERIA, default=DEFAULT_CRITERION,
+                   help="pooled (default): global, block and clipped-scatter z-tests at alpha/3 each, valid for "
+                        "heavy-tailed Monte Carlo noise; fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% "
+                        "of the pixels pass")
     q.add_argument("--psnr-min", type=_FINITE, default=None,
                    help=f"without variance: least PSNR in dB (default {DEFAULT_PSNR}; with an 8-bit PNG/JPEG input "
                         f"{DEFAULT_PSNR_8BIT}, on its 8-bit values with the rounding noise removed)")
@@ -236,6 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     bt.add_argument("file", metavar="FILE")
     executor_args(bt)
     allow_outside(bt, "write outputs outside the batch file's folder (.., absolute paths)")
+    bt.add_argument("--force", action="store_true",
+                    help="render every job again, even one whose output exists with the same settings")
     bt.set_defaults(func=cmd_batch)
 
     pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
 import time
 from pathlib import Path
@@ -10,17 +12,22 @@ from typing import Any
 import mitsuba as mi
 
 import cameras
+from cameras.atomic import write_text_atomic
 from cameras.camfile import read_data_file
 
-from ..errors import RendererError
+from ..errors import ImageIOError, RendererError
 from ..pipeline.executor import run_tasks
+from ..pipeline.imageio import read_exr
 from ..pipeline.limits import SEED_MAX, check_inside, check_int, check_render_size
 from ..pipeline.progress import Progress
 from ..pipeline.render import render, resolve_camera, save_result
 from ..pipeline.xmlscene import is_xml_scene
 from ..plugins.variants import set_variant
 
-__all__ = ["load_batch", "render_job", "run_batch"]
+__all__ = ["load_batch", "render_job", "run_batch", "job_key", "state_path"]
+
+#: The first key of a batch's state file (:func:`state_path`); a file without it is never read or replaced.
+STATE_TOOL = "lincam batch"
 
 _KEYS = {"scene", "camera", "out", "spp", "seed", "width", "height", "variant"}
 
@@ -106,6 +113,78 @@ def _done(out: Path) -> bool:
         return False
 
 
+def _digest(path: str) -> str | None:
+    """SHA-256 of a file's bytes (a scene or camera file: a job made from an edited file is another job)."""
+    p = Path(path)
+    try:
+        if not p.is_file():
+            return None
+        h = hashlib.sha256()
+        with open(p, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        return h.hexdigest()
+    except OSError:
+        return None
+
+
+def job_key(job: dict[str, Any]) -> str:
+    """What makes a job's output: scene and camera (names, or files with their contents' SHA-256), ``spp``,
+    ``seed``, ``width``, ``height``, ``variant`` and the output path, as one SHA-256 hex string. An output is
+    up to date only when the key recorded for it equals its job's."""
+    rec = {k: job.get(k) for k in sorted(_KEYS)}
+    rec["scene_file"] = _digest(job["scene"])
+    rec["camera_file"] = _digest(job["camera"])
+    rec["lincam_batch"] = 1
+    return hashlib.sha256(json.dumps(rec, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def state_path(batch: str | Path) -> Path:
+    """The state file of a batch: ``<batch file>.state.json`` beside it, mapping each output to the
+    :func:`job_key` of the job that rendered it."""
+    p = Path(batch)
+    return p.with_name(p.name + ".state.json")
+
+
+def _read_state(path: Path) -> dict[str, str]:
+    try:
+        if not path.is_file() or path.stat().st_size > 64 << 20:
+            return {}
+        d = json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return {}
+    if not isinstance(d, dict) or d.get("tool") != STATE_TOOL or not isinstance(d.get("outputs"), dict):
+        return {}
+    return {str(k): str(v) for k, v in d["outputs"].items()}
+
+
+def _recorded_key(out: Path, state: dict[str, str]) -> str | None:
+    """The key recorded for an output: in the batch's state file, else in an EXR output's header."""
+    if str(out) in state:
+        return state[str(out)]
+    if out.suffix.lower() == ".exr":
+        try:
+            st = json.loads(read_exr(out)[1].get("settings", "{}"))
+        except (ImageIOError, OSError, ValueError):
+            return None
+        return st.get("batch_job") if isinstance(st, dict) else None
+    return None
+
+
+def up_to_date(job: dict[str, Any], state: dict[str, str] | None = None) -> bool:
+    """True when every file of the job's output exists and its recorded settings are the job's."""
+    out = Path(job["out"])
+    return _done(out) and _recorded_key(out, state or {}) == job_key(job)
+
+
+def _state_is_ours(path: Path) -> bool:
+    try:
+        d = json.loads(path.read_text()) if path.stat().st_size <= 64 << 20 else None
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+    return isinstance(d, dict) and d.get("tool") == STATE_TOOL
+
+
 class _own_file_resolver:  # noqa: N801 - a context manager
     """Run with a copy of Mitsuba's file resolver and put the original back after: a scene's folder added for
     one job must not resolve another job's relative file names (``mesh.obj`` of the wrong folder)."""
@@ -121,10 +200,10 @@ class _own_file_resolver:  # noqa: N801 - a context manager
 
 
 def render_job(job: dict[str, Any]) -> dict[str, Any]:
-    """One render of a batch (a task): skipped when all its outputs exist; written atomically otherwise."""
+    """One render of a batch (a task), written atomically; its :func:`job_key` goes into an EXR's header
+    (``settings.batch_job``) and into the result (the driver records it in the batch's state file)."""
     out = Path(job["out"])
-    if _done(out):
-        return {"out": str(out), "skipped": True}
+    key = job_key(job)
     if mi.variant() is None:
         set_variant(job.get("variant"))
     spp = job.get("spp", None if is_xml_scene(job["scene"]) else 64)  # an XML scene: its own sample count
@@ -134,29 +213,56 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
         check_render_size(cam.width, cam.height, spp or 1, what=f"{out.name}:")
         t0 = time.perf_counter()
         res = render(job["scene"], cam, spp=spp, seed=int(job.get("seed", 0)), progress=False)
+    res.settings = dict(res.settings, batch_job=key)
     save_result(res, out)
-    return {"out": str(out), "skipped": False, "seconds": round(time.perf_counter() - t0, 3)}
+    return {"out": str(out), "skipped": False, "seconds": round(time.perf_counter() - t0, 3), "key": key}
 
 
 def run_batch(path: str | Path, *, executor: str | None = None, address: str | None = None,
               workers: int | None = None, gpus_per_task: float = 0.0, stream: Any = None,
-              allow_outside: bool = False) -> int:
-    """Run every render of a batch file (outputs inside its folder unless ``allow_outside``); returns 0."""
+              allow_outside: bool = False, force: bool = False) -> int:
+    """Run every render of a batch file (outputs inside its folder unless ``allow_outside``); returns 0.
+
+    A job is skipped ("up to date, skipped") only when its output files exist and the settings recorded for
+    them (:func:`job_key`, in the state file :func:`state_path` or an EXR's header) equal the job's: an output
+    of another ``spp``, seed, size, variant, scene or camera (file contents included) is rendered again
+    ("stale, re-rendered"), and ``force`` renders every job again.
+    """
     stream = stream or sys.stdout
     jobs = load_batch(path, allow_outside=allow_outside)
+    spath = state_path(path)
+    if spath.exists() and not (spath.is_file() and _state_is_ours(spath)):
+        raise RendererError(f"batch {path}: {spath} exists and is not a lincam batch state file; not replacing it "
+                            "(move it away)")
+    state = _read_state(spath)
+    todo, skipped, stale = [], [], {}
+    for j in jobs:
+        if not force and up_to_date(j, state):
+            skipped.append(j)
+        else:
+            todo.append(j)
+            if _done(Path(j["out"])):
+                known = _recorded_key(Path(j["out"]), state) is not None
+                stale[j["out"]] = "stale (other settings)" if known else "existed without a record of its settings"
     if executor == "ray":
-        results = run_tasks(render_job, [(j,) for j in jobs], address=address, workers=workers,
-                            gpus_per_task=gpus_per_task, stream=stream)
+        results = run_tasks(render_job, [(j,) for j in todo], address=address, workers=workers,
+                            gpus_per_task=gpus_per_task, stream=stream) if todo else iter(())
     elif executor is None:
         set_variant(None)
-        results = (render_job(j) for j in jobs)
+        results = (render_job(j) for j in todo)
     else:
         raise RendererError(f"`executor`: expected 'ray' (or none for this process), got {executor!r}")
 
     t0 = time.perf_counter()
     with Progress(len(jobs), "renders", records=False) as bar:
+        for j in skipped:
+            bar.update()
+            bar.write(f"{bar.tag()} {j['out']} up to date, skipped", file=stream)
         for r in results:
-            what = "exists, skipped" if r["skipped"] else f"rendered in {r['seconds']:.1f} s"
+            state[r["out"]] = r["key"]
+            write_text_atomic(spath, json.dumps({"tool": STATE_TOOL, "outputs": state}, indent=1) + "\n")
+            what = (f"{stale[r['out']]}, re-rendered" if r["out"] in stale and not force else
+                    "rendered") + f" in {r['seconds']:.1f} s"
             bar.update()
             bar.write(f"{bar.tag()} {r['out']} {what}", file=stream)
     print(f"batch: {len(jobs)} renders in {time.perf_counter() - t0:.1f} s", file=stream)

@@ -1,26 +1,43 @@
-"""pytest plugin (entry point ``lincam``): the ``lincam_image_regression`` fixture and ``--lincam-update-refs``."""
+"""pytest plugin (entry point ``lincam``): the ``lincam_image_regression`` fixture, ``--lincam-update-refs`` and
+``--lincam-report DIR``."""
 
 from __future__ import annotations
 
+import json
+import math
+import os
 import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import mitsuba as mi
 import numpy as np
 import pytest
 
+import cameras
+import scenes
 from cameras.atomic import write_text_atomic
 
-from ...pipeline.imageio import write_png
+from ...errors import ImageIOError, RendererError, UnknownSceneError
+from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_png
+from ...pipeline.limits import SEED_MAX, check_int, check_render_size
+from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
 from ...plugins.variants import set_variant
-from .compare import Image, compare, load_image, side_by_side
+from .compare import CRITERIA, Image, compare, heatmap, load_image, settings_differences
 from .stats import RGB_TO_XYZ
 from .suite import DEFAULTS, Case, render_case, update_reference
 
-__all__ = ["pytest_addoption", "lincam_image_regression", "reference_path"]
+__all__ = ["pytest_addoption", "pytest_configure", "pytest_sessionfinish", "lincam_image_regression",
+           "reference_path", "resolve_input", "check_settings", "obtained_path", "OBTAINED_TAG"]
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+#: Written into every obtained render (EXR attribute ``lincam:obtained``): only such a file is ever replaced or
+#: removed by the fixture.
+OBTAINED_TAG = "lincam_image_regression"
+#: The largest reference file the fixture reads (bytes).
+MAX_REFERENCE_BYTES = 1 << 30
+_REPORT_KEY = pytest.StashKey[list]()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -28,9 +45,19 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption("--lincam-update-refs", action="store_true", default=False,
                     help="write lincam image references (mean/variance EXR) instead of comparing with them; "
                          "each test that wrote one is reported as skipped")
+    group.addoption("--lincam-report", metavar="DIR", default=None,
+                    help="write one HTML page (DIR/index.html) of every lincam image comparison of the run")
 
 
-def reference_path(test_file: str | Path, test_name: str, reference: str | Path | None = None) -> Path:
+def pytest_configure(config: pytest.Config) -> None:
+    config.stash[_REPORT_KEY] = []
+
+
+def _fail(msg: str) -> None:
+    pytest.fail(f"lincam_image_regression: {msg}", pytrace=False)
+
+
+def reference_path(test_file: str | Path, test_name: str, reference: str | os.PathLike | None = None) -> Path:
     """Where a test's reference lives: next to the test file, as pytest-regressions' ``datadir``.
 
     Parameters
@@ -42,79 +69,272 @@ def reference_path(test_file: str | Path, test_name: str, reference: str | Path 
         digits, ``.``, ``_`` and ``-`` become ``_``.
     reference : path, optional
         ``None``: ``<test dir>/<module stem>/<test name>.exr``. A relative path is taken relative to the test
-        file's folder; an absolute one must lie inside it.
+        file's folder and must stay inside it; an absolute path is used as it is.
 
     Raises
     ------
     ValueError
-        A reference that is not an ``.exr`` file, or that leads outside the test file's folder (``..``,
-        absolute paths or links elsewhere, after resolving them).
+        A reference that is not a path, not an ``.exr`` file, or a relative path that leads outside the test
+        file's folder (``..`` or links elsewhere, after resolving them).
     """
     base = Path(test_file).resolve().parent
     if reference is None:
         stem = _UNSAFE.sub("_", test_name).strip("_") or "reference"
         return base / Path(test_file).stem / f"{stem}.exr"
-    p = base / Path(reference)
-    if p.suffix.lower() != ".exr":
-        raise ValueError(f"lincam_image_regression: `reference`: expected an .exr file, got {str(reference)!r}")
+    if not isinstance(reference, str | os.PathLike) or not str(reference).strip():
+        raise ValueError(f"`reference`: expected a path to an .exr file, got {reference!r}")
+    ref = Path(reference)
+    if ref.suffix.lower() != ".exr":
+        raise ValueError(f"`reference`: expected an .exr file, got {str(reference)!r}")
+    if ref.is_absolute():
+        return ref
+    p = base / ref
     rp = p.resolve()
     if rp != base and base not in rp.parents:
-        raise ValueError(f"lincam_image_regression: `reference` {str(reference)!r} lies outside the test's "
-                                f"folder {str(base)!r}; keep references next to the test (a relative path, or "
-                                f"none for {Path(test_file).stem}/<test name>.exr)")
+        raise ValueError(f"`reference` {str(reference)!r} lies outside the test's folder {str(base)!r} (it leads "
+                         f"to {str(rp)!r}); use a path inside it, an absolute path, or none for "
+                         f"{Path(test_file).stem}/<test name>.exr")
     return p
+
+
+def obtained_path(reference: Path) -> Path:
+    """``<name>.obtained.exr`` beside the reference ``<name>.exr``: the render a failed comparison obtained."""
+    return reference.with_name(reference.stem + ".obtained.exr")
+
+
+def resolve_input(value: Any, base: Path, what: str) -> Path:
+    """A scene or camera file given to the fixture: a relative path is taken relative to ``base`` (the test
+    file's folder), an absolute one as it is; it must be a regular file. Raises ValueError naming the path
+    tried."""
+    if not isinstance(value, str | os.PathLike) or not str(value).strip():
+        raise ValueError(f"`{what}`: expected a path or name, got {value!r}")
+    p = Path(value)
+    p = p if p.is_absolute() else base / p
+    if not p.exists():
+        raise ValueError(f"`{what}`: no such file {str(p)!r} (relative paths are taken from the test file's folder "
+                         f"{str(base)!r})")
+    if not p.is_file():
+        raise ValueError(f"`{what}`: {str(p)!r} is not a regular file")
+    return p
+
+
+def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """The fixture's settings over :data:`~renderer.products.regression.suite.DEFAULTS`, each checked
+    (integers that are ints, not bools, floats or strings; the size and sample counts within Mitsuba's and the
+    memory's limits, before anything is allocated). Raises ValueError naming the setting."""
+    bad = set(settings) - set(DEFAULTS)
+    if bad:
+        raise ValueError(f"unknown setting(s) {sorted(bad)}; valid: {sorted(DEFAULTS)}")
+    s = dict(DEFAULTS, **settings)
+    try:
+        for k in ("spp", "ref_spp", "width", "height"):
+            check_int(s[k], f"`{k}`")
+        for k in ("seed", "ref_seed"):
+            check_int(s[k], f"`{k}`", 0, SEED_MAX)
+        check_render_size(s["width"], s["height"], s["spp"], what="the test render")
+        check_render_size(s["width"], s["height"], s["ref_spp"], what="the reference")
+    except RendererError as e:
+        raise ValueError(str(e)) from None
+    a = s["alpha"]
+    if isinstance(a, bool) or not isinstance(a, int | float) or not math.isfinite(a) or not 0 < a < 1:
+        raise ValueError(f"`alpha`: expected a significance level in (0, 1), got {a!r}")
+    if not isinstance(s["criterion"], str) or s["criterion"] not in CRITERIA:
+        raise ValueError(f"`criterion`: expected one of {', '.join(map(repr, CRITERIA))}, got {s['criterion']!r}")
+    return s
+
+
+def _scene(scene: Any, base: Path) -> str:
+    """A standard scene name as it is; anything else is a Mitsuba XML file relative to ``base``."""
+    if isinstance(scene, str) and scenes.is_standard(scene):
+        return scene
+    if not isinstance(scene, str | os.PathLike):
+        raise ValueError(f"`scene`: expected a standard scene name ({', '.join(scenes.names())}) or a Mitsuba "
+                         f"XML file, got {scene!r}")
+    p = resolve_input(scene, base, "scene")
+    if p.suffix.lower() != ".xml":
+        raise ValueError(f"`scene`: {str(scene)!r} is neither a standard scene ({', '.join(scenes.names())}) nor "
+                         f"a Mitsuba .xml file (tried {str(p)!r})")
+    return str(p)
+
+
+def _camera(camera: Any, scene: str, base: Path, w: int, h: int) -> cameras.LinearCamera:
+    if isinstance(camera, cameras.LinearCamera):
+        return camera if (camera.width, camera.height) == (w, h) else camera.with_size(w, h)
+    if isinstance(camera, str) and camera in cameras.VIEW_KINDS and not (base / camera).exists():
+        return default_camera(scene, camera, w, h)
+    if not isinstance(camera, str | os.PathLike):
+        raise ValueError(f"`camera`: expected a camera file, one of {', '.join(cameras.VIEW_KINDS)} or a "
+                         f"cameras.LinearCamera, got {camera!r}")
+    p = resolve_input(camera, base, "camera")
+    try:
+        cam = cameras.load_camera(p)
+    except (cameras.CameraError, OSError, ValueError) as e:
+        raise ValueError(f"`camera` {str(p)!r}: {e}") from None
+    return cam if (cam.width, cam.height) == (w, h) else cam.reframed(w, h)
+
+
+def _load_reference(path: Path) -> Image:
+    """The reference at ``path``: a regular file of bounded size holding a lincam mean/variance EXR."""
+    if path.is_dir():
+        raise ValueError(f"reference {path} is a folder, not an .exr file")
+    if not path.is_file():
+        raise ValueError(f"reference {path} is not a regular file")
+    if path.stat().st_size > MAX_REFERENCE_BYTES:
+        raise ValueError(f"reference {path} is {path.stat().st_size} bytes, more than {MAX_REFERENCE_BYTES}")
+    try:
+        ref = load_image(path)
+    except ImageIOError as e:
+        raise ValueError(f"reference {path}: {e}") from None
+    if ref.var is None or ref.codes is not None:
+        raise ValueError(f"reference {path} is not a lincam reference (no mean.R/G/B and var.R/G/B channels); "
+                         f"recreate it with --lincam-update-refs")
+    for what, a in (("mean", ref.rgb), ("variance", ref.var)):
+        if not np.isfinite(a).all():
+            raise ValueError(f"reference {path}: {int((~np.isfinite(a)).any(axis=-1).sum())} pixel(s) of its {what} "
+                             f"are not finite (NaN or inf); recreate it with --lincam-update-refs")
+    if (ref.var < 0).any():
+        raise ValueError(f"reference {path}: negative variance; recreate it with --lincam-update-refs")
+    return ref
+
+
+def _test_meta(case: Case, cam: cameras.LinearCamera, variant: str) -> dict[str, str]:
+    n = int(case.settings["spp"])
+    settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["seed"]), "variant": variant,
+                "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
+                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}}
+    return {"camera": json.dumps(cam.to_dict()), "spp": str(n), "settings": json.dumps(settings),
+            "obtained": OBTAINED_TAG}
+
+
+def _is_ours(p: Path) -> bool:
+    try:
+        return read_exr(p)[1].get("obtained") == OBTAINED_TAG
+    except (ImageIOError, OSError):
+        return False
+
+
+def _picture(img: np.ndarray, ref_rgb: np.ndarray, score: np.ndarray, vmax: float,
+             min_width: int = 480) -> tuple[np.ndarray, int]:
+    """test | reference | heat map, enlarged (nearest neighbour) for small images, with a colour bar under the
+    heat map (0 at its left, ``vmax`` at its right)."""
+    H, W = score.shape
+    k = int(min(16, max(1, -(-min_width // (3 * W)))))
+
+    def big(a: np.ndarray) -> np.ndarray:
+        return np.repeat(np.repeat(a, k, axis=0), k, axis=1)
+
+    row = np.concatenate([big(to_srgb8(img)), big(to_srgb8(ref_rgb)), big(heatmap(score, vmax))], axis=1)
+    bar_h = max(8, (H * k) // 10)
+    bar = np.full((bar_h, 3 * W * k, 3), 34, dtype=np.uint8)
+    bar[:, 2 * W * k:] = heatmap(np.tile(np.linspace(0.0, vmax, W * k)[None, :], (bar_h, 1)), vmax)
+    gap = np.full((2, 3 * W * k, 3), 34, dtype=np.uint8)
+    return np.concatenate([row, gap, bar], axis=0), k
 
 
 @pytest.fixture
 def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Callable:
-    """Assert that a render matches its reference beyond Monte Carlo noise (per-pixel z-test, Sidak).
+    """Assert that a render matches its reference beyond Monte Carlo noise (the ``pooled`` z-test by default).
 
     Call it as ``lincam_image_regression(scene, camera, reference=None, spp=1024, ref_spp=16384, seed=7,
-    width=40, height=30, alpha=0.01, criterion="fwer")``; ``scene`` is a standard scene name or a Mitsuba XML
-    file; ``camera`` is a camera file, a kind name (the standard scene's default view, or matched to the XML
-    scene's sensor) or a ``cameras.LinearCamera``. The reference is found next to the test file (see
-    :func:`reference_path`): by default ``<test dir>/<module stem>/<test name>.exr``.
+    width=40, height=30, alpha=0.01, criterion="pooled")``; ``scene`` is a standard scene name or a Mitsuba
+    XML file; ``camera`` is a camera file, a kind name (the standard scene's default view, or matched to the XML
+    scene's sensor) or a ``cameras.LinearCamera``. Relative paths (scene, camera file, reference) are taken
+    relative to the test file's folder, whatever the working directory; absolute paths as they are. The
+    reference is by default ``<test dir>/<module stem>/<test name>.exr`` (see :func:`reference_path`).
 
-    Without a reference the test fails saying how to create it. With ``--lincam-update-refs`` the
-    reference is rendered (moment integrator, ``ref_spp``, box filter, independent sampler) and written
-    atomically, and the test is reported as skipped ("created/updated PATH; rerun without
-    --lincam-update-refs"), never as passed. On failure the message gives the verdict and the paths of the
-    report picture (``test | reference | |z|``) and the JSON result.
+    Every argument is checked before anything renders or is read; a bad one, an unusable reference (not a
+    lincam mean/variance EXR, non-finite, a folder, another size) or a missing one fails the test with one line.
+    With ``--lincam-update-refs`` the reference is rendered (:func:`~renderer.products.regression.references.
+    render_reference`: ``ref_spp`` samples, box filter, independent sampler, mean, variance and third moment) and
+    written atomically, and the test is reported as skipped ("created/updated PATH"), never as passed; nothing
+    else ever writes a reference. Otherwise the test renders at ``spp`` and compares: the headers first (camera,
+    size, filter, variant, as ``lincam compare``), then the pixels. On failure the obtained render is kept beside
+    the reference as ``<name>.obtained.exr`` (only a file the fixture wrote is ever replaced, and a passing test
+    removes it) and the message names the report picture (test | reference | |z|, enlarged, colour bar with its
+    scale) and the JSON result.
     """
     update = request.config.getoption("--lincam-update-refs")
     report_dir = tmp_path_factory.mktemp("lincam-report")
+    base = Path(request.path).resolve().parent
+    records = request.config.stash.get(_REPORT_KEY, None)
 
-    def check(scene: str, camera: Any, reference: str | Path | None = None, **settings: Any) -> Any:
-        bad = set(settings) - set(DEFAULTS)
-        if bad:
-            raise TypeError(f"lincam_image_regression: unknown setting(s) {sorted(bad)}; valid: {sorted(DEFAULTS)}")
+    def check(scene: Any, camera: Any, reference: str | os.PathLike | None = None, **settings: Any) -> Any:
         try:
+            s = check_settings(settings)
             path = reference_path(request.path, request.node.name, reference)
-        except ValueError as e:
-            pytest.fail(str(e), pytrace=False)
-        set_variant(None)
-        case = Case(path.stem, scene, camera, path, dict(DEFAULTS, **settings))
+            sc = _scene(scene, base)
+            set_variant(None)
+            cam = _camera(camera, sc, base, int(s["width"]), int(s["height"]))
+        except (ValueError, UnknownSceneError, RendererError) as e:
+            _fail(str(e))
+        case = Case(path.stem, sc, cam, path, s)
         if update:
+            if path.exists() and not path.is_file():
+                _fail(f"reference {path} exists and is not a regular file; not writing over it")
             existed = path.exists()
             path.parent.mkdir(parents=True, exist_ok=True)
-            update_reference(case)
+            try:
+                update_reference(case)
+            except RendererError as e:
+                _fail(str(e))
             pytest.skip(f"lincam: {'updated' if existed else 'created'} {path}; rerun without --lincam-update-refs")
         if not path.exists():
-            pytest.fail(f"lincam: missing reference {path}; create it with `pytest --lincam-update-refs` (then "
-                        f"rerun without it)", pytrace=False)
-        ref = load_image(path)
+            _fail(f"missing reference {path}; create it with `pytest --lincam-update-refs` (then rerun without it)")
+        try:
+            ref = _load_reference(path)
+        except ValueError as e:
+            _fail(str(e))
+        rh, rw = ref.rgb.shape[:2]
+        if (rw, rh) != (cam.width, cam.height):
+            _fail(f"{case.name}: size differs: test {cam.width}x{cam.height}, reference {rw}x{rh} ({path}); "
+                  "recreate the reference with --lincam-update-refs")
         img = render_case(case)
-        res, score = compare(Image(img), ref, spp=int(case.settings["spp"]), alpha=float(case.settings["alpha"]),
-                             criterion=str(case.settings["criterion"]))
+        test = Image(img, meta=_test_meta(case, cam, mi.variant()))
+        diffs = settings_differences(test, ref)
+        try:
+            res, score = compare(test, ref, spp=int(s["spp"]), alpha=float(s["alpha"]), criterion=str(s["criterion"]))
+        except ImageIOError as e:
+            _fail(f"{case.name}: {e}")
         ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
-        vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
+        vmax = 2 * res.thresholds["z"]
+        pic, k = _picture(img, ref_rgb, score, vmax)
         png = report_dir / f"{case.name}.png"
         js = report_dir / f"{case.name}.json"
-        write_png(png, side_by_side(img, ref_rgb, score, vmax), linear=False)
-        write_text_atomic(js, res.to_json() + "\n")
-        if not res.same:
-            pytest.fail(f"lincam: {case.name}: {res.summary()}\nreport: {png} (test | reference | |z|), {js} "
-                        f"(the comparison as JSON); reference {path}", pytrace=False)
-        return res
+        write_png(png, pic, linear=False)
+        legend = (f"|z| colour bar under the heat map: black 0, red {vmax / 3:.2f}, yellow {2 * vmax / 3:.2f}, "
+                  f"white >= {vmax:.2f}; pixels enlarged {k}x")
+        same = res.same and not diffs
+        write_text_atomic(js, json.dumps({**json.loads(res.to_json()), "settings_differ": diffs,
+                                          "reference": str(path), "legend": legend}, indent=2) + "\n")
+        obtained = obtained_path(path)
+        if records is not None:
+            records.append({"test": request.node.nodeid, "same": same, "summary": res.summary(),
+                            "settings_differ": diffs, "picture": str(png), "vmax": vmax, "reference": str(path),
+                            "thresholds": res.thresholds})
+        if same:
+            if obtained.is_file() and _is_ours(obtained):
+                obtained.unlink()
+            return res
+        kept = ""
+        if not obtained.exists() or (obtained.is_file() and _is_ours(obtained)):
+            write_exr(obtained, {"rgb": img}, test.meta)
+            kept = f"; obtained render kept as {obtained}"
+        else:
+            kept = f"; {obtained} exists and was not written by lincam: obtained render not kept"
+        head = (f"the render's settings differ from the reference's: {'; '.join(diffs)} (recreate the reference "
+                f"with --lincam-update-refs if that is intended); pixels: " if diffs else "")
+        _fail(f"{case.name}: {head}{res.summary()}\nreport: {png} (test | reference | |z|; {legend}), {js} (the "
+              f"comparison as JSON); reference {path}{kept}")
 
     return check
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """With ``--lincam-report DIR``: one HTML page of every image comparison of the run."""
+    out = session.config.getoption("--lincam-report", None)
+    records = session.config.stash.get(_REPORT_KEY, None)
+    if not out or records is None:
+        return
+    from .report import write_report
+
+    write_report(Path(out), records)

@@ -23,15 +23,25 @@ from ...pipeline.limits import SEED_MAX, check_choice, check_inside, check_int, 
 from ...pipeline.progress import Progress
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, load_scene, resolve_camera
 from ...plugins.variants import set_variant
-from .compare import DEFAULT_ALPHA, CompareResult, Image, compare, heatmap, load_image, side_by_side
-from .references import render_moments, write_reference
+from .compare import (
+    CRITERIA,
+    DEFAULT_ALPHA,
+    DEFAULT_CRITERION,
+    CompareResult,
+    Image,
+    compare,
+    heatmap,
+    load_image,
+    side_by_side,
+)
+from .references import render_reference, write_reference
 from .stats import RGB_TO_XYZ
 
 __all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference", "DEFAULTS"]
 
 #: Settings a suite's ``[defaults]`` table (or each case) may override.
 DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
-                            "alpha": DEFAULT_ALPHA, "criterion": "fwer"}
+                            "alpha": DEFAULT_ALPHA, "criterion": DEFAULT_CRITERION}
 _CASE_KEYS = {"name", "scene", "camera", "reference"} | set(DEFAULTS)
 _NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
 
@@ -45,7 +55,7 @@ def _check_settings(s: dict[str, Any], where: str) -> None:
     a = s["alpha"]
     if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
         raise RendererError(f"{where}: `alpha`: expected a significance level in (0, 1), got {a!r}")
-    check_choice(s["criterion"], f"{where}: `criterion`", ("fwer", "mitsuba"))
+    check_choice(s["criterion"], f"{where}: `criterion`", CRITERIA)
     check_render_size(s["width"], s["height"], max(s["spp"], s["ref_spp"]), what=f"{where}:")
 
 
@@ -133,16 +143,18 @@ def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> 
 
 
 def update_reference(case: Case) -> Path:
-    """Render the case's mean and per-sample variance (moment integrator) and write the reference atomically."""
+    """Render the case's mean, per-sample variance and third moment
+    (:func:`~renderer.products.regression.references.render_reference`) and write the reference atomically."""
     cam = case.camera_object()
-    mean, var = render_moments(case.scene, cam, int(case.settings["ref_spp"]), seed=int(case.settings["ref_seed"]))
+    mean, var, m3 = render_reference(case.scene, cam, int(case.settings["ref_spp"]),
+                                     seed=int(case.settings["ref_seed"]))
 
     n = int(case.settings["ref_spp"])
     settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["ref_seed"]), "variant": mi.variant(),
                 "integrator": {"type": "moment"}, "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
-                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}, "reference": "mean/variance"}
+                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}, "reference": "mean/variance/m3"}
     write_reference(case.reference, mean, var, {"camera": json.dumps(cam.to_dict()), "spp": str(n),
-                                                "scene": case.scene, "settings": json.dumps(settings)})
+                                                "scene": case.scene, "settings": json.dumps(settings)}, m3=m3)
     return case.reference
 
 
@@ -165,9 +177,11 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
     if update:
         with Progress(len(cases), "references", records=False) as bar:
             for c in cases:
+                existed = c.reference.exists()
                 path = update_reference(c)
                 bar.update()
-                bar.write(f"{bar.tag()} updated {path}  ({c.name}, {c.settings['ref_spp']} spp)", file=stream)
+                bar.write(f"{bar.tag()} {'updated' if existed else 'created'} {path}  ({c.name}, "
+                          f"{c.settings['ref_spp']} spp)", file=stream)
         return 0
     out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
     rows: list[tuple[Case, CompareResult | None, str]] = []
