@@ -150,6 +150,10 @@ def _scene(scene: Any, base: Path) -> str:
     if not isinstance(scene, str | os.PathLike):
         raise ValueError(f"`scene`: expected a standard scene name ({', '.join(scenes.names())}) or a Mitsuba "
                          f"XML file, got {scene!r}")
+    tried = Path(scene) if Path(scene).is_absolute() else base / Path(scene)
+    if not tried.exists() and Path(scene).suffix.lower() != ".xml":
+        raise ValueError(f"`scene`: {str(scene)!r} is neither a standard scene ({', '.join(scenes.names())}) nor a "
+                         f"file (tried {str(tried)!r})")
     p = resolve_input(scene, base, "scene")
     if p.suffix.lower() != ".xml":
         raise ValueError(f"`scene`: {str(scene)!r} is neither a standard scene ({', '.join(scenes.names())}) nor "
@@ -165,6 +169,10 @@ def _camera(camera: Any, scene: str, base: Path, w: int, h: int) -> cameras.Line
     if not isinstance(camera, str | os.PathLike):
         raise ValueError(f"`camera`: expected a camera file, one of {', '.join(cameras.VIEW_KINDS)} or a "
                          f"cameras.LinearCamera, got {camera!r}")
+    tried = Path(camera) if Path(camera).is_absolute() else base / Path(camera)
+    if not tried.exists() and Path(camera).suffix.lower() != ".json":
+        raise ValueError(f"`camera`: {str(camera)!r} is neither a kind ({', '.join(cameras.VIEW_KINDS)}) nor a "
+                         f"camera file (tried {str(tried)!r})")
     p = resolve_input(camera, base, "camera")
     try:
         cam = cameras.load_camera(p)
@@ -259,14 +267,18 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
     records = request.config.stash.get(_REPORT_KEY, None)
 
     def check(scene: Any, camera: Any, reference: str | os.PathLike | None = None, **settings: Any) -> Any:
+        # every failure is raised outside the except clause: pytest would print the chained error too
         try:
             s = check_settings(settings)
             path = reference_path(request.path, request.node.name, reference)
             sc = _scene(scene, base)
             set_variant(None)
             cam = _camera(camera, sc, base, int(s["width"]), int(s["height"]))
+            bad = None
         except (ValueError, UnknownSceneError, RendererError) as e:
-            _fail(str(e))
+            bad = str(e)
+        if bad is not None:
+            _fail(bad)
         case = Case(path.stem, sc, cam, path, s)
         if update:
             if path.exists() and not path.is_file():
@@ -275,15 +287,21 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
             path.parent.mkdir(parents=True, exist_ok=True)
             try:
                 update_reference(case)
+                bad = None
             except RendererError as e:
-                _fail(str(e))
+                bad = str(e)
+            if bad is not None:
+                _fail(bad)
             pytest.skip(f"lincam: {'updated' if existed else 'created'} {path}; rerun without --lincam-update-refs")
         if not path.exists():
             _fail(f"missing reference {path}; create it with `pytest --lincam-update-refs` (then rerun without it)")
         try:
             ref = _load_reference(path)
+            bad = None
         except ValueError as e:
-            _fail(str(e))
+            bad = str(e)
+        if bad is not None:
+            _fail(bad)
         rh, rw = ref.rgb.shape[:2]
         if (rw, rh) != (cam.width, cam.height):
             _fail(f"{case.name}: size differs: test {cam.width}x{cam.height}, reference {rw}x{rh} ({path}); "
@@ -293,8 +311,11 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
         diffs = settings_differences(test, ref)
         try:
             res, score = compare(test, ref, spp=int(s["spp"]), alpha=float(s["alpha"]), criterion=str(s["criterion"]))
+            bad = None
         except ImageIOError as e:
-            _fail(f"{case.name}: {e}")
+            bad = f"{case.name}: {e}"
+        if bad is not None:
+            _fail(bad)
         ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
         vmax = 2 * res.thresholds["z"]
         pic, k = _picture(img, ref_rgb, score, vmax)
