@@ -182,6 +182,10 @@ def test_compare_refuses_other_settings(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "p.exr"), str(refs / "cornell-box-pinhole.exr"),
                  "--out", str(tmp_path / "r1")]) == 0
     out = capsys.readouterr().out
+    assert out.startswith("SAME (pooled z-test, alpha 0.01)"), out  # the default criterion
+    assert main(["compare", str(tmp_path / "p.exr"), str(refs / "cornell-box-pinhole.exr"), "--criterion", "fwer",
+                 "--out", str(tmp_path / "r1f")]) in (0, 1)
+    out = capsys.readouterr().out
     m = re.search(r"(\d+) of 1200 pixels rejected \((\d+) of 3600 channel values\)", out)
     assert m and int(m.group(1)) <= int(m.group(2)), out
 
@@ -241,7 +245,10 @@ reference = "refs/street.exr"
     assert main(["regress", str(tmp_path / "suite.toml")]) == 2  # references missing
     assert "run with --update" in capsys.readouterr().out
     assert main(["regress", str(tmp_path / "suite.toml"), "--update"]) == 0
+    out = capsys.readouterr().out
+    assert f"created {tmp_path / 'refs' / 'box.exr'}" in out and "updated" not in out, out
     assert (tmp_path / "refs" / "box.exr").exists()
+    assert "m3.R" in read_exr(tmp_path / "refs" / "box.exr")[0]  # the third moment the pooled test uses
     assert main(["regress", str(tmp_path / "suite.toml")]) == 0
     out = capsys.readouterr().out
     assert "box-two-slit" in out and "DIFFERENT" not in out
@@ -300,7 +307,8 @@ def test_outside(lincam_image_regression):
     r = pytester.runpytest_subprocess("-p", "no:cacheprovider", "test_img.py", "-k", "box")
     r.assert_outcomes(failed=1)
     out = r.stdout.str()
-    assert "DIFFERENT" in out and "test_box.png (test | reference | |z|)" in out and "test_box.json" in out
+    assert "DIFFERENT" in out and "test_box.png (test | reference | |z|;" in out and "test_box.json" in out
+    assert "camera (test pinhole, reference oblique)" in out  # the headers are compared first
 
 
 def test_reference_path_rules(tmp_path):
@@ -310,7 +318,8 @@ def test_reference_path_rules(tmp_path):
     assert reference_path(t, "test_a[pinhole-1]") == tmp_path / "tests" / "test_mod" / "test_a_pinhole-1.exr"
     assert reference_path(t, "x", "refs/a.exr") == tmp_path / "tests" / "refs" / "a.exr"
     assert reference_path(t, "x", tmp_path / "tests" / "b.exr") == tmp_path / "tests" / "b.exr"
-    for bad in ("../a.exr", tmp_path / "a.exr", "refs/../../a.exr"):
+    assert reference_path(t, "x", tmp_path / "a.exr") == tmp_path / "a.exr"  # an absolute path is used as it is
+    for bad in ("../a.exr", "refs/../../a.exr"):
         with pytest.raises(ValueError, match="lies outside the test's folder"):
             reference_path(t, "x", bad)
     with pytest.raises(ValueError, match="expected an .exr file"):
