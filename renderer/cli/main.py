@@ -189,6 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
     q.add_argument("--ignore-settings", action="store_true",
                    help="compare even when the headers say camera, filter, spp or variant differ (sizes must match)")
+    q.add_argument("--metric", choices=("flip",), default=None,
+                   help="flip: also the NVIDIA FLIP perceptual difference (map <out>.flip.png and its mean; LDR for "
+                        "8-bit inputs, HDR otherwise), beside the statistical verdict (needs flip-evaluator)")
     q.set_defaults(func=cmd_compare)
 
     def allow_outside(sp: argparse.ArgumentParser, what: str) -> None:

@@ -14,9 +14,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     res, diff, report = compare_files(args.test, args.ref, ref_var=args.ref_var, spp=args.spp, alpha=args.alpha,
                                       criterion=args.criterion, psnr_min=args.psnr_min,
                                       rel_mse_max=args.rel_mse_max, out=args.out,
-                                      ignore_settings=args.ignore_settings)
+                                      ignore_settings=args.ignore_settings, metric=args.metric)
     print(res.summary())
     print(f"difference map: {diff} ({res.message})\nreport: {report}")
+    if res.flip is not None:
+        print(f"FLIP ({res.flip['mode']}): mean {res.flip['mean']:.4f}; map {res.flip['map']} (magma: black 0, "
+              "yellow-white 1); not part of the verdict")
     return 0 if res.same else 1
 
 

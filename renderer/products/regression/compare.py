@@ -129,6 +129,7 @@ class CompareResult:
     thresholds: dict[str, float] = field(default_factory=dict)
     message: str = ""
     pooled: dict[str, Any] | None = None  # the parts of the ``pooled`` criterion
+    flip: dict[str, Any] | None = None  # with ``metric="flip"``: mean, mode (LDR/HDR), map path, parameters
 
     def summary(self) -> str:
         verdict = "SAME" if self.same else "DIFFERENT"
@@ -483,7 +484,8 @@ def settings_differences(test: Image, ref: Image) -> list[str]:
 def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
                   spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = DEFAULT_CRITERION,
                   psnr_min: float | None = None, rel_mse_max: float = DEFAULT_REL_MSE,
-                  out: str | Path | None = None, ignore_settings: bool = False) -> tuple[CompareResult, Path, Path]:
+                  out: str | Path | None = None, ignore_settings: bool = False,
+                  metric: str | None = None) -> tuple[CompareResult, Path, Path]:
     """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
 
     The headers are compared first (:func:`settings_differences`): renders of another camera, size, filter,
@@ -493,12 +495,21 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.
     ``out`` defaults to TEST without its suffix. A report never replaces an input, nor a file that ``compare``
     did not write (:class:`UnusableInputError`); both are written atomically.
+
+    ``metric="flip"`` adds NVIDIA's FLIP perceptual difference (the ``flip-evaluator`` package) beside the
+    verdict: the map ``<out>.flip.png`` (magma) and its mean in ``result.flip`` and the JSON. 8-bit inputs are
+    compared as LDR sRGB (their code values / 255), EXRs as HDR linear sRGB (negative values set to 0).
     """
     _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
+    if metric not in (None, "flip"):
+        raise UnusableInputError(f"`metric`: expected 'flip' or none, got {metric!r}")
     diff_png, report = report_paths(test_path, out)
+    flip_png = diff_png.with_name(diff_png.name.replace(".compare.png", ".flip.png")) if metric else None
     inputs = [Path(test_path), Path(ref_path)] + ([Path(ref_var)] if ref_var is not None else [])
-    for p in (diff_png, report):
+    for p in (diff_png, report) + ((flip_png,) if flip_png else ()):
         _check_report_path(p, inputs)
+    if metric == "flip":
+        _flip_module()
     test = load_image(test_path)
     ref = load_image(ref_path)
     if ref_var is not None:
@@ -531,11 +542,42 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
               + (" (twice the Sidak threshold)" if res.method == "z-test" else "")
               + f"; the strip below the map is the colour bar; pixels enlarged {scale}x")
     res.message = legend
+    if flip_png is not None:
+        res.flip = _flip(test, ref, flip_png)
     d = json.loads(res.to_json())
     d = {"tool": REPORT_TOOL, "test": str(test_path), "reference": str(ref_path), **d,
          "settings_differ": diffs, "heatmap": {"quantity": quantity, "vmax": vmax, "scale": scale}}
     write_text_atomic(report, json.dumps(d, indent=2) + "\n")
     return res, diff_png, report
+
+
+def _flip_module() -> Any:
+    try:
+        import flip_evaluator
+    except ImportError:
+        raise UnusableInputError("--metric flip: the flip-evaluator package is not installed (pip install "
+                                 "'lincam[flip]')") from None
+    return flip_evaluator
+
+
+def _flip(test: Image, ref: Image, out_png: Path) -> dict[str, Any]:
+    """The FLIP map (written to ``out_png``, magma) and mean of ``test`` against ``ref``."""
+    fl = _flip_module()
+    if test.eight_bit or ref.eight_bit:
+        mode = "LDR"
+        t, r = _codes(test) / 255.0, _codes(ref) / 255.0
+    else:
+        mode = "HDR"
+        inv = np.linalg.inv(RGB_TO_XYZ).T
+        t = test.rgb @ inv if test.space == "xyz" else test.rgb
+        r = ref.rgb @ inv if ref.space == "xyz" else ref.rgb
+        t, r = np.maximum(t, 0.0), np.maximum(r, 0.0)
+    fmap, mean, params = fl.evaluate(np.ascontiguousarray(r, dtype=np.float32),
+                                     np.ascontiguousarray(t, dtype=np.float32), mode)
+    pic = np.clip(np.asarray(fmap, dtype=np.float64) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    write_png(out_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
+    return {"mean": float(mean), "mode": mode, "map": str(out_png),
+            "parameters": {k: (float(v) if isinstance(v, int | float) else str(v)) for k, v in params.items()}}
 
 
 def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:
