@@ -553,7 +553,7 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
 
 def _flip_module() -> Any:
     try:
-        import flip_evaluator
+        import flip_evaluator  # optional: the `flip` extra
     except ImportError:
         raise UnusableInputError("--metric flip: the flip-evaluator package is not installed (pip install "
                                  "'lincam[flip]')") from None

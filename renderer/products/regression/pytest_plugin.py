@@ -25,6 +25,7 @@ from ...pipeline.limits import SEED_MAX, check_int, check_render_size
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
 from ...plugins.variants import set_variant
 from .compare import CRITERIA, Image, compare, heatmap, load_image, settings_differences
+from .report import write_report
 from .stats import RGB_TO_XYZ
 from .suite import DEFAULTS, Case, render_case, update_reference
 
@@ -356,6 +357,4 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     records = session.config.stash.get(_REPORT_KEY, None)
     if not out or records is None:
         return
-    from .report import write_report
-
     write_report(Path(out), records)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import html
 import re
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +37,6 @@ def write_report(out: Path, records: list[dict[str, Any]]) -> Path | None:
         except OSError:
             ours = False
         if not ours:
-            import sys
-
             print(f"lincam: {page} exists and was not written by lincam; report not written", file=sys.stderr)
             return None
     n_fail = sum(1 for r in records if not r["same"])
