@@ -255,13 +255,17 @@ def _write_html(path: Path, rows: list, out: Path | None = None) -> None:
              "<h1>lincam regress</h1>",
              f"<p class={'ok' if not (n_diff or n_bad) else 'bad'}><b>{len(rows)} case(s): {n_same} same, {n_diff} "
              f"different, {n_bad} unusable</b></p>",
-             f"<p>Heat map of |z|: 0 <img class=cb src='colorbar.png' alt='colour bar'> twice the Sidak threshold"
-             f"{thr} and above</p>",
+             f"<p>Heat map of |z|: 0 <img class=cb src='colorbar.png' alt='colour bar'> twice the pixel threshold"
+             f"{thr} and above (each row gives its own scale in numbers)</p>",
              "<table><tr><th>case</th><th>result</th><th>test | reference | |z|</th><th>files</th></tr>"]
     for c, res, msg in rows:
         verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
         cls = "bad" if res is None or not res.same else "ok"
         img = f"<img class=cmp src='{html.escape(c.name)}.png'>" if res is not None else ""
+        if res is not None and "z" in res.thresholds:
+            v = 2 * res.thresholds["z"]
+            img += (f"<br>|z|: 0 <img class=cb src='colorbar.png' alt='colour bar'> {v:.2f} (red {v / 3:.2f}, "
+                    f"yellow {2 * v / 3:.2f})")
         files = [link(out / f"{c.name}.exr", "test EXR")] if res is not None else []
         if Path(c.reference).exists():
             files.append(link(Path(c.reference), "reference EXR"))
