@@ -123,9 +123,13 @@ def _norm_isf(p: float) -> float:
 
 
 def _cf_limits(z: float, gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cornish-Fisher lower and upper quantiles of a standardized sum of skewness ``gamma`` at normal ``+-z``."""
+    """Lower and upper limits of a standardized sum of skewness ``gamma`` at normal ``+-z``: the Cornish-Fisher
+    quantiles ``+-z + gamma (z^2 - 1) / 6``, but only ever widened. The skewed tail gets the longer limit; the
+    other keeps the normal one, which is conservative there (the short tail of a skewed sum is lighter than the
+    normal's), so an over-estimated skewness cannot tighten a limit. (Moving the short tail's limit inwards
+    gave 11 % false alarms on the Cornell box's oblique view at 16 spp, from blocks of skewness 0.4-0.9.)"""
     shift = gamma / 6.0 * (z * z - 1.0)
-    return -z + shift, z + shift
+    return np.minimum(-z + shift, -z), np.maximum(z + shift, z)
 
 
 def pooled_test(image: np.ndarray, ref_mean: np.ndarray, ref_var: np.ndarray, spp: int, *,
