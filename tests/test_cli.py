@@ -209,7 +209,7 @@ def test_width_alone_keeps_the_aspect_ratio(tmp_path, capsys):
 
 def test_help_shows_defaults(capsys):
     for cmd, expect in (("render", ["--seed SEED           default: 0", "default: 64", "default: box"]),
-                        ("compare", ["(default: 0.01)", "(default: fwer)", "(default: 0.01)"]),
+                        ("compare", ["(default: 0.01)", "(default: pooled)", "(default: 0.01)"]),
                         ("demo", ["default: 192", "default: 144"])):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
