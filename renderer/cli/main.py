@@ -178,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--spp", type=_positive, default=None, help="samples per pixel of TEST (default: its header)")
     q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
     q.add_argument("--criterion", choices=CRITERIA, default=DEFAULT_CRITERION,
-                   help="pooled (default): global, block and clipped-scatter z-tests at alpha/3 each, valid for "
+                   help="pooled: global, block and clipped-scatter z-tests at alpha/3 each, valid for "
                         "heavy-tailed Monte Carlo noise; fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% "
                         "of the pixels pass")
     q.add_argument("--psnr-min", type=_FINITE, default=None,
