@@ -91,12 +91,12 @@ def false_alarms(args: argparse.Namespace) -> None:
             r = Renderer(scene, cam, spp)
             alarms = dict.fromkeys(args.criteria, 0)
             t0 = time.perf_counter()
-            for s in range(args.seeds):
+            for s in range(args.seed0, args.seed0 + args.seeds):
                 img = Image(r(100_000 + 1000 * spp + s))
                 for c in alarms:
                     alarms[c] += not compare(img, ref, spp=spp, alpha=args.alpha, criterion=c)[0].same
             pv = {c: binom_sf(a, args.seeds, args.alpha) for c, a in alarms.items()}
-            rec = {"kind": "far", "scene": scene, "camera": kind, "spp": spp, "seeds": args.seeds,
+            rec = {"kind": "far", "scene": scene, "camera": kind, "spp": spp, "seeds": args.seeds, "seed0": args.seed0,
                    "alpha": args.alpha, "ref_spp": args.ref_spp, "size": [args.width, args.height],
                    "alarms": alarms, "p_value": pv, "seconds": round(time.perf_counter() - t0, 1),
                    "ref_seconds": round(t_ref, 1)}
@@ -169,6 +169,8 @@ def main() -> None:
     ap.add_argument("--cells", nargs="+", default=None, help="SCENE:KIND pairs instead of --scenes x --kinds")
     ap.add_argument("--spp", nargs="+", type=int, default=[16, 64, 256, 1024, 4096])
     ap.add_argument("--seeds", type=int, default=200)
+    ap.add_argument("--seed0", type=int, default=0, help="first test seed index (to split a cell into runs whose "
+                    "seeds do not overlap; the counts then add up)")
     ap.add_argument("--ref-spp", type=int, default=16384)
     ap.add_argument("--width", type=int, default=32)
     ap.add_argument("--height", type=int, default=24)
