@@ -16,6 +16,7 @@ Runs (2 shared cores; the whole grid is hours, ``--cells`` picks a part)::
     .venv/bin/python benchmarks/bench_false_alarm.py --spp 16 64 256 --seeds 200 --json far.jsonl
     .venv/bin/python benchmarks/bench_false_alarm.py --cells cornell-box:pinhole --spp 1024 4096 --seeds 200
     .venv/bin/python benchmarks/bench_false_alarm.py --no-far --power --power-seeds 40
+    .venv/bin/python benchmarks/bench_false_alarm.py --table far.jsonl power.jsonl   # the README's tables
 
 Each result is one JSON line in ``--json`` (appended as it is measured, so a stopped run keeps its cells).
 """
@@ -162,6 +163,54 @@ def power(args: argparse.Namespace) -> None:
                 print(f"{scene:11s} {kind:9s} {name:22s} {spp:5d} spp: detected {txt}", flush=True)
 
 
+def tables(paths: list[str]) -> None:
+    """Markdown tables of the JSON lines in ``paths``: false alarms (pooled, and fwer / mitsuba) per cell and
+    spp, runs of one cell with disjoint seeds added up; then detections per change and spp."""
+    far: dict[tuple, dict] = {}
+    power: dict[tuple, dict] = {}
+    for path in paths:
+        with open(path) as f:
+            for line in f:
+                r = json.loads(line)
+                if r["kind"] == "far":
+                    k = (r["scene"], r["camera"], r["spp"])
+                    acc = far.setdefault(k, {"seeds": 0, "alarms": {}, "alpha": r["alpha"]})
+                    acc["seeds"] += r["seeds"]
+                    for c, a in r["alarms"].items():
+                        acc["alarms"][c] = acc["alarms"].get(c, 0) + a
+                else:
+                    power[(r["camera"], r["change"], r["spp"])] = r
+    spps = sorted({k[2] for k in far})
+    print("| scene | camera | " + " | ".join(f"{s} spp" for s in spps) + " |")
+    print("|---|---|" + "---|" * len(spps))
+    def order(k: tuple) -> tuple:
+        return (scenes.names().index(k[0]) if k[0] in scenes.names() else 99,
+                cameras.VIEW_KINDS.index(k[1]) if k[1] in cameras.VIEW_KINDS else 99)
+
+    for scene, cam in sorted({k[:2] for k in far}, key=order):
+        cells = []
+        for s in spps:
+            a = far.get((scene, cam, s))
+            if a is None:
+                cells.append("-")
+                continue
+            p = binom_sf(a["alarms"]["pooled"], a["seeds"], a["alpha"])
+            extra = "/".join(str(a["alarms"].get(c, "-")) for c in ("fwer", "mitsuba"))
+            cells.append(f"**{a['alarms']['pooled']}**/{a['seeds']}{' (!)' if p < 0.01 else ''} ({extra})")
+        print(f"| {scene} | {cam} | " + " | ".join(cells) + " |")
+    if power:
+        ps = sorted({k[2] for k in power})
+        print("\n| camera | change | " + " | ".join(f"{s} spp" for s in ps) + " |")
+        print("|---|---|" + "---|" * len(ps))
+        for cam, change in dict.fromkeys(k[:2] for k in power):
+            row = []
+            for s in ps:
+                r = power.get((cam, change, s))
+                row.append("-" if r is None else f"**{r['detected']['pooled']}**/{r['seeds']} "
+                           f"({r['detected'].get('fwer', '-')}/{r['detected'].get('mitsuba', '-')})")
+            print(f"| {cam} | {change} | " + " | ".join(row) + " |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=[s for s in scenes.names()])
@@ -181,7 +230,12 @@ def main() -> None:
     ap.add_argument("--power-cells", nargs="+", default=["cornell-box:pinhole", "cornell-box:two-slit"])
     ap.add_argument("--power-seeds", type=int, default=40)
     ap.add_argument("--json", default=None, help="append one JSON line per measured cell to this file")
+    ap.add_argument("--table", nargs="+", default=None, metavar="JSONL",
+                    help="print the Markdown tables of earlier --json files and exit")
     args = ap.parse_args()
+    if args.table:
+        tables(args.table)
+        return
     renderer.set_variant("llvm_ad_rgb")
     if not args.no_far:
         false_alarms(args)
