@@ -539,7 +539,8 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     pic, scale = heatmap_with_legend(score, vmax)
     write_png(diff_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
     legend = (f"{quantity}: black 0, red, yellow, white >= {vmax:.4g}"
-              + (" (twice the Sidak threshold)" if res.method == "z-test" else "")
+              + ((" (twice the pooled test's clip |z| = 3)" if res.criterion == "pooled" else
+                  " (twice the Sidak threshold)") if res.method == "z-test" else "")
               + f"; the strip below the map is the colour bar; pixels enlarged {scale}x")
     res.message = legend
     if flip_png is not None:
