@@ -170,7 +170,7 @@ SUITE = load_suite(REFS / "suite.toml")
 
 @pytest.mark.parametrize("case", SUITE, ids=[c.name for c in SUITE])
 def test_render_regression(case, lincam_image_regression):
-    """4. z-test (Sidak, any pixel) against tests/references via the lincam pytest plugin."""
+    """4. the pooled z-test (the default) against tests/references via the lincam pytest plugin."""
     ref = load_image(case.reference)
     # the same camera (to rounding: the constructors build maps in a local frame, see docs/precision.md)
     np.testing.assert_allclose(json.loads(ref.meta["camera"])["map"], case.camera_object().to_dict()["map"],
