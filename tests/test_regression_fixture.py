@@ -211,6 +211,7 @@ def test_header_mismatch_obtained_render_and_report(pytester):
     assert ref.read_bytes() == ref_bytes  # the reference is never written without --lincam-update-refs
     page = (rep / "index.html").read_text()
     assert "1 comparison(s): 0 passed, 1 failed" in page and "FAIL" in page and "camera (test pinhole" in page
+    assert re.search(r"FLIP \(HDR, not part of the verdict\): mean 0\.\d{4}", page), page  # flip-evaluator
     pics = re.findall(r"src='([^']+)'", page)
     assert pics and all((rep / p).is_file() for p in pics), pics
     test.write_text(body.format(SMALL).replace("KIND", "oblique"))

@@ -17,8 +17,8 @@ from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
 from .stats import POOLED_BLOCK, POOLED_CLIP, RGB_TO_XYZ, pooled_test, rgb_to_xyz
 
-__all__ = ["CRITERIA", "DEFAULT_CRITERION", "Image", "CompareResult", "load_image", "compare", "compare_files",
-           "heatmap", "DEFAULT_ALPHA",
+__all__ = ["CRITERIA", "DEFAULT_CRITERION", "flip_arrays", "Image", "CompareResult", "load_image", "compare",
+           "compare_files", "heatmap", "DEFAULT_ALPHA",
            "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
            "heatmap_with_legend",
            "render_settings", "settings_differences"]
@@ -561,9 +561,17 @@ def _flip_module() -> Any:
     return flip_evaluator
 
 
+def flip_arrays(test: np.ndarray, ref: np.ndarray, mode: str = "HDR") -> tuple[np.ndarray, float, dict]:
+    """NVIDIA FLIP of ``test`` against ``ref`` ((H, W, 3) linear sRGB for ``"HDR"``, sRGB in [0, 1] for
+    ``"LDR"``): ``(magma map (H, W, 3) in [0, 1], mean, parameters)``. Raises UnusableInputError without the
+    flip-evaluator package."""
+    fl = _flip_module()
+    return fl.evaluate(np.ascontiguousarray(ref, dtype=np.float32), np.ascontiguousarray(test, dtype=np.float32),
+                       mode)
+
+
 def _flip(test: Image, ref: Image, out_png: Path) -> dict[str, Any]:
     """The FLIP map (written to ``out_png``, magma) and mean of ``test`` against ``ref``."""
-    fl = _flip_module()
     if test.eight_bit or ref.eight_bit:
         mode = "LDR"
         t, r = _codes(test) / 255.0, _codes(ref) / 255.0
@@ -573,8 +581,7 @@ def _flip(test: Image, ref: Image, out_png: Path) -> dict[str, Any]:
         t = test.rgb @ inv if test.space == "xyz" else test.rgb
         r = ref.rgb @ inv if ref.space == "xyz" else ref.rgb
         t, r = np.maximum(t, 0.0), np.maximum(r, 0.0)
-    fmap, mean, params = fl.evaluate(np.ascontiguousarray(r, dtype=np.float32),
-                                     np.ascontiguousarray(t, dtype=np.float32), mode)
+    fmap, mean, params = flip_arrays(t, r, mode)
     pic = np.clip(np.asarray(fmap, dtype=np.float64) * 255.0 + 0.5, 0, 255).astype(np.uint8)
     write_png(out_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
     return {"mean": float(mean), "mode": mode, "map": str(out_png),

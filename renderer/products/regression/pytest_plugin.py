@@ -19,12 +19,12 @@ import cameras
 import scenes
 from cameras.atomic import write_text_atomic
 
-from ...errors import ImageIOError, RendererError, UnknownSceneError
+from ...errors import ImageIOError, RendererError, UnknownSceneError, UnusableInputError
 from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_png
 from ...pipeline.limits import SEED_MAX, check_int, check_render_size
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
 from ...plugins.variants import set_variant
-from .compare import CRITERIA, Image, compare, heatmap, load_image, settings_differences
+from .compare import CRITERIA, Image, compare, flip_arrays, heatmap, load_image, settings_differences
 from .report import write_report
 from .stats import RGB_TO_XYZ
 from .suite import DEFAULTS, Case, render_case, update_reference
@@ -359,9 +359,13 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
                                           "reference": str(path), "legend": legend}, indent=2) + "\n")
         obtained = obtained_path(path)
         if records is not None:
+            try:  # the report shows FLIP (HDR, the mean) when the flip-evaluator package is installed
+                flip = float(flip_arrays(np.maximum(img, 0.0), np.maximum(ref_rgb, 0.0), "HDR")[1])
+            except UnusableInputError:
+                flip = None
             records.append({"test": request.node.nodeid, "same": same, "summary": res.summary(),
                             "settings_differ": diffs, "picture": str(png), "vmax": vmax, "reference": str(path),
-                            "thresholds": res.thresholds})
+                            "thresholds": res.thresholds, "flip": flip})
         if same:
             if obtained.is_file() and _is_ours(obtained):
                 obtained.unlink()

@@ -25,10 +25,10 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
 def write_report(out: Path, records: list[dict[str, Any]]) -> Path | None:
     """Write ``out/index.html``: a summary (n passed / failed), then one row per comparison: the test id,
-    PASS/FAIL, the statistic and its thresholds, what differs in the headers, the test | reference | |z| picture
-    and the colour bar of its heat map with numbers. The pictures are copied into ``out`` as
-    ``lincam-<k>-<test>.png``. An existing ``index.html`` that this function did not write is left alone
-    (returns None, with a warning on stderr)."""
+    PASS/FAIL, the statistic and its thresholds, what differs in the headers, the FLIP mean (when the record has
+    one), the test | reference | |z| picture and the colour bar of its heat map with numbers. The pictures are
+    copied into ``out`` as ``lincam-<k>-<test>.png``. An existing ``index.html`` that this function did not
+    write is left alone (returns None, with a warning on stderr)."""
     out.mkdir(parents=True, exist_ok=True)
     page = out / "index.html"
     if page.exists():
@@ -64,10 +64,12 @@ def write_report(out: Path, records: list[dict[str, Any]]) -> Path | None:
         thr = ", ".join(f"{key} {v:.3g}" for key, v in r.get("thresholds", {}).items())
         diffs = ("<br><span class=bad>settings differ: " + html.escape("; ".join(r["settings_differ"])) + "</span>"
                  if r.get("settings_differ") else "")
+        flip = ("" if r.get("flip") is None else
+                f"<br>FLIP (HDR, not part of the verdict): mean {float(r['flip']):.4f}")
         cls, verdict = ("ok", "PASS") if r["same"] else ("bad", "FAIL")
         parts.append(f"<tr><td><b>{html.escape(r['test'])}</b><br>reference {html.escape(r['reference'])}</td>"
                      f"<td class={cls}><b>{verdict}</b><br>{html.escape(r['summary'])}<br>thresholds: "
-                     f"{html.escape(thr)}{diffs}</td><td>{img}<br>{scale}</td></tr>")
+                     f"{html.escape(thr)}{diffs}{flip}</td><td>{img}<br>{scale}</td></tr>")
     parts.append("</table>")
     write_text_atomic(page, "\n".join(parts) + "\n")
     return page
