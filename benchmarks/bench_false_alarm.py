@@ -18,7 +18,9 @@ Runs (2 shared cores; the whole grid is hours, ``--cells`` picks a part)::
     .venv/bin/python benchmarks/bench_false_alarm.py --no-far --power --power-seeds 40
     .venv/bin/python benchmarks/bench_false_alarm.py --table far.jsonl power.jsonl   # the README's tables
 
-Each result is one JSON line in ``--json`` (appended as it is measured, so a stopped run keeps its cells).
+The k-th cell of a run (0-based, in ``--cells`` order or scenes x kinds) has its reference rendered with seed
+``900 + k`` (power cells: ``700 + k``); test renders use seeds ``100000 + 1000 spp + i``. Each result is one
+JSON line in ``--json`` (appended as it is measured, so a stopped run keeps its cells).
 """
 
 from __future__ import annotations
