@@ -138,7 +138,7 @@ def pooled_test(image: np.ndarray, ref_mean: np.ndarray, ref_var: np.ndarray, sp
     """lincam's default regression test of an ``spp``-sample render against a mean / per-sample variance reference.
 
     Per value ``d = image - mean`` has, under the null (same renderer, same scene), mean 0 and variance
-    ``s^2 = var (1/spp + 1/ref_spp)`` (the reference's own noise included; ``var`` floored at (1e-3 |mean|)^2 so
+    ``s^2 = var (1/spp + 1/ref_spp)`` (the reference's own noise included; ``s^2`` floored at (1e-3 |mean|)^2 so
     float rounding of constant pixels is no evidence). A single pixel of a Monte Carlo render is far from normal
     at low ``spp`` (a rare path to the light), so no verdict rests on a single pixel's normal tail. Three parts,
     each at ``alpha / 3`` (Bonferroni, so the false-alarm rate is at most ``alpha``):
