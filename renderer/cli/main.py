@@ -23,7 +23,14 @@ from ..pipeline.limits import check_render_size
 from ..pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, PASS_SAMPLES, PASSES, SAMPLERS
 from ..pipeline.xmlscene import FILTERS
 from ..plugins import PropertyError
-from ..products.regression.compare import DEFAULT_ALPHA, DEFAULT_PSNR, DEFAULT_PSNR_8BIT, DEFAULT_REL_MSE
+from ..products.regression.compare import (
+    CRITERIA,
+    DEFAULT_ALPHA,
+    DEFAULT_CRITERION,
+    DEFAULT_PSNR,
+    DEFAULT_PSNR_8BIT,
+    DEFAULT_REL_MSE,
+)
 from .args import (
     _ANGLE,
     _FINITE,
@@ -179,8 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ref-var", metavar="VAR", default=None, help="per-sample variance image of the reference")
     q.add_argument("--spp", type=_positive, default=None, help="samples per pixel of TEST (default: its header)")
     q.add_argument("--alpha", type=_UNIT, default=DEFAULT_ALPHA, help="significance level (default 0.01)")
-    q.add_argument("--criterion", choices=("fwer", "mitsuba"), default="fwer",
-                   help="fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% of the pixels pass")
+    q.add_argument("--criterion", choices=CRITERIA, default=DEFAULT_CRITERION,
+                   help="pooled: global, block and clipped-scatter z-tests at alpha/3 each, valid for "
+                        "heavy-tailed Monte Carlo noise; fwer: any pixel rejected after Sidak; mitsuba: < 99.75%% "
+                        "of the pixels pass")
     q.add_argument("--psnr-min", type=_FINITE, default=None,
                    help=f"without variance: least PSNR in dB (default {DEFAULT_PSNR}; with an 8-bit PNG/JPEG input "
                         f"{DEFAULT_PSNR_8BIT}, on its 8-bit values with the rounding noise removed)")
@@ -189,6 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", default=None, help="basename of the heat map / report (default: beside TEST)")
     q.add_argument("--ignore-settings", action="store_true",
                    help="compare even when the headers say camera, filter, spp or variant differ (sizes must match)")
+    q.add_argument("--metric", choices=("flip",), default=None,
+                   help="flip: also the NVIDIA FLIP perceptual difference (map <out>.flip.png and its mean; LDR for "
+                        "8-bit inputs, HDR otherwise), beside the statistical verdict (needs flip-evaluator)")
     q.set_defaults(func=cmd_compare)
 
     def allow_outside(sp: argparse.ArgumentParser, what: str) -> None:
@@ -252,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     bt.add_argument("file", metavar="FILE", help="the batch: a JSON list of jobs or TOML [[render]] tables")
     executor_args(bt)
     allow_outside(bt, "write outputs outside the batch file's folder (.., absolute paths)")
+    bt.add_argument("--force", action="store_true",
+                    help="render every job again, even one whose output exists with the same settings")
     bt.set_defaults(func=cmd_batch)
 
     pa = sub.add_parser("panorama", help="a panorama of a long scene in one render (pushbroom, crossed-slits, "

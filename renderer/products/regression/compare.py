@@ -16,14 +16,19 @@ from cameras.safeio import read_input
 
 from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
-from .stats import RGB_TO_XYZ, rgb_to_xyz
+from .stats import POOLED_BLOCK, POOLED_CLIP, RGB_TO_XYZ, pooled_test, rgb_to_xyz
 
-__all__ = ["Image", "CompareResult", "load_image", "compare", "compare_files", "heatmap", "DEFAULT_ALPHA",
+__all__ = ["CRITERIA", "DEFAULT_CRITERION", "flip_arrays", "Image", "CompareResult", "load_image", "compare",
+           "compare_files", "heatmap", "DEFAULT_ALPHA",
            "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
            "heatmap_with_legend",
            "render_settings", "settings_differences"]
 
 DEFAULT_ALPHA = 0.01
+#: The z-test criteria: ``pooled`` (default, :func:`renderer.products.regression.stats.pooled_test`), ``fwer``
+#: (any pixel value rejected, Sidak) and ``mitsuba`` (fewer than 99.75 % of the pixels pass, Sidak).
+CRITERIA = ("pooled", "fwer", "mitsuba")
+DEFAULT_CRITERION = "pooled"
 #: Without variance: the images count as the same when PSNR >= this (dB, peak = the reference's 99.9th
 #: percentile) and relative MSE <= :data:`DEFAULT_REL_MSE`.
 DEFAULT_PSNR = 35.0
@@ -39,14 +44,15 @@ QUANTIZATION_MSE = 2.0 / 12.0
 @dataclass
 class Image:
     """A loaded image: ``rgb`` (H, W, 3) linear, optional per-sample ``var`` (H, W, 3), its colour ``space``
-    (``"rgb"`` or ``"xyz"``), metadata (``spp`` when known) and, for 8-bit files, the stored sRGB ``codes``
-    (H, W, 3) uint8."""
+    (``"rgb"`` or ``"xyz"``), metadata (``spp`` when known), for 8-bit files the stored sRGB ``codes``
+    (H, W, 3) uint8, and for references the per-sample third central moment ``m3`` (H, W, 3) when stored."""
 
     rgb: np.ndarray
     var: np.ndarray | None = None
     space: str = "rgb"
     meta: dict[str, Any] = field(default_factory=dict)
     codes: np.ndarray | None = None
+    m3: np.ndarray | None = None
 
     @property
     def eight_bit(self) -> bool:
@@ -95,7 +101,9 @@ def load_image(path: str | Path) -> Image:
             raise UnusableInputError(f"{p}: a reference needs var.R, var.G and var.B, it has only "
                                      f"{', '.join(f'var.{c}' for c, h in zip('RGB', has_var) if h)}")
         var = np.stack([ch[f"var.{c}"] for c in "RGB"], axis=2).astype(np.float64) if "var.R" in ch else None
-        return Image(mean, var, meta.get("space", "xyz").lower(), meta)
+        m3 = (np.stack([ch[f"m3.{c}"] for c in "RGB"], axis=2).astype(np.float64)
+              if all(f"m3.{c}" in ch for c in "RGB") else None)
+        return Image(mean, var, meta.get("space", "xyz").lower(), meta, m3=m3)
     if all(c in ch for c in "RGB"):
         rgb = np.stack([ch[c] for c in "RGB"], axis=2).astype(np.float64)
         return Image(rgb, None, "rgb", meta)
@@ -125,10 +133,21 @@ class CompareResult:
     region: tuple[int, int, int, int] | None = None  # x, y, w, h of the largest differing region
     thresholds: dict[str, float] = field(default_factory=dict)
     message: str = ""
+    pooled: dict[str, Any] | None = None  # the parts of the ``pooled`` criterion
+    flip: dict[str, Any] | None = None  # with ``metric="flip"``: mean, mode (LDR/HDR), map path, parameters
 
     def summary(self) -> str:
         verdict = "SAME" if self.same else "DIFFERENT"
-        if self.method == "z-test":
+        if self.method == "z-test" and self.criterion == "pooled" and self.pooled is not None:
+            p = self.pooled
+            why = [w for w, k in (("global", "global_rejected"), ("local", "local_rejected"),
+                                  ("scatter", "scatter_rejected")) if p[k]]
+            s = (f"{verdict} (pooled z-test, alpha {self.alpha}{', rejected by ' + ' and '.join(why) if why else ''}):"
+                 f" global |Z| {p['global_z']:.2f} (limit {self.thresholds['global']:.2f}); "
+                 f"{p['local_rejected']} of {p['local_tested']} blocks rejected; scatter t {p['scatter_t']:.2f} "
+                 f"(limit {self.thresholds['scatter']:.2f}); worst pixel |z| {self.worst_z:.2f}"
+                 + ("" if p["skew_known"] else "; the reference has no third moment: no skew correction"))
+        elif self.method == "z-test":
             s = (f"{verdict} (z-test, {self.criterion}): {self.rejected_pixels} of {self.pixels} pixels rejected "
                  f"({self.rejected} of {self.values} channel values) at Sidak alpha {self.alpha_sidak:.2e} (alpha "
                  f"{self.alpha}); worst z {self.worst_z:.2f}")
@@ -161,15 +180,19 @@ def _largest_region(mask: np.ndarray) -> tuple[int, int, int, int] | None:
 
 
 def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = DEFAULT_ALPHA,
-            criterion: str = "fwer", psnr_min: float | None = None,
+            criterion: str = DEFAULT_CRITERION, psnr_min: float | None = None,
             rel_mse_max: float = DEFAULT_REL_MSE) -> tuple[CompareResult, np.ndarray]:
     """Compare ``test`` with ``ref``; returns the result and a per-pixel score map (``|z|`` or ``|difference|``).
 
-    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator), each pixel value gets
-    ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``; the Sidak threshold is
-    ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values. ``criterion="fwer"`` (default) calls the
-    images different when any ``p < alpha_s`` (false-alarm rate ~ ``alpha``); ``"mitsuba"`` only when fewer
-    than 99.75 % of the pixels pass, as Mitsuba's render suite does. Without variance: PSNR (peak = the
+    With a reference variance (per-sample, as from Mitsuba's ``moment`` integrator): ``criterion="pooled"``
+    (default) is :func:`renderer.products.regression.stats.pooled_test` (global, block and clipped-scatter
+    parts at ``alpha / 3`` each, the reference's noise at its own ``spp`` and its third moment ``m3`` used when
+    stored): its false-alarm rate stays at most ``alpha`` with heavy-tailed Monte Carlo noise. The per-pixel
+    criteria: each pixel value gets ``z = |test - mean| sqrt(spp / max(var, 1e-4))`` and ``p = 2 (1 - Phi(z))``;
+    the Sidak threshold is ``alpha_s = 1 - (1 - alpha)^(1/n)`` over the ``n`` pixel values; ``"fwer"`` calls the
+    images different when any ``p < alpha_s`` (it false-alarms far more often than ``alpha`` at low ``spp``: one
+    rare sample on a light is enough); ``"mitsuba"`` only when fewer than 99.75 % of the pixels pass, as
+    Mitsuba's render suite does. Without variance: PSNR (peak = the
     reference's 99.9th percentile) and relative MSE ``mean((t - r)^2) / mean(r^2)`` against thresholds
     (``psnr_min`` default :data:`DEFAULT_PSNR`).
 
@@ -220,6 +243,8 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
         if n_spp < 0 or not np.all(np.isfinite(ref.var)) or np.any(ref.var < 0):  # NaN z would reject nothing
             raise UnusableInputError(f"z-test: spp {n_spp} (from {'--spp' if spp else 'its header'}) and the "
                                      "reference's variance must be positive and finite")
+        if criterion == "pooled":
+            return _compare_pooled(t, ref, int(n_spp), float(alpha))
         z = np.abs(t - ref.rgb) * np.sqrt(n_spp / np.maximum(ref.var, 1e-4))
         n = z.size
         alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
@@ -244,6 +269,28 @@ def compare(test: Image, ref: Image, *, spp: int | None = None, alpha: float = D
     res = CompareResult(bool(same), "psnr", H * W, values=int(diff.size), psnr=psnr, rel_mse=rel, region=region,
                         thresholds={"psnr": psnr_min, "rel_mse": rel_mse_max})
     return res, score
+
+
+def _compare_pooled(t: np.ndarray, ref: Image, spp: int, alpha: float) -> tuple[CompareResult, np.ndarray]:
+    """The ``pooled`` criterion of :func:`compare` (the reference's sample count from its header, when known)."""
+    ref_spp = ref.spp if ref.spp and ref.spp > 0 else None
+    r = pooled_test(t, ref.rgb, ref.var, spp, ref_spp=ref_spp, ref_m3=ref.m3, alpha=alpha)
+    H, W = r.z.shape
+    region = _largest_region(r.local_mask) if r.local_rejected else _largest_region(r.z > 2 * POOLED_CLIP)
+    if region is not None and r.local_rejected:  # blocks -> pixels
+        b = POOLED_BLOCK
+        x, y, w, h = region
+        region = (x * b, y * b, min(w * b, W - x * b), min(h * b, H - y * b))
+    res = CompareResult(bool(r.passed), "z-test", H * W, alpha, None, "pooled", values=int(t.size),
+                        worst_z=float(r.z.max()), region=region,
+                        thresholds={"z": POOLED_CLIP, "global": r.global_q, "local": r.local_q,
+                                    "scatter": r.scatter_q},
+                        pooled={"global_z": r.global_z, "global_rejected": r.global_rejected,
+                                "local_rejected": r.local_rejected, "local_tested": r.local_tested,
+                                "local_worst": r.local_worst, "scatter_t": r.scatter_t,
+                                "scatter_rejected": r.scatter_rejected, "skew_known": r.skew_known,
+                                "ref_spp": ref_spp})
+    return res, r.z
 
 
 def _codes(im: Image) -> np.ndarray:
@@ -284,8 +331,8 @@ def _check_options(alpha: Any, criterion: Any, psnr_min: Any, rel_mse_max: Any, 
     a = num(alpha)
     if a is None or not 0 < a < 1:
         raise UnusableInputError(f"`alpha`: expected a significance level in (0, 1), got {alpha!r}")
-    if criterion not in ("fwer", "mitsuba"):
-        raise UnusableInputError(f"`criterion`: expected 'fwer' or 'mitsuba', got {criterion!r}")
+    if not isinstance(criterion, str) or criterion not in CRITERIA:
+        raise UnusableInputError(f"`criterion`: expected one of {', '.join(map(repr, CRITERIA))}, got {criterion!r}")
     if psnr_min is not None and num(psnr_min) is None:
         raise UnusableInputError(f"`psnr_min`: expected a finite number of dB, got {psnr_min!r}")
     r = num(rel_mse_max)
@@ -445,9 +492,10 @@ def settings_differences(test: Image, ref: Image) -> list[str]:
 
 
 def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str | Path | None = None,
-                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = "fwer",
+                  spp: int | None = None, alpha: float = DEFAULT_ALPHA, criterion: str = DEFAULT_CRITERION,
                   psnr_min: float | None = None, rel_mse_max: float = DEFAULT_REL_MSE,
-                  out: str | Path | None = None, ignore_settings: bool = False) -> tuple[CompareResult, Path, Path]:
+                  out: str | Path | None = None, ignore_settings: bool = False,
+                  metric: str | None = None) -> tuple[CompareResult, Path, Path]:
     """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
 
     The headers are compared first (:func:`settings_differences`): renders of another camera, size, filter,
@@ -457,12 +505,21 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.
     ``out`` defaults to TEST without its suffix. A report never replaces an input, nor a file that ``compare``
     did not write (:class:`UnusableInputError`); both are written atomically.
+
+    ``metric="flip"`` adds NVIDIA's FLIP perceptual difference (the ``flip-evaluator`` package) beside the
+    verdict: the map ``<out>.flip.png`` (magma) and its mean in ``result.flip`` and the JSON. 8-bit inputs are
+    compared as LDR sRGB (their code values / 255), EXRs as HDR linear sRGB (negative values set to 0).
     """
     _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
+    if metric not in (None, "flip"):
+        raise UnusableInputError(f"`metric`: expected 'flip' or none, got {metric!r}")
     diff_png, report = report_paths(test_path, out)
+    flip_png = diff_png.with_name(diff_png.name.replace(".compare.png", ".flip.png")) if metric else None
     inputs = [Path(test_path), Path(ref_path)] + ([Path(ref_var)] if ref_var is not None else [])
-    for p in (diff_png, report):
+    for p in (diff_png, report) + ((flip_png,) if flip_png else ()):
         _check_report_path(p, inputs)
+    if metric == "flip":
+        _flip_module()
     test = load_image(test_path)
     ref = load_image(ref_path)
     if ref_var is not None:
@@ -492,14 +549,53 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     pic, scale = heatmap_with_legend(score, vmax)
     write_png(diff_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
     legend = (f"{quantity}: black 0, red, yellow, white >= {vmax:.4g}"
-              + (" (twice the Sidak threshold)" if res.method == "z-test" else "")
+              + ((" (twice the pooled test's clip |z| = 3)" if res.criterion == "pooled" else
+                  " (twice the Sidak threshold)") if res.method == "z-test" else "")
               + f"; the strip below the map is the colour bar; pixels enlarged {scale}x")
     res.message = legend
+    if flip_png is not None:
+        res.flip = _flip(test, ref, flip_png)
     d = json.loads(res.to_json())
     d = {"tool": REPORT_TOOL, "test": str(test_path), "reference": str(ref_path), **d,
          "settings_differ": diffs, "heatmap": {"quantity": quantity, "vmax": vmax, "scale": scale}}
     write_text_atomic(report, json.dumps(d, indent=2) + "\n")
     return res, diff_png, report
+
+
+def _flip_module() -> Any:
+    try:
+        import flip_evaluator  # optional: the `flip` extra
+    except ImportError:
+        raise UnusableInputError("--metric flip: the flip-evaluator package is not installed (pip install "
+                                 "'lincam[flip]')") from None
+    return flip_evaluator
+
+
+def flip_arrays(test: np.ndarray, ref: np.ndarray, mode: str = "HDR") -> tuple[np.ndarray, float, dict]:
+    """NVIDIA FLIP of ``test`` against ``ref`` ((H, W, 3) linear sRGB for ``"HDR"``, sRGB in [0, 1] for
+    ``"LDR"``): ``(magma map (H, W, 3) in [0, 1], mean, parameters)``. Raises UnusableInputError without the
+    flip-evaluator package."""
+    fl = _flip_module()
+    return fl.evaluate(np.ascontiguousarray(ref, dtype=np.float32), np.ascontiguousarray(test, dtype=np.float32),
+                       mode)
+
+
+def _flip(test: Image, ref: Image, out_png: Path) -> dict[str, Any]:
+    """The FLIP map (written to ``out_png``, magma) and mean of ``test`` against ``ref``."""
+    if test.eight_bit or ref.eight_bit:
+        mode = "LDR"
+        t, r = _codes(test) / 255.0, _codes(ref) / 255.0
+    else:
+        mode = "HDR"
+        inv = np.linalg.inv(RGB_TO_XYZ).T
+        t = test.rgb @ inv if test.space == "xyz" else test.rgb
+        r = ref.rgb @ inv if ref.space == "xyz" else ref.rgb
+        t, r = np.maximum(t, 0.0), np.maximum(r, 0.0)
+    fmap, mean, params = flip_arrays(t, r, mode)
+    pic = np.clip(np.asarray(fmap, dtype=np.float64) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    write_png(out_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
+    return {"mean": float(mean), "mode": mode, "map": str(out_png),
+            "parameters": {k: (float(v) if isinstance(v, int | float) else str(v)) for k, v in params.items()}}
 
 
 def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:
