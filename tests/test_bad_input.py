@@ -8,6 +8,7 @@ from conftest import make_camera
 
 import cameras
 from cameras import CameraError, CameraFileError, NotAdmissibleError
+from renderer.errors import RendererError
 
 RET = cameras.look_at_retina([0, 0, 0], [0, 0, 1], [0, 1, 0], 2.0, 32, 24)
 
@@ -329,3 +330,24 @@ def test_cli_size_checked_against_memory_before_allocating(inputs, monkeypatch):
                                            "--height", "4000"]):
         rc, _, err = _lincam(argv, inputs)
         assert rc == 2 and "4000x4000 needs about 3.8 GiB of memory; 1.0 GiB available" in err, err
+
+
+def test_batch_outputs_that_collide_on_a_preview_are_refused(tmp_path):
+    """Issue 21: jobs x.exr and x.png both write x.png (the EXR's preview): refused before any render."""
+    from renderer.products.batch import load_batch
+
+    batch = tmp_path / "b.json"
+    batch.write_text(json.dumps([{"scene": "cornell-box", "camera": "pinhole", "out": "x.exr"},
+                                 {"scene": "cornell-box", "camera": "pencil", "out": "x.png"}]))
+    with pytest.raises(RendererError, match=r"writes x.png, which render #1 writes too"):
+        load_batch(batch)
+    assert list(tmp_path.iterdir()) == [batch]
+
+
+def test_a_regress_case_named_like_the_reports_colour_bar_is_refused(tmp_path):
+    from renderer.products.regression.suite import load_suite
+
+    suite = tmp_path / "s.toml"
+    suite.write_text('[[case]]\nname = "colorbar"\nscene = "cornell-box"\ncamera = "pinhole"\nreference = "r.exr"\n')
+    with pytest.raises(RendererError, match="the report's own colorbar.png"):
+        load_suite(suite)

@@ -89,9 +89,12 @@ def load_batch(path: str | Path, *, allow_outside: bool = False) -> list[dict[st
             check_render_size(job["width"], job["height"], job.get("spp", 64), what=f"{where}:")
         target = check_inside(p.parent, job["out"], f"{where}: `out`", allow_outside=allow_outside)
         key = target.resolve()
-        if key in outs:
-            raise RendererError(f"{where}: `out` {job['out']!r} is also the output of render #{outs[key] + 1}")
-        outs[key] = i
+        written = [key] + ([key.with_suffix(".png")] if key.suffix.lower() == ".exr" else [])  # an EXR's preview
+        for f in written:
+            if f in outs:
+                raise RendererError(f"{where}: `out` {job['out']!r} writes {f.name}, which render #{outs[f] + 1} "
+                                    "writes too (an .exr's .png preview counts)")
+        outs.update(dict.fromkeys(written, i))
         job["out"] = str(target)
         out.append(job)
     return out

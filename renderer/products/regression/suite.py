@@ -43,6 +43,8 @@ __all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference",
 DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
                             "alpha": DEFAULT_ALPHA, "criterion": DEFAULT_CRITERION}
 _CASE_KEYS = {"name", "scene", "camera", "reference"} | set(DEFAULTS)
+#: Case names the report's own files use (its colour bar, ``colorbar.png``: a case names its image ``NAME.png``).
+RESERVED_NAMES = ("colorbar",)
 _NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
 
 
@@ -108,6 +110,9 @@ def load_suite(path: str | Path) -> list[Case]:
         if not _NAME.fullmatch(c["name"]):
             raise RendererError(f"suite {p}: case #{i + 1}: `name`: expected letters, digits, '.', '_' or '-' (not "
                                 f"starting with '.'; it names the report image), got {c['name']!r}")
+        if c["name"].lower() in RESERVED_NAMES:
+            raise RendererError(f"suite {p}: case #{i + 1}: `name` {c['name']!r} is the report's own "
+                                f"{c['name'].lower()}.png; choose another name")
         if c["name"] in names:
             raise RendererError(f"suite {p}: case #{i + 1}: `name` {c['name']!r} is used twice")
         names.add(c["name"])
