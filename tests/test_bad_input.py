@@ -351,3 +351,18 @@ def test_a_regress_case_named_like_the_reports_colour_bar_is_refused(tmp_path):
     suite.write_text('[[case]]\nname = "colorbar"\nscene = "cornell-box"\ncamera = "pinhole"\nreference = "r.exr"\n')
     with pytest.raises(RendererError, match="the report's own colorbar.png"):
         load_suite(suite)
+
+
+def test_a_truncated_png_is_one_line_without_libpngs_own(tmp_path):
+    """libpng wrote "libpng error: IDAT: ..." to fd 2 before lincam's line (issue 21); now only lincam's line."""
+    import subprocess
+    import sys
+
+    from renderer.pipeline.imageio import write_png
+
+    write_png(tmp_path / "ok.png", np.random.default_rng(0).random((20, 30, 3)).astype(np.float32))
+    (tmp_path / "trunc.png").write_bytes((tmp_path / "ok.png").read_bytes()[:300])
+    r = subprocess.run([sys.executable, "-m", "renderer.cli", "compare", "trunc.png", "ok.png"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("lincam: error: cannot read pixels"), r.stderr

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
+import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -149,18 +152,46 @@ def exr_planes(channels: dict[str, np.ndarray], pixel_format: str | None = None)
     return names, np.ascontiguousarray(np.concatenate(planes, axis=2))
 
 
+@contextlib.contextmanager
+def _library_stderr() -> Any:
+    """Capture what C libraries write to file descriptor 2 inside the block (libpng prints "libpng error: ..."
+    there before OpenImageIO reports the same failure), so that a bad image is one line of lincam's; the
+    text is in the yielded list (empty when nothing was written)."""
+    said: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no fd 2 (embedded): nothing to capture
+        yield said
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read(65536).decode("utf-8", "replace")
+            if text:
+                said.append(text)
+
+
 def read_pixels(path: str | os.PathLike, pixel_type: str = "float") -> tuple[np.ndarray, Any]:
     """Every pixel of an image file as ``(H, W, C)`` of ``pixel_type`` (OpenImageIO's name: ``"float"``,
     ``"uint8"``) and its ``ImageSpec``; any failure (unreadable, truncated, short) as one :class:`ImageIOError`."""
     oiio = _oiio()
     check_input(path, "image", MAX_IMAGE_FILE, ImageIOError)  # a regular file of bounded size: no FIFO to block on
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise ImageIOError(f"cannot read {path}: {oiio.geterror().strip()[:300]}")
-    spec = inp.spec()
-    data = inp.read_image(pixel_type)
-    err = inp.geterror() if data is None else ""
-    inp.close()
+    with _library_stderr() as library_said:  # libpng prints its errors itself; they are in OIIO's message too
+        inp = oiio.ImageInput.open(str(path))
+        if inp is None:
+            raise ImageIOError(f"cannot read {path}: {oiio.geterror().strip()[:300]}")
+        spec = inp.spec()
+        data = inp.read_image(pixel_type)
+        err = inp.geterror() if data is None else ""
+        inp.close()
+    if data is not None and library_said:
+        sys.stderr.write(library_said[0])  # a warning of a read that worked: shown, as the library meant it
     if data is None:
         raise ImageIOError(f"cannot read pixels of {path}: {(err or oiio.geterror()).strip()[:300] or 'truncated?'}")
     data = np.asarray(data)
