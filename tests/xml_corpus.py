@@ -18,6 +18,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from user_scenes import write_obj_box
 
 __all__ = ["write_corpus", "write_far", "write_serialized", "SENSORS", "MATCHED_KIND", "FAR"]
 
@@ -37,20 +38,6 @@ MATCHED_KIND = {"perspective": "pinhole", "orthographic": "orthographic", "two_s
 
 #: How far the ``far`` scene (and its sensor) is moved from the origin, in scene units.
 FAR = 1.0e5
-
-
-def _obj_box(path: Path, lo: tuple, hi: tuple, rot_deg: float = 0.0) -> None:
-    lo_, hi_ = np.asarray(lo, float), np.asarray(hi, float)
-    c = 0.5 * (lo_ + hi_)
-    v = np.array([[x, y, z] for x in (lo_[0], hi_[0]) for y in (lo_[1], hi_[1]) for z in (lo_[2], hi_[2])])
-    a = np.radians(rot_deg)
-    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
-    v = (v - c) @ R.T + c
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    lines = ["o box"] + [f"v {p[0]:.6f} {p[1]:.6f} {p[2]:.6f}" for p in v]
-    for q in quads:
-        lines += [f"f {q[0] + 1} {q[1] + 1} {q[2] + 1}", f"f {q[0] + 1} {q[2] + 1} {q[3] + 1}"]
-    path.write_text("\n".join(lines) + "\n")
 
 
 def _ply_ball(path: Path, centre: tuple, radius: float, n: int = 10) -> None:
@@ -121,7 +108,7 @@ def _common(root: Path) -> None:
     meshes, tex = root / "common" / "meshes", root / "common" / "textures"
     meshes.mkdir(parents=True, exist_ok=True)
     tex.mkdir(parents=True, exist_ok=True)
-    _obj_box(meshes / "block.obj", (-1.6, 0, -0.4), (-0.4, 1.5, 0.8), rot_deg=25)
+    write_obj_box(meshes / "block.obj", (-1.6, 0, -0.4), (-0.4, 1.5, 0.8), rot_deg=25)
     _ply_ball(meshes / "ball.ply", (0.9, 0.6, -0.2), 0.6)
     write_serialized(meshes / "wedge.serialized", *_wedge())
     _textures(tex)
