@@ -273,3 +273,26 @@ def random_relpose_problem(k0: str, k1: str, rng: np.random.Generator, n: int, *
     p1[far] = rng.uniform([0, 0], [c1.width, c1.height], (int(far.sum()), 2))
     return dict(c0=c0, c1=c1, T=T, px0=p0, px1=p1, held0=u0[n:], held1=u1[n:], good=~bad,
                 theta_deg=float(np.degrees(theta)), baseline=float(np.linalg.norm(T[:3, 3]) / D), depth=float(D))
+
+
+def run_cli(argv, cwd):
+    """``lincam ARGV`` in this process with ``cwd`` as the working directory: ``(exit status, stdout, stderr)``
+    (argparse's own exits included)."""
+    import contextlib
+    import io
+    import os
+
+    from renderer.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = main([str(a) for a in argv])
+            except SystemExit as e:
+                rc = e.code
+    finally:
+        os.chdir(old)
+    return rc, out.getvalue(), err.getvalue()

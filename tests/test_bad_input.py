@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import make_camera
+from conftest import make_camera, run_cli
 
 import cameras
 from cameras import CameraError, CameraFileError, NotAdmissibleError
@@ -202,25 +202,7 @@ def test_typed_camera_files():
 
 
 # ---------------------------------------------------------------- the command line: no traceback, ever (issue 12)
-def _lincam(argv, cwd):
-    import contextlib
-    import io
-    import os
-
-    from renderer.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = main(list(argv))
-            except SystemExit as e:
-                rc = e.code
-    finally:
-        os.chdir(old)
-    return rc, out.getvalue(), err.getvalue()
+_lincam = run_cli  # lincam in this process, in a folder (conftest)
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ many more runs). Every case here failed before the fix (hang, OOM kill, SIGFPE, 
 node or link, a file outside the dataset opened).
 """
 
-import contextlib
 import importlib.util
 import io
 import itertools
@@ -25,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import cameras
 from cameras.atomic import check_output, host_tag, tmp_stem, write_text_atomic
@@ -312,21 +312,7 @@ def test_dataset_lock_never_follows_a_link(tmp_path):
 # ------------------------------------------------------------------ the CLI in process (cases that cannot hang)
 
 
-def _main(argv, cwd):
-    from renderer.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                rc = main([str(a) for a in argv])
-            except SystemExit as e:
-                rc = e.code
-    finally:
-        os.chdir(old)
-    return rc, out.getvalue(), err.getvalue()
+_main = run_cli  # lincam in this process, in a folder (conftest)
 
 
 SMALL = ["--width", "8", "--height", "6", "--spp", "1"]
