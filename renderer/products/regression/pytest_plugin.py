@@ -288,7 +288,7 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
     else ever writes a reference. Otherwise the test renders at ``spp`` and compares: the headers first (camera,
     size, filter, variant, as ``lincam compare``), then the pixels. On failure the obtained render is kept beside
     the reference as ``<name>.obtained.exr`` (only a file the fixture wrote is ever replaced, and a passing test
-    removes it) and the message names the report picture (test | reference | |z|, enlarged, colour bar with its
+    removes it) and the message names the report picture (``test | reference | |z|``, enlarged, colour bar with its
     scale) and the JSON result.
     """
     update = request.config.getoption("--lincam-update-refs")

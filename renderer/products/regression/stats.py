@@ -82,7 +82,7 @@ POOLED_MAX_SKEW = 1.0
 class PooledResult:
     """Outcome of :func:`pooled_test`: ``passed`` when none of its three parts rejects at its share of alpha.
 
-    ``global_z`` / ``global_q``: the largest |standardized sum| over the channels and the (skew-corrected)
+    ``global_z`` / ``global_q``: the largest absolute standardized sum over the channels and the (skew-corrected)
     threshold it was held against; ``local_worst`` / ``local_q``: the same for the worst block (``local_rejected``
     blocks rejected, of ``local_tested`` tested); ``scatter_t`` / ``scatter_q``: the self-normalized clipped
     chi-square and its one-sided threshold. ``z`` is the per-pixel ``|z|`` (max over channels), for heat maps.
@@ -138,7 +138,7 @@ def pooled_test(image: np.ndarray, ref_mean: np.ndarray, ref_var: np.ndarray, sp
     """lincam's default regression test of an ``spp``-sample render against a mean / per-sample variance reference.
 
     Per value ``d = image - mean`` has, under the null (same renderer, same scene), mean 0 and variance
-    ``s^2 = var (1/spp + 1/ref_spp)`` (the reference's own noise included; ``s^2`` floored at (1e-3 |mean|)^2 so
+    ``s^2 = var (1/spp + 1/ref_spp)`` (the reference's own noise included; ``s^2`` floored at ``(1e-3 |mean|)^2`` so
     float rounding of constant pixels is no evidence). A single pixel of a Monte Carlo render is far from normal
     at low ``spp`` (a rare path to the light), so no verdict rests on a single pixel's normal tail. Three parts,
     each at ``alpha / 3`` (Bonferroni, so the false-alarm rate is at most ``alpha``):
