@@ -8,7 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser from PyPI (pyproject's tomli dependency)
+    import tomli as tomllib
 
 from . import constructors as c
 from .admissible import classify
@@ -188,5 +192,9 @@ def load_camera(path: str | os.PathLike) -> LinearCamera:
 
 
 def save_camera(camera: LinearCamera, path: str | os.PathLike) -> None:
-    """Write the canonical camera file (JSON) atomically."""
+    """Write the canonical camera file (JSON) atomically; a name ending in ``.toml`` is refused (TOML is read,
+    for hand-written files, but lincam writes JSON: a ``.toml`` name would hold JSON that no TOML reader takes)."""
+    if Path(path).suffix.lower() == ".toml":
+        raise CameraFileError(f"camera file {str(path)!r}: lincam writes camera files as JSON; name it .json "
+                              "(TOML is accepted on input only)")
     write_text_atomic(path, json.dumps(camera.to_dict(), indent=2) + "\n")

@@ -25,11 +25,11 @@ def write_example_pages() -> None:
     (out / "index.md").write_text(f"# Examples\n{readme}\n```{{toctree}}\n:maxdepth: 1\n\n{toc}\n```\n")
     for name in names:
         doc = ast.get_docstring(ast.parse((EXAMPLES / f"{name}.py").read_text())) or ""
-        title, _, body = doc.partition("\n")
+        title = doc.partition("\n")[0]
         picture = DOCS / "images" / "examples" / f"{name}.png"
         shown = f"![{name}](../images/examples/{name}.png)\n\n" if picture.is_file() else ""
-        (out / f"{name}.md").write_text(
-            f"# `{name}.py`\n\n{title}\n\n```text\n{body.strip()}\n```\n\n{shown}"
+        (out / f"{name}.md").write_text(  # the docstring's body is the listing's first lines: not shown twice
+            f"# `{name}.py`\n\n{title}\n\n{shown}"
             f"```{{literalinclude}} ../../examples/{name}.py\n:language: python\n```\n")
 
 

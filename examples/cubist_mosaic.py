@@ -9,8 +9,7 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-import renderer
-from renderer.pipeline.imageio import write_png
+import lincam
 from renderer.products.multiperspective.gallery import render_mosaic
 from renderer.products.multiperspective.mosaic import preset, tile_cameras
 
@@ -22,11 +21,11 @@ def main() -> None:
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--spp", type=int, default=64)
     args = ap.parse_args()
-    renderer.set_variant()                                    # llvm_ad_rgb, or cuda_ad_rgb with a GPU
+    lincam.set_variant()                                    # llvm_ad_rgb, or cuda_ad_rgb with a GPU
     m = preset("cubist", args.width, args.height, grid=(6, 4), strength=0.05, seed=1)
     kinds = Counter(kind for _, kind in tile_cameras(m))      # every tile is a linear camera of some kind
     img = render_mosaic("cornell-box", m, spp=args.spp)
-    write_png(args.out, img)
+    lincam.write_png(args.out, img)
     print(f"wrote {args.out}: {sum(kinds.values())} tiles, {dict(kinds)}")
 
 

@@ -48,6 +48,7 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["read_exr", "write_exr", "write_png"], "renderer.pipeline.imageio"),
     # products
     **dict.fromkeys(["StereoDataset", "generate_stereo"], "renderer.products.stereo"),
+    **dict.fromkeys(["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE"], "renderer.products.stereo.truth"),
     **dict.fromkeys(["compare", "compare_files", "CompareResult", "load_image"],
                     "renderer.products.regression.compare"),
     **dict.fromkeys(["render_panorama", "PanoramaSpec"], "renderer.products.multiperspective.panorama"),
@@ -87,4 +88,5 @@ if TYPE_CHECKING:  # what type checkers and IDEs see (the same names, imported e
     from renderer.products.regression.compare import CompareResult, compare, compare_files, load_image  # noqa: F401
     from renderer.products.stereo import StereoDataset  # noqa: F401
     from renderer.products.stereo import generate as generate_stereo  # noqa: F401
+    from renderer.products.stereo.truth import NO_HIT, OCCLUDED, OUTSIDE, STATUS, VISIBLE  # noqa: F401
     from scenes import names as scene_names  # noqa: F401

@@ -270,3 +270,13 @@ def test_help_shows_defaults(capsys):
         for e in expect:
             assert " ".join(e.split()) in out, (cmd, e, out)
         assert "default: None" not in out and "(default: False)" not in out
+
+
+def test_a_camera_file_named_toml_is_refused_before_writing_json_into_it(tmp_path, capsys):
+    """`camera --out cam.toml` wrote JSON that `--camera cam.toml` then could not read (fresh-eyes review)."""
+    out = tmp_path / "cam.toml"
+    assert main(["camera", "two-slit", "--scene", "street", "--out", str(out)]) == 2
+    assert "writes camera files as JSON" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(cameras.CameraFileError, match="name it .json"):
+        cameras.save_camera(make_camera("pinhole"), out)
+    assert not out.exists()

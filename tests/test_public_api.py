@@ -32,7 +32,8 @@ PUBLIC = {
     "write_png", "RendererError", "UnknownSceneError", "UnknownVariantError", "LLVMUnavailableError",
     "ImageIOError",
     # products, scenes, CLI
-    "StereoDataset", "generate_stereo", "compare", "compare_files", "CompareResult", "load_image",
+    "StereoDataset", "generate_stereo", "STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "compare",
+    "compare_files", "CompareResult", "load_image",
     "render_panorama", "PanoramaSpec", "scene_names", "main", "__version__",
 }
 

@@ -86,6 +86,9 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def cmd_camera(args: argparse.Namespace) -> int:
+    if args.out and Path(args.out).suffix.lower() == ".toml":
+        raise CLIError(f"--out: lincam writes camera files as JSON; name it .json, got {args.out!r} (TOML is "
+                       "accepted on input only)")
     if is_xml_scene(args.scene):
         params = dict(args.param) if getattr(args, "param", None) else None
         view = scene_view(args.scene, args.sensor_index, params)
