@@ -43,16 +43,13 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+from bench_epipolar import front_fraction, rot_err  # noqa: E402  (the same measures as the older benchmark)
 from conftest import KINDS, random_relpose_problem  # noqa: E402
 
 from cameras.epipolar import OMEGA, estimate_relative_pose  # noqa: E402
 from cameras.lines import line_map  # noqa: E402
 
 CENTRAL = ("pinhole", "orthographic")
-
-
-def rot_err(Ra, Rb):
-    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra @ Rb.T).as_rotvec())))
 
 
 def pose_F(P0, P1, R, t):
@@ -87,18 +84,6 @@ def sampson_ls(P0, P1, u0, u1, R, t, gauge=None):
 
     sol = least_squares(res, np.zeros(6), method="lm", x_scale=np.r_[np.full(3, 1e-3), np.full(3, 1e-2)])
     return Rotation.from_rotvec(sol.x[:3]).as_matrix() @ R, t + sol.x[3:]
-
-
-def front_fraction(c0, c1, R, t, px0, px1):
-    o0, d0 = c0.rays(px0)
-    o1, d1 = c1.rays(px1)
-    a, u = o0 @ R.T + t, d0 @ R.T
-    w0 = a - o1
-    b = np.einsum("ij,ij->i", u, d1)
-    d = np.einsum("ij,ij->i", u, w0)
-    e = np.einsum("ij,ij->i", d1, w0)
-    den = np.maximum(1 - b * b, 1e-15)
-    return float(np.mean(((b * e - d) / den > 0) & ((e - b * d) / den > 0)))
 
 
 def poselib_s(c0, c1, px0, px1, thr, rng, max_trials=2000):

@@ -296,3 +296,15 @@ def run_cli(argv, cwd):
     finally:
         os.chdir(old)
     return rc, out.getvalue(), err.getvalue()
+
+
+def one_line_error(capsys, args):
+    """``lincam ARGS`` in process must exit 2 with exactly one ``lincam: error:`` line and no traceback; the line."""
+    from renderer.cli import main
+
+    rc = main([str(a) for a in args])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2, err
+    assert len(lines) == 1 and lines[0].startswith("lincam: error:") and "Traceback" not in err, err
+    return lines[0]

@@ -15,6 +15,7 @@ import re
 import mitsuba as mi
 import numpy as np
 import pytest
+from conftest import one_line_error
 from xml_corpus import FAR, MATCHED_KIND, SENSORS, write_corpus, write_far
 
 import cameras
@@ -53,15 +54,6 @@ def mitsuba_render(path, sensor, seed, spp=None):
     integ = sc.integrator() or mi.load_dict({"type": "path"})
     img = np.array(mi.render(sc, sensor=sensor, seed=seed, spp=spp or 0, integrator=integ), dtype=np.float64)
     return img if img.ndim == 3 else img[:, :, None]
-
-
-def one_line_error(capsys, args):
-    rc = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert rc == 2, err
-    assert len(lines) == 1 and lines[0].startswith("lincam: error:") and "Traceback" not in err, err
-    return lines[0]
 
 
 # ------------------------------------------------------------------ Mitsuba's reading of the corpus

@@ -13,6 +13,7 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import one_line_error
 from user_scenes import EYE, write_mixed_emitters, write_obj_box, write_room
 
 import cameras
@@ -40,15 +41,6 @@ def room(tmp_path_factory):
 @pytest.fixture(scope="module")
 def mixed(tmp_path_factory):
     return write_mixed_emitters(tmp_path_factory.mktemp("mixed"))
-
-
-def one_line_error(capsys, args):
-    rc = main([str(a) for a in args])
-    err = capsys.readouterr().err
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert rc == 2, err
-    assert len(lines) == 1 and lines[0].startswith("lincam: error:") and "Traceback" not in err, err
-    return lines[0]
 
 
 # ------------------------------------------------------------------ Mitsuba's reading of the file
