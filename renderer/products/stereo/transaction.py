@@ -7,7 +7,6 @@ complete pairs back and removes the rest (:func:`_resume`, :func:`_remove_leftov
 from __future__ import annotations
 
 import errno
-import fcntl
 import json
 import os
 import re
@@ -159,49 +158,25 @@ def pair_state(folder: str | os.PathLike) -> tuple[str, Any]:
 
 
 class DatasetLock:
-    """The one-writer lock of a dataset folder: an exclusive ``flock`` on ``dataset.lock``.
+    """The one-writer lock of a dataset folder: an exclusive lock on ``dataset.lock`` (``filelock.FileLock``:
+    ``flock`` on POSIX; the file is kept, never followed through a link).
 
     The kernel drops the lock when its owner dies (kill -9, crash, reboot), so a dead owner's dataset is
     taken over without any guessing; a live owner's is refused with a :class:`DatasetBusyError` naming its
-    pid, host, start time and command (which the owner writes into the file when it takes the lock).
+    pid, host, start time and command (which the owner writes into the file when it takes the lock; filelock
+    leaves an existing file's text alone, so a refused writer can read it).
     """
 
     def __init__(self, folder: str | os.PathLike, command: str = "") -> None:
         self.path = Path(folder) / LOCK_NAME
         self.command = command
         self.fd: int | None = None
+        self._lock: Any = None  # a filelock.FileLock while held
 
-    def __enter__(self) -> DatasetLock:
-        try:
-            # never through a link (it would lock and overwrite its target); only a regular file is the lock
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY, 0o666)
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                os.close(fd)
-                raise OSError(errno.EEXIST, "it is not a regular file")
-        except OSError as e:
-            if e.errno == errno.ELOOP:
-                raise FileExistsError(errno.EEXIST, f"cannot create {self.path}: it is a symbolic link; a dataset's "
-                                      "lock is a regular file (remove the link)", str(self.path)) from None
-            raise type(e)(e.errno, f"cannot create {self.path}: {e.strerror}", str(self.path)) from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as e:
-            owner = b""
-            try:
-                owner = os.pread(fd, 4096, 0)
-            except OSError:
-                pass
-            os.close(fd)
-            if e.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
-                raise type(e)(e.errno, f"cannot lock {self.path}: {e.strerror}", str(self.path)) from None
-            try:
-                o = json.loads(owner.decode() or "{}")
-                who = (f"pid {o.get('pid')} on {o.get('host')} since {o.get('started')}"
-                       + (f" ({o['command']})" if o.get("command") else ""))
-            except (ValueError, UnicodeDecodeError, AttributeError):
-                who = "another process"
-            raise DatasetBusyError(f"{self.path.parent}: dataset is being written by {who}; wait for it to "
-                                   "finish (or stop it) and rerun, or use another --out") from None
+    def _claim(self, fd: int) -> None:
+        """filelock's ``on_acquired``: only a regular file is the lock; write this owner's record into it."""
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise _LockError(errno.EEXIST, f"cannot create {self.path}: it is not a regular file", str(self.path))
         info = {"pid": os.getpid(), "host": socket.gethostname(),
                 "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": self.command}
         data = (json.dumps(info) + "\n").encode()
@@ -209,15 +184,59 @@ class DatasetLock:
             os.pwrite(fd, data, 0)
             os.ftruncate(fd, len(data))
         except OSError as e:
-            os.close(fd)
-            raise type(e)(e.errno, f"cannot write {self.path}: {e.strerror}", str(self.path)) from None
+            raise _LockError(e.errno, f"cannot write {self.path}: {e.strerror}", str(self.path)) from None
         self.fd = fd
+
+    def _owner(self) -> str:
+        """The live owner in words, from the record it wrote (read without following a link)."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_NOCTTY)
+            try:
+                owner = os.pread(fd, 4096, 0)
+            finally:
+                os.close(fd)
+            o = json.loads(owner.decode() or "{}")
+            return (f"pid {o.get('pid')} on {o.get('host')} since {o.get('started')}"
+                    + (f" ({o['command']})" if o.get("command") else ""))
+        except (OSError, ValueError, UnicodeDecodeError, AttributeError):
+            return "another process"
+
+    def __enter__(self) -> DatasetLock:
+        folder = self.path.parent
+        if not folder.is_dir():  # filelock would create the folder; a lock never does
+            code = errno.ENOTDIR if os.path.lexists(folder) else errno.ENOENT
+            raise OSError(code, f"cannot create {self.path}: {os.strerror(code)}", str(self.path))
+        import filelock  # deferred: 50 ms, only a dataset writer needs it
+
+        # no soft fallback (it deletes its file); never through a link (O_NOFOLLOW: it would lock and overwrite
+        # the link's target); timeout 0: a second writer is refused at once, not queued
+        lock = filelock.FileLock(str(self.path), timeout=0, preserve_lock_file=True, on_acquired=self._claim,
+                                 thread_local=False, fallback_to_soft=False)
+        try:
+            lock.acquire()
+        except filelock.Timeout:
+            raise DatasetBusyError(f"{folder}: dataset is being written by {self._owner()}; wait for it to "
+                                   "finish (or stop it) and rerun, or use another --out") from None
+        except _LockError as e:  # as the OSError subclass of its errno (FileExistsError, ...), as before filelock
+            raise OSError(e.errno, e.strerror, e.filename) from None
+        except OSError as e:
+            if e.errno == errno.ELOOP:
+                raise FileExistsError(errno.EEXIST, f"cannot create {self.path}: it is a symbolic link; a dataset's "
+                                      "lock is a regular file (remove the link)", str(self.path)) from None
+            raise type(e)(e.errno, f"cannot create {self.path}: {e.strerror}", str(self.path)) from None
+        self._lock = lock
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        if self.fd is not None:  # the owner text stays; it is read only while someone holds the lock
-            os.close(self.fd)  # releases the lock
+        if self._lock is not None:  # the owner text stays; it is read only while someone holds the lock
+            self._lock.release()  # releases the lock and closes the file
+            self._lock = None
             self.fd = None
+
+
+class _LockError(OSError):
+    """An error of :meth:`DatasetLock._claim` (the file taken is no regular file, or cannot be written), raised
+    through filelock (which releases the lock) with its message unchanged."""
 
 
 def _remove_leftovers(outp: Path) -> None:
