@@ -213,7 +213,13 @@ def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, 
 
 
 def to_srgb8(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """Linear RGB -> 8-bit sRGB (clipped)."""
+    """Linear RGB -> 8-bit sRGB (clipped).
+
+    The IEC 61966-2-1 curve in float64, rounded to nearest. Kept by hand: Mitsuba's ``Bitmap.convert(...,
+    UInt8, srgb_gamma=True)`` is one code off on 24 % of 2^24 even steps of [0, 1] (its own curve and rounding;
+    inf -> 0), OpenImageIO's ``colorconvert`` on 0.05 % (float32), and the datasets' PNGs must stay
+    bit-identical (measured by ``benchmarks/srgb_libraries.py``).
+    """
     x = np.clip(np.asarray(rgb, dtype=np.float64) * (2.0 ** exposure), 0.0, 1.0)
     s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
     return np.round(s * 255.0).astype(np.uint8)
@@ -239,7 +245,8 @@ def write_pfm(path: str | os.PathLike, image: np.ndarray) -> None:
     """Write an (H, W) or (H, W, 3) float32 image as PFM atomically (Middlebury's depth/disparity format).
 
     PFM stores rows bottom to top; a negative scale marks little-endian floats. ``inf`` marks invalid pixels
-    in Middlebury's files.
+    in Middlebury's files. Kept by hand: OpenImageIO writes ``-1.0000`` and Mitsuba ``-1`` as the scale line,
+    so the datasets' files would change (the pixels are the same); OpenCV is only a bench extra.
     """
     a = np.asarray(image, dtype="<f4")
     if a.ndim == 3 and a.shape[2] == 1:
@@ -271,7 +278,11 @@ def write_flo(path: str | os.PathLike, flow: np.ndarray) -> None:
 
 
 def read_pfm(path: str | os.PathLike) -> np.ndarray:
-    """Read a PFM file: (H, W) or (H, W, 3) float32, top row first."""
+    """Read a PFM file: (H, W) or (H, W, 3) float32, top row first.
+
+    Kept by hand: OpenImageIO 3.2 returns a PFM's rows bottom row first (Mitsuba's ``Bitmap`` and this reader
+    give the top row first), and ``Bitmap`` needs a Mitsuba variant set in a process that only reads a dataset.
+    """
     with open(path, "rb") as f:
         kind = f.readline().strip()
         if kind not in (b"Pf", b"PF"):

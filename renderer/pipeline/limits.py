@@ -35,21 +35,14 @@ def format_bytes(n: float) -> str:
 
 
 def available_memory() -> int:
-    """Bytes of memory this process may still use (``MemAvailable``, bounded by the cgroup limit)."""
-    avail = None
+    """Bytes of memory this process may still use: psutil's available memory (``MemAvailable`` on Linux),
+    bounded by the cgroup v2/v1 limit, which psutil does not read (a container's limit is not the machine's)."""
+    import psutil  # deferred: 25 ms, only a size check needs it
+
     try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    avail = int(line.split()[1]) * 1024
-                    break
-    except (OSError, ValueError):
-        pass
-    if avail is None:
-        try:
-            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        except (ValueError, OSError, AttributeError):
-            avail = 2**40
+        avail = int(psutil.virtual_memory().available)
+    except (OSError, RuntimeError, AttributeError):  # an unreadable /proc: no bound from the machine
+        avail = 2**40
     for cg in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
         try:
             text = open(cg).read().strip()
