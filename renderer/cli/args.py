@@ -9,9 +9,7 @@ from typing import Any
 import cameras
 
 from ..pipeline.limits import SEED_MAX, check_render_size
-from ..pipeline.render import (
-    resolve_camera,
-)
+from ..pipeline.scene import SceneSource
 
 __all__ = ["EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "VERDICT_COMMANDS", "CLIError"]
 
@@ -144,13 +142,14 @@ _FINITE = _number()
 _ANGLE = _number(0.0, 180.0, lo_open=True, hi_open=True)
 
 
-def _camera_arg(value: str, scene: str | None, width: int | None, height: int | None, sensor_index: int = 0,
-                params: dict | None = None, spp: int = 1) -> cameras.LinearCamera:
-    """A camera file, or a camera kind name (placed at the standard scene's default viewpoint, or matched to
-    an XML scene's sensor); its size is checked against memory before anything is rendered."""
+def _camera_arg(value: str, scene: SceneSource, width: int | None, height: int | None,
+                spp: int = 1) -> cameras.LinearCamera:
+    """A camera file, or a camera kind name (placed at the scene's default view:
+    :meth:`~renderer.pipeline.scene.SceneSource.camera`); its size is checked against memory before anything is
+    rendered."""
     if width and height:
         check_render_size(width, height, spp, what="--width/--height")
-    cam = resolve_camera(value, scene or "", width, height, sensor_index=sensor_index, params=params)
+    cam = scene.camera(value, width, height)
     check_render_size(cam.width, cam.height, spp, what=f"camera {value!r}")
     return cam
 

@@ -13,11 +13,7 @@ import scenes
 from cameras.camfile import read_data_file, write_text_atomic
 from cameras.safeio import read_input
 
-from ..pipeline.render import (
-    default_camera,
-    fit_size,
-)
-from ..pipeline.xmlscene import camera_note, is_xml_scene, scene_view
+from ..pipeline.scene import resolve_scene
 from .args import (
     CLIError,
 )
@@ -89,15 +85,11 @@ def cmd_camera(args: argparse.Namespace) -> int:
     if args.out and Path(args.out).suffix.lower() == ".toml":
         raise CLIError(f"--out: lincam writes camera files as JSON; name it .json, got {args.out!r} (TOML is "
                        "accepted on input only)")
-    if is_xml_scene(args.scene):
-        params = dict(args.param) if getattr(args, "param", None) else None
-        view = scene_view(args.scene, args.sensor_index, params)
-        cam = default_camera(args.scene, args.kind, args.width, args.height, sensor_index=args.sensor_index,
-                             params=params)
-        d = dict(cam.to_dict(), comment=camera_note(args.kind, view))
-    else:
-        cam = default_camera(args.scene, args.kind, *fit_size(args.width, args.height, 320, 240))
-        d = cam.to_dict()
+    params = dict(args.param) if getattr(args, "param", None) else None
+    scene = resolve_scene(args.scene, sensor_index=args.sensor_index, params=params)
+    note = scene.camera_note(args.kind)  # how the camera sits in the scene's units (None: the viewpoint says it)
+    cam = scene.default_camera(args.kind, args.width, args.height)
+    d = cam.to_dict() if note is None else dict(cam.to_dict(), comment=note)
     if args.out:
         write_text_atomic(args.out, json.dumps(d, indent=2) + "\n")
         print(f"wrote {args.out} ({cam.type}, {cam.width}x{cam.height})")

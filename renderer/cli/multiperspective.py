@@ -13,11 +13,10 @@ import numpy as np
 
 import scenes
 
+from ..errors import UnknownSceneError
 from ..pipeline.imageio import write_png
-from ..pipeline.render import (
-    scene_viewpoint,
-)
-from ..pipeline.xmlscene import RETINA_DISTANCE, is_xml_scene, scene_view
+from ..pipeline.scene import resolve_scene
+from ..pipeline.xmlscene import RETINA_DISTANCE
 from ..plugins.sensors.mosaic import Mosaic
 from ..plugins.variants import set_variant
 from ..products.multiperspective.demo import run_demo
@@ -34,11 +33,10 @@ __all__ = ["cmd_panorama", "cmd_mosaic", "cmd_gallery", "cmd_demo"]
 def cmd_panorama(args: argparse.Namespace) -> int:
     set_variant(args.variant)
     out = Path(args.out)
-    xml = is_xml_scene(args.scene)
+    view = resolve_scene(args.scene, sensor_index=args.sensor_index).sensor_view
     spec = PanoramaSpec()
     vfov, depth, radius, centre = args.vfov or 60.0, args.depth or 7.0, args.radius or 0.032, args.centre
-    if xml:  # the path runs along the scene sensor's right vector, centred on its eye, in the scene's units
-        view = scene_view(args.scene, args.sensor_index)
+    if view is not None:  # the path runs along the scene's sensor's right vector, centred on its eye, in its units
         length = args.length or view.extent
         a, b = view.eye - 0.5 * length * view.right, view.eye + 0.5 * length * view.right
         spec = PanoramaSpec(start=tuple(a), end=tuple(b), look=tuple(view.forward), up=tuple(view.up),
@@ -91,17 +89,20 @@ def cmd_panorama(args: argparse.Namespace) -> int:
 def cmd_mosaic(args: argparse.Namespace) -> int:
     set_variant(args.variant)
     out = Path(args.out)
-    if args.scene not in scenes.SCENES and not Path(args.scene).is_file():
+    scene = resolve_scene(args.scene)
+    try:
+        scene.check()
+    except UnknownSceneError:
         raise CLIError(f"--scene: unknown scene {args.scene!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
-                       "and not a Mitsuba XML file")
-    sc = scene_viewpoint(args.scene)  # an XML scene: tiles around its sensor's view
-    unit = scene_view(args.scene).depth[1] / 4.0 if is_xml_scene(args.scene) else 1.0
+                       "and not a Mitsuba XML file") from None
+    sc = scene.viewpoint()  # a scene file: tiles around its sensor's view
+    unit = scene.unit
     grid = (args.grid[0], args.grid[1])
     if args.mosaic == "faux-animation":
         if out.suffix and out.suffix.lower() != ".png" and not out.is_dir():
             raise CLIError(f"--out: faux-animation writes PNG frames: expected a folder or a name ending in .png "
                            f"(x.png -> x_000.png, ...), got {args.out!r}")
-        mosaic_frames(args.scene, out, args.frames, args.width, args.height, spp=args.spp, strength=args.strength,
+        mosaic_frames(scene, out, args.frames, args.width, args.height, spp=args.spp, strength=args.strength,
                       seed=args.seed, grid=grid)
         return 0
     if args.mosaic in PRESETS:
@@ -113,7 +114,7 @@ def cmd_mosaic(args: argparse.Namespace) -> int:
         m.save(args.save_mosaic)
     kinds = Counter(k if k in ("pinhole", "orthographic", "two-slit", "pushbroom", "pencil", "oblique")
                     else "not a camera" for _, k in tile_cameras(m))
-    img = render_mosaic(args.scene, m, spp=args.spp, seed=args.seed)
+    img = render_mosaic(scene, m, spp=args.spp, seed=args.seed)
     write_png(out, img)
     print(f"wrote {out} ({m.grid[0]}x{m.grid[1]} cells, {2 * m.grid[0] * m.grid[1]} tiles: "
           + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")

@@ -11,12 +11,11 @@ import mitsuba as mi
 from ..pipeline.check import check_scene
 from ..pipeline.imageio import write_png
 from ..pipeline.render import (
-    load_scene,
     render,
     save_result,
 )
+from ..pipeline.scene import resolve_scene
 from ..pipeline.tiles import render_tiled, tile_settings
-from ..pipeline.xmlscene import is_xml_scene, scene_settings
 from ..plugins.variants import set_variant
 from .args import (
     CLIError,
@@ -47,35 +46,30 @@ def cmd_render(args: argparse.Namespace) -> int:
     if Path(args.out).suffix.lower() not in (".exr", ".png"):  # refused before anything renders
         raise CLIError(f"--out: expected a file name ending in .exr or .png, got {args.out!r}")
 
-    xml = is_xml_scene(args.scene)
+    scene = resolve_scene(args.scene, sensor_index=args.sensor_index, params=_params(args))
     overrides = _render_overrides(args)
-    spp = args.spp if args.spp is not None else (None if xml else 64)
-    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args),
-                      spp=1 if args.tile else (spp or 1))
+    spp = args.spp if args.spp is not None else scene.default_spp(64)  # None: the scene's own sample count
+    cam = _camera_arg(args.camera, scene, args.width, args.height, spp=1 if args.tile else (spp or 1))
     if args.tile:
         if args.passes is not None:
             raise CLIError("--passes: a tiled render counts its tiles; give --passes or --tile, not both")
         if Path(args.out).suffix.lower() != ".exr":
             raise CLIError(f"--tile: the output must be an .exr (written tile by tile), got {args.out!r}")
-        tile_settings(args.scene, rfilter=args.filter, sampler=args.sampler, sensor_index=args.sensor_index,
-                      params=_params(args))  # refused before anything renders
-        if spp is None:
-            spp = scene_settings(args.scene, args.sensor_index, _params(args))["spp"]
+        tile_settings(scene, rfilter=args.filter, sampler=args.sampler)  # refused before anything renders
+        spp = scene.sample_count(spp)
         set_variant(args.variant)
 
         t0 = _time.perf_counter()
-        img = render_tiled(args.scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
+        img = render_tiled(scene, cam, args.out, tile=args.tile, spp=spp, seed=args.seed, keep=True,
                            integrator=overrides.get("integrator"), rfilter=args.filter, sampler=args.sampler,
-                           sensor_index=args.sensor_index, params=_params(args), progress=not args.quiet,
-                           aovs=tuple(args.aov))
+                           progress=not args.quiet, aovs=tuple(args.aov))
         png = Path(args.out).with_suffix(".png")
         write_png(png, img)
         print(f"wrote {args.out}, {png}  ({cam.type}, {cam.width}x{cam.height}, {spp} spp, tiles of {args.tile}, "
               f"box filter, independent sampler, {_time.perf_counter() - t0:.2f} s)")
         return 0
-    res = render(args.scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
-                 progress=not args.quiet, sensor_index=args.sensor_index, params=_params(args), passes=args.passes,
-                 **overrides)
+    res = render(scene, cam, spp=spp, seed=args.seed, variant=args.variant, aovs=args.aov,
+                 progress=not args.quiet, passes=args.passes, **overrides)
     paths = save_result(res, args.out)
     st = res.settings
     print(f"wrote {', '.join(map(str, paths))}  ({res.camera.type}, {cam.width}x{cam.height}, {st['spp']} spp, "
@@ -87,8 +81,9 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     set_variant(args.variant) if args.variant or mi.variant() is None else None
-    cam = _camera_arg(args.camera, args.scene, args.width, args.height, args.sensor_index, _params(args))
-    sc = load_scene(args.scene, cam, spp=1, sensor_index=args.sensor_index, params=_params(args))
+    scene = resolve_scene(args.scene, sensor_index=args.sensor_index, params=_params(args))
+    cam = _camera_arg(args.camera, scene, args.width, args.height)
+    sc, _ = scene.load(cam, spp=1)
     res = check_scene(sc, cam, args.tol)
     print(f"{args.scene} / {cam.type}: {res.row()}  (tolerance {args.tol:g} px)")
     return 0 if res.ok else 1

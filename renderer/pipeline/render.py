@@ -1,4 +1,12 @@
-"""Rendering a scene (standard name or Mitsuba XML file) through a linear camera, with AOVs and output files."""
+"""Rendering a scene (resolved once: :mod:`renderer.pipeline.scene`) through a linear camera, with AOVs and output
+files.
+
+The path of one render reads top-down: :func:`render` resolves its ``scene`` argument
+(:func:`~renderer.pipeline.scene.resolve_scene`) and its settings (:class:`RenderSettings`, validated once), and
+:func:`render_scene` asks the scene object for its sample count and sampler, plans the sample passes, loads the
+scene with the camera (:meth:`~renderer.pipeline.scene.SceneSource.load`) and renders. The other functions of this
+module that take a scene name are the earlier API, each a thin wrapper of the scene object.
+"""
 
 from __future__ import annotations
 
@@ -15,20 +23,27 @@ import cameras
 import scenes
 from cameras import LinearCamera
 
-from ..errors import RendererError, UnknownSceneError
-from ..plugins import sensor_dict
+from ..errors import RendererError
 from ..plugins.defaults import DEFAULT_FILTER, DEFAULT_SAMPLER, SAMPLERS
 from ..plugins.variants import choose_variant, set_variant
 from .imageio import write_exr, write_png
 from .progress import Progress, Ticker
-from .xmlscene import camera_from_sensor, is_xml_scene, load_xml, scene_settings, scene_view
+from .scene import (
+    AOV_TYPES,
+    DEFAULT_SPP,
+    SceneSource,
+    camera_file,
+    check_aovs,
+    fit_size,
+    is_camera_kind,
+    resolve_scene,
+    standard_scene,
+)
 
-__all__ = ["AOV_TYPES", "RenderResult", "fit_size", "scene_dict", "load_scene", "load_scene_settings", "render",
-           "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker", "DEFAULT_FILTER",
+__all__ = ["AOV_TYPES", "RenderResult", "RenderSettings", "fit_size", "scene_dict", "load_scene", "load_scene_settings",
+           "render", "render_scene", "save_result", "default_camera", "scene_viewpoint", "resolve_camera", "Ticker",
+           "resolve_scene", "SceneSource", "DEFAULT_FILTER",
            "DEFAULT_SAMPLER", "SAMPLERS", "PASS_SAMPLES", "PASSES", "DEFAULT_SPP", "sample_passes", "scene_sampler"]
-
-#: Samples per pixel of a standard scene's render when none are asked for.
-DEFAULT_SPP = 16
 
 #: A long render runs in sample passes of at least this many samples (pixels x spp) each, so that its progress
 #: has something to count: about a second of LLVM rendering of a standard scene on 2 cores, against a few
@@ -36,10 +51,6 @@ DEFAULT_SPP = 16
 PASS_SAMPLES = 2**22
 #: The most sample passes a render is split into by default.
 PASSES = 16
-
-#: AOV names accepted by ``--aov`` and the Mitsuba ``aov`` integrator type they map to.
-AOV_TYPES = {"depth": "depth", "position": "position", "normal": "sh_normal", "geo_normal": "geo_normal",
-             "uv": "uv", "albedo": "albedo", "prim_index": "prim_index", "shape_index": "shape_index"}
 
 
 @dataclass
@@ -56,21 +67,49 @@ class RenderResult:
         return self.channels["rgb"]
 
 
-def fit_size(width: int | None, height: int | None, base_width: int, base_height: int) -> tuple[int, int]:
-    """``(width, height)`` with a missing one derived from the other at the aspect ratio of
-    ``base_width x base_height`` (rounded, at least 1); neither given: the base size."""
-    if width and height:
-        return int(width), int(height)
-    if width:
-        return int(width), max(1, round(int(width) * base_height / base_width))
-    if height:
-        return max(1, round(int(height) * base_width / base_height)), int(height)
-    return int(base_width), int(base_height)
+@dataclass(frozen=True)
+class RenderSettings:
+    """What a render is asked for, validated in one place (every argument of :func:`render` but the scene, the
+    camera and ``progress``); :meth:`header` writes what was rendered from it.
+
+    ``spp`` None: the scene's own sample count, or :data:`DEFAULT_SPP`
+    (:meth:`~renderer.pipeline.scene.SceneSource.sample_count`). ``integrator`` (an integrator dict), ``rfilter``
+    (a filter dict) and ``sampler`` (a sampler type) replace the scene's; ``passes`` None: :func:`sample_passes`'
+    choice.
+    """
+
+    spp: int | None = None
+    seed: int = 0
+    variant: str | None = None
+    aovs: tuple[str, ...] = ()
+    integrator: dict[str, Any] | None = None
+    crop: tuple[int, int, int, int] | None = None
+    rfilter: dict[str, Any] | None = None
+    sampler: str | None = None
+    passes: int | None = None
+
+    def __post_init__(self) -> None:
+        spp, passes = self.spp, self.passes
+        if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
+            raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
+        object.__setattr__(self, "aovs", check_aovs(tuple(self.aovs)))
+        if passes is not None and (not isinstance(passes, (int, np.integer)) or isinstance(passes, bool)
+                                   or passes < 1):
+            raise RendererError(f"`passes`: expected a positive number of sample passes, got {passes!r}")
+
+    def header(self, scene: SceneSource, spp: int, variant: str, used: dict[str, Any]) -> dict[str, Any]:
+        """The ``settings`` of a render of ``scene`` at ``spp`` in ``variant`` (``used``: what the scene's load
+        used, :meth:`~renderer.pipeline.scene.SceneSource.load`), as the EXR header records them."""
+        settings = {"scene": scene.name, "spp": spp, "seed": self.seed, "variant": variant, "aovs": list(self.aovs),
+                    "crop": list(self.crop) if self.crop else None, "lincam": cameras.__version__}
+        settings.update({k: val for k, val in used.items() if k != "spp"})
+        return settings
 
 
 def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
                    sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:
-    """A camera of ``kind`` at the scene's default viewpoint.
+    """A camera of ``kind`` at the scene's default viewpoint
+    (:meth:`~renderer.pipeline.scene.SceneSource.default_camera`).
 
     A standard scene: :func:`cameras.look_at` from its viewpoint (``width`` x ``height``). A Mitsuba XML
     file: matched to the scene's sensor ``sensor_index`` (:func:`renderer.pipeline.xmlscene.camera_from_sensor`;
@@ -78,32 +117,15 @@ def default_camera(scene: str, kind: str, width: int | None = 256, height: int |
     :meth:`~cameras.LinearCamera.reframed`); one of them alone keeps the aspect ratio (of the film, or of
     256x192: :func:`fit_size`).
     """
-    if is_xml_scene(scene):
-        view = scene_view(scene, sensor_index, params)
-        cam = camera_from_sensor(kind, view, view.width, view.height)
-        if width or height:
-            width, height = fit_size(width, height, view.width, view.height)
-            if (width, height) != (view.width, view.height):
-                # another size or aspect: reframed like Mitsuba's own sensor on such a film (the horizontal
-                # extent and the centre kept, square pixels kept), never squashed
-                cam = cam.reframed(width, height)
-        return cam
-    sc = scenes.get(scene)
-    args = dict(sc.view)
-    args.update(kw)
-    width, height = fit_size(width, height, 256, 192)
-    return cameras.look_at(kind, sc.eye, sc.target, sc.up, fov=sc.fov, width=width, height=height, **args)
+    return resolve_scene(scene, sensor_index=sensor_index, params=params).default_camera(
+        kind, width, height, base=(256, 192), **kw)
 
 
 def scene_viewpoint(scene: str, sensor_index: int = 0) -> scenes.Scene:
     """The standard scene ``scene``, or a Mitsuba XML file's sensor view as a :class:`scenes.Scene` (eye,
-    target at the median depth, up, horizontal fov, view extent) for placing cameras around it."""
-    if is_xml_scene(scene):
-        return scene_view(scene, sensor_index).as_scene()
-    try:
-        return scenes.get(scene)
-    except KeyError as e:
-        raise UnknownSceneError(str(e.args[0])) from None
+    target at the median depth, up, horizontal fov, view extent) for placing cameras around it
+    (:meth:`~renderer.pipeline.scene.SceneSource.viewpoint`)."""
+    return resolve_scene(scene, sensor_index=sensor_index).viewpoint()
 
 
 def resolve_camera(spec: str, scene: str, width: int | None = None, height: int | None = None,
@@ -112,32 +134,11 @@ def resolve_camera(spec: str, scene: str, width: int | None = None, height: int 
     (320x240 unless ``width``/``height`` are given) or matched to an XML scene's sensor ``sensor_index``
     (its film size unless given). One of ``width``/``height`` alone keeps the aspect ratio (of 320x240, the
     sensor's film or the file's camera, :func:`fit_size`); a file camera given another size is
-    :meth:`~cameras.LinearCamera.reframed`: its width's extent and centre kept, never squashed."""
-    if spec in cameras.VIEW_KINDS and not Path(spec).exists():
-        if is_xml_scene(scene):
-            return default_camera(scene, spec, width, height, sensor_index=sensor_index, params=params)
-        return default_camera(scene, spec, *fit_size(width, height, 320, 240))
-    if not os.path.lexists(spec):
-        if Path(spec).suffix or os.sep in spec:
-            raise cameras.CameraFileError(f"camera file {spec!r}: no such file")
-        raise cameras.CameraFileError(f"camera {spec!r}: not a camera kind ({', '.join(cameras.VIEW_KINDS)}) "
-                                      "and no such camera file")
-    cam = cameras.load_camera(spec)
-    if width or height:
-        cam = cam.reframed(*fit_size(width, height, cam.width, cam.height))
-    return cam
-
-
-def _integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[str, Any] | None:
-    if not aovs:
-        return base
-    bad = [a for a in aovs if a not in AOV_TYPES]
-    if bad:
-        raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
-    d: dict[str, Any] = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)}
-    if base is not None:
-        d["integrator"] = base
-    return d
+    :meth:`~cameras.LinearCamera.reframed`: its width's extent and centre kept, never squashed
+    (:meth:`~renderer.pipeline.scene.SceneSource.camera`)."""
+    if is_camera_kind(spec):
+        return resolve_scene(scene, sensor_index=sensor_index, params=params).camera(spec, width, height)
+    return camera_file(spec, width, height)  # no scene needed
 
 
 def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0, aovs: tuple[str, ...] = (),
@@ -145,26 +146,12 @@ def scene_dict(scene: str, camera: LinearCamera, *, spp: int = 16, seed: int = 0
                rfilter: dict | None = None, sampler: str = DEFAULT_SAMPLER,
                sampler_dict: dict | None = None) -> dict[str, Any]:
     """The ``mi.load_dict`` dict of a standard scene with the ``linear`` sensor of ``camera``
-    (``rfilter`` default: :data:`DEFAULT_FILTER`)."""
-    try:
-        sc = scenes.get(scene)
-    except KeyError as e:
-        raise UnknownSceneError(str(e.args[0])) from None
-    d = sc.build()
-    base = integrator if integrator is not None else d.pop("integrator", None)
-    d.pop("integrator", None)
-    integ = _integrator(base, aovs)
-    if integ is not None:
-        d["integrator"] = integ
-    rfilter = {"type": DEFAULT_FILTER} if rfilter is None else rfilter
-    d["sensor"] = sensor_dict(camera, spp=spp, seed=seed, crop=crop, rfilter=rfilter, sampler=sampler,
-                              pixel_format="rgb" if not aovs else "rgba")
-    if sampler_dict is not None:
-        d["sensor"]["sampler"] = sampler_dict
-    return d
+    (``rfilter`` default: :data:`DEFAULT_FILTER`; :meth:`~renderer.pipeline.scene.StandardScene.scene_dict`)."""
+    return standard_scene(scene).scene_dict(camera, spp=spp, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
+                                            rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict)
 
 
-def load_scene(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+def load_scene(scene: str | SceneSource, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
                aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
                crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
                sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
@@ -178,12 +165,13 @@ def load_scene(scene: str, camera: LinearCamera, *, spp: int | None = None, seed
                                sensor_index=sensor_index, params=params)[0]
 
 
-def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+def load_scene_settings(scene: str | SceneSource, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
                         aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
                         crop: tuple[int, int, int, int] | None = None, rfilter: dict | None = None,
                         sampler: str | None = None, sampler_dict: dict | None = None, sensor_index: int = 0,
                         params: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-    """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``.
+    """Load a scene with ``camera``'s ``linear`` sensor; returns ``(mi.Scene, settings)``
+    (:meth:`~renderer.pipeline.scene.SceneSource.load`).
 
     A standard scene: its dict with lincam's film (:data:`DEFAULT_FILTER`, box, unless ``rfilter``), an
     :data:`DEFAULT_SAMPLER` (independent) sampler (unless ``sampler``) of ``spp`` (default 16) samples and
@@ -194,35 +182,10 @@ def load_scene_settings(scene: str, camera: LinearCamera, *, spp: int | None = N
     ``spp`` (default: the scene's sample count), ``integrator``, ``rfilter``, ``sampler`` override.
     ``params`` are ``$name`` substitutions. ``settings`` records the integrator, film, filter and sampler used.
     """
-    if aovs:
-        bad = [a for a in aovs if a not in AOV_TYPES]
-        if bad:
-            raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
-    if not is_xml_scene(scene):
-        n = DEFAULT_SPP if spp is None else int(spp)
-        d = scene_dict(scene, camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop,
-                       rfilter=rfilter, sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
-        sens = d["sensor"]
-        settings = {"integrator": _plain(d.get("integrator", {"type": "path"})),
-                    "film": _plain(sens["film"]), "sampler": _plain(sens["sampler"]), "spp": n}
-        return mi.load_dict(d), settings
-    sd = sensor_dict(camera, spp=spp or 4, seed=seed, crop=crop)
-    aov = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else None
-    sc, st = load_xml(scene, sd, sensor_index=sensor_index, spp=spp, seed=seed, integrator=integrator,
-                      wrap_integrator=aov, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
-                      params=params)
-    return sc, dict(st.to_dict(), spp=st.spp)
-
-
-def _plain(d: Any) -> Any:
-    """A ``mi.load_dict`` dict as JSON-able values (transforms and other objects as text)."""
-    if isinstance(d, dict):
-        return {k: _plain(v) for k, v in d.items()}
-    if isinstance(d, (list, tuple)):
-        return [_plain(v) for v in d]
-    if isinstance(d, (bool, int, float, str)) or d is None:
-        return d
-    return str(d)
+    check_aovs(aovs)
+    return resolve_scene(scene, sensor_index=sensor_index, params=params).load(
+        camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator, crop=crop, rfilter=rfilter,
+        sampler=sampler, sampler_dict=sampler_dict)
 
 
 def film_channels(film: Any) -> dict[str, np.ndarray]:
@@ -293,8 +256,8 @@ def _render_passes(sc: Any, plan: list[int], seed: int, bar: Progress) -> None:
     film.put_block(block)  # the film develops the sums as it would one pass's: weighted mean per pixel
 
 
-def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
-           aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
+def render(scene: str | SceneSource, camera: LinearCamera, *, spp: int | None = None, seed: int = 0,
+           variant: str | None = None, aovs: tuple[str, ...] = (), integrator: dict[str, Any] | None = None,
            crop: tuple[int, int, int, int] | None = None, progress: bool | None = None,
            rfilter: dict[str, Any] | None = None, sampler: str | None = None, sensor_index: int = 0,
            params: dict[str, Any] | None = None, passes: int | None = None) -> RenderResult:
@@ -312,8 +275,9 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
 
     Parameters
     ----------
-    scene : str
-        A standard scene name (``scenes.names()``) or a Mitsuba XML file.
+    scene : str or SceneSource
+        A standard scene name (``scenes.names()``), a Mitsuba XML file, or a scene resolved already
+        (:func:`renderer.pipeline.scene.resolve_scene`, :class:`~renderer.pipeline.scene.DictScene`).
     camera : LinearCamera
     spp : int, optional
         Samples per pixel (default: 16 for a standard scene, the scene's sample count for an XML file).
@@ -341,23 +305,28 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
     progress : bool, optional
         False: nothing; None: a bar on a terminal only; True: also one-line records of the passes in logs.
     """
-    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
-        raise RendererError(f"`spp`: expected a positive number of samples per pixel, got {spp!r}")
-    v = choose_variant(variant) if variant is not None or mi.variant() is None else mi.variant()
-    xml = is_xml_scene(scene)
-    st = scene_settings(scene, sensor_index, params) if xml and spp is None else None  # parsed at most once
-    n = spp if spp is not None else (st["spp"] if xml else DEFAULT_SPP)
+    settings = RenderSettings(spp=spp, seed=seed, variant=variant, aovs=tuple(aovs), integrator=integrator,
+                              crop=crop, rfilter=rfilter, sampler=sampler, passes=passes)
+    return render_scene(resolve_scene(scene, sensor_index=sensor_index, params=params), camera, settings,
+                        progress=progress)
+
+
+def render_scene(scene: SceneSource, camera: LinearCamera, rs: RenderSettings, *,
+                 progress: bool | None = None) -> RenderResult:
+    """Render the resolved ``scene`` through ``camera`` with the settings ``rs`` (:func:`render` does both
+    steps); ``result.settings`` is :meth:`RenderSettings.header`."""
+    v = choose_variant(rs.variant) if rs.variant is not None or mi.variant() is None else mi.variant()
+    n = scene.sample_count(rs.spp)  # a scene file's: parsed at most once
+    crop, seed = rs.crop, rs.seed
     pixels = (crop[2] * crop[3]) if crop else camera.width * camera.height
-    plan = sample_passes(int(n), pixels, passes)
+    plan = sample_passes(int(n), pixels, rs.passes)
     smp, base = "", None
     if len(plan) > 1:
-        if xml and st is None:
-            st = scene_settings(scene, sensor_index, params)
-        smp, base = scene_sampler(st, sampler)
+        smp, base = scene.sampler(rs.sampler)
         base = seed if base is None else base
     if len(plan) > 1 and (smp != "independent" or not (v.startswith(("llvm", "cuda")) and v.endswith("_rgb"))):
-        if passes is not None:
-            raise RendererError(f"`passes`: {passes} sample passes need the independent sampler and a JIT RGB "
+        if rs.passes is not None:
+            raise RendererError(f"`passes`: {rs.passes} sample passes need the independent sampler and a JIT RGB "
                                 f"variant (llvm_ad_rgb, cuda_ad_rgb, ...); this render has the {smp} sampler in "
                                 f"{v}: render in one pass (passes=1)")
         plan = [int(n)]
@@ -368,10 +337,9 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
         x, y, w = crop[:3] if crop else (0, 0, camera.width)
         pixel_sampler = {"type": "lincam_pixel", "sample_count": plan[0], "seed": int(base), "film_width": camera.width,
                          "crop_x": int(x), "crop_y": int(y), "crop_w": int(w), "spp_total": int(n)}
-    sc, used = load_scene_settings(scene, camera, spp=spp, seed=seed, aovs=tuple(aovs), integrator=integrator,
-                                   crop=crop, rfilter=rfilter, sampler=sampler, sampler_dict=pixel_sampler,
-                                   sensor_index=sensor_index, params=params)
-    label = f"render {Path(scene).name} {camera.type} {camera.width}x{camera.height} {n} spp"
+    sc, used = scene.load(camera, spp=rs.spp, seed=seed, aovs=rs.aovs, integrator=rs.integrator, crop=crop,
+                          rfilter=rs.rfilter, sampler=rs.sampler, sampler_dict=pixel_sampler)
+    label = f"render {scene.label} {camera.type} {camera.width}x{camera.height} {n} spp"
     try:
         if len(plan) == 1:
             with Ticker(label, progress) as tk:
@@ -384,16 +352,14 @@ def render(scene: str, camera: LinearCamera, *, spp: int | None = None, seed: in
                 chans = film_channels(sc.sensors()[0].film())
             seconds = bar.elapsed
     except RuntimeError as e:
-        raise RendererError(f"rendering {scene!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
-    settings = {"scene": scene, "spp": n, "seed": seed, "variant": v, "aovs": list(aovs),
-                "crop": list(crop) if crop else None, "lincam": cameras.__version__}
-    settings.update({k: val for k, val in used.items() if k != "spp"})
+        raise RendererError(f"rendering {scene.name!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
+    settings = rs.header(scene, n, v, used)
     if len(plan) > 1:  # recorded as what it equals: the one-pass independent sampler of this seed
         settings["sampler"] = {"type": "independent", "sample_count": int(n), "seed": int(base),
                                "implementation": "lincam_pixel"}
         settings["passes"] = len(plan)
-    if params:
-        settings["params"] = {k: str(x) for k, x in params.items()}
+    if scene.params:
+        settings["params"] = {k: str(x) for k, x in scene.params.items()}
     return RenderResult(chans, camera, settings, seconds)
 
 

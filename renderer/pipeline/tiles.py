@@ -28,8 +28,8 @@ from cameras import LinearCamera
 from ..errors import RendererError, WriteError
 from .imageio import _reason, atomic_path, exr_planes
 from .progress import Progress
-from .render import DEFAULT_FILTER, film_channels, load_scene, scene_sampler
-from .xmlscene import is_xml_scene, scene_settings
+from .render import film_channels
+from .scene import SceneSource, resolve_scene
 
 __all__ = ["render_tiled", "render_full_pixel_seeded", "tiles", "tile_settings"]
 
@@ -42,8 +42,8 @@ def tiles(width: int, height: int, tile: int) -> list[tuple[int, int, int, int]]
             for x in range(0, width, tile)]
 
 
-def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None = None, sensor_index: int = 0,
-                  params: dict[str, Any] | None = None) -> tuple[int | None, str, str]:
+def tile_settings(scene: str | SceneSource, *, rfilter: str | None = None, sampler: str | None = None,
+                  sensor_index: int = 0, params: dict[str, Any] | None = None) -> tuple[int | None, str, str]:
     """``(base_seed, filter, sampler)`` a tiled render of ``scene`` would use, or the reason it cannot tile.
 
     The effective filter and sampler are the given ones, else the XML scene's (its film's filter, Mitsuba's
@@ -57,10 +57,9 @@ def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None
         A filter other than box (it spreads each sample over neighbouring pixels, across tile borders) or a
         sampler other than independent (its sample pattern depends on the crop window).
     """
-    st = scene_settings(scene, sensor_index, params) if is_xml_scene(scene) else None
-    smp, base = scene_sampler(st, sampler)
-    film_f = ((st.get("film") or {}).get("rfilter") or {}).get("type", "gaussian") if st else DEFAULT_FILTER
-    f = rfilter or film_f
+    sc = resolve_scene(scene, sensor_index=sensor_index, params=params)
+    smp, base = sc.sampler(sampler)
+    f = rfilter or sc.settings().rfilter
     if f != "box":
         raise RendererError(f"--tile: cannot tile with the {f} filter: it spreads each sample over neighbouring "
                             f"pixels, across tile borders, so tiles would not add up to the untiled image; use "
@@ -72,29 +71,28 @@ def tile_settings(scene: str, *, rfilter: str | None = None, sampler: str | None
     return base, f, smp
 
 
-def _scene(scene: str, camera: LinearCamera, crop: tuple[int, int, int, int], spp: int, base_seed: int,
-           integrator: dict[str, Any] | None = None, sensor_index: int = 0,
-           params: dict[str, Any] | None = None, aovs: tuple[str, ...] = ()) -> Any:
+def _scene(scene: SceneSource, camera: LinearCamera, crop: tuple[int, int, int, int], spp: int, base_seed: int,
+           integrator: dict[str, Any] | None = None, aovs: tuple[str, ...] = ()) -> Any:
     if not str(mi.variant()).startswith(("llvm", "cuda")):
         raise RendererError(f"tiled renders need a JIT variant (llvm_ad_rgb, cuda_ad_rgb): the pixel-seeded "
                             f"sampler `lincam_pixel` is vectorized Dr.Jit code; got {mi.variant()} (render untiled)")
     sc_dict_sampler = {"type": "lincam_pixel", "sample_count": int(spp), "seed": int(base_seed),
                        "film_width": camera.width, "crop_x": crop[0], "crop_y": crop[1], "crop_w": crop[2]}
-    return load_scene(scene, camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"},
-                      sampler_dict=sc_dict_sampler, integrator=integrator, sensor_index=sensor_index, params=params,
-                      aovs=aovs)
+    return scene.load(camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"}, sampler_dict=sc_dict_sampler,
+                      integrator=integrator, aovs=aovs)[0]
 
 
-def render_full_pixel_seeded(scene: str, camera: LinearCamera, *, spp: int, seed: int = 0) -> np.ndarray:
+def render_full_pixel_seeded(scene: str | SceneSource, camera: LinearCamera, *, spp: int, seed: int = 0) -> np.ndarray:
     """The untiled render with the same sampler and filter as :func:`render_tiled` (for comparisons); for a
     standard scene it equals the untiled ``render`` with lincam's defaults (box, independent) and ``seed``."""
-    sc = _scene(scene, camera, (0, 0, camera.width, camera.height), spp, seed)
+    sc = _scene(resolve_scene(scene), camera, (0, 0, camera.width, camera.height), spp, seed)
     mi.render(sc, spp=spp, seed=seed)
     return film_channels(sc.sensors()[0].film())["rgb"]
 
 
-def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, tile: int = 1024, spp: int = 16,
-                 seed: int = 0, stream: Any = None, keep: bool = False, integrator: dict[str, Any] | None = None,
+def render_tiled(scene: str | SceneSource, camera: LinearCamera, out: str | Path | None, *, tile: int = 1024,
+                 spp: int = 16, seed: int = 0, stream: Any = None, keep: bool = False,
+                 integrator: dict[str, Any] | None = None,
                  rfilter: str | None = None, sampler: str | None = None, sensor_index: int = 0,
                  params: dict[str, Any] | None = None, progress: bool | None = None,
                  aovs: tuple[str, ...] = ()) -> np.ndarray | None:
@@ -113,18 +111,19 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     tenth of the tiles in a log; none with ``progress=False``.
     """
     stream = stream or sys.stderr
-    base, f, smp = tile_settings(scene, rfilter=rfilter, sampler=sampler, sensor_index=sensor_index, params=params)
+    scene = resolve_scene(scene, sensor_index=sensor_index, params=params)
+    base, f, smp = tile_settings(scene, rfilter=rfilter, sampler=sampler)
     base = int(seed) if base is None else base
     W, H = camera.width, camera.height
     tile = min(int(tile), max(W, H))  # a tile larger than the image is the image (its buffer is tile x tile)
     crops = tiles(W, H, tile)
 
-    settings = {"scene": scene, "spp": int(spp), "seed": int(seed), "variant": mi.variant(), "tile": int(tile),
+    settings = {"scene": scene.name, "spp": int(spp), "seed": int(seed), "variant": mi.variant(), "tile": int(tile),
                 "integrator": integrator or {"type": "scene's"}, "film": {"type": "hdrfilm", "rfilter": {"type": f}},
                 "sampler": {"type": smp, "sample_count": int(spp), "implementation": "lincam_pixel"},
-                "sensor_index": int(sensor_index), "aovs": list(aovs), "lincam": cameras.__version__}
-    if params:
-        settings["params"] = {k: str(x) for k, x in params.items()}
+                "sensor_index": int(scene.sensor_index), "aovs": list(aovs), "lincam": cameras.__version__}
+    if scene.params:
+        settings["params"] = {k: str(x) for k, x in scene.params.items()}
     full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
 
     bar = Progress(len(crops), "tiles", enabled=progress is not False, stream=stream)
@@ -133,7 +132,7 @@ def render_tiled(scene: str, camera: LinearCamera, out: str | Path | None, *, ti
     try:
         o = None
         for x, y, w, h in crops:
-            sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, sensor_index, params, tuple(aovs))
+            sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, tuple(aovs))
             mi.render(sc, spp=spp, seed=seed)
             chans = film_channels(sc.sensors()[0].film())
             del sc

@@ -20,8 +20,8 @@ from ..pipeline.executor import run_tasks
 from ..pipeline.imageio import read_exr
 from ..pipeline.limits import SEED_MAX, check_inside, check_int, check_render_size
 from ..pipeline.progress import Progress
-from ..pipeline.render import render, resolve_camera, save_result
-from ..pipeline.xmlscene import is_xml_scene
+from ..pipeline.render import render, save_result
+from ..pipeline.scene import resolve_scene
 from ..plugins.variants import set_variant
 
 __all__ = ["load_batch", "render_job", "run_batch", "job_key", "state_path"]
@@ -209,13 +209,14 @@ def render_job(job: dict[str, Any]) -> dict[str, Any]:
     key = job_key(job)
     if mi.variant() is None:
         set_variant(job.get("variant"))
-    spp = job.get("spp", None if is_xml_scene(job["scene"]) else 64)  # an XML scene: its own sample count
+    scene = resolve_scene(job["scene"])
+    spp = job.get("spp", scene.default_spp(64))  # None: a scene file's own sample count
     spp = None if spp is None else int(spp)
     with _own_file_resolver():
-        cam = resolve_camera(job["camera"], job["scene"], job.get("width"), job.get("height"))
+        cam = scene.camera(job["camera"], job.get("width"), job.get("height"))
         check_render_size(cam.width, cam.height, spp or 1, what=f"{out.name}:")
         t0 = time.perf_counter()
-        res = render(job["scene"], cam, spp=spp, seed=int(job.get("seed", 0)), progress=False)
+        res = render(scene, cam, spp=spp, seed=int(job.get("seed", 0)), progress=False)
     res.settings = dict(res.settings, batch_job=key)
     save_result(res, out)
     return {"out": str(out), "skipped": False, "seconds": round(time.perf_counter() - t0, 3), "key": key}

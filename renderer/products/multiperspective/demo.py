@@ -14,10 +14,11 @@ import cameras
 import scenes
 from cameras.atomic import write_text_atomic
 
-from ...errors import RendererError
+from ...errors import RendererError, UnknownSceneError
 from ...pipeline.check import check_scene
 from ...pipeline.progress import Progress
-from ...pipeline.render import RenderResult, default_camera, film_channels, load_scene, save_result
+from ...pipeline.render import RenderResult, film_channels, save_result
+from ...pipeline.scene import resolve_scene
 from ...plugins.variants import set_variant
 from .contact import contact_sheet
 
@@ -34,10 +35,13 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
     stream = stream or sys.stdout
     scene_names = list(scene_names or DEMO_SCENES)
     kinds = list(kinds or cameras.VIEW_KINDS)
-    for s in scene_names:
-        if s not in scenes.SCENES and not Path(s).is_file():
+    resolved = [resolve_scene(s) for s in scene_names]
+    for s, scene in zip(scene_names, resolved):
+        try:
+            scene.check()
+        except UnknownSceneError:
             raise RendererError(f"`--scenes`: unknown scene {s!r}: not a standard scene ({', '.join(scenes.SCENES)}) "
-                                "and not a Mitsuba XML file")
+                                "and not a Mitsuba XML file") from None
     for k in kinds:
         if k not in cameras.VIEW_KINDS:
             raise RendererError(f"`--kinds`: unknown kind {k!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
@@ -50,24 +54,24 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
     i = 0
 
     bar = Progress(n, "renders", records=False)
-    for s in scene_names:
+    for s, scene in zip(scene_names, resolved):
         for k in kinds:
             i += 1
-            cam = default_camera(s, k, width, height)
+            cam = scene.default_camera(k, width, height)
             t1 = time.perf_counter()
-            sc = load_scene(s, cam, spp=spp, seed=0)
+            sc, _ = scene.load(cam, spp=spp, seed=0)
             mi.render(sc, spp=spp, seed=0)
             res = RenderResult(film_channels(sc.sensors()[0].film()), cam,
                                {"scene": s, "spp": spp, "seed": 0, "variant": v})
             res.seconds = time.perf_counter() - t1
-            base = out / (s if s in scenes.SCENES else Path(s).stem) / k  # an XML scene: cameras from its sensor
+            base = out / scene.slug / k  # a scene file: cameras from its sensor, outputs under its stem
             save_result(res, base.with_suffix(".exr"))
             cameras.save_camera(cam, base.with_suffix(".json"))
             chk = check_scene(sc, cam)
             failed += not chk.ok
             rows.append((s, k, chk, res.seconds))
             images.append(res.rgb)
-            labels.append(f"{(s if s in scenes.SCENES else Path(s).stem).split('-')[0]} {k} {chk.max:.0e}px")
+            labels.append(f"{scene.slug.split('-')[0]} {k} {chk.max:.0e}px")
             bar.update()
             bar.write(f"{bar.tag()} {s:13s} {k:13s} {res.seconds:5.2f} s  check {chk.row()}", file=stream)
             del sc  # released before the next load, so the next camera reuses the kernel (docs/kernel-reuse.md)

@@ -20,8 +20,8 @@ from ...errors import RendererError
 from ...pipeline.check import cast_pixel_centres
 from ...pipeline.imageio import write_exr, write_png
 from ...pipeline.progress import Progress
-from ...pipeline.render import default_camera, film_channels, render, scene_viewpoint
-from ...pipeline.xmlscene import is_xml_scene, load_xml
+from ...pipeline.render import default_camera, film_channels, render
+from ...pipeline.scene import SceneSource, resolve_scene
 from ...plugins.sensors.mosaic import Mosaic, mosaic_sensor_dict
 from ...plugins.sensors.ods import ods_project, ods_sensor_dict
 from .contact import contact_sheet
@@ -31,27 +31,21 @@ from .panorama import PanoramaSpec, render_panorama
 __all__ = ["render_mosaic", "mosaic_frames", "ods_pair", "make_gallery"]
 
 
-def _load_with_sensor(scene: str, sensor: dict[str, Any], spp: int, seed: int) -> Any:
-    """A standard scene's dict, or a Mitsuba XML file as Mitsuba reads it, with ``sensor`` as its only sensor
-    (an XML scene keeps its integrator and its sensor's film type, filter and sampler type)."""
-    if is_xml_scene(scene):
-        return load_xml(scene, sensor, spp=spp, seed=seed)[0]
-    if scene not in scenes.SCENES:
-        raise RendererError(f"unknown scene {scene!r}; standard scenes: {', '.join(scenes.SCENES)}")
-    d = scenes.get(scene).build()
-    d["sensor"] = sensor
-    return mi.load_dict(d)
+def _load_with_sensor(scene: str | SceneSource, sensor: dict[str, Any], spp: int, seed: int) -> Any:
+    """The scene with ``sensor`` as its only sensor (:meth:`~renderer.pipeline.scene.SceneSource.load_sensor`: an
+    XML scene keeps its integrator and its sensor's film type, filter and sampler type)."""
+    return resolve_scene(scene).load_sensor(sensor, spp=spp, seed=seed)
 
 
-def render_mosaic(scene: str, m: Mosaic, *, spp: int = 64, seed: int = 0) -> np.ndarray:
+def render_mosaic(scene: str | SceneSource, m: Mosaic, *, spp: int = 64, seed: int = 0) -> np.ndarray:
     """One render of a whole mosaic through the ``glc_mosaic`` sensor."""
     sc = _load_with_sensor(scene, mosaic_sensor_dict(m, spp=spp, seed=seed), spp, seed)
     mi.render(sc, spp=spp, seed=seed)
     return film_channels(sc.sensors()[0].film())["rgb"]
 
 
-def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *, spp: int, strength: float,
-                  seed: int, grid: tuple[int, int], stream: Any = None) -> list[Path]:
+def mosaic_frames(scene: str | SceneSource, out: Path, frames: int, width: int, height: int, *, spp: int,
+                  strength: float, seed: int, grid: tuple[int, int], stream: Any = None) -> list[Path]:
     """Faux-animation: ``frames`` numbered PNGs whose ray field turns smoothly, and an MP4 when ffmpeg exists.
 
     ``out`` is a folder (``out/frame_0000.png``, ..., ``out/animation.mp4``) or a ``.png`` file name
@@ -59,7 +53,8 @@ def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *
     at least 3).
     """
     stream = stream or sys.stdout
-    sc = scene_viewpoint(scene)
+    scene = resolve_scene(scene)
+    sc = scene.viewpoint()
 
     out = Path(out)
     if out.suffix.lower() == ".png":
@@ -99,8 +94,10 @@ def mosaic_frames(scene: str, out: Path, frames: int, width: int, height: int, *
     return paths
 
 
-def ods_pair(scene: str, width: int, height: int, radius: float, *, centre: tuple, spp: int) -> dict[str, Any]:
+def ods_pair(scene: str | SceneSource, width: int, height: int, radius: float, *, centre: tuple,
+             spp: int) -> dict[str, Any]:
     """Left and right ODS panoramas (one render each) and the measured vertical disparity."""
+    scene = resolve_scene(scene)
     out: dict[str, Any] = {}
     for eye in ("left", "right"):
         sc = _load_with_sensor(scene, ods_sensor_dict(width, height, radius, eye, centre=centre, spp=spp), spp, 0)
@@ -109,7 +106,7 @@ def ods_pair(scene: str, width: int, height: int, radius: float, *, centre: tupl
         c, pts, valid = cast_pixel_centres(sc, None)
         T = np.array(sc.sensors()[0].m_to_world.matrix, dtype=np.float64).reshape(4, 4)
         if not np.any(valid):
-            raise RendererError(f"`radius` {radius:g}: no pixel centre of the {eye} panorama hits {scene!r} (a "
+            raise RendererError(f"`radius` {radius:g}: no pixel centre of the {eye} panorama hits {scene.name!r} (a "
                                 "viewing circle larger than the scene sees nothing); give a radius inside the scene")
         loc = (np.c_[pts, np.ones(len(pts))] @ np.linalg.inv(T).T)[:, :3][valid]
         own = ods_project(loc, width, height, radius, eye)

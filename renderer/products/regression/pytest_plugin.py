@@ -23,6 +23,7 @@ from ...errors import ImageIOError, RendererError, UnknownSceneError, UnusableIn
 from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_png
 from ...pipeline.limits import SEED_MAX, check_int, check_render_size
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
+from ...pipeline.scene import resolve_scene
 from ...plugins.variants import set_variant
 from .compare import CRITERIA, Image, compare, flip_arrays, heatmap, load_image, settings_differences
 from .report import write_report
@@ -146,7 +147,7 @@ def check_settings(settings: dict[str, Any]) -> dict[str, Any]:
 
 def _scene(scene: Any, base: Path) -> str:
     """A standard scene name as it is; anything else is a Mitsuba XML file relative to ``base``."""
-    if isinstance(scene, str) and scenes.is_standard(scene):
+    if isinstance(scene, str) and resolve_scene(scene).file is None:  # built in code: a standard scene
         return scene
     if not isinstance(scene, str | os.PathLike):
         raise ValueError(f"`scene`: expected a standard scene name ({', '.join(scenes.names())}) or a Mitsuba "

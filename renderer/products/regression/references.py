@@ -12,9 +12,8 @@ import mitsuba as mi
 import numpy as np
 
 from ...pipeline.imageio import read_exr, write_exr
-from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, scene_dict
-from ...pipeline.xmlscene import is_xml_scene, load_xml
-from ...plugins import sensor_dict
+from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels
+from ...pipeline.scene import SceneSource, resolve_scene
 
 __all__ = ["PROJECT_SUITE", "REFERENCE_BATCHES", "read_reference", "render_moments", "render_reference",
            "write_reference"]
@@ -24,15 +23,10 @@ __all__ = ["PROJECT_SUITE", "REFERENCE_BATCHES", "read_reference", "render_momen
 REFERENCE_BATCHES = 256
 
 
-def _moment_scene(scene: str, camera: object, spp: int, seed: int) -> object:
-    if is_xml_scene(scene):  # the scene's own integrator inside the moment integrator
-        sc, _ = load_xml(scene, sensor_dict(camera, spp=spp, seed=seed), spp=spp, seed=seed,
-                         rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER, wrap_integrator={"type": "moment"})
-    else:
-        d = scene_dict(scene, camera, spp=spp, seed=seed, rfilter={"type": DEFAULT_FILTER}, sampler=DEFAULT_SAMPLER)
-        base = d.pop("integrator", {"type": "path"})
-        d["integrator"] = {"type": "moment", "integrator": base}
-        sc = mi.load_dict(d)
+def _moment_scene(scene: str | SceneSource, camera: object, spp: int, seed: int) -> object:
+    """The scene with lincam's film and sampler, its own integrator inside the moment integrator."""
+    sc, _ = resolve_scene(scene).load(camera, spp=spp, seed=seed, rfilter={"type": DEFAULT_FILTER},
+                                      sampler=DEFAULT_SAMPLER, wrap_integrator={"type": "moment"})
     return sc
 
 
