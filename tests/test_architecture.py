@@ -124,3 +124,81 @@ def test_importing_renderer_registers_every_plugin_in_each_variant() -> None:
         assert isinstance(sensor, mi.Sensor), name
     sampler = mi.load_dict({"type": "lincam_pixel", "sample_count": 4, "film_width": 8})
     assert isinstance(sampler, mi.Sampler)
+
+
+# ------------------------------------------------------------------------------ one scene type (issue 25)
+#: The scene module: the one place that asks what kind a scene is (and xmlscene, which defines is_xml_scene).
+SCENE_MODULES = {"renderer/pipeline/scene.py", "renderer/pipeline/xmlscene.py"}
+#: Names that test a scene's kind.
+KIND_TESTS = {"is_xml_scene", "is_standard"}
+#: The scene classes: an isinstance() of one of them is a kind test too.
+SCENE_CLASSES = {"XmlScene", "StandardScene", "DictScene", "RandomScene"}
+#: Modules not converted yet on this branch, each with the lines the check finds in it now. The stereo product is
+#: split and moved onto the scene object on branch issue-25b; whoever merges both removes this entry (the test
+#: fails while an entry is stale: its file gone, or no longer branching).
+_NOT_YET = {"renderer/products/stereo/dataset.py"}
+
+
+def scene_kind_branches(root: Path) -> list[str]:
+    """``path:line: what`` for every scene-kind test outside the scene module in ``root``'s ``renderer/`` and
+    ``lincam/``: a use of ``is_xml_scene`` / ``scenes.is_standard``, an ``isinstance`` of a scene class, or a
+    membership test ``... in scenes.SCENES``."""
+    found = []
+    for path in sorted([*root.glob("renderer/**/*.py"), *root.glob("lincam/**/*.py")]):
+        rel = path.relative_to(root).as_posix()
+        if rel in SCENE_MODULES:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), filename=rel)):
+            what = None
+            if isinstance(node, ast.Name) and node.id in KIND_TESTS:
+                what = node.id
+            elif isinstance(node, ast.Attribute) and node.attr in KIND_TESTS:
+                what = node.attr
+            elif isinstance(node, ast.ImportFrom):
+                names = {a.name for a in node.names} & KIND_TESTS
+                what = f"imports {', '.join(sorted(names))}" if names else None
+            elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "isinstance" \
+                    and len(node.args) == 2:
+                classes = {n.id if isinstance(n, ast.Name) else getattr(n, "attr", None)
+                           for n in ast.walk(node.args[1])}
+                if classes & SCENE_CLASSES:
+                    what = f"isinstance of {', '.join(sorted(classes & SCENE_CLASSES))}"
+            elif isinstance(node, ast.Compare) and any(isinstance(op, (ast.In, ast.NotIn)) for op in node.ops):
+                if any(isinstance(c, ast.Attribute) and c.attr == "SCENES" for c in node.comparators):
+                    what = "membership in scenes.SCENES"
+            if what:
+                found.append(f"{rel}:{node.lineno}: {what}")
+    return found
+
+
+def test_no_scene_kind_branch_outside_the_scene_module() -> None:
+    """Issue 25: a scene is resolved once (``renderer.pipeline.scene.resolve_scene``); products and commands ask
+    the scene object, never what kind of scene they were given."""
+    found = scene_kind_branches(ROOT)
+    outside = [f for f in found if f.split(":")[0] not in _NOT_YET]
+    assert outside == [], "scene-kind branches outside renderer/pipeline/scene.py:\n" + "\n".join(outside)
+    for rel in _NOT_YET:  # a stale entry fails: remove it once the module is converted (or gone)
+        assert (ROOT / rel).is_file(), f"{rel} no longer exists: remove it from _NOT_YET"
+        assert any(f.startswith(rel + ":") for f in found), f"{rel} no longer branches on the kind: remove it " \
+                                                           "from _NOT_YET"
+
+
+def test_the_scene_kind_check_finds_each_kind_of_branch(tmp_path: Path) -> None:
+    """A fake project with one of each kind-test outside the scene module: each is found, the scene module's own
+    use is not, and neither are the uses that do not test a kind."""
+    _write(tmp_path, "renderer/pipeline/scene.py", "from .xmlscene import is_xml_scene\n\n\n"
+           "def resolve(s):\n    return is_xml_scene(s) or isinstance(s, XmlScene)\n")
+    _write(tmp_path, "renderer/cli/a.py", "from ..pipeline.xmlscene import is_xml_scene\n\n\n"
+           "def f(s):\n    return is_xml_scene(s)\n")
+    _write(tmp_path, "renderer/products/b.py", "import scenes\n\n\ndef g(s):\n    return scenes.is_standard(s)\n")
+    _write(tmp_path, "renderer/products/c.py", "from ..pipeline import scene\n\n\n"
+           "def h(s):\n    return isinstance(s, (int, scene.XmlScene))\n")
+    _write(tmp_path, "lincam/d.py", "import scenes\n\n\ndef k(s):\n    return s not in scenes.SCENES\n")
+    _write(tmp_path, "renderer/products/fine.py", "import scenes\n\n\ndef m(s):\n"
+           "    return ', '.join(scenes.SCENES), s.viewpoint(), isinstance(s, str)\n")
+    found = scene_kind_branches(tmp_path)
+    assert found == ["lincam/d.py:5: membership in scenes.SCENES",
+                     "renderer/cli/a.py:1: imports is_xml_scene",
+                     "renderer/cli/a.py:5: is_xml_scene",
+                     "renderer/products/b.py:5: is_standard",
+                     "renderer/products/c.py:5: isinstance of XmlScene"], found
