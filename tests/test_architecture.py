@@ -133,10 +133,9 @@ SCENE_MODULES = {"renderer/pipeline/scene.py", "renderer/pipeline/xmlscene.py"}
 KIND_TESTS = {"is_xml_scene", "is_standard"}
 #: The scene classes: an isinstance() of one of them is a kind test too.
 SCENE_CLASSES = {"XmlScene", "StandardScene", "DictScene", "RandomScene"}
-#: Modules not converted yet on this branch, each with the lines the check finds in it now. The stereo product is
-#: split and moved onto the scene object on branch issue-25b; whoever merges both removes this entry (the test
-#: fails while an entry is stale: its file gone, or no longer branching).
-_NOT_YET = {"renderer/products/stereo/dataset.py"}
+#: Modules not converted yet, each with the lines the check finds in it now (the test fails while an entry is
+#: stale: its file gone, or no longer branching). Empty since the stereo product asks the scene object (issue 25b).
+_NOT_YET: set[str] = set()
 
 
 def scene_kind_branches(root: Path) -> list[str]:

@@ -31,7 +31,8 @@ from ...errors import RendererError
 from ...pipeline.executor import check_gpus, run_tasks
 from ...pipeline.imageio import write_exr, write_flo, write_pfm, write_png
 from ...pipeline.progress import Progress
-from ...pipeline.render import film_channels, load_scene
+from ...pipeline.render import film_channels
+from ...pipeline.scene import resolve_scene
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
 from .pictures import epipolar_picture
@@ -170,7 +171,8 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     t0 = time.perf_counter()
     rng = np.random.default_rng([seed, i])
     rectified = settings.rectified
-    cams = pair_cameras(scene, (k0, k1), width, height, rng, baseline=settings.baseline,
+    source = resolve_scene(scene)  # the pair's scene, resolved once: its cameras and its load
+    cams = pair_cameras(source, (k0, k1), width, height, rng, baseline=settings.baseline,
                         baseline_in=settings.baseline_in, viewpoints=settings.viewpoints, rectified=rectified,
                         with_rectification=rectified)
     cam0, cam1, T = cams[:3]
@@ -178,7 +180,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     try:
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
-        sc = load_scene(scene, cam0, spp=spp)
+        sc = source.load(cam0, spp=spp)[0]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
             set_camera(sc.sensors()[0], cam)

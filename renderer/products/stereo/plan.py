@@ -11,7 +11,6 @@ import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import InitVar, dataclass, field, fields, replace
 from itertools import product
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,10 +19,9 @@ import cameras
 import scenes
 from cameras import LinearCamera
 
-from ...errors import RendererError
+from ...errors import RendererError, UnknownSceneError
 from ...pipeline.limits import check_render_size, check_seed
-from ...pipeline.render import scene_viewpoint
-from ...pipeline.xmlscene import is_xml_scene, look_at_units
+from ...pipeline.scene import SceneSource, resolve_scene
 from .rectified import check_rectified_kind_pairs, pinhole_rectification, rectified_cameras
 
 __all__ = ["StereoSettings", "DEFAULT_SCENES", "DEFAULT_BASELINE", "VIEWPOINTS", "SPLITS", "pair_plan",
@@ -154,11 +152,13 @@ class StereoSettings:
         if self.split_by == "scene" and split is None:
             raise RendererError("`split_by`: 'scene' needs `split` fractions (--split TRAIN,VAL,TEST)")
         names = list(self.scenes or DEFAULT_SCENES)
-        bad = [s for s in names if not scenes.is_standard(s) and not Path(s).is_file()]
-        if bad:
-            raise RendererError(f"`scenes`: unknown scene {bad[0]!r}: not a standard scene "
-                                f"({', '.join(scenes.SCENES)}) and not a Mitsuba XML file")
-        put("scenes", tuple(s if scenes.is_standard(s) else str(Path(s).resolve()) for s in names))
+        for s in names:
+            try:
+                resolve_scene(s).check()
+            except UnknownSceneError:
+                raise RendererError(f"`scenes`: unknown scene {s!r}: not a standard scene "
+                                    f"({', '.join(scenes.SCENES)}) and not a Mitsuba XML file") from None
+        put("scenes", tuple(resolve_scene(s).absolute().name for s in names))  # files as absolute paths
         if self.pairs <= 0:
             raise RendererError(f"`pairs`: expected a positive number, got {self.pairs}")
         check_seed(self.seed, "`seed`")
@@ -233,7 +233,8 @@ def _viewpoint(sc: scenes.Scene, rng: np.random.Generator, viewpoints: str) -> t
     return eye + rng.uniform(-0.02, 0.02, 3) * dist, target
 
 
-def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rng: np.random.Generator, *,
+def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, height: int,
+                 rng: np.random.Generator, *,
                  baseline: tuple[float, float] = DEFAULT_BASELINE, baseline_in: str = "depth",
                  viewpoints: str = "default", rectified: bool = False, with_rectification: bool = False
                  ) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
@@ -254,15 +255,12 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
     """
     from scipy.spatial.transform import Rotation  # heavy: SciPy loads only when a pair is planned
 
-    sc = scene_viewpoint(scene)  # a standard scene, or an XML file's sensor view (target at its median depth)
+    scene = resolve_scene(scene)
+    sc = scene.viewpoint()  # a standard scene, or an XML file's sensor view (target at its median depth)
     eye, target = _viewpoint(sc, rng, viewpoints)
     dist = np.linalg.norm(target - eye)
     view = dict(sc.view)
-    if is_xml_scene(scene):  # in the scene's units: a quarter of the viewing distance, as the standard scenes'
-        def look_at(kind: str, *a: Any, **kw: Any) -> LinearCamera:
-            return look_at_units(kind, *a, unit=dist / 4.0, **kw)
-    else:
-        look_at = cameras.look_at
+    look_at = scene.look_at  # in the scene's units (a file's: a quarter of |target - eye|, as the standard scenes')
     cam0 = look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     base_dir = rng.normal(size=3)
     base_dir[2] *= 0.2
@@ -297,13 +295,13 @@ def check_scenes(settings: StereoSettings) -> None:
         Naming the scene and the reason.
     """
     for s in settings.scenes:
-        if not scenes.is_standard(s):
-            if settings.viewpoints == "random":
-                raise RendererError(f"`viewpoints`: 'random' needs a scene with an eye region (the standard scenes); "
-                                    f"the XML scene {s!r} has none: use viewpoints='default'")
-            k0, k1 = settings.pair_kinds[0]
-            pair_cameras(s, (k0, k1), settings.width, settings.height, np.random.default_rng(0),
-                         baseline=settings.baseline, baseline_in=settings.baseline_in, rectified=settings.rectified)
+        scene = resolve_scene(s)
+        if settings.viewpoints == "random" and scene.viewpoint().eye_region is None:
+            raise RendererError(f"`viewpoints`: 'random' needs a scene with an eye region (the standard scenes); "
+                                f"the XML scene {s!r} has none: use viewpoints='default'")
+        k0, k1 = settings.pair_kinds[0]
+        pair_cameras(scene, (k0, k1), settings.width, settings.height, np.random.default_rng(0),
+                     baseline=settings.baseline, baseline_in=settings.baseline_in, rectified=settings.rectified)
 
 
 def pair_plan(settings: StereoSettings | Mapping[str, Any], i: int) -> dict[str, Any]:
