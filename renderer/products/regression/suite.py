@@ -37,7 +37,7 @@ from .compare import (
 from .references import render_reference, write_reference
 from .stats import RGB_TO_XYZ
 
-__all__ = ["Case", "load_suite", "render_case", "run_suite", "update_reference", "DEFAULTS"]
+__all__ = ["Case", "CaseSettings", "load_suite", "render_case", "run_suite", "update_reference", "DEFAULTS"]
 
 #: Settings a suite's ``[defaults]`` table (or each case) may override.
 DEFAULTS: dict[str, Any] = {"spp": 1024, "ref_spp": 16384, "seed": 7, "ref_seed": 12345, "width": 40, "height": 30,
@@ -61,6 +61,41 @@ def _check_settings(s: dict[str, Any], where: str) -> None:
     check_render_size(s["width"], s["height"], max(s["spp"], s["ref_spp"]), what=f"{where}:")
 
 
+@dataclass(frozen=True)
+class CaseSettings:
+    """A case's settings (:data:`DEFAULTS` overridden by the suite's ``[defaults]`` and the case), validated once
+    (:meth:`from_table`). Read as a mapping too (``settings["spp"]``, ``dict(settings)``: the keys in
+    :data:`DEFAULTS`' order), which is what reports and headers record."""
+
+    spp: int = DEFAULTS["spp"]
+    ref_spp: int = DEFAULTS["ref_spp"]
+    seed: int = DEFAULTS["seed"]
+    ref_seed: int = DEFAULTS["ref_seed"]
+    width: int = DEFAULTS["width"]
+    height: int = DEFAULTS["height"]
+    alpha: float = DEFAULTS["alpha"]
+    criterion: str = DEFAULTS["criterion"]
+
+    @classmethod
+    def from_table(cls, table: dict[str, Any], where: str = "case") -> CaseSettings:
+        """The settings of ``table`` over :data:`DEFAULTS`, refused in one line (naming ``where`` and the key)
+        when a key is unknown or a value has the wrong type or range."""
+        unknown = set(table) - set(DEFAULTS)
+        if unknown:
+            raise RendererError(f"{where}: unknown setting(s) {sorted(unknown)}; valid: {sorted(DEFAULTS)}")
+        s = dict(DEFAULTS, **table)
+        _check_settings(s, where)
+        return cls(**s)
+
+    def keys(self) -> list[str]:
+        return list(DEFAULTS)
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in DEFAULTS:
+            raise KeyError(key)
+        return getattr(self, key)
+
+
 @dataclass
 class Case:
     """One regression case: a scene, a camera (file or kind name), settings and the reference path."""
@@ -69,7 +104,11 @@ class Case:
     scene: str
     camera: Any  # a camera file path, a kind name, or a cameras.LinearCamera
     reference: Path
-    settings: dict[str, Any] = field(default_factory=dict)
+    settings: CaseSettings = field(default_factory=CaseSettings)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.settings, CaseSettings):  # a table of settings: validated once, here
+            self.settings = CaseSettings.from_table(dict(self.settings), f"case {self.name!r}")
 
     def camera_object(self) -> Any:
         w, h = int(self.settings["width"]), int(self.settings["height"])
@@ -121,7 +160,7 @@ def load_suite(path: str | Path) -> list[Case]:
                                 f"{c['reference']!r}")
         settings = dict(defaults)
         settings.update({k: v for k, v in c.items() if k in DEFAULTS})
-        _check_settings(settings, f"suite {p}: case {c['name']!r}")
+        settings = CaseSettings.from_table(settings, f"suite {p}: case {c['name']!r}")
         scene = c["scene"]
         if (p.parent / scene).exists():
             scene = str(p.parent / scene)
