@@ -16,7 +16,7 @@ import zipfile
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from itertools import product
 from pathlib import Path
 from typing import Any
@@ -47,6 +47,7 @@ from ...pipeline.render import film_channels, load_scene, scene_viewpoint
 from ...pipeline.xmlscene import is_xml_scene, look_at_units
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
+from .freespace import cameras_in_free_space
 from .rectified import (
     check_rectified_kind_pairs,
     middlebury_mask,
@@ -788,17 +789,22 @@ def generate_pair(out: str | os.PathLike, i: int, settings: dict[str, Any]) -> d
     t0 = time.perf_counter()
     rng = np.random.default_rng([seed, i])
     rectified = bool(settings.get("rectified"))
-    cams = pair_cameras(scene, (k0, k1), width, height, rng,
-                        baseline=tuple(settings.get("baseline") or DEFAULT_BASELINE),
-                        baseline_in=settings.get("baseline_in", "depth"),
-                        viewpoints=settings.get("viewpoints", "default"), rectified=rectified,
-                        with_rectification=rectified)
+    plan = partial(pair_cameras, scene, (k0, k1), width, height,
+                   baseline=tuple(settings.get("baseline") or DEFAULT_BASELINE),
+                   baseline_in=settings.get("baseline_in", "depth"),
+                   viewpoints=settings.get("viewpoints", "default"), rectified=rectified,
+                   with_rectification=rectified)
+    cams = plan(rng)
     cam0, cam1, T = cams[:3]
     tmp = _pair_tmpdir(outp, pid)
     try:
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = load_scene(scene, cam0, spp=spp)
+        # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
+        cams, entry["free_space"] = cameras_in_free_space(
+            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=scene_viewpoint(scene).eye)
+        cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
             set_camera(sc.sensors()[0], cam)
@@ -1088,7 +1094,7 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
 
 
 #: The keys of a pair's manifest entry.
-ENTRY_KEYS = ("id", "scene", "kinds", "seed", "split", "matches", "rectification")
+ENTRY_KEYS = ("id", "scene", "kinds", "seed", "split", "matches", "rectification", "free_space")
 
 
 def _entry(e: dict[str, Any], pid: str) -> dict[str, Any]:

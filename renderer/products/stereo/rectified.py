@@ -24,7 +24,7 @@ from ...pipeline.imageio import write_pfm, write_png
 from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 
 __all__ = ["RECTIFIED_KINDS", "check_rectified_kind_pairs", "rectified_cameras", "pinhole_rectification",
-           "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
+           "rectification_of", "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
            "write_rectified", "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
 #: Kinds whose same-kind pairs ``--rectified`` makes: view 1 is ``stereo_partner(view 0, baseline)`` and both are
@@ -71,9 +71,16 @@ def _translation(cam0: LinearCamera, cam1: LinearCamera) -> np.ndarray:
     return T
 
 
-def pinhole_rectification(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
-    """The :class:`RectifiedPair` of an already rectified pinhole pair (view 1 = view 0 translated along its rows),
-    holding exactly these two cameras (``rectify`` would rebuild them to 1e-12)."""
+def rectification_of(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
+    """The :class:`RectifiedPair` of an already rectified pair (both retinas in one plane, rows on the epipolar
+    planes, e.g. a pinhole view 1 = view 0 translated along its rows, or the retinas of a ``rectify`` result scaled
+    about their centres), holding exactly these two cameras (``rectify`` would rebuild them to 1e-12).
+
+    Raises
+    ------
+    RendererError
+        ``rectify`` does not give back these cameras to 1e-9 (the pair is not rectified).
+    """
     rp = rectify(cam0, cam1)
     h = float(np.linalg.norm(cam0.ex))
     shift = float((cam1.retina_origin - cam0.retina_origin) @ (cam0.ex / h) / h)
@@ -81,9 +88,13 @@ def pinhole_rectification(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPa
         gap = max(np.abs(a.retina_origin - b.retina_origin).max(), np.abs(a.ex - b.ex).max(),
                   np.abs(a.ey - b.ey).max())
         if gap > 1e-9 * max(1.0, float(np.abs(b.retina_origin).max())) or (a.width, a.height) != (b.width, b.height):
-            raise RendererError(f"view {v}: the pinhole pair is not rectified (its rectification moves the retina "
+            raise RendererError(f"view {v}: the {cam0.type} pair is not rectified (its rectification moves the retina "
                                 f"by {gap:.3g})")
     return dataclasses.replace(rp, cam0=cam0, cam1=cam1, pixel_size=h, shift=shift)
+
+
+#: The name :mod:`~renderer.products.stereo.dataset` uses for pinhole pairs (the function is not pinhole-specific).
+pinhole_rectification = rectification_of
 
 
 def rectified_cameras(cam0: LinearCamera, baseline: float) -> tuple[RectifiedPair, np.ndarray]:

@@ -52,7 +52,9 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
         (OpenCV's z), ``inf`` where no hit; ``points`` (H, W, 3): world hit point (``nan`` where none);
         ``corr`` (H, W, 2): continuous pixel coordinates (x, y) of the hit in ``other`` (pixel (i, j) spans
         [i, i + 1) x [j, j + 1), its centre is (i + 0.5, j + 0.5)), ``nan`` unless visible there; ``status``
-        (H, W) uint8: :data:`NO_HIT`, :data:`OUTSIDE`, :data:`OCCLUDED` or :data:`VISIBLE`.
+        (H, W) uint8: :data:`NO_HIT`, :data:`OUTSIDE`, :data:`OCCLUDED` or :data:`VISIBLE`; ``opposite_side``
+        (H, W) bool: the pixels :data:`OCCLUDED` only because ``other`` sees their point from the other side of
+        its surface (a diagnostic of viewpoints that leave free space, not written to the dataset).
     """
     W, H = cam.width, cam.height
     sensor = scene_obj.sensors()[0]
@@ -75,12 +77,15 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     same = hv & (np.linalg.norm(hit - pts[cand], axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
     # the same side of the surface: n . d of both views' rays of the same sign (a back face is not "visible")
     n = nrm[cand]
-    same &= np.sum(n * dirs[cand], axis=1) * np.sum(n * dir_other, axis=1) > 0
+    sides = np.sum(n * dirs[cand], axis=1) * np.sum(n * dir_other, axis=1) > 0
+    opposite = np.zeros(W * H, dtype=bool)
+    opposite[cand[same & ~sides]] = True
+    same &= sides
     status[cand[~same]] = OCCLUDED
     status[cand[same]] = VISIBLE
     corr[cand[same]] = qc[same]
     out = {"depth": depth.reshape(H, W), "points": pts.reshape(H, W, 3), "corr": corr.reshape(H, W, 2),
-           "status": status.reshape(H, W)}
+           "status": status.reshape(H, W), "opposite_side": opposite.reshape(H, W)}
     if cam.type == "pinhole":
         C = cam.centre[:3]
         z = np.full(W * H, np.inf)
