@@ -31,7 +31,8 @@ __all__ = ["FreeSpace", "free_space", "cameras_in_free_space", "shrunk", "scene_
            "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS", "MAX_OPPOSITE_FRACTION",
            "opposite_sides"]
 
-#: Rays cast per view: a (columns, rows) grid of pixel positions, the same for every view (one compiled kernel).
+#: Rays cast per view: a (columns, rows) grid of pixel positions from the first pixel centre to the last, the same
+#: for every view (one compiled kernel).
 FREE_SPACE_GRID = (48, 36)
 #: A view is in free space when at most this fraction of its grid rays hit a one-sided back face or hit too near.
 MAX_BAD_FRACTION = 0.002
@@ -84,17 +85,24 @@ class FreeSpace:
 
 
 def _grid_pixels(cam: LinearCamera, grid: tuple[int, int]) -> np.ndarray:
-    gx, gy = grid
-    xs = (np.arange(gx) + 0.5) * (cam.width / gx)
-    ys = (np.arange(gy) + 0.5) * (cam.height / gy)
+    gx, gy = grid  # evenly spaced from the first pixel centre to the last (the image's outermost rays included)
+    xs = np.linspace(0.5, cam.width - 0.5, gx) if gx > 1 else np.array([0.5 * cam.width])
+    ys = np.linspace(0.5, cam.height - 0.5, gy) if gy > 1 else np.array([0.5 * cam.height])
     jj, ii = np.meshgrid(ys, xs, indexing="ij")
     return np.stack([ii.ravel(), jj.ravel()], axis=1)
 
 
 def scene_diagonal(scene_obj: Any) -> float:
-    """The length of the diagonal of the scene's bounding box (scene units)."""
+    """The length of the diagonal of the scene's bounding box (scene units); ``nan`` when Mitsuba reports none
+    (it can for shapes it merged into one mesh)."""
     bb = scene_obj.bbox()
-    return float(np.linalg.norm(np.array(bb.max, dtype=float).ravel() - np.array(bb.min, dtype=float).ravel()))
+    d = float(np.linalg.norm(np.array(bb.max, dtype=float).ravel() - np.array(bb.min, dtype=float).ravel()))
+    return d if np.isfinite(d) and bb.valid() else float("nan")
+
+
+def _near_distance(scene_obj: Any) -> float | None:
+    d = scene_diagonal(scene_obj)
+    return NEAR_FRACTION * d if np.isfinite(d) else None
 
 
 def _cast(scene_obj: Any, o: np.ndarray, d: np.ndarray, pad_to: int = 0) -> tuple[np.ndarray, ...]:
@@ -155,7 +163,8 @@ def free_space(scene_obj: Any, cam: LinearCamera, *, reference: np.ndarray | Non
     grid : (int, int)
         Columns and rows of the pixel grid whose centres are cast.
     near : float, optional
-        The "too near" distance (default :data:`NEAR_FRACTION` of the scene's bounding-box diagonal).
+        The "too near" distance (default :data:`NEAR_FRACTION` of the scene's bounding-box diagonal, or of the
+        median distance of this view's grid hits when Mitsuba reports no bounding box).
 
     Returns
     -------
@@ -164,12 +173,16 @@ def free_space(scene_obj: Any, cam: LinearCamera, *, reference: np.ndarray | Non
     gx, gy = (int(g) for g in grid)
     if gx < 1 or gy < 1:
         raise ValueError(f"`grid`: expected two positive integers (columns, rows), got {grid!r}")
-    near_d = float(NEAR_FRACTION * scene_diagonal(scene_obj) if near is None else near)
     o, d = cam.rays(_grid_pixels(cam, (gx, gy)))
     ok = np.all(np.isfinite(o), axis=1) & np.all(np.isfinite(d), axis=1)
     o, d = np.where(ok[:, None], o, 0.0), np.where(ok[:, None], d, [0.0, 0.0, 1.0])
     valid, t, n, two_sided = _cast(scene_obj, o, d)
     valid &= ok
+    if near is None:
+        near = _near_distance(scene_obj)
+    if near is None:  # no bounding box: the fraction of this view's median hit distance
+        near = NEAR_FRACTION * float(np.median(t[valid])) if valid.any() else 0.0
+    near_d = float(near)
     behind = valid & (np.sum(n * d, axis=1) > 0)
     back, back2 = behind & ~two_sided, behind & two_sided
     too_near = valid & (t < near_d)
@@ -298,7 +311,7 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     if not 0 < max_fraction < 1 or not 0 < max_opposite < 1:
         raise ValueError(f"`max_fraction`, `max_opposite`: expected fractions in (0, 1), got {max_fraction!r}, "
                          f"{max_opposite!r}")
-    near = NEAR_FRACTION * scene_diagonal(scene_obj)
+    near = _near_distance(scene_obj)
 
     def check(draw: tuple) -> tuple[float, tuple[FreeSpace, ...], float]:
         fs = tuple(free_space(scene_obj, c, reference=reference, grid=grid, near=near) for c in draw[:2])
