@@ -118,8 +118,8 @@ def test_rectified_pairs_of_every_family_have_middlebury_ground_truth(rect):
 @pytest.mark.parametrize("kw, msg", [
     ({"kinds": ["oblique"]}, "oblique camera has no real line"),
     ({"kinds": ["orthographic"]}, "same rays"),
-    ({"kinds": ["pinhole", "two-slit"]}, "pinhole/two-slit is not made rectified"),
-    ({"kind_pairs": [("two-slit", "pencil")]}, "two-slit/pencil is not made rectified"),
+    ({"kinds": ["pinhole", "oblique"]}, "pinhole/oblique cannot be rectified"),
+    ({"kind_pairs": [("two-slit", "orthographic")]}, "two-slit/orthographic cannot be rectified"),
 ])
 def test_incompatible_kind_pairs_are_refused_before_writing(tmp_path, kw, msg):
     from renderer.products.stereo import dataset as stereo
@@ -174,3 +174,84 @@ def test_masks_are_invalid_near_the_in_row_epipoles_of_a_mixed_pair():
     status = np.full((rp.height, rp.width), VISIBLE, dtype=np.uint8)
     m = rect_mod.middlebury_mask(status, near)
     assert np.all(m[near] == rect_mod.MASK_INVALID) and np.all(m[~near] == rect_mod.MASK_VISIBLE)
+
+
+# ------------------------------------------------------------------------------------------------ mixed pairs
+MIXED = [("pinhole", "two-slit"), ("two-slit", "pencil"), ("pushbroom", "pinhole"), ("pencil", "pushbroom")]
+
+
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory):
+    from renderer.products.stereo import dataset as stereo
+
+    out = tmp_path_factory.mktemp("st") / "mixed"
+    stereo.generate(out, pairs=4, rectified=True, kind_pairs=MIXED, scene_names=["checker-room", "cornell-box"],
+                    width=W, height=H, spp=1, seed=5, stream=open("/dev/null", "w"))  # noqa: SIM115
+    return out
+
+
+def _general_depth(rows, x, y, d, view):
+    """The general row formula of docs/stereo-format.md ("Mixed pairs"), written out from rows.npz alone."""
+    j = np.floor(y).astype(int)
+    h, shift = float(rows["pixel_size"]), float(rows["shift"])
+    a = (x + (shift if view == 1 else 0.0)) * h
+    a0, a1 = (a, a - h * (d - shift)) if view == 0 else (a + h * (d - shift), a)
+    (s0, t0, w0), (s1, t1, w1) = rows["Q0"][j].T, rows["Q1"][j].T
+    g0, g1 = (a0 * w0 - s0) / -t0, (a1 * w1 - s1) / -t1
+    tau = (a0 - a1) / (g1 - g0)
+    g = g0 if view == 0 else g1
+    return tau * np.sqrt(1 + g * g)
+
+
+def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances(mixed):
+    import json
+
+    from renderer.pipeline.imageio import read_pfm, read_pixels
+    from renderer.products.stereo import dataset as stereo
+
+    ds = stereo.load(mixed)
+    assert [tuple(p.info["kinds"]) for p in ds.pairs] == MIXED
+    for pr in ds.pairs:
+        info = pr.info["rectification"]
+        assert info["family"] == "planes" and info["linear"] is True and info["resampled"] is False
+        rj = json.loads((pr.path / "rectification.json").read_text())
+        assert rj["kinds"] == pr.info["kinds"] and rj["epipoles_in_rows"] is True
+        rows = dict(np.load(pr.path / "rows.npz"))
+        assert bool(rows["mixed"])
+        cams = pr.cameras
+        assert [c.type for c in cams] == pr.info["kinds"]
+        assert (cams[0].width, cams[0].height) == (W, H)  # mixed pairs are fitted into the asked size
+        for v in (0, 1):
+            gt = pr.truth(v)
+            disp = read_pfm(pr.path / f"disp{v}.pfm")
+            y, x = np.meshgrid(np.arange(H) + 0.5, np.arange(W) + 0.5, indexing="ij")
+            m = read_pixels(pr.path / f"mask{v}nocc.png", "uint8")[0][..., 0]
+            vis = gt["status"] == VISIBLE
+            assert vis.sum() > 0.1 * W * H, pr.info
+            # the issue's tolerances: rows within 1e-4 px, x0 - disp0 = corr0.x (x1 + disp1 = corr1.x) to 1e-4 px
+            assert np.abs(gt["corr"][..., 1] - y)[vis].max() <= 1e-4
+            xo = x - disp if v == 0 else x + disp
+            assert np.abs(xo - gt["corr"][..., 0])[vis].max() <= 1e-4
+            # in-row epipoles: the pixels within EPIPOLE_MARGIN px are invalid (depth undetermined there)
+            e = _epipoles(rows)[:, v]
+            near = np.abs(x - e[:, None]) < 2.0
+            assert np.all(m[near] == 0)
+            # disparity to depth from rows.npz alone against the ray-cast depth, away from the epipoles (1e-6 rel.)
+            use = np.isfinite(gt["depth"]) & ~near
+            o, dirs = cams[v].rays(np.stack([x[use], y[use]], 1))
+            X = o + gt["depth"][use][:, None] * dirs
+            u = cams[1 - v].project(X)[:, 0]
+            d = x[use] - u if v == 0 else u - x[use]
+            np.testing.assert_allclose(_general_depth(rows, x[use], y[use], d, v), gt["depth"][use], rtol=1e-6)
+            assert np.abs(disp[use] - d).max() <= 1e-4
+        cal = dict(line.split("=", 1) for line in (pr.path / "calib.txt").read_text().splitlines())
+        assert "cam0" not in cal and "doffs" not in cal and "mixed kinds" in cal["model"]
+
+
+def _epipoles(rows):
+    """In-row epipoles (px0, px1) per row from rows.npz: the line Q0 Q1 meets the row t = 0 at s / w."""
+    L = np.cross(rows["Q0"], rows["Q1"])
+    E = np.cross(L, [0.0, 1.0, 0.0])
+    a = E[:, 0] / E[:, 2]
+    px0 = a / float(rows["pixel_size"])
+    return np.stack([px0, px0 - float(rows["shift"])], axis=1)

@@ -783,8 +783,82 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
     return RectifiedPair(r0, r1, comp, xi, n, h, shift, lp, du, mh)
 
 
-def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike | None = None) -> LinearCamera:
-    """``cam`` translated by ``baseline`` world units so that the two form a pencil-of-planes pair.
+def _finite_lines(cam: LinearCamera) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The finite lines of a camera's locus as ``(point, unit direction)``: a two-slit camera's slits, a
+    pushbroom's path, a pencil's axis (none for pinholes, orthographic and oblique cameras)."""
+    if cam.type in ("two-slit", "pushbroom"):
+        lines = list(cam.slits)
+    elif cam.type == "pencil":
+        lines = [cam.axis]
+    else:
+        return []
+    out = []
+    for xi in lines:
+        d, m = xi[:3], xi[3:]
+        if np.linalg.norm(d) <= 1e-12 * np.linalg.norm(xi):
+            continue  # a line at infinity (a pushbroom's second slit)
+        out.append((np.cross(d, m) / (d @ d), d / np.linalg.norm(d)))
+    return out
+
+
+#: Kinds :func:`stereo_partner` pairs with a ``partner`` of another kind (every pair of two of them).
+MIXED_PARTNER_KINDS = ("pinhole", "two-slit", "pushbroom", "pencil")
+
+
+def _mixed_partner(cam: LinearCamera, partner: LinearCamera, baseline: float) -> LinearCamera:
+    """``partner`` translated so that it shares a line with ``cam`` (the shared line, then ``baseline`` along it)."""
+    for name, c in (("cam", cam), ("partner", partner)):
+        if c.type not in MIXED_PARTNER_KINDS:
+            raise CameraError(f"`{name}`: a {c.type} camera has no finite line or centre to share with a camera of "
+                              f"another kind; mixed pairs are made of {', '.join(MIXED_PARTNER_KINDS)} cameras")
+    ex = cam.ex / np.linalg.norm(cam.ex)
+    if cam.type == "pinhole" and partner.type == "pinhole":
+        raise CameraError("`partner`: two pinholes are a same-kind pair; call stereo_partner(cam, baseline)")
+    if cam.type == "pinhole" or partner.type == "pinhole":
+        # the pinhole's centre on the other camera's line closest to view 0's rows
+        pin, other = (cam, partner) if cam.type == "pinhole" else (partner, cam)
+        if abs(pin.centre[3]) == 0:
+            raise CameraError("`cam`/`partner`: an orthographic camera has no finite centre to put on a line")
+        C = pin.centre[:3] / pin.centre[3]
+        p, d = max(_finite_lines(other), key=lambda pd: abs(pd[1] @ ex))
+        foot = p + ((C - p) @ d) * d  # the point of the line nearest to C
+        t = (C - foot) if other is partner else (foot - C)
+    else:
+        # one line of each, parallel, made to coincide
+        best = None
+        for p0, d0 in _finite_lines(cam):
+            for p1, d1 in _finite_lines(partner):
+                gap = np.linalg.norm(np.cross(d0, d1))
+                if best is None or (gap, -abs(d0 @ ex)) < (best[0], -abs(best[2] @ ex)):
+                    best = (gap, p0, d0, p1)
+        gap, p0, d, p1 = best
+        if gap > 1e-9:
+            raise CameraError(f"`partner`: no line of the {partner.type} camera is parallel to a line of the "
+                              f"{cam.type} camera (smallest angle {np.degrees(np.arcsin(min(gap, 1.0))):.3g} degrees), "
+                              "so no translation makes them share one; place them with parallel slits or axes")
+        t = (p0 - p1) - ((p0 - p1) @ d) * d
+    d = d if d @ ex >= 0 else -d
+    T = np.eye(4)
+    T[:3, 3] = t + float(baseline) * d
+    moved = partner.transformed(T)
+    comp = stereo_compatible(cam, moved)
+    if not comp or comp.family != "planes":
+        raise CameraError(f"`partner`: the moved {partner.type} camera does not form a pencil-of-planes pair with "
+                          f"the {cam.type} camera: {comp.reason}")
+    return moved
+
+
+def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike | None = None,
+                   partner: LinearCamera | None = None) -> LinearCamera:
+    """``cam`` (or ``partner``) translated by ``baseline`` world units so that the two form a pencil-of-planes pair.
+
+    **Mixed pairs** (``partner`` given, a camera of another kind, e.g. placed like ``cam`` with
+    ``cameras.look_at``): ``partner`` is translated so that it shares a line with ``cam``, then by ``baseline``
+    along that line. A pinhole and a two-slit, pushbroom or pencil camera: the pinhole's centre is put on the
+    other camera's slit, path or axis (the one closest to ``cam``'s rows); two of two-slit, pushbroom and pencil
+    cameras: a slit, path or axis of each, parallel, are made to coincide (the pair closest to ``cam``'s rows).
+    The pair is checked with :func:`stereo_compatible`. Its epipolar planes are the planes through the shared line;
+    its in-row epipoles are finite (:meth:`RectifiedPair.row_epipoles`). ``direction`` must then be None.
 
     A translation along a line of the camera's locus keeps that line (the pair shares it): a pinhole moves
     anywhere (the baseline is shared); a two-slit camera moves along one of its finite slits (default: the one
@@ -800,6 +874,8 @@ def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike |
         oriented like ``ex``, or ``ey`` for a pushbroom), which puts view 1 on the right as Middlebury does.
     direction : (3,) array_like, optional
         The translation direction; it must lie along the kept line (checked, relative tolerance 1e-9).
+    partner : LinearCamera, optional
+        View 1 of another kind, to be moved (a mixed pair, see above); the result is ``partner`` translated.
 
     Returns
     -------
@@ -811,13 +887,19 @@ def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike |
         ``cam`` is not a :class:`cameras.LinearCamera` or ``baseline`` is not a number.
     CameraError
         An oblique camera (no real line meets all its rays), an orthographic camera (a translation keeps its rays),
-        a zero or non-finite baseline, or a ``direction`` that keeps no line of the locus.
+        a zero or non-finite baseline, or a ``direction`` that keeps no line of the locus; with ``partner``: a kind
+        outside :data:`MIXED_PARTNER_KINDS`, two pinholes, lines that are not parallel, or a ``direction``.
     """
     cam = _check_camera("cam", cam)
     if isinstance(baseline, bool) or not isinstance(baseline, (int, float, np.integer, np.floating)):
         raise TypeError(f"`baseline`: expected a number of world units, got {type(baseline).__name__} {baseline!r}")
     if not np.isfinite(baseline) or baseline == 0:
         raise CameraError(f"`baseline`: expected a finite non-zero length, got {baseline!r}")
+    if partner is not None:
+        partner = _check_camera("partner", partner)
+        if direction is not None:
+            raise CameraError("`direction`: not used with `partner` (the translation follows the shared line)")
+        return _mixed_partner(cam, partner, baseline)
     u = None
     if direction is not None:
         u = np.asarray(direction, dtype=np.float64)

@@ -135,8 +135,10 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
     Wm = np.eye(4)
     if rectified:
-        if cam0.type != "pinhole":
-            rp, Wm = rectified_cameras(cam0, b)
+        if cam0.type != "pinhole" or kinds[1] != kinds[0]:  # mixed pairs: view 1 placed like view 0, then moved
+            partner = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view) \
+                if kinds[1] != kinds[0] else None
+            rp, Wm = rectified_cameras(cam0, b, partner)
             out = (rp.cam0, rp.cam1, np.linalg.inv(Wm))
             return out + (rp,) if with_rectification else out
         Wm[:3, 3] = b * cam0.ex / np.linalg.norm(cam0.ex)

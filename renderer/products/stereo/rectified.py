@@ -27,8 +27,9 @@ __all__ = ["RECTIFIED_KINDS", "check_rectified_kind_pairs", "rectified_cameras",
            "rectification_of", "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
            "write_rectified", "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
-#: Kinds whose same-kind pairs ``--rectified`` makes: view 1 is ``stereo_partner(view 0, baseline)`` and both are
-#: rectified with linear cameras (no resampling).
+#: Kinds whose pairs ``--rectified`` makes (same-kind and mixed): view 1 is ``stereo_partner(view 0, baseline)`` (or a
+#: camera of the other kind moved to share a line with view 0) and both are rectified with linear cameras (no
+#: resampling).
 RECTIFIED_KINDS = ("pinhole", "two-slit", "pushbroom", "pencil")
 #: MiddEval3's ``mask0nocc.png`` values: invalid (no ground truth), occluded, visible (non-occluded).
 MASK_INVALID, MASK_OCCLUDED, MASK_VISIBLE = 0, 128, 255
@@ -46,23 +47,22 @@ _WHY_NOT = {
 def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
     """Refuse, before any work, a kind pair that ``--rectified`` cannot make, with the reason.
 
-    Rectified pairs are same-kind pairs of :data:`RECTIFIED_KINDS` (view 1 = view 0 moved along the line its
-    rays share: the baseline, a slit, the axis, or across a pushbroom's path).
+    Rectified pairs are pairs of two of :data:`RECTIFIED_KINDS`: same-kind pairs (view 1 = view 0 moved along the
+    line its rays share: the baseline, a slit, the axis, or across a pushbroom's path) and mixed pairs (view 1 of
+    the other kind placed like view 0, then moved so that the two share a line: the pinhole's centre on the other's
+    slit, path or axis, or a slit, path or axis of each made to coincide; ``stereo_partner(..., partner=)``).
 
     Raises
     ------
     RendererError
-        A mixed pair (e.g. pinhole/two-slit) or a kind without a planes partner (oblique, orthographic).
+        A kind without a planes partner (oblique, orthographic).
     """
-    for a, b in pairs:
-        if a != b:
-            raise RendererError(
-                f"`rectified`: the kind pair {a}/{b} is not made rectified (rectified pairs are pinhole/pinhole, "
-                "two-slit/two-slit, pushbroom/pushbroom or pencil/pencil: view 1 is view 0 moved along the line "
-                "their rays share); --kinds A,B makes every ordered pair, so give --kind-pairs A/A,B/B")
-        if a not in RECTIFIED_KINDS:
-            raise RendererError(f"`rectified`: {a}/{a} cannot be rectified with linear cameras: {_WHY_NOT.get(a, a)}; "
-                                f"rectified kinds: {', '.join(RECTIFIED_KINDS)}")
+    for pair in pairs:
+        for a in pair:
+            if a not in RECTIFIED_KINDS:
+                raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} cannot be rectified with linear "
+                                    f"cameras: {_WHY_NOT.get(a, a)}; rectified kinds (any pair of them): "
+                                    f"{', '.join(RECTIFIED_KINDS)}")
 
 
 def _translation(cam0: LinearCamera, cam1: LinearCamera) -> np.ndarray:
@@ -97,23 +97,34 @@ def rectification_of(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
 pinhole_rectification = rectification_of
 
 
-def rectified_cameras(cam0: LinearCamera, baseline: float) -> tuple[RectifiedPair, np.ndarray]:
-    """The rectified pair of a non-pinhole view 0 and its ``stereo_partner`` moved by ``baseline``, and the motion.
+def rectified_cameras(cam0: LinearCamera, baseline: float, partner: LinearCamera | None = None
+                      ) -> tuple[RectifiedPair, np.ndarray]:
+    """The rectified pair of view 0 and its ``stereo_partner`` moved by ``baseline``, and the motion.
+
+    Same-kind pairs (``partner`` None, view 0 not a pinhole): view 1 is view 0 moved along its shared line, and the
+    rectified images have view 0's size (a pushbroom's turned by 90 degrees). Mixed pairs (``partner``, a camera of
+    another kind placed like view 0): view 1 is ``partner`` moved so that the two share a line, then by
+    ``baseline`` along it; the rectified images are fitted into view 0's width x height.
 
     Returns ``(rp, Wm)``: ``rp.cam0``, ``rp.cam1`` are the linear cameras to render (the original maps on new
-    retinas, no resampling) and ``Wm`` the world translation from view 0 to view 1.
+    retinas, no resampling) and ``Wm`` the world translation from view 1 as placed (view 0, or ``partner``) to view 1.
 
     Raises
     ------
     RendererError
-        ``rectify`` found no linear rectified view for this viewpoint (the message says why).
+        ``stereo_partner`` or ``rectify`` found no pair or no linear rectified view for this viewpoint (the message
+        says why).
     """
     try:
-        cam1 = stereo_partner(cam0, float(baseline))
-        rp = rectify(cam0, cam1)
+        if partner is None:
+            cam1 = stereo_partner(cam0, float(baseline))
+            return rectify(cam0, cam1), _translation(cam0, cam1)
+        cam1 = stereo_partner(cam0, float(baseline), partner=partner)
+        rp = rectify(cam0, cam1, width=cam0.width, height=cam0.height)
     except CameraError as e:
-        raise RendererError(f"`rectified`: a {cam0.type} pair cannot be rectified here: {e}") from None
-    return rp, _translation(cam0, cam1)
+        kinds = cam0.type if partner is None else f"{cam0.type}/{partner.type}"
+        raise RendererError(f"`rectified`: a {kinds} pair cannot be rectified here: {e}") from None
+    return rp, _translation(partner, cam1)
 
 
 def disparities(rp: RectifiedPair, points0: np.ndarray, points1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +174,9 @@ def row_formula(rp: RectifiedPair, baseline: float) -> dict[str, np.ndarray]:
     units from the row origin), ``baseline`` and ``doffs = baseline / h - shift``: with them
     ``tau = f baseline / (d + doffs) - f h``, ``g_v = (a_v - s_v) / (f h)`` (``a0 = px0 h``,
     ``a1 = (px1 + shift) h``, ``s1 = s0 + baseline``) and ``depth_v = tau sqrt(1 + g_v^2)``
-    (:func:`depth_from_rows`).
+    (:func:`depth_from_rows`). For a mixed pair (``mixed``) that per-row form does not hold (view 1's in-plane
+    centre ``Q1`` is not ``Q0`` moved along the row); the general one does: ``a1 = a0 - h (d - shift)``,
+    ``g_v = (a_v w_v - s_v) / (-t_v)`` with ``Q_v = (s_v, t_v, w_v)``, ``tau = (a0 - a1) / (g1 - g0)``.
     """
     rows = rp.row_model()
     h = rp.pixel_size
@@ -173,6 +186,8 @@ def row_formula(rp: RectifiedPair, baseline: float) -> dict[str, np.ndarray]:
         rows["s0"] = Q0[:, 0] / Q0[:, 2]
     rows["baseline"] = np.float64(baseline)
     rows["doffs"] = np.float64(baseline / h - rp.shift)
+    # a mixed pair (two kinds): Q1 is not Q0 + baseline e_s, so only the general row formula holds
+    rows["mixed"] = np.bool_(rp.cam0.type != rp.cam1.type)
     return rows
 
 
@@ -185,6 +200,16 @@ def depth_from_rows(rows: dict[str, np.ndarray], pixels: np.ndarray, disparity: 
     f, s0 = rows["f"][j], rows["s0"][j]
     h, B, doffs, shift = (float(rows[k]) for k in ("pixel_size", "baseline", "doffs", "shift"))
     d = np.asarray(disparity, dtype=np.float64)
+    if bool(rows.get("mixed", False)):  # the general row formula (RectifiedPair.depth_from_disparity's)
+        a = (p[:, 0] + (shift if view == 1 else 0.0)) * h
+        a0, a1 = (a, a - h * (d - shift)) if view == 0 else (a + h * (d - shift), a)
+        Q0, Q1 = rows["Q0"][j], rows["Q1"][j]
+        g0 = (a0 * Q0[:, 2] - Q0[:, 0]) / -Q0[:, 1]
+        g1 = (a1 * Q1[:, 2] - Q1[:, 0]) / -Q1[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = (a0 - a1) / (g1 - g0)
+        g = g0 if view == 0 else g1
+        return tau * np.sqrt(1.0 + g * g)
     tau = f * B / (d + doffs) - f * h
     if view == 0:
         g = (p[:, 0] * h - s0) / (f * h)
@@ -201,6 +226,12 @@ def rectified_calib(rp: RectifiedPair, rows: dict[str, np.ndarray], disp: np.nda
     f = rows["f"]
     const = bool(np.all(np.isfinite(f)) and np.ptp(f) <= 1e-9 * np.abs(f).max())
     kinds = f"{rp.cam0.type}/{rp.cam1.type}"
+    if bool(rows.get("mixed", False)):  # no per-row Middlebury form: no f, no doffs
+        return (f"model={kinds}, planes through a shared line, mixed kinds: depth by the general row formula "
+                f"(rows.npz Q0, Q1; in-row epipoles masked)\nbaseline={float(rows['baseline']):.10g}\n"
+                f"pixel_size={rp.pixel_size:.10g}\nshift={rp.shift:.10g}\nwidth={rp.width}\nheight={rp.height}\n"
+                f"ndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\nvmin={vmin:.10g}\nvmax={vmax:.10g}\n"
+                "dyavg=0\ndymax=0\n")
     return (f"model={kinds}, planes through a shared line, per-row Z = baseline*f/(d+doffs) (rows.npz)\n"
             f"doffs={_clean(float(rows['doffs']))}\nbaseline={float(rows['baseline']):.10g}\n"
             f"pixel_size={rp.pixel_size:.10g}\n" + (f"f={float(f[0]):.10g}\n" if const else "f=rows.npz\n")
@@ -228,7 +259,7 @@ def write_rectified(folder: Path, rp: RectifiedPair, truth: list[dict[str, np.nd
         mask = middlebury_mask(truth[v]["status"], _near_epipole(rp, v))
         write_png(folder / f"mask{v}nocc.png", mask[:, :, None], linear=False)
     rows = row_formula(rp, baseline)
-    if pinhole:
+    if pinhole and rp.cam0.type == rp.cam1.type == "pinhole":
         write_text_atomic(folder / "calib.txt", middlebury_calib(rp.cam0, rp.cam1, d0))
     else:
         write_text_atomic(folder / "calib.txt", rectified_calib(rp, rows, d0))
