@@ -510,3 +510,66 @@ def test_a_pushbroom_moved_along_its_path_has_no_parallax() -> None:
     pb = cameras.look_at("pushbroom", [0, 0, 4.0], [0, 0, 0], width=W, height=H)
     r = stereo_compatible(pb, pb.transformed(_translation(0.3 * pb.ex / np.linalg.norm(pb.ex))))
     assert not r and "same rays" in r.reason
+
+
+# ----------------------------------------------------------------------- stereo_partner for mixed kinds (issue 26)
+MIXED_KINDS = ("pinhole", "two-slit", "pushbroom", "pencil")
+
+
+@pytest.mark.parametrize("k0, k1", [(a, b) for a in MIXED_KINDS for b in MIXED_KINDS if a != b])
+def test_stereo_partner_moves_a_camera_of_another_kind_to_share_a_line(k0, k1):
+    from cameras.epipolar import rectify, stereo_compatible, stereo_partner
+
+    eye, target = [0.1, 0.05, 1.9], [0.0, 0.0, -4.0]
+    c0 = cameras.look_at(k0, eye, target, fov=60, width=64, height=48, extent=1.9)
+    placed = cameras.look_at(k1, eye, target, fov=60, width=64, height=48, extent=1.9)
+    c1 = stereo_partner(c0, 0.3, partner=placed)
+    assert c1.type == k1
+    # a translation of the placed camera: the same map up to conjugation, the same retina axes
+    t = c1.retina_origin - placed.retina_origin
+    np.testing.assert_allclose(c1.ex, placed.ex, atol=1e-15)
+    T = np.eye(4)
+    T[:3, 3] = t
+    np.testing.assert_allclose(placed.transformed(T).map, c1.map, atol=1e-12)
+    comp = stereo_compatible(c0, c1)
+    assert comp and comp.family == "planes"
+    # the shared line: the translation's component along it is the baseline (view 1 on the right: along ex)
+    d = comp.line[:3] / np.linalg.norm(comp.line[:3])
+    d = d if d @ c0.ex > 0 else -d
+    assert t @ d == pytest.approx(0.3, rel=1e-9)
+    rp = rectify(c0, c1, width=64, height=48)
+    px = np.random.default_rng(1).uniform([0, 0], [rp.width, rp.height], (2000, 2))
+    o, dirs = rp.cam0.rays(px)
+    X = o + np.random.default_rng(2).uniform(1, 6, (2000, 1)) * dirs
+    u0, u1 = rp.cam0.project(X), rp.cam1.project(X)
+    assert np.abs(u0[:, 1] - u1[:, 1]).max() < 1e-8  # rows (reference: exact geometry; measured ~1e-13)
+
+
+@pytest.mark.parametrize("k0, k1, msg", [
+    ("pinhole", "oblique", "no finite line or centre"),
+    ("orthographic", "two-slit", "no finite line or centre"),
+    ("pinhole", "pinhole", "same-kind pair"),
+])
+def test_stereo_partner_refuses_mixed_pairs_it_cannot_make(k0, k1, msg):
+    from cameras.epipolar import stereo_partner
+
+    c0 = cameras.look_at(k0, [0, 0, 2.0], [0, 0, -4.0], width=32, height=24)
+    c1 = cameras.look_at(k1, [0, 0, 2.0], [0, 0, -4.0], width=32, height=24)
+    with pytest.raises(cameras.CameraError, match=msg):
+        stereo_partner(c0, 0.2, partner=c1)
+
+
+def test_stereo_partner_refuses_lines_that_are_not_parallel_and_a_direction_with_a_partner():
+    from cameras.epipolar import stereo_partner
+
+    c0 = cameras.look_at("two-slit", [0, 0, 2.0], [0, 0, -4.0], width=32, height=24)
+    # a pencil whose axis is turned 40 degrees about the viewing axis: parallel to neither slit
+    R = np.eye(4)
+    a = np.radians(40)
+    R[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    c1 = cameras.look_at("pencil", [0, 0, 0.0], [0, 0, -6.0], width=32, height=24).transformed(R)
+    with pytest.raises(cameras.CameraError, match="parallel"):
+        stereo_partner(c0, 0.2, partner=c1)
+    with pytest.raises(cameras.CameraError, match="direction"):
+        stereo_partner(c0, 0.2, partner=cameras.look_at("pinhole", [0, 0, 2.0], [0, 0, -4.0], width=32, height=24),
+                       direction=[1.0, 0, 0])
