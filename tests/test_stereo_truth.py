@@ -247,7 +247,7 @@ def test_random_viewpoints_stay_in_the_eye_region(tmp_path):
     ({"baseline": (0.1, 0.05)}, "0 < MIN <= MAX"),
     ({"baseline": (0.0, 0.05)}, "0 < MIN <= MAX"),
     ({"baseline": (0.1, 1.5)}, "at most 1"),
-    ({"rectified": True, "kinds": ["pinhole", "pencil"]}, "rectified pairs are pinhole/pinhole"),
+    ({"rectified": True, "kinds": ["pinhole", "oblique"]}, "cannot be rectified with linear cameras"),
     ({"split": (0.5, 0.5)}, "three fractions"),
     ({"viewpoints": "anywhere"}, "expected one of default, random"),
 ])

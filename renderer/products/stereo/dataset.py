@@ -106,12 +106,14 @@ def pair_cameras(scene: str, kinds: tuple[str, str], width: int, height: int, rn
     View 0 looks from the scene's viewpoint (``viewpoints="default"``: jittered by 2 % of the viewing
     distance; ``"random"``: anywhere in the scene's ``eye_region``). View 1 is view 0's camera moved by a
     random rigid motion: a baseline drawn uniformly in ``baseline`` (scene units, or fractions of the viewing
-    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (same-kind pairs
+    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (same-kind or mixed pairs
     of :data:`~renderer.products.stereo.rectified.RECTIFIED_KINDS`) view 1 is view 0 translated by the baseline:
     for pinholes along its image rows (``ex``), both retinas in one plane, rows parallel to the baseline, as in
     Middlebury's rectified pairs (view 1 to the right); for the other kinds along the line their rays share
     (``cameras.epipolar.stereo_partner``), and both views are then rectified with linear cameras
-    (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes).
+    (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes); for mixed
+    pairs (two of those kinds) view 1 is its kind's camera placed like view 0 and moved to share a line with it
+    (``stereo_partner(..., partner=)``).
 
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
     ``with_rectification`` (and ``rectified``) a fourth item, the pair's ``cameras.epipolar.RectifiedPair``.
