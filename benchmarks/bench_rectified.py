@@ -48,7 +48,11 @@ def main() -> None:
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenes", default="checker-room,cornell-box,street")
+    ap.add_argument("--kind-pairs", default=None, metavar="A/B,...",
+                    help="kind pairs (default: the four same-kind families; e.g. pinhole/pinhole,pinhole/two-slit for "
+                         "mixed pairs, whose in-row epipoles the masks leave out)")
     a = ap.parse_args()
+    kind_pairs = [tuple(t.split("/")) for t in a.kind_pairs.split(",")] if a.kind_pairs else KIND_PAIRS
     import cv2
 
     import renderer
@@ -57,7 +61,7 @@ def main() -> None:
 
     renderer.set_variant("llvm_ad_rgb")
     W, H = (int(v) for v in a.size.split("x"))
-    stereo.generate(a.out, pairs=a.pairs, rectified=True, kind_pairs=KIND_PAIRS, scene_names=a.scenes.split(","),
+    stereo.generate(a.out, pairs=a.pairs, rectified=True, kind_pairs=kind_pairs, scene_names=a.scenes.split(","),
                     width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
     rows = defaultdict(list)
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
