@@ -6,7 +6,9 @@ scene shifted after each cycle, so every family meets every scene), runs ``cv2.S
 ``im1.png`` of every pair and scores it against ``disp0.pfm`` on the non-occluded pixels (``mask0nocc.png`` = 255)
 as Middlebury does: bad-1 and bad-2 (% of pixels whose error exceeds 1 or 2 px; pixels SGBM leaves invalid count
 as bad; "bad-2 given" counts only the pixels SGBM gives), the average absolute error (over the pixels SGBM gives)
-and the density (share of non-occluded pixels SGBM gives). The disparity range is calib.txt's
+and the density (share of non-occluded pixels SGBM gives); "row scale" is view 1's scale along the rows against
+view 0's (median ``d corr0.x / dx`` between visible neighbours: 1 for translated pairs; mixed pairs can be far
+from it, which no block matcher tolerates). The disparity range is calib.txt's
 ``vmin``..``vmax`` (widened by 2 px each side, rounded to a multiple of 16), as MiddEval3 gives it.
 
 Needs ``opencv-python-headless`` (``pip install -e '.[bench]'``).
@@ -65,7 +67,7 @@ def main() -> None:
                     width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
     rows = defaultdict(list)
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
-          f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s}")
+          f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s} {'row scale':>9s}")
     for pr in stereo.load(a.out).pairs:
         p = Path(pr.path)
         gt = read_pfm(p / "disp0.pfm")
@@ -81,9 +83,14 @@ def main() -> None:
         dens = 100 * ok.mean()
         bad2g = 100 * np.mean(err[ok] > 2) if ok.any() else float("nan")
         fam = "/".join(pr.info["kinds"])
+        # view 1's scale along the rows against view 0's: the median of d corr0.x / dx between visible neighbours
+        t0 = pr.truth(0)
+        both = (t0["status"][:, 1:] == 255) & (t0["status"][:, :-1] == 255)
+        dx = np.diff(t0["corr"][..., 0], axis=1)[both]
+        scale = float(np.median(dx)) if dx.size else float("nan")
         rows[fam].append((bad1, bad2, avg, dens, bad2g))
         print(f"{pr.info['id']:10s} {pr.info['scene']:13s} {fam:20s} {gt.shape[1]:4d}x{gt.shape[0]:<4d} "
-              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f}")
+              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f} {scale:9.3f}")
     print("\nper family (mean over its pairs):")
     pin = rows.get("pinhole/pinhole")
     ref = np.mean(pin, axis=0) if pin else np.full(5, np.nan)
