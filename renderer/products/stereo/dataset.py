@@ -874,8 +874,11 @@ def dataset_readme(settings: dict[str, Any]) -> str:
             "(d + doffs)`; other families: no `cam0`/`cam1`, `f` per row in `rows.npz`). `rows.npz`: the per-row "
             "model (`f`, `s0`, `pixel_size`, `shift`, `baseline`, `doffs`, ...); depth along the ray: "
             "`tau = f B / (d + doffs) - f h`, `g = (x h - s0) / (f h)` (view 1: `((x + shift) h - s0 - B) / (f h)`), "
-            "`depth = tau sqrt(1 + g^2)`. `rectification.json`: family, case, shared line; the rectified views are "
-            "linear cameras (`linear: true`, `resampled: false`)."
+            "`depth = tau sqrt(1 + g^2)`. Mixed pairs (two kinds, `mixed` in `rows.npz`; no `f`, `doffs` in "
+            "calib.txt): `a0 = x h`, `a1 = a0 - h (d - shift)`, `g_v = (a_v w_v - s_v) / (-t_v)` with "
+            "`Q_v = (s_v, t_v, w_v)` (`rows.npz` `Q0`, `Q1`), `tau = (a0 - a1) / (g1 - g0)`; the masks are 0 "
+            "within 2 px of each row's epipole. `rectification.json`: family, case, shared line; the rectified "
+            "views are linear cameras (`linear: true`, `resampled: false`)."
             if settings.get("rectified") else "")
     rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
             if settings.get("rays") else "")

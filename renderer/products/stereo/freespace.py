@@ -284,7 +284,8 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         What :func:`~renderer.products.stereo.dataset.pair_cameras` returned: ``(cam0, cam1, T, ...)``.
     redraw : callable
         ``redraw(k)`` for ``k = 1 .. tries`` returns another draw of the same form (the caller seeds it with
-        ``k``, so the result does not depend on the machine or the process).
+        ``k``, so the result does not depend on the machine or the process); a draw that raises
+        :class:`~renderer.errors.RendererError` is skipped.
     reference : (3,) array_like, optional
         A point in the scene's free space (the scene's nominal eye): see :func:`free_space`.
     tries : int
@@ -325,7 +326,10 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     for k in range(1, int(tries) + 1):
         if best[0][0] <= 1:
             break
-        draw = redraw(k)
+        try:
+            draw = redraw(k)
+        except RendererError:  # a redraw with no pair of this kind (e.g. no linear rectification): the next one
+            continue
         res = check(draw)
         if res[0] < best[0][0]:
             best = (res, k, draw)
