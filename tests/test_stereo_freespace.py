@@ -108,11 +108,13 @@ def test_redraws_stop_at_the_first_pair_in_free_space():
 
     def redraw(k):
         asked.append(k)
-        return good if k == 2 else bad
+        if k == 1:  # a draw with no pair of this kind: skipped
+            raise renderer.RendererError("no rectified view here")
+        return good if k == 3 else bad
 
     out, info = cameras_in_free_space(sc, bad, redraw, tries=5)
-    assert out is good and asked == [1, 2]
-    assert info["redraws"] == 2 and info["retina_scale"] == 1.0 and info["in_free_space"]
+    assert out is good and asked == [1, 2, 3]
+    assert info["redraws"] == 3 and info["retina_scale"] == 1.0 and info["in_free_space"]
     assert info["first_bad_fraction"] > 0.1 and info["view0"]["bad_fraction"] == 0
     # already in free space: no redraw asked
     asked.clear()
