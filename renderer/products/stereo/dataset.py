@@ -15,6 +15,7 @@ import sys
 import time
 import zipfile
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,7 @@ from ...pipeline.render import film_channels
 from ...pipeline.scene import resolve_scene
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
+from .freespace import cameras_in_free_space
 from .pictures import epipolar_picture
 from .plan import (
     _SAME_SETTINGS,
@@ -172,15 +174,20 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     rng = np.random.default_rng([seed, i])
     rectified = settings.rectified
     source = resolve_scene(scene)  # the pair's scene, resolved once: its cameras and its load
-    cams = pair_cameras(source, (k0, k1), width, height, rng, baseline=settings.baseline,
-                        baseline_in=settings.baseline_in, viewpoints=settings.viewpoints, rectified=rectified,
-                        with_rectification=rectified)
+    plan = partial(pair_cameras, source, (k0, k1), width, height, baseline=settings.baseline,
+                   baseline_in=settings.baseline_in, viewpoints=settings.viewpoints, rectified=rectified,
+                   with_rectification=rectified)
+    cams = plan(rng)
     cam0, cam1, T = cams[:3]
     tmp = _pair_tmpdir(outp, pid)
     try:
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = source.load(cam0, spp=spp)[0]
+        # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
+        cams, entry["free_space"] = cameras_in_free_space(
+            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye)
+        cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
             set_camera(sc.sensors()[0], cam)
@@ -247,8 +254,11 @@ def dataset_readme(settings: StereoSettings | Mapping[str, Any]) -> str:
             "(d + doffs)`; other families: no `cam0`/`cam1`, `f` per row in `rows.npz`). `rows.npz`: the per-row "
             "model (`f`, `s0`, `pixel_size`, `shift`, `baseline`, `doffs`, ...); depth along the ray: "
             "`tau = f B / (d + doffs) - f h`, `g = (x h - s0) / (f h)` (view 1: `((x + shift) h - s0 - B) / (f h)`), "
-            "`depth = tau sqrt(1 + g^2)`. `rectification.json`: family, case, shared line; the rectified views are "
-            "linear cameras (`linear: true`, `resampled: false`)."
+            "`depth = tau sqrt(1 + g^2)`. Mixed pairs (two kinds, `mixed` in `rows.npz`; no `f`, `doffs` in "
+            "calib.txt): `a0 = x h`, `a1 = a0 - h (d - shift)`, `g_v = (a_v w_v - s_v) / (-t_v)` with "
+            "`Q_v = (s_v, t_v, w_v)` (`rows.npz` `Q0`, `Q1`), `tau = (a0 - a1) / (g1 - g0)`; the masks are 0 "
+            "within 2 px of each row's epipole. `rectification.json`: family, case, shared line; the rectified "
+            "views are linear cameras (`linear: true`, `resampled: false`)."
             if settings.rectified else "")
     rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
             if settings.rays else "")

@@ -61,7 +61,7 @@ class StereoSettings:
     variant : str, optional
         The Mitsuba variant recorded in the manifest (``per-worker`` under Ray).
     rectified, rays, flow : bool
-        Rectified same-kind pairs; also write ray fields; also write optical flow.
+        Rectified pairs (same-kind or mixed); also write ray fields; also write optical flow.
     baseline : (float, float), optional
         MIN, MAX in fractions of the viewing distance (``baseline_in="depth"``, at most 1) or scene units.
     baseline_in : {"depth", "scene"}
@@ -141,7 +141,7 @@ class StereoSettings:
             raise RendererError(f"`viewpoints`: expected one of {', '.join(VIEWPOINTS)}, got {self.viewpoints!r}")
         if self.kind_sampling not in ("cycle", "random"):
             raise RendererError(f"`kind_sampling`: expected 'cycle' or 'random', got {self.kind_sampling!r}")
-        if self.rectified:  # same-kind pairs of RECTIFIED_KINDS only, refused before any work with the reason
+        if self.rectified:  # same-kind or mixed pairs of RECTIFIED_KINDS only, refused before any work with the reason
             check_rectified_kind_pairs(self.pair_kinds)
         if split is not None:
             if len(split) != 3 or not all(np.isfinite(x) and x >= 0 for x in split) or abs(sum(split) - 1) > 1e-9:
@@ -243,12 +243,14 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     View 0 looks from the scene's viewpoint (``viewpoints="default"``: jittered by 2 % of the viewing
     distance; ``"random"``: anywhere in the scene's ``eye_region``). View 1 is view 0's camera moved by a
     random rigid motion: a baseline drawn uniformly in ``baseline`` (scene units, or fractions of the viewing
-    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (same-kind pairs
+    distance with ``baseline_in="depth"``) and a turn of up to 3 degrees. With ``rectified`` (same-kind or mixed pairs
     of :data:`~renderer.products.stereo.rectified.RECTIFIED_KINDS`) view 1 is view 0 translated by the baseline:
     for pinholes along its image rows (``ex``), both retinas in one plane, rows parallel to the baseline, as in
     Middlebury's rectified pairs (view 1 to the right); for the other kinds along the line their rays share
     (``cameras.epipolar.stereo_partner``), and both views are then rectified with linear cameras
-    (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes).
+    (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes); for mixed
+    pairs (two of those kinds) view 1 is its kind's camera placed like view 0 and moved to share a line with it
+    (``stereo_partner(..., partner=)``).
 
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
     ``with_rectification`` (and ``rectified``) a fourth item, the pair's ``cameras.epipolar.RectifiedPair``.
@@ -269,8 +271,10 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
     Wm = np.eye(4)
     if rectified:
-        if cam0.type != "pinhole":
-            rp, Wm = rectified_cameras(cam0, b)
+        if cam0.type != "pinhole" or kinds[1] != kinds[0]:  # mixed pairs: view 1 placed like view 0, then moved
+            partner = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view) \
+                if kinds[1] != kinds[0] else None
+            rp, Wm = rectified_cameras(cam0, b, partner)
             out = (rp.cam0, rp.cam1, np.linalg.inv(Wm))
             return out + (rp,) if with_rectification else out
         Wm[:3, 3] = b * cam0.ex / np.linalg.norm(cam0.ex)

@@ -41,7 +41,7 @@ PAIR_FILES = ("im0.exr", "im1.exr", "im0.png", "im1.png", "cam0.json", "cam1.jso
 #: A pair folder's name: ``pair_`` and its index, at least four digits (``pair_0000``).
 PAIR_ID = re.compile(r"pair_\d{4,}")
 #: The keys of a pair's manifest entry.
-ENTRY_KEYS = ("id", "scene", "kinds", "seed", "split", "matches", "rectification")
+ENTRY_KEYS = ("id", "scene", "kinds", "seed", "split", "matches", "rectification", "free_space")
 
 
 def _entry(e: dict[str, Any], pid: str) -> dict[str, Any]:
