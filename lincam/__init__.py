@@ -42,8 +42,9 @@ _EXPORTS: dict[str, str] = {
     **dict.fromkeys(["set_variant", "choose_variant", "DEFAULT_VARIANT", "sensor_dict", "set_camera",
                      "RendererError", "UnknownSceneError", "UnknownVariantError", "LLVMUnavailableError",
                      "ImageIOError"], "renderer"),
-    **dict.fromkeys(["render", "RenderResult", "save_result", "load_scene", "default_camera"],
+    **dict.fromkeys(["render", "RenderResult", "RenderSettings", "save_result", "load_scene", "default_camera"],
                     "renderer.pipeline.render"),
+    **dict.fromkeys(["resolve_scene", "SceneSource", "DictScene"], "renderer.pipeline.scene"),
     **dict.fromkeys(["check_scene", "CheckResult"], "renderer.pipeline.check"),
     **dict.fromkeys(["read_exr", "write_exr", "write_png"], "renderer.pipeline.imageio"),
     # products
@@ -83,7 +84,15 @@ if TYPE_CHECKING:  # what type checkers and IDEs see (the same names, imported e
     from renderer import *  # noqa: F403
     from renderer.pipeline.check import CheckResult, check_scene  # noqa: F401
     from renderer.pipeline.imageio import read_exr, write_exr, write_png  # noqa: F401
-    from renderer.pipeline.render import RenderResult, default_camera, load_scene, render, save_result  # noqa: F401
+    from renderer.pipeline.render import (  # noqa: F401
+        RenderResult,
+        RenderSettings,
+        default_camera,
+        load_scene,
+        render,
+        save_result,
+    )
+    from renderer.pipeline.scene import DictScene, SceneSource, resolve_scene  # noqa: F401
     from renderer.products.multiperspective.panorama import PanoramaSpec, render_panorama  # noqa: F401
     from renderer.products.regression.compare import CompareResult, compare, compare_files, load_image  # noqa: F401
     from renderer.products.stereo import StereoDataset  # noqa: F401

@@ -30,7 +30,7 @@ PUBLIC = {
     "set_variant", "choose_variant", "DEFAULT_VARIANT", "sensor_dict", "set_camera", "render", "RenderResult",
     "save_result", "load_scene", "default_camera", "check_scene", "CheckResult", "read_exr", "write_exr",
     "write_png", "RendererError", "UnknownSceneError", "UnknownVariantError", "LLVMUnavailableError",
-    "ImageIOError",
+    "ImageIOError", "RenderSettings", "resolve_scene", "SceneSource", "DictScene",
     # products, scenes, CLI
     "StereoDataset", "generate_stereo", "STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "compare",
     "compare_files", "CompareResult", "load_image",
