@@ -141,3 +141,9 @@ def test_render_settings_are_validated_once_and_write_the_header() -> None:
     h = rs.header(resolve_scene("markers"), 4, "llvm_ad_rgb", {"spp": 99, "film": {"type": "hdrfilm"}})
     assert h == {"scene": "markers", "spp": 4, "seed": 2, "variant": "llvm_ad_rgb", "aovs": ["depth"],
                  "crop": [1, 2, 3, 4], "lincam": cameras.__version__, "film": {"type": "hdrfilm"}}
+
+
+def test_aovs_and_a_wrapping_integrator_are_refused_together() -> None:
+    cam = resolve_scene("markers").default_camera("pinhole", 8, 6)
+    with pytest.raises(RendererError, match="`wrap_integrator`: 'moment' and AOVs both wrap the integrator"):
+        resolve_scene("markers").load(cam, spp=1, aovs=("depth",), wrap_integrator={"type": "moment"})

@@ -95,6 +95,13 @@ def _aov_integrator(base: dict[str, Any] | None, aovs: tuple[str, ...]) -> dict[
     return d
 
 
+def _check_wrap(aovs: tuple[str, ...], wrap_integrator: dict[str, Any] | None) -> tuple[str, ...]:
+    if aovs and wrap_integrator is not None:
+        raise RendererError(f"`wrap_integrator`: {wrap_integrator.get('type')!r} and AOVs both wrap the integrator; "
+                            "give one of them")
+    return aovs
+
+
 def _plain(d: Any) -> Any:
     """A ``mi.load_dict`` dict as JSON-able values (transforms and other objects as text)."""
     if isinstance(d, dict):
@@ -335,7 +342,7 @@ class StandardScene(SceneSource):
              rfilter: dict[str, Any] | None = None, sampler: str | None = None,
              sampler_dict: dict[str, Any] | None = None,
              wrap_integrator: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-        aovs = check_aovs(aovs)
+        aovs = _check_wrap(check_aovs(aovs), wrap_integrator)
         n = self.sample_count(spp)
         d = self.scene_dict(camera, spp=n, seed=seed, aovs=aovs, integrator=integrator, crop=crop, rfilter=rfilter,
                             sampler=sampler or DEFAULT_SAMPLER, sampler_dict=sampler_dict)
@@ -483,11 +490,9 @@ class XmlScene(SceneSource):
              rfilter: dict[str, Any] | None = None, sampler: str | None = None,
              sampler_dict: dict[str, Any] | None = None,
              wrap_integrator: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-        aovs = check_aovs(aovs)
+        aovs = _check_wrap(check_aovs(aovs), wrap_integrator)
         sd = sensor_dict(camera, spp=spp or 4, seed=seed, crop=crop)
-        wrap = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else None
-        if wrap_integrator is not None:
-            wrap = dict(wrap_integrator) if wrap is None else dict(wrap, integrator=dict(wrap_integrator))
+        wrap = {"type": "aov", "aovs": ",".join(f"{a}:{AOV_TYPES[a]}" for a in aovs)} if aovs else wrap_integrator
         sc, st = load_xml(self.path, sd, sensor_index=self.sensor_index, spp=spp, seed=seed, integrator=integrator,
                           wrap_integrator=wrap, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
                           params=self.params)
