@@ -59,7 +59,7 @@ def test_files_codes_and_readme(dataset):
     for code in ("| 0 |", "| 64 |", "| 128 |", "| 255 |", "corr.X/Y", "(i + 0.5, j + 0.5)"):
         assert code in readme
     man = json.loads((dataset / "dataset.json").read_text())
-    assert man["version"] == 3 and {e["split"] for e in man["pairs"]} <= {"train", "val", "test"}
+    assert man["version"] == 4 and {e["split"] for e in man["pairs"]} <= {"train", "val", "test"}
 
 
 def test_dense_truth_agrees_with_an_independent_recast(dataset):
@@ -272,18 +272,19 @@ def test_older_format_is_refused_with_its_version(dataset, tmp_path):
                         height=H, spp=4, seed=11, split=(0.5, 0.25, 0.25))
 
 
-def test_a_version_2_dataset_is_read_but_not_resumed(dataset, tmp_path):
-    """Version 3 changed what "visible in both" means (back faces) and the scene plan: a version-2 dataset is
-    still read, never extended with pairs of the other meaning."""
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_older_dataset_is_read_but_not_resumed(dataset, tmp_path, version):
+    """Version 3 changed what "visible in both" means (back faces) and the scene plan, version 4 the viewpoints
+    (rays start in free space): an older dataset is still read, never extended with pairs planned otherwise."""
     import shutil
 
-    copy = tmp_path / "v2"
+    copy = tmp_path / f"v{version}"
     shutil.copytree(dataset, copy)
     man = json.loads((copy / "dataset.json").read_text())
-    man["version"] = 2
+    man["version"] = version
     (copy / "dataset.json").write_text(json.dumps(man))
     assert len(stereo.StereoDataset(copy)) == len(man["pairs"])
-    with pytest.raises(renderer.RendererError, match="format version 2"):
+    with pytest.raises(renderer.RendererError, match=f"format version {version}"):
         stereo.generate(copy, pairs=5, kinds=["two-slit", "pencil"], scene_names=["cornell-box", "random"], width=W,
                         height=H, spp=4, seed=11, split=(0.5, 0.25, 0.25))
 

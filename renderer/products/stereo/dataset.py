@@ -245,7 +245,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
 
 
 def dataset_readme(settings: StereoSettings | Mapping[str, Any]) -> str:
-    """The ``README.md`` written into every dataset: files, codes and conventions (format version 3)."""
+    """The ``README.md`` written into every dataset: files, codes and conventions (format version 4)."""
     settings = StereoSettings.of(settings)
     codes = "\n".join(f"| {k} | {v} |" for k, v in STATUS.items())
     rect = ("\n- `disp0.pfm`, `disp1.pfm`: disparities of both views, `x0 - x1` in pixels (MiddEval3: `x_left = "

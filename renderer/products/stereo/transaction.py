@@ -28,7 +28,7 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "LOCK_NAME", "COMPLETE_NAME", "PAIR_FILES
            "DatasetLock", "pair_state"]
 
 FORMAT = "lincam-stereo"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 #: The writer's lock file in a dataset folder (holds the owner's pid, host, start time and command).
 LOCK_NAME = "dataset.lock"
 #: Written last into a pair's temporary folder, before the rename: its manifest entry, the settings that made
