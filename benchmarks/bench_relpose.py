@@ -138,12 +138,34 @@ def ortho_gauge(P):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=4)
-    ap.add_argument("--seed0", type=int, default=10000)
-    ap.add_argument("--pairs", default="all")
-    ap.add_argument("--no-poselib", action="store_true")
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="Seed ranges: 10000 (default) and 20000 are held out (never tuned on); develop on seeds below 2000.")
+    ap.add_argument("--trials", type=int, default=4, metavar="N",
+                    help="problems per kind pair (each with its own randomly drawn condition: match count, noise, "
+                         "outlier rate); default %(default)s")
+    ap.add_argument("--seed0", type=int, default=10000, metavar="S",
+                    help="first seed: trial i of pair p uses seed S + 100 i + p (with --trials <= 100 the ranges "
+                         "10000 and 20000 do not overlap); default %(default)s, a held-out range")
+    ap.add_argument("--ns", default="30,100,300,1000,2000", metavar="LIST",
+                    help="match counts a trial's condition is drawn from (comma-separated); default %(default)s")
+    ap.add_argument("--sigmas", default="0.5,1,2", metavar="LIST",
+                    help="pixel noise sigmas (both images) a condition is drawn from; default %(default)s")
+    ap.add_argument("--fracs", default="0,0.2,0.4", metavar="LIST",
+                    help="outlier fractions a condition is drawn from (half near misses, half uniform), e.g. 0.4 "
+                         "for the hardest cell only; default %(default)s")
+    ap.add_argument("--pairs", default="all", metavar="K0:K1[,K0:K1...]",
+                    help="kind pairs to run, e.g. 'two-slit:pencil,oblique:oblique' (kinds: " + ", ".join(KINDS)
+                         + "); default: all 21 pairs (the 3 central/central ones only checked for the refusal)")
+    ap.add_argument("--no-poselib", action="store_true",
+                    help="skip the PoseLib+S columns (also skipped when poselib is not installed)")
+    ap.add_argument("--json", metavar="PATH", default=None,
+                    help="also write every trial's row (pair, condition, errors, success, CPU and wall times) "
+                         "as a JSON list to PATH")
     args = ap.parse_args()
+    ns = [int(v) for v in args.ns.split(",")]
+    sigmas = [float(v) for v in args.sigmas.split(",")]
+    fracs = [float(v) for v in args.fracs.split(",")]
     have_poselib = not args.no_poselib
     if have_poselib:
         try:
@@ -169,9 +191,9 @@ def main() -> None:
         for i in range(args.trials):
             for redraw in range(5):  # two narrow views (orthographic / pushbroom) may share no scene: redraw
                 rng = np.random.default_rng(args.seed0 + 100 * i + p + 1_000_000 * redraw)
-                n = int(rng.choice([30, 100, 300, 1000, 2000]))
-                sigma = float(rng.choice([0.5, 1.0, 2.0]))
-                frac = float(rng.choice([0.0, 0.2, 0.4]))
+                n = int(rng.choice(ns))
+                sigma = float(rng.choice(sigmas))
+                frac = float(rng.choice(fracs))
                 try:
                     P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=frac)
                     break
@@ -220,7 +242,7 @@ def main() -> None:
         print(f"{k0 + '/' + k1:26s} {lc:7.0%} {pl:7.0%} {sum(r['back'] for r in cell):5d} "
               f"{np.median(tl):10.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):11.2f}/{np.nanmax(tp):6.1f}", flush=True)
     print("\nby condition (all pairs):")
-    for key, vals in (("sigma", (0.5, 1.0, 2.0)), ("frac", (0.0, 0.2, 0.4)), ("n", (30, 100, 300, 1000, 2000))):
+    for key, vals in (("sigma", sigmas), ("frac", fracs), ("n", ns)):
         for v in vals:
             sel = [r for r in rows if r[key] == v]
             if sel:
@@ -236,6 +258,12 @@ def main() -> None:
           f"{np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
           f"; wall s: lincam median {np.median([r['t_lc'] for r in rows]):.2f}, PoseLib+S "
           f"{np.nanmedian([r['t_pl'] for r in rows]):.2f}")
+    if args.json:
+        import json
+
+        with open(args.json, "w") as fh:
+            json.dump([{k: (v.item() if isinstance(v, np.generic) else v) for k, v in r.items()} for r in rows], fh,
+                      indent=0, default=float)
 
 
 if __name__ == "__main__":

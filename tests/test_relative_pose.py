@@ -225,19 +225,21 @@ def test_sampson_leverage_is_the_hat_diagonal_in_any_parametrization():
     assert np.all((h >= -1e-9) & (h <= 1 + 1e-9)) and abs(h.sum() - 6) < 1e-6
 
 
-def test_an_outlier_the_fit_depends_on_alone_is_left_out():
-    # two-slit pair, 0.5 px noise, 40 % outliers: one outlier lies inside the 1.5 px threshold with leverage ~1
-    # (the fit bends to it); left in, it moves |t| by several times the baseline
+def test_the_leverage_step_is_bounded_and_the_pose_holds_without_it():
+    # two-slit pair, 0.5 px noise, 40 % outliers: the setup where an outlier of leverage ~1 once got inside the
+    # 1.5 px threshold (it moved |t| by several times the baseline); the estimator now keeps the 3 best distinct
+    # basins of RANSAC and that outlier is no inlier of the pose it returns, with or without the leverage step
     c0, c1l, T, p0, p1, _, _, good = _matches("two-slit", "two-slit", 4, n=200, sigma=0.5, frac=0.4)
 
     def t_err(res):
         return np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
 
-    res = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, noise="image1")
     kept = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=1.0, noise="image1")
-    assert res and kept
-    # at least the one outlier of leverage ~1 is left out (which others follow depends on the sampler), no true match
-    assert (res.left_out & ~good).sum() >= 1 and not (res.left_out & good).any()
-    assert not kept.left_out.any()
-    assert t_err(res) < 0.5 and _rot_err(res.R, T[:3, :3]) < 1.0
-    assert t_err(kept) > 2.0  # the same data with nothing left out
+    assert kept and not kept.left_out.any()
+    assert t_err(kept) < 0.5 and _rot_err(kept.R, T[:3, :3]) < 1.0 and not (kept.inliers & ~good).any()
+    # a bound below every leverage (mean 6 / n ~ 0.05) prunes as much as allowed: at most max_pruned matches and
+    # at most 5 % of the inliers, and the pose stays right
+    low = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=0.01, max_pruned=3,
+                                 noise="image1")
+    assert low and 1 <= low.left_out.sum() <= min(3, 0.05 * kept.inliers.sum())
+    assert t_err(low) < 0.5 and _rot_err(low.R, T[:3, :3]) < 1.0

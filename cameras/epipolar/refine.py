@@ -190,6 +190,25 @@ def front_of_both(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
     return front
 
 
+def _front_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
+                 parallel_tol: float | np.ndarray = 0.0) -> np.ndarray:
+    """:func:`front_of_both` of K motions (K, 3, 3), (K, 3) at once, (K, N) bool: the rays are (N, 3), shared by
+    the motions, or (K, N, 3), one set of matches per motion (``parallel_tol`` a float or broadcastable to
+    (K, N))."""
+    Rt = np.swapaxes(R, 1, 2)
+    a = o0 @ Rt + t[:, None, :]
+    u = d0 @ Rt
+    w = a - o1
+    b = np.einsum("kij,...ij->ki", u, d1) if d1.ndim == 2 else np.einsum("kij,kij->ki", u, d1)
+    uw = np.einsum("kij,kij->ki", u, w)
+    dw = np.einsum("kij,kij->ki", np.broadcast_to(d1, w.shape), w)
+    den = np.maximum(1.0 - b * b, 1e-15)
+    front = ((b * dw - uw) / den > 0) & ((dw - b * uw) / den > 0)
+    if np.any(parallel_tol):
+        front |= b > np.cos(parallel_tol)
+    return front
+
+
 def _pose_fundamentals(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``F(T) = P~0^T Omega Λ²(T^-1) P~1`` of motions ``X1 = R X0 + t``, (K, 3, 3), (K, 3) -> (K, 6, 6).
 
@@ -215,7 +234,7 @@ def _pose_fundamental(P0: np.ndarray, P1: np.ndarray, R: np.ndarray, t: np.ndarr
 
 def _sampson_batch(F: np.ndarray, lift0: np.ndarray, px1: np.ndarray) -> np.ndarray:
     """Signed Sampson distances (K, N) of the matches under K fundamental matrices (K, 6, 6)."""
-    c = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)
+    c = (lift0 @ F).reshape(-1, 6)  # (K, N, 6): a matrix product is many times faster than einsum here
     return _signed_sampson(c, np.broadcast_to(px1, (len(F),) + px1.shape).reshape(-1, 2)).reshape(len(F), -1)
 
 
@@ -228,8 +247,8 @@ def _symmetric_sampson_batch(F: np.ndarray, lift0: np.ndarray, px0: np.ndarray, 
     criterion (to first order) for isotropic Gaussian noise of the same sigma in both images.
     """
     K, n = len(F), len(px0)
-    c1 = np.einsum("ni,kij->knj", lift0, F).reshape(-1, 6)  # conic in u1 of each u0
-    c0 = np.einsum("kij,nj->kni", F, lift1).reshape(-1, 6)  # conic in u0 of each u1
+    c1 = (lift0 @ F).reshape(-1, 6)  # conic in u1 of each u0 (matrix products: many times faster than einsum)
+    c0 = (lift1 @ np.swapaxes(F, 1, 2)).reshape(-1, 6)  # conic in u0 of each u1
     u0 = np.broadcast_to(px0, (K,) + px0.shape).reshape(-1, 2)
     u1 = np.broadcast_to(px1, (K,) + px1.shape).reshape(-1, 2)
     q, g1x, g1y = _conic_terms(c1, u1)

@@ -3,6 +3,7 @@ refinement on re-selected inliers (re-exported by :mod:`cameras.epipolar`)."""
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,7 @@ from ..projection import lift
 from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
 from .refine import (
     RelativePose,
+    _front_batch,
     _pose_fundamentals,
     _rotation,
     _sampson_batch,
@@ -35,7 +37,7 @@ __all__ = [
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product over the last axis of (..., 3) arrays (``np.cross`` costs ~50 us of overhead per call)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -72,12 +74,23 @@ def _spread_rotations(angles_deg: tuple[float, ...]) -> tuple[np.ndarray, ...]:
 DEFAULT_ROTATIONS = _spread_rotations((10.0, 25.0, 45.0))
 
 
+#: The identity and 10-degree turns about the 6 face axes: the starts of guided samples (about a prior motion).
+_NEAR = np.stack(_spread_rotations((10.0,)))
+
+#: Of the starting rotations, how many (the first: with :data:`DEFAULT_ROTATIONS` the identity, the 10 and the 25
+#: degree turns) also start the variable-projection solver (``t`` eliminated) in :func:`estimate_relative_pose`.
+#: Exact 6-match samples of 35 random problems (every non-central kind pair, seeds 300-435) reaching the true
+#: root: 78 % from the 35 joint starts at ``t = 0``, 75 % by variable projection alone, 91 % with both (21).
+VARPRO_STARTS = 21
+
+
 def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
          t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (K, N) of K motions (K, 3, 3),
-    (K, 3) and their Jacobians (K, N, 6) in ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``."""
-    n = len(o0)
-    pq = np.concatenate([o0, d0]) @ np.swapaxes(R, 1, 2)  # (K, 2N, 3): R o0 and R d0 in one product
+    (K, 3) and their Jacobians (K, N, 6) in ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``. The rays are
+    (N, 3), shared by the K motions, or (K, N, 3): K samples of N matches, one motion each."""
+    n = o0.shape[-2]
+    pq = np.concatenate([o0, d0], axis=-2) @ np.swapaxes(R, 1, 2)  # (K, 2N, 3): R o0 and R d0 in one product
     p, q = pq[:, :n], pq[:, n:]
     a = p + (t[:, None, :] - o1)
     b = _cross(q, d1)
@@ -106,6 +119,49 @@ def _project_gauge(t: np.ndarray, g: np.ndarray | None) -> np.ndarray:
     return t - np.einsum("ki,ki->k", t, g)[:, None] * g
 
 
+_DIAG = np.arange(6)
+
+
+def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^-1 b`` of K 3x3 systems (K, 3, 3), (K, 3, M) by the adjugate (cofactors as cross products of the
+    columns): elementwise, several times faster than ``np.linalg.solve`` on many tiny systems. A singular ``A``
+    gives non-finite values."""
+    c0, c1, c2 = A[:, :, 0], A[:, :, 1], A[:, :, 2]
+    adj = np.stack([_cross(c1, c2), _cross(c2, c0), _cross(c0, c1)], axis=1)  # rows: the inverse times det
+    det = (c0 * adj[:, 0]).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (adj @ b) / det[:, None, None]
+
+
+def _gauge_fill(A: np.ndarray, g: np.ndarray | None) -> np.ndarray:
+    """``A`` (K, 3, 3), the normal matrix of the ``t`` columns, made invertible: plus ``trace(A) g g^T`` along
+    the gauge directions ``g`` (their columns are projected off ``g``, so the solution keeps no component
+    along it), and a ridge of ``1e-13 trace(A)`` (nearly dependent columns)."""
+    tr = np.trace(A, axis1=1, axis2=2)
+    if g is not None:
+        A = A + tr[:, None, None] * (g[:, :, None] * g[:, None, :])
+    A[:, _DIAG[:3], _DIAG[:3]] += 1e-13 * tr[:, None] + 1e-300
+    return A
+
+
+def _best_t(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
+            gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None)) -> np.ndarray:
+    """The translations (K, 3) that minimize ``|f|^2`` at the rotations ``R`` (K, 3, 3): ``f`` is linear in ``t``
+    (``f = (R o0 - o1) . b + b . t``, ``b = R d0 x d1``), so each is a 3x3 least squares (orthogonal to the gauge,
+    if any; slightly damped where the ``b`` of the matches are nearly dependent). Rays as in :func:`_gec`."""
+    n = o0.shape[-2]
+    pq = np.concatenate([o0, d0], axis=-2) @ np.swapaxes(R, 1, 2)
+    b = _cross(pq[:, n:], d1)  # (K, N, 3)
+    c = ((pq[:, :n] - o1) * b).sum(axis=-1)  # (K, N)
+    g = _gauge_dirs(*gauge, R)
+    if g is not None:
+        b = b - (b * g[:, None, :]).sum(axis=-1)[..., None] * g[:, None, :]
+    bT = np.swapaxes(b, 1, 2)
+    A = _gauge_fill(bT @ b, g)
+    t = -_solve3(A, bT @ c[..., None])[..., 0]
+    return _project_gauge(t, g)
+
+
 def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
                  max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -113,11 +169,17 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
 
     Only the starts still iterating are computed (most stop after a few steps). With a gauge direction (an
     orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
-    plane (a rank-5 problem: 5 equations determine it)."""
+    plane (a rank-5 problem: 5 equations determine it). The rays are (N, 3), shared by the K starts, or
+    (K, N, 3): start k solves its own matches (many samples in one batch)."""
     R, t = R.copy(), _project_gauge(t.copy(), _gauge_dirs(*gauge, R))
-    K, n = len(R), len(o0)
+    K, n = len(R), o0.shape[-2]
+    own = o0.ndim == 3
+
+    def rays(sel: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (o0[sel], d0[sel], o1[sel], d1[sel]) if own else (o0, d0, o1, d1)
+
     f, J = _gec(o0, d0, o1, d1, R, t)
-    cost = np.einsum("kn,kn->k", f, f)
+    cost = (f * f).sum(axis=1)
     mu = np.full(K, 1e-6)
     converged = np.zeros(K, bool)
     idx = np.arange(K)  # the starts still iterating
@@ -129,19 +191,20 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
         if g is not None:  # t steps orthogonal to the gauge: project the t columns of J
             Ja = Ja.copy()
             Ja[..., 3:] -= np.einsum("kni,ki->kn", Ja[..., 3:], g)[..., None] * g[:, None, :]
-        A = np.einsum("kni,knj->kij", Ja, Ja)
-        gr = np.einsum("kni,kn->ki", Ja, fa)
-        dg = np.einsum("kii->ki", A)
+        JT = np.swapaxes(Ja, 1, 2)
+        M = JT @ Ja
+        gr = JT @ fa[..., None]
+        dg = M[:, _DIAG, _DIAG]
         D = np.maximum(dg, 1e-12 * np.max(dg, axis=1, keepdims=True) + 1e-300)
-        M = A + (ma[:, None] * D)[:, :, None] * np.eye(6)
+        M[:, _DIAG, _DIAG] += ma[:, None] * D
         try:
-            step = np.linalg.solve(M, -gr[..., None])[..., 0]
+            step = np.linalg.solve(M, -gr)[..., 0]
         except np.linalg.LinAlgError:
-            step = np.stack([np.linalg.lstsq(m, -v, rcond=None)[0] for m, v in zip(M, gr)])
+            step = np.stack([np.linalg.lstsq(m, -v[:, 0], rcond=None)[0] for m, v in zip(M, gr)])
         Rn = _rotations(step[:, :3]) @ Ra
         tn = _project_gauge(ta + step[:, 3:], _gauge_dirs(*gauge, Rn))
-        fn, Jn = _gec(o0, d0, o1, d1, Rn, tn)
-        cn = np.einsum("kn,kn->k", fn, fn)
+        fn, Jn = _gec(*rays(idx), Rn, tn)
+        cn = (fn * fn).sum(axis=1)
         ok = np.isfinite(cn) & (cn <= ca)
         small = ok & ((np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
                       | (ca - cn <= 1e-12 * ca) | (cn <= 1e-30 * n))
@@ -149,6 +212,67 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
         R[upd], t[upd], f[upd], J[upd], cost[upd] = Rn[ok], tn[ok], fn[ok], Jn[ok], cn[ok]
         mu[idx] = np.where(ok, np.maximum(ma / 10, 1e-12), ma * 10)
         # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
+        done = small | (~ok & (mu[idx] > 1e3)) | (cost[idx] == 0)
+        converged[idx[done]] = True
+        idx = idx[~done]
+    return R, t, np.sqrt(cost / max(n, 1)), converged
+
+
+def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
+                        max_iter: int, tol: float,
+                        gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """As :func:`_solve_batch`, with ``t`` eliminated (variable projection): ``f`` is linear in ``t``, so each
+    iterate keeps the best ``t`` of its rotation (:func:`_best_t`) and the Levenberg-damped Gauss-Newton step is
+    over the rotation alone, on the Jacobian projected orthogonally to the ``t`` columns (Kaufman's
+    approximation). Its basins are wider than those of the joint Newton from ``t = 0`` when the baseline is
+    large. Returns ``(R, t, rms, converged)`` of the K starts."""
+    R = R.copy()
+    K, n = len(R), o0.shape[-2]
+    own = o0.ndim == 3
+
+    def rays(sel: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (o0[sel], d0[sel], o1[sel], d1[sel]) if own else (o0, d0, o1, d1)
+
+    def evaluate(sel: np.ndarray, Rs: np.ndarray) -> tuple[np.ndarray, ...]:
+        ry = rays(sel)
+        ts = _best_t(*ry, Rs, gauge)
+        f, J = _gec(*ry, Rs, ts)
+        return ts, f, J
+
+    t, f, J = evaluate(np.arange(K), R)
+    cost = (f * f).sum(axis=1)
+    mu = np.full(K, 1e-6)
+    converged = np.zeros(K, bool)
+    idx = np.arange(K)
+    for _ in range(max_iter):
+        if not len(idx):
+            break
+        Ra, fa, Ja, ca, ma = R[idx], f[idx], J[idx], cost[idx], mu[idx]
+        Bm = Ja[..., 3:]
+        g = _gauge_dirs(*gauge, Ra)
+        if g is not None:
+            Bm = Bm - (Bm * g[:, None, :]).sum(axis=-1)[..., None] * g[:, None, :]
+        BT = np.swapaxes(Bm, 1, 2)
+        BB = _gauge_fill(BT @ Bm, g)
+        Jw = Ja[..., :3]
+        Jp = Jw - Bm @ _solve3(BB, BT @ Jw)
+        JT = np.swapaxes(Jp, 1, 2)
+        M = JT @ Jp
+        gr = JT @ fa[..., None]
+        dg = M[:, _DIAG[:3], _DIAG[:3]]
+        D = np.maximum(dg, 1e-12 * np.max(dg, axis=1, keepdims=True) + 1e-300)
+        M[:, _DIAG[:3], _DIAG[:3]] += ma[:, None] * D
+        step = -_solve3(M, gr)[..., 0]
+        step[~np.isfinite(step).all(axis=1)] = 0.0  # a singular system: no step (the start stops below)
+        Rn = _rotations(step) @ Ra
+        tn, fn, Jn = evaluate(idx, Rn)
+        cn = (fn * fn).sum(axis=1)
+        ok = np.isfinite(cn) & (cn <= ca)
+        small = ok & ((np.linalg.norm(step, axis=1) <= tol) | (ca - cn <= 1e-12 * ca) | (cn <= 1e-30 * n))
+        upd = idx[ok]
+        R[upd], t[upd], f[upd], J[upd], cost[upd] = Rn[ok], tn[ok], fn[ok], Jn[ok], cn[ok]
+        mu[idx] = np.where(ok, np.maximum(ma / 10, 1e-12), ma * 10)
         done = small | (~ok & (mu[idx] > 1e3)) | (cost[idx] == 0)
         converged[idx[done]] = True
         idx = idx[~done]
@@ -235,7 +359,7 @@ class GeneralizedEpipolarModel:
     @classmethod
     def for_cameras(cls, cam0_local: LinearCamera, cam1_local: LinearCamera, *,
                     rotations: tuple[np.ndarray, ...] = (np.eye(3),), tol: float = 1e-9,
-                    threshold: float = 1.0, symmetric: bool = False) -> Any:
+                    threshold: float = 1.0, symmetric: bool = False, varpro_starts: int = 0) -> Any:
         P0 = cam0_local.inverse_projection_matrix()
         P1 = cam1_local.inverse_projection_matrix()
         R0s = np.stack([np.asarray(R, dtype=np.float64) for R in rotations])
@@ -251,21 +375,58 @@ class GeneralizedEpipolarModel:
             @classmethod
             def from_estimate(klass, px0: np.ndarray, px1: np.ndarray, o0: np.ndarray, d0: np.ndarray,
                               o1: np.ndarray, d1: np.ndarray, parallel_tol: Any = 0.0) -> Any:
-                scale = 1.0 + float(np.abs(np.concatenate([o0, o1])).max())
-                roots: list[tuple[np.ndarray, np.ndarray, float]] = []
-                Rs, ts, rmss, oks = _solve_batch(o0, d0, o1, d1, R0s, np.zeros((len(R0s), 3)), 15, 1e-12, gauge)
-                for R, t, rms, ok in zip(Rs, ts, rmss, oks):
-                    if ok and np.all(np.isfinite(t)) and (len(o0) > minimal or rms <= tol * scale):
-                        if not any(np.abs(R - Q).max() < 1e-7 and np.abs(t - u).max() < 1e-7 * scale
-                                   for Q, u, _ in roots):
-                            # a root that puts a sample match behind a retina cannot be the motion
-                            if front_of_both(o0, d0, o1, d1, R, t, parallel_tol).all():
-                                roots.append((R, t, rms))
-                if not roots:
+                Rs, ts, _, rms = klass.solve_samples(o0[None], d0[None], o1[None], d1[None],
+                                                     np.asarray(parallel_tol, dtype=np.float64)[None])
+                if not len(Rs):
                     return EstimationFailure(f"Newton's method on the generalized epipolar constraint of "
                                              f"{len(o0)} matches reached no root in front of both cameras")
-                roots.sort(key=lambda r: r[2])
-                return klass(roots[0][0], roots[0][1], P0, P1, [(R, t) for R, t, _ in roots], threshold)
+                order = np.argsort(rms, kind="stable")
+                return klass(Rs[order[0]], ts[order[0]], P0, P1, [(Rs[i], ts[i]) for i in order], threshold)
+
+            @classmethod
+            def solve_samples(klass, o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
+                              parallel_tol: Any = 0.0, prior: tuple[np.ndarray, np.ndarray] | None = None,
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                """The roots of B samples at once (rays (B, k, 3)): every start of every sample in one batch,
+                joint Newton from ``(R0, t = 0)`` for each starting rotation and variable projection
+                (:func:`_solve_varpro_batch`) from the first ``varpro_starts`` of them. With a ``prior``
+                motion ``(R, t)`` the starts are instead ``R`` and ``R`` turned by 10 degrees about the 6 face
+                axes (joint Newton from ``t``, at most 8 iterations): 7 starts, not 56 (guided samples, once
+                RANSAC has a good motion). Returns ``(R (M, 3, 3), t (M, 3), sample (M,), rms (M,))``: the
+                distinct roots in front of their own sample's matches, the sample each solves and its rms
+                residual (M may be 0)."""
+                B, k = o0.shape[:2]
+                if prior is None:
+                    starts, S, V, iters = R0s, len(R0s), min(varpro_starts, len(R0s)), 15
+                    t_init = np.zeros((B * S, 3))
+                else:
+                    starts, V, iters = _NEAR @ prior[0], 0, 8
+                    S = len(starts)
+                    t_init = np.broadcast_to(prior[1], (B * S, 3))
+                rep = [np.repeat(x, S, axis=0) for x in (o0, d0, o1, d1)]
+                R0 = np.tile(starts, (B, 1, 1))
+                out = [_solve_batch(*rep, R0, t_init, iters, 1e-12, gauge)]
+                owner = np.repeat(np.arange(B), S)
+                if V:
+                    vsel = np.tile(np.arange(S) < V, B)
+                    out.append(_solve_varpro_batch(*(x[vsel] for x in rep), R0[vsel], 15, 1e-12, gauge))
+                    rep = [np.concatenate([x, x[vsel]]) for x in rep]
+                    owner = np.concatenate([owner, owner[vsel]])
+                Rs, ts, rmss, oks = (np.concatenate(x) for x in zip(*out))
+                scale = 1.0 + np.maximum(np.abs(o0).max(axis=(1, 2)), np.abs(o1).max(axis=(1, 2)))[owner]
+                good = np.isfinite(ts).all(axis=1) & np.isfinite(Rs).all(axis=(1, 2))
+                # a minimal sample's root solves its equations; a larger sample's is a converged least squares
+                good &= (rmss <= tol * scale) if k <= minimal else oks
+                sel = np.flatnonzero(good)
+                ptol = np.broadcast_to(np.asarray(parallel_tol, dtype=np.float64), (B, k))[owner[sel]]
+                # a root that puts a sample match behind a retina cannot be the motion
+                sel = sel[_front_batch(*(x[sel] for x in rep), Rs[sel], ts[sel], ptol).all(axis=1)]
+                # distinct roots of each sample (starts that reached the same one)
+                key = np.concatenate([owner[sel, None], np.round(Rs[sel].reshape(-1, 9) * 1e7),
+                                      np.round(ts[sel] / (1e-7 * scale[sel, None]))], axis=1)
+                _, first = np.unique(key, axis=0, return_index=True)
+                sel = sel[np.sort(first)]
+                return Rs[sel], ts[sel], owner[sel], rmss[sel]
 
         return Bound
 
@@ -360,6 +521,32 @@ class RelativePoseEstimate:
         return True
 
 
+#: Samples solved together in one Newton batch by :func:`estimate_relative_pose` (NumPy's per-call overhead,
+#: not arithmetic, dominates a 6-match solve: 8 samples cost little more than one).
+_BATCH = 8
+
+#: At most this many inliers enter a local optimization of :func:`estimate_relative_pose`'s RANSAC (a random
+#: subset; LO-RANSAC's inner subsets): its Sampson least squares cost grows with them, its basin does not.
+_LO_MATCHES = 300
+#: Levenberg-Marquardt iterations of each of those least squares (the final stage iterates to convergence).
+_LO_ITER = 8
+#: With a motion found, one batch in this many uses the full starts; the others are guided (see above).
+_EXPLORE = 3
+#: Distinct locally optimized motions of RANSAC that step 2 refines (the lowest truncated cost wins): on weakly
+#: metric pairs a wrong basin can score best after its local optimization yet worse than the right one refined.
+_POOL = 3
+
+
+def _same_motion(a: GeneralizedEpipolarModel, b: GeneralizedEpipolarModel | None) -> bool:
+    """Whether two motions are within 1 degree and 5 % of the translation of each other (a local optimization
+    from ``a`` would end where the one from ``b`` did: it is skipped)."""
+    if b is None:
+        return False
+    cos = np.clip((np.trace(a.R @ b.R.T) - 1) / 2, -1.0, 1.0)
+    return bool(np.arccos(cos) < np.radians(1.0) and
+                np.linalg.norm(a.t - b.t) <= 0.05 * max(float(np.linalg.norm(b.t)), 1e-12))
+
+
 def _permutations(n: int) -> list[np.ndarray]:
     """Three fixed random pairings of ``n`` matches (the chance test of :func:`estimate_relative_pose`)."""
     rng = np.random.default_rng(20261218)
@@ -403,7 +590,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
-                           local_top: int = 3, min_trials: int = 50, max_leverage: float = 0.5,
+                           local_top: int = 3, min_trials: int = 24, max_leverage: float = 0.5,
                            max_pruned: int = 10, final_iter: int = 200,
                            noise: str = "both") -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
@@ -411,16 +598,25 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
     frame to ``R X0 + t`` in camera 1's (as :func:`relative_pose`). The pipeline:
 
-    1. **LO-RANSAC** (:func:`cameras.epipolar.ransac`, adaptive stopping on the inlier ratio ``w``:
-       ``log(1 - p) / log(1 - w^6)`` samples): each sample of 6 matches gives up to ``len(rotations)``
-       roots of :func:`solve_generalized_epipolar` (linearized generalized epipolar constraint, then Newton;
-       see its derivation), and the root kept is the one with the lowest MSAC score: the truncated sum
-       ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels (see *noise* below), where a match
+    1. **LO-RANSAC** (the protocol of :func:`cameras.epipolar.ransac`, adaptive stopping on the inlier ratio
+       ``w``: ``log(1 - p) / log(1 - w^6)`` samples, at least ``min_trials``): each sample of 6 matches gives
+       the roots of :func:`solve_generalized_epipolar` that Newton reaches from the starting ``rotations``
+       (joint Newton from ``t = 0``) and, from the first :data:`VARPRO_STARTS` of them, by variable projection
+       (``t`` eliminated: each iterate keeps the best ``t`` of its rotation, which reaches the roots of large
+       baselines that the joint Newton from ``t = 0`` misses). The samples are solved 8 at a time, every start
+       of every sample in one NumPy batch. The root kept is the one with the lowest MSAC score: the truncated
+       sum ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels (see *noise* below), where a match
        whose rays meet behind either retina counts as an outlier (:func:`front_of_both`: cheirality in every
        score; a root behind its own sample's cameras is dropped). With an orthographic camera the samples have
-       5 matches.
-       Every sample among the ``local_top`` best so far is locally optimized (two rounds of Sampson least
-       squares on its inliers, re-selected), and the best optimum is kept. With ``solver="essential"`` the
+       5 matches. Once a motion is found, two batches in three are *guided*: their samples start only from
+       the best motion and its 10-degree neighbours (7 starts, at most 8 Newton steps; an all-inlier sample's
+       root is near the best motion when that one is right), the third batch uses all the starts (it finds the
+       right motion when the best is not).
+       Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
+       motion) is locally optimized (two rounds of Sampson least squares, 8 iterations each, on at most 300 of
+       its inliers drawn at random, re-selected), and the best optimum is kept; so are the 3 best distinct
+       optima, each refined by step 2 (the lowest truncated cost wins: on weakly metric pairs the best optimum
+       of step 1 can lie in a wrong basin that step 2 shows to be worse). With ``solver="essential"`` the
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
        :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
     2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
@@ -485,7 +681,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         by more than ~60 degrees: every sample tries each).
     min_trials : int
         At least this many samples (the local 6-match solver reaches the true root from only part of the
-        all-inlier samples, so the adaptive count alone stops too early on clean data).
+        all-inlier samples, 91 % of exact samples over the kind pairs but 25-45 % on some weakly metric
+        pairs, so the adaptive count alone stops too early on clean data).
     local_top : int
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
@@ -573,13 +770,89 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         rotations = DEFAULT_ROTATIONS
     sym = noise == "both"
     Model = GeneralizedEpipolarModel.for_cameras(cam0_local, cam1_local, rotations=tuple(rotations), threshold=thr,
-                                                 symmetric=sym)
+                                                 symmetric=sym, varpro_starts=VARPRO_STARTS)
     gauge = (_ortho_direction(cam0_local), _ortho_direction(cam1_local))
     trials_box = [0]
+    gen = np.random.default_rng(rng)
+    L0 = lift(np.concatenate([p0, np.ones((len(p0), 1))], axis=1))
+    L1 = lift(np.concatenate([p1, np.ones((len(p1), 1))], axis=1))
+
+    def residuals_of(Rs: np.ndarray, ts: np.ndarray, tol: np.ndarray) -> np.ndarray:
+        """Sampson distances (M, N) of all matches under M motions, ``inf`` where the rays meet behind."""
+        F = _pose_fundamentals(P0, P1, Rs, ts)
+        r = np.abs(_symmetric_sampson_batch(F, L0, p0, L1, p1) if sym else _sampson_batch(F, L0, p1))
+        return np.where(_front_batch(o0, d0, o1, d1, Rs, ts, tol), r, np.inf)
+
+    def lo_ransac(tol: np.ndarray, local: Any) -> Any:
+        """LO-RANSAC of step 1 (the protocol of :func:`cameras.epipolar.ransac` with ``score="msac"``), the
+        samples solved ``batch`` at a time: every Newton start of every sample of a batch in one array."""
+        k, n = Model.min_samples, len(p0)
+        best_sc, best_model, raw_top, pool = -np.inf, None, [], []
+        trials, needed = 0, max_trials
+        while True:
+            limit = min(max_trials, max(needed, min(min_trials, max_trials)))
+            if trials >= limit:
+                break
+            B = min(_BATCH, limit - trials)
+            idx = np.argpartition(gen.random((B, n)), k - 1, axis=1)[:, :k]
+            # guided samples (starts about the best motion) but for every `_EXPLORE`-th batch once a motion is
+            # found: an all-inlier sample's root is near the best motion when that is right, and the full
+            # starts of the other batches still find the right one when it is not
+            guided = best_model is not None and (trials // _BATCH) % _EXPLORE != 0
+            prior = (best_model.R, np.asarray(best_model.t, dtype=np.float64)) if guided else None
+            trials += B
+            Rs, ts, owner, _ = Model.solve_samples(o0[idx], d0[idx], o1[idx], d1[idx], tol[idx], prior)
+            if not len(Rs):
+                continue
+            r = residuals_of(Rs, ts, tol)
+            cost = np.sum(np.minimum(r, thr) ** 2, axis=1)
+            for b in np.unique(owner):
+                cand = np.flatnonzero(owner == b)
+                j = cand[np.argmin(cost[cand])]
+                model, mask, sc = Model(Rs[j], ts[j], P0, P1), r[j] < thr, -float(cost[j])
+                lo_done = False
+                if (len(raw_top) < local_top or sc > raw_top[0]) and not _same_motion(model, best_model):
+                    # LO-RANSAC: optimize every sample among the `local_top` best samples so far
+                    heapq.heappush(raw_top, sc)
+                    if len(raw_top) > local_top:
+                        heapq.heappop(raw_top)
+                    lo = local(model)
+                    lo_done = True
+                    lo_mask, lo_cost = msac_of(lo, tol)
+                    if -lo_cost >= sc:
+                        model, mask, sc = lo, lo_mask, -lo_cost
+                if lo_done:
+                    # the best few distinct locally optimized motions: each is refined in step 2
+                    same = [i for i, (_, m) in enumerate(pool) if _same_motion(model, m)]
+                    if not same:
+                        pool.append((sc, model))
+                    elif sc > pool[same[0]][0]:
+                        pool[same[0]] = (sc, model)
+                    pool.sort(key=lambda e: -e[0])
+                    del pool[_POOL:]
+                if sc > best_sc:
+                    best_sc, best_model = sc, model
+                    w = int(mask.sum()) / n
+                    if 0 < w < 1:
+                        needed = _trials_needed(w, k, stop_probability, max_trials)
+                    elif w == 1:
+                        needed = trials
+        trials_box[0] = trials
+        if best_model is None:
+            return EstimationFailure(f"no sample of {k} gave a model in {trials} trials"), []
+        return best_model, [m for _, m in pool if m is not best_model]
+
+    def msac_of(model: GeneralizedEpipolarModel, tol: np.ndarray,
+                excluded: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """Inlier mask (Sampson below the threshold, in front, not excluded) and the truncated cost."""
+        r = residuals_of(model.R[None], np.asarray(model.t, dtype=np.float64)[None], tol)[0]
+        inl = r < thr
+        if excluded is not None:
+            inl &= ~excluded
+        return inl, float(np.sum(np.where(inl, r, thr) ** 2))
 
     def attempt(tol: np.ndarray) -> RelativePoseEstimate | EstimationFailure:
         """RANSAC and refinement with the cheirality tolerance ``tol`` (per match, radians)."""
-        data = (p0, p1, o0, d0, o1, d1, tol)
 
         def polish(model: GeneralizedEpipolarModel, inl: np.ndarray, max_iter: int = 30) -> GeneralizedEpipolarModel:
             """Sampson least squares on the inliers from the model (as ``relative_pose(..., ray_stage=False)``:
@@ -592,18 +865,22 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
         def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
             """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
-            r = model.residuals(*data)
-            inl = (r < thr) & ~excluded
-            return inl, float(np.sum(np.where(inl, r, thr) ** 2))
+            return msac_of(model, tol, excluded)
 
-        def local(model: GeneralizedEpipolarModel, *data: np.ndarray) -> Any:
-            """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time."""
+        def local(model: GeneralizedEpipolarModel) -> Any:
+            """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time, on
+            at most ``_LO_MATCHES`` of them drawn at random (LO-RANSAC's inner subsets: the step only has to
+            reach the right basin; the final stage fits all inliers)."""
             best = model
             inl, cost = msac(model)
             for _ in range(2):
                 if inl.sum() < 6:
                     break
-                cand = polish(best, inl)
+                fit = inl
+                if inl.sum() > _LO_MATCHES:
+                    fit = np.zeros_like(inl)
+                    fit[gen.choice(np.flatnonzero(inl), _LO_MATCHES, replace=False)] = True
+                cand = polish(best, fit, _LO_ITER)
                 new, c = msac(cand)
                 if c > cost:
                     break
@@ -611,18 +888,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             return best
 
         if solver == "6pt":
-            def counted(*subset: np.ndarray) -> Any:
-                trials_box[0] += 1
-                return Model.from_estimate(*subset)
-
-            def keep(best: GeneralizedEpipolarModel, *subset: np.ndarray) -> Any:
-                return best
-
-            model, _ = ransac(Model, data, min_samples=Model.min_samples, residual_threshold=thr,
-                              max_trials=max_trials, rng=rng, fit=counted, refit=keep, local=local,
-                              local_top=local_top, score="msac",
-                              stop_probability=stop_probability, min_trials=min(min_trials, max_trials))
+            model, others = lo_ransac(tol, local)
         else:
+            others = []
             E = CalibratedEssentialModel.for_cameras(cam0_local, cam1_local)
             em, inl = ransac(E, (p0, p1), min_samples=E.min_samples, residual_threshold=thr, max_trials=max_trials,
                              rng=rng, stop_probability=stop_probability)
@@ -653,6 +921,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             return best[1], best[2], rounds
 
         model, inl, rounds = fixed_point(model)
+        best_cost = msac(model)[1]
+        for other in others:  # the other distinct basins RANSAC found: the lowest truncated cost after step 2 wins
+            cand, cinl, crounds = fixed_point(other)
+            c = msac(cand)[1]
+            if c < best_cost:
+                model, inl, rounds, best_cost = cand, cinl, crounds, c
         # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
         # confirms it: refine without it (it stays out), until no inlier has such leverage
         # at most 5 % of the inliers (with few matches, leverages are high for true matches too: mean 6 / n)
