@@ -154,3 +154,47 @@ def test_bad_noise_option_is_refused_with_the_choices():
     P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
     res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], noise="left")
     assert not res and "'both', 'image1'" in res.message
+
+
+def _exact_samples(k0, k1, seed, count):
+    """``count`` random minimal samples (rays) of an exact problem of ``random_relpose_problem`` and its motion."""
+    rng = np.random.default_rng(seed)
+    P = random_relpose_problem(k0, k1, rng, 300)
+    o0, d0 = P["c0"].rays(P["px0"])
+    o1, d1 = P["c1"].rays(P["px1"])
+    Model = cameras.epipolar.GeneralizedEpipolarModel
+    idx = np.argpartition(rng.random((count, 300)), 5, axis=1)[:, :6]
+    return P, Model, (o0[idx], d0[idx], o1[idx], d1[idx])
+
+
+def _hits(P, Rs, owner, count):
+    return sum(bool(np.any(np.abs(Rs[owner == b] - P["T"][:3, :3]).max(axis=(1, 2)) < 1e-6)) for b in range(count))
+
+
+def test_variable_projection_reaches_the_roots_of_a_large_baseline():
+    # pushbroom/pencil, a 19 degree turn and a baseline of 0.89 of the depth (seed 413 of the survey of exact
+    # samples in relpose.VARPRO_STARTS' comment): of these 16 samples, the joint Newton from t = 0 (35 rotations)
+    # reaches the true root for 2, with the variable-projection starts too for 15 (measured when it was written;
+    # the survey's 32 samples of that problem: 5 and 30)
+    P, Model, rays = _exact_samples("pushbroom", "pencil", 413, 16)
+    assert P["baseline"] > 0.5
+    joint = Model.for_cameras(P["c0"], P["c1"], rotations=cameras.epipolar.DEFAULT_ROTATIONS)
+    both = Model.for_cameras(P["c0"], P["c1"], rotations=cameras.epipolar.DEFAULT_ROTATIONS, varpro_starts=21)
+    Rj, tj, oj, rmsj = joint.solve_samples(*rays)
+    Rb, tb, ob, rmsb = both.solve_samples(*rays)
+    assert _hits(P, Rj, oj, 16) <= 6 and _hits(P, Rb, ob, 16) >= 10
+    # every root reported solves its sample's 6 equations (another root of the minimal problem is no error)
+    assert rmsb.max() < 1e-8 and rmsj.max() < 1e-8
+
+
+def test_samples_solved_in_one_batch_give_the_roots_of_one_at_a_time():
+    P, Model, rays = _exact_samples("two-slit", "oblique", 7, 5)
+    M = Model.for_cameras(P["c0"], P["c1"], rotations=cameras.epipolar.DEFAULT_ROTATIONS, varpro_starts=21)
+    Rs, ts, owner, _ = M.solve_samples(*rays)
+    for b in range(5):
+        one = M.from_estimate(np.zeros((6, 2)), np.zeros((6, 2)), *(x[b] for x in rays))
+        single = [R for R, _ in (one._candidates or [(one.R, one.t)])] if one else []
+        batch = Rs[owner == b]
+        assert len(single) == len(batch)
+        for R in single:  # the same roots (the batch holds each once; to Newton's tolerance)
+            assert np.abs(batch - R).max(axis=(1, 2)).min() < 1e-9
