@@ -1,14 +1,16 @@
 """Relative pose over a distribution of linear cameras and setups, against an oracle and PoseLib (issue 23).
 
 Run: ``.venv/bin/pip install -e '.[bench]' && nice -n 10 .venv/bin/python benchmarks/bench_relpose.py
-[--trials 4] [--seed0 10000]``. Every kind pair (all 6 kinds, central/non-central included; the 3 central/central
-pairs are checked for a falsy refusal only) gets ``--trials`` problems of ``tests/conftest.py::random_relpose_problem``:
-cameras drawn over each kind's whole family (``random_camera``: field of view, retina size and tilt, slit
-depths and directions, twist, image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
-scene depth, and per trial a condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of
-sigma in {0.5, 1, 2} px on *both* images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px
-from the right pixel), the rest uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default
-``seed0 = 10000`` is the held-out range (the code was developed on seeds below 2000 and the tests' seeds).
+[--trials 4] [--seed0 10000] [--fracs 0.4] [--json rows.json]`` (``--help`` says what each option means).
+Every kind pair (all 6 kinds, central/non-central included; the 3 central/central pairs are checked for a falsy
+refusal only) gets ``--trials`` problems of ``tests/conftest.py::random_relpose_problem``: cameras drawn over each
+kind's whole family (``random_camera``: field of view, retina size and tilt, slit depths and directions, twist,
+image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the scene depth, and per trial a
+condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of sigma in {0.5, 1, 2} px on *both*
+images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px from the right pixel), the rest
+uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default ``seed0 = 10000`` is a held-out
+range, and so is 20000 (the code was developed on seeds below 2000 and the tests' seeds; 10000+ was run, never tuned
+on, in an earlier session, 20000+ first for issue 23's second round).
 
 Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 
