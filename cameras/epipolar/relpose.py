@@ -615,15 +615,17 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
        motion) is locally optimized (two rounds of Sampson least squares, 8 iterations each, on at most 300 of
        its inliers drawn at random, re-selected), and the best optimum is kept; so are the 3 best distinct
-       optima, each refined by step 2 (the lowest truncated cost wins: on weakly metric pairs the best optimum
-       of step 1 can lie in a wrong basin that step 2 shows to be worse). With ``solver="essential"`` the
+       optima, each refined briefly by step 2 (2 rounds of 30 iterations; the lowest truncated cost wins and is
+       refined to its fixed point: on weakly metric pairs the best optimum of step 1 can lie in a wrong basin
+       that step 2 shows to be worse). With ``solver="essential"`` the
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
        :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
     2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
        re-selected at the current motion and Levenberg-Marquardt on the Sampson distances of the inliers
        only (:func:`refine_sampson`, as :func:`relative_pose` with ``ray_stage=False``, up to ``final_iter``
        iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the inlier set
-       no longer changes (at most ``max_rounds``; the best MSAC score is kept); outliers never enter a cost.
+       no longer changes (at most ``max_rounds``, or until two rounds in a row lowered the best MSAC score by
+       less than 1 ppm; that best is kept); outliers never enter a cost.
     3. **Leverage**: while an inlier has a leverage :func:`sampson_leverage` above ``max_leverage`` (the
        fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
@@ -903,30 +905,32 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         if not model:
             return EstimationFailure(f"RANSAC found no motion: {model.message}")
 
-        def fixed_point(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
-            """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept)."""
+        def fixed_point(model: GeneralizedEpipolarModel, rounds_at_most: int = max_rounds, iters: int = final_iter,
+                        ) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
+            """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept), or
+            until two rounds in a row did not lower that cost (an inlier set that oscillates)."""
             inl, cost = msac(model)
             best = (cost, model, inl)
-            rounds = 0
-            for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported in the result
+            rounds, stale = 0, 0
+            for rounds in range(1, rounds_at_most + 1):  # noqa: B007 - reported in the result
                 if inl.sum() < 6:
                     break
-                cand = polish(model, inl, final_iter)
+                cand = polish(model, inl, iters)
                 new, c = msac(cand)
+                stale = 0 if c < best[0] * (1 - 1e-6) else stale + 1
                 if c <= best[0]:
                     best = (c, cand, new)
-                if np.array_equal(new, inl):
+                if np.array_equal(new, inl) or stale >= 2:
                     break
                 model, inl = cand, new
             return best[1], best[2], rounds
 
+        if others:
+            # the distinct basins RANSAC found, each refined briefly (2 rounds of 30 iterations): the lowest
+            # truncated cost wins and is refined to its fixed point
+            short = [fixed_point(m, 2, 30)[0] for m in [model, *others]]
+            model = short[int(np.argmin([msac(m)[1] for m in short]))]
         model, inl, rounds = fixed_point(model)
-        best_cost = msac(model)[1]
-        for other in others:  # the other distinct basins RANSAC found: the lowest truncated cost after step 2 wins
-            cand, cinl, crounds = fixed_point(other)
-            c = msac(cand)[1]
-            if c < best_cost:
-                model, inl, rounds, best_cost = cand, cinl, crounds, c
         # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
         # confirms it: refine without it (it stays out), until no inlier has such leverage
         # at most 5 % of the inliers (with few matches, leverages are high for true matches too: mean 6 / n)
