@@ -184,8 +184,15 @@ def main() -> None:
           f"{'PL+S med/max cpu s':>19s}")
     for p, (k0, k1) in enumerate(pairs):
         if k0 in CENTRAL and k1 in CENTRAL:
-            rng = np.random.default_rng(args.seed0 + p)
-            P = random_relpose_problem(k0, k1, rng, 50, sigma=1.0)
+            for redraw in range(5):  # two orthographic views may share no scene: redraw (as below)
+                try:
+                    P = random_relpose_problem(k0, k1, np.random.default_rng(args.seed0 + p + 1_000_000 * redraw),
+                                               50, sigma=1.0)
+                    break
+                except RuntimeError:
+                    redraws[0] += 1
+            else:
+                raise RuntimeError(f"{k0}/{k1}: no problem with a common view in 5 seeds")
             res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"])
             print(f"{k0 + '/' + k1:26s} refused: {not res} ({getattr(res, 'message', '')[:60]}...)")
             continue
