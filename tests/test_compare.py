@@ -272,6 +272,24 @@ reference = "refs/street.exr"
     assert read_exr(rep / "box-two-slit.exr")[0]["R"].shape == (H, W)
     bar = load_image(rep / "colorbar.png").codes
     assert tuple(bar[0, 0]) == (0, 0, 0) and tuple(bar[0, -1]) == (255, 255, 255)
+    # each case's picture is the fixture's: enlarged to >= 480 px, the colour bar and its numbers under the map
+    pic = load_image(rep / "box-two-slit.png").codes
+    assert pic.shape[1] >= 480 and pic.shape[0] > H * (pic.shape[1] // (3 * W)), pic.shape
+
+
+def test_comparison_picture_draws_the_colour_bar_and_its_numbers():
+    from renderer.products.regression.compare import comparison_picture
+
+    h, w = 12, 16
+    img = np.full((h, w, 3), 0.5)
+    pic, k = comparison_picture(img, img, np.linspace(0.0, 8.0, h * w).reshape(h, w), vmax=6.0)
+    assert k == 10 and pic.shape[1] == 3 * w * k  # 480 / (3 * 16) = 10: enlarged to the minimum width
+    bar_h = max(8, h * k // 10)
+    bar = pic[h * k + 2:h * k + 2 + bar_h, 2 * w * k:]
+    assert tuple(bar[0, 0]) == (0, 0, 0) and tuple(bar[0, -1]) == (255, 255, 255)  # 0 ... vmax
+    labels = pic[h * k + 2 + bar_h:]
+    assert (labels[:, 2 * w * k:] == 230).any()  # the numbers under the bar
+    assert not (labels[:, :w * k] == 230).any()  # nothing under the test image
 
 
 def test_pytest_plugin(pytester, monkeypatch):

@@ -21,7 +21,7 @@ from .stats import POOLED_BLOCK, POOLED_CLIP, RGB_TO_XYZ, pooled_test, rgb_to_xy
 __all__ = ["CRITERIA", "DEFAULT_CRITERION", "flip_arrays", "Image", "CompareResult", "load_image", "compare",
            "compare_files", "heatmap", "DEFAULT_ALPHA",
            "DEFAULT_PSNR", "DEFAULT_PSNR_8BIT", "DEFAULT_REL_MSE", "QUANTIZATION_MSE", "REPORT_TOOL", "report_paths",
-           "heatmap_with_legend",
+           "heatmap_with_legend", "comparison_picture",
            "render_settings", "settings_differences"]
 
 DEFAULT_ALPHA = 0.01
@@ -596,6 +596,58 @@ def _flip(test: Image, ref: Image, out_png: Path) -> dict[str, Any]:
     write_png(out_png, pic, linear=False, metadata={"Software": REPORT_TOOL})
     return {"mean": float(mean), "mode": mode, "map": str(out_png),
             "parameters": {k: (float(v) if isinstance(v, int | float) else str(v)) for k, v in params.items()}}
+
+
+#: A 3x5 pixel font for the colour bar's numbers (rows top to bottom, 3 bits each).
+_GLYPHS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7),
+           "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
+           "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "|": (2, 2, 2, 2, 2),
+           "z": (0, 7, 1, 2, 7), "=": (0, 7, 0, 7, 0), " ": (0, 0, 0, 0, 0)}
+
+
+def _text(t: str, scale: int) -> np.ndarray:
+    """``t`` in the 3x5 font, white on transparent: a (5 scale, 4 len(t) scale) bool mask."""
+    cols = []
+    for ch in t:
+        g = _GLYPHS.get(ch, _GLYPHS[" "])
+        m = np.array([[(row >> (2 - i)) & 1 for i in range(3)] + [0] for row in g], dtype=bool)
+        cols.append(m)
+    m = np.concatenate(cols, axis=1) if cols else np.zeros((5, 0), dtype=bool)
+    return np.repeat(np.repeat(m, scale, axis=0), scale, axis=1)
+
+
+def comparison_picture(img: np.ndarray, ref_rgb: np.ndarray, score: np.ndarray, vmax: float,
+             min_width: int = 480) -> tuple[np.ndarray, int]:
+    """test | reference | heat map of ``score`` (|z|), enlarged (nearest neighbour, by an integer factor ``k`` up
+    to 16 so the picture is at least ``min_width`` pixels wide), with a colour bar under the heat map and its
+    numbers drawn under the bar (0 at its left, ``vmax / 2`` in the middle, ``vmax`` at its right): the picture of
+    a failed fixture test, of the pytest report and of ``lincam regress``'s report.
+
+    Returns ``(image (H k + bar, 3 W k, 3) uint8, k)``.
+    """
+    H, W = score.shape
+    k = int(min(16, max(1, -(-min_width // (3 * W)))))
+
+    def big(a: np.ndarray) -> np.ndarray:
+        return np.repeat(np.repeat(a, k, axis=0), k, axis=1)
+
+    row = np.concatenate([big(to_srgb8(img)), big(to_srgb8(ref_rgb)), big(heatmap(score, vmax))], axis=1)
+    bar_h = max(8, (H * k) // 10)
+    bar = np.full((bar_h, 3 * W * k, 3), 34, dtype=np.uint8)
+    bar[:, 2 * W * k:] = heatmap(np.tile(np.linspace(0.0, vmax, W * k)[None, :], (bar_h, 1)), vmax)
+    gap = np.full((2, 3 * W * k, 3), 34, dtype=np.uint8)
+    # the bar's numbers under it: 0 at its left end, vmax at its right, the middle value in the middle
+    sc = max(1, min(4, (W * k) // 60))
+    lab = np.full((5 * sc + 4, 3 * W * k, 3), 34, dtype=np.uint8)
+    x0 = 2 * W * k
+    for text, where in (("|z| 0", "left"), (f"{vmax / 2:.1f}", "mid"), (f"{vmax:.1f}", "right")):
+        m = _text(text, sc)
+        w = m.shape[1]
+        x = {"left": x0 - 3 * 4 * sc if text.startswith("|") else x0, "mid": x0 + (W * k - w) // 2,
+             "right": 3 * W * k - w}[where]
+        x = max(0, min(x, 3 * W * k - w))
+        lab[2:2 + m.shape[0], x:x + w][m] = 230
+    return np.concatenate([row, gap, bar, lab], axis=0), k
 
 
 def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:

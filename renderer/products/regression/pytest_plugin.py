@@ -20,12 +20,12 @@ import scenes
 from cameras.atomic import write_text_atomic
 
 from ...errors import ImageIOError, RendererError, UnknownSceneError, UnusableInputError
-from ...pipeline.imageio import read_exr, to_srgb8, write_exr, write_png
+from ...pipeline.imageio import read_exr, write_exr, write_png
 from ...pipeline.limits import SEED_MAX, check_int, check_render_size
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
 from ...pipeline.scene import resolve_scene
 from ...plugins.variants import set_variant
-from .compare import CRITERIA, Image, compare, flip_arrays, heatmap, load_image, settings_differences
+from .compare import CRITERIA, Image, compare, comparison_picture, flip_arrays, load_image, settings_differences
 from .report import write_report
 from .stats import RGB_TO_XYZ
 from .suite import DEFAULTS, Case, render_case, update_reference
@@ -223,53 +223,6 @@ def _is_ours(p: Path) -> bool:
         return False
 
 
-#: A 3x5 pixel font for the colour bar's numbers (rows top to bottom, 3 bits each).
-_GLYPHS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7),
-           "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
-           "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "|": (2, 2, 2, 2, 2),
-           "z": (0, 7, 1, 2, 7), "=": (0, 7, 0, 7, 0), " ": (0, 0, 0, 0, 0)}
-
-
-def _text(t: str, scale: int) -> np.ndarray:
-    """``t`` in the 3x5 font, white on transparent: a (5 scale, 4 len(t) scale) bool mask."""
-    cols = []
-    for ch in t:
-        g = _GLYPHS.get(ch, _GLYPHS[" "])
-        m = np.array([[(row >> (2 - i)) & 1 for i in range(3)] + [0] for row in g], dtype=bool)
-        cols.append(m)
-    m = np.concatenate(cols, axis=1) if cols else np.zeros((5, 0), dtype=bool)
-    return np.repeat(np.repeat(m, scale, axis=0), scale, axis=1)
-
-
-def _picture(img: np.ndarray, ref_rgb: np.ndarray, score: np.ndarray, vmax: float,
-             min_width: int = 480) -> tuple[np.ndarray, int]:
-    """test | reference | heat map, enlarged (nearest neighbour) for small images, with a colour bar under the
-    heat map (0 at its left, ``vmax`` at its right)."""
-    H, W = score.shape
-    k = int(min(16, max(1, -(-min_width // (3 * W)))))
-
-    def big(a: np.ndarray) -> np.ndarray:
-        return np.repeat(np.repeat(a, k, axis=0), k, axis=1)
-
-    row = np.concatenate([big(to_srgb8(img)), big(to_srgb8(ref_rgb)), big(heatmap(score, vmax))], axis=1)
-    bar_h = max(8, (H * k) // 10)
-    bar = np.full((bar_h, 3 * W * k, 3), 34, dtype=np.uint8)
-    bar[:, 2 * W * k:] = heatmap(np.tile(np.linspace(0.0, vmax, W * k)[None, :], (bar_h, 1)), vmax)
-    gap = np.full((2, 3 * W * k, 3), 34, dtype=np.uint8)
-    # the bar's numbers under it: 0 at its left end, vmax at its right, the middle value in the middle
-    sc = max(1, min(4, (W * k) // 60))
-    lab = np.full((5 * sc + 4, 3 * W * k, 3), 34, dtype=np.uint8)
-    x0 = 2 * W * k
-    for text, where in (("|z| 0", "left"), (f"{vmax / 2:.1f}", "mid"), (f"{vmax:.1f}", "right")):
-        m = _text(text, sc)
-        w = m.shape[1]
-        x = {"left": x0 - 3 * 4 * sc if text.startswith("|") else x0, "mid": x0 + (W * k - w) // 2,
-             "right": 3 * W * k - w}[where]
-        x = max(0, min(x, 3 * W * k - w))
-        lab[2:2 + m.shape[0], x:x + w][m] = 230
-    return np.concatenate([row, gap, bar, lab], axis=0), k
-
-
 @pytest.fixture
 def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Callable:
     """Assert that a render matches its reference beyond Monte Carlo noise (the ``pooled`` z-test by default).
@@ -349,7 +302,7 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
             _fail(bad)
         ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
         vmax = 2 * res.thresholds["z"]
-        pic, k = _picture(img, ref_rgb, score, vmax)
+        pic, k = comparison_picture(img, ref_rgb, score, vmax)
         png = report_dir / f"{case.name}.png"
         js = report_dir / f"{case.name}.json"
         write_png(png, pic, linear=False)

@@ -30,9 +30,9 @@ from .compare import (
     CompareResult,
     Image,
     compare,
+    comparison_picture,
     heatmap,
     load_image,
-    side_by_side,
 )
 from .references import render_reference, write_reference
 from .stats import RGB_TO_XYZ
@@ -248,7 +248,9 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
 
 
 def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
-    """Render and compare one case; writes ``<name>.png`` (test | reference | |z|) and the test render
+    """Render and compare one case; writes ``<name>.png`` (test | reference | |z|, enlarged for small images,
+    the colour bar with its numbers under the heat map: :func:`~renderer.products.regression.compare.
+    comparison_picture`) and the test render
     ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable."""
     if not c.reference.exists():
         return None, f"missing reference {c.reference} (run with --update)"
@@ -264,7 +266,7 @@ def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
         return None, str(e)
     vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
     ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
-    write_png(out / f"{c.name}.png", side_by_side(img, ref_rgb, score, vmax), linear=False)
+    write_png(out / f"{c.name}.png", comparison_picture(img, ref_rgb, score, vmax)[0], linear=False)
     cam = c.camera_object()
     write_exr(out / f"{c.name}.exr", {"rgb": img}, {"camera": json.dumps(cam.to_dict()),
                                                    "settings": json.dumps(dict(c.settings, scene=c.scene))})
