@@ -105,6 +105,21 @@ class RenderSettings:
         settings.update({k: val for k, val in used.items() if k != "spp"})
         return settings
 
+    def tiled_header(self, scene: SceneSource, variant: str, *, tile: int, rfilter: str,
+                     sampler: str) -> dict[str, Any]:
+        """The ``settings`` of a tiled render (:func:`~renderer.pipeline.tiles.render_tiled`) of ``scene`` in
+        ``variant`` with tiles of ``tile`` pixels, the filter type ``rfilter`` and the sampler type ``sampler``
+        (its per-pixel seeding recorded as ``"implementation": "lincam_pixel"``), as the tiled EXR records them."""
+        spp = int(self.spp if self.spp is not None else DEFAULT_SPP)
+        settings = {"scene": scene.name, "spp": spp, "seed": int(self.seed), "variant": variant, "tile": int(tile),
+                    "integrator": self.integrator or {"type": "scene's"},
+                    "film": {"type": "hdrfilm", "rfilter": {"type": rfilter}},
+                    "sampler": {"type": sampler, "sample_count": spp, "implementation": "lincam_pixel"},
+                    "sensor_index": int(scene.sensor_index), "aovs": list(self.aovs), "lincam": cameras.__version__}
+        if scene.params:
+            settings["params"] = {k: str(x) for k, x in scene.params.items()}
+        return settings
+
 
 def default_camera(scene: str, kind: str, width: int | None = 256, height: int | None = 192, *,
                    sensor_index: int = 0, params: dict[str, Any] | None = None, **kw: Any) -> LinearCamera:

@@ -22,13 +22,12 @@ import mitsuba as mi
 import numpy as np
 import OpenImageIO as oiio
 
-import cameras
 from cameras import LinearCamera
 
 from ..errors import RendererError, WriteError
 from .imageio import _reason, atomic_path, exr_planes
 from .progress import Progress
-from .render import film_channels
+from .render import RenderSettings, film_channels
 from .scene import SceneSource, resolve_scene
 
 __all__ = ["render_tiled", "render_full_pixel_seeded", "tiles", "tile_settings"]
@@ -118,12 +117,8 @@ def render_tiled(scene: str | SceneSource, camera: LinearCamera, out: str | Path
     tile = min(int(tile), max(W, H))  # a tile larger than the image is the image (its buffer is tile x tile)
     crops = tiles(W, H, tile)
 
-    settings = {"scene": scene.name, "spp": int(spp), "seed": int(seed), "variant": mi.variant(), "tile": int(tile),
-                "integrator": integrator or {"type": "scene's"}, "film": {"type": "hdrfilm", "rfilter": {"type": f}},
-                "sampler": {"type": smp, "sample_count": int(spp), "implementation": "lincam_pixel"},
-                "sensor_index": int(scene.sensor_index), "aovs": list(aovs), "lincam": cameras.__version__}
-    if scene.params:
-        settings["params"] = {k: str(x) for k, x in scene.params.items()}
+    settings = RenderSettings(spp=int(spp), seed=int(seed), aovs=tuple(aovs), integrator=integrator).tiled_header(
+        scene, mi.variant(), tile=tile, rfilter=f, sampler=smp)
     full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
 
     bar = Progress(len(crops), "tiles", enabled=progress is not False, stream=stream)
