@@ -617,13 +617,28 @@ def _text(t: str, scale: int) -> np.ndarray:
 
 
 def comparison_picture(img: np.ndarray, ref_rgb: np.ndarray, score: np.ndarray, vmax: float,
-             min_width: int = 480) -> tuple[np.ndarray, int]:
-    """test | reference | heat map of ``score`` (|z|), enlarged (nearest neighbour, by an integer factor ``k`` up
+                       min_width: int = 480) -> tuple[np.ndarray, int]:
+    """test | reference | heat map of ``score`` (``|z|``), enlarged (nearest neighbour, by an integer factor ``k`` up
     to 16 so the picture is at least ``min_width`` pixels wide), with a colour bar under the heat map and its
     numbers drawn under the bar (0 at its left, ``vmax / 2`` in the middle, ``vmax`` at its right): the picture of
     a failed fixture test, of the pytest report and of ``lincam regress``'s report.
 
-    Returns ``(image (H k + bar, 3 W k, 3) uint8, k)``.
+    Parameters
+    ----------
+    img, ref_rgb : (H, W, 3) array_like
+        The test render and the reference, linear RGB (shown as sRGB).
+    score : (H, W) array_like
+        The per-pixel score of :func:`compare` (``|z|`` for the z-tests).
+    vmax : float
+        The score shown white (black is 0).
+    min_width : int, optional
+        The picture's minimum width in pixels (default 480).
+
+    Returns
+    -------
+    picture : (H k + bar, 3 W k, 3) uint8 ndarray
+    k : int
+        The enlargement factor.
     """
     H, W = score.shape
     k = int(min(16, max(1, -(-min_width // (3 * W)))))

@@ -248,7 +248,7 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
 
 
 def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
-    """Render and compare one case; writes ``<name>.png`` (test | reference | |z|, enlarged for small images,
+    """Render and compare one case; writes ``<name>.png`` (test | reference | ``|z|``, enlarged for small images,
     the colour bar with its numbers under the heat map: :func:`~renderer.products.regression.compare.
     comparison_picture`) and the test render
     ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable."""
