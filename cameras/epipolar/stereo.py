@@ -235,7 +235,8 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
     (each slit of one meets both slits of the other); two oblique cameras with maps ``diag(S, S)`` and
     ``diag(S, -S)``, ``S = [[0, -1], [1, 0]]`` (left and right Clifford parallels; the epipolar surfaces are
     ``x^2 + y^2 = t (z^2 + w^2)``), oblique pairs of the kind Pajdla studied. Such pairs are compatible
-    (``family="quadrics"``) but no plane retina turns their surfaces into rows: :func:`rectify` refuses them.
+    (``family="quadrics"``) but no plane retina turns their surfaces into rows: :func:`rectify` refuses them,
+    :func:`~cameras.epipolar.quadric.rectify_quadrics` resamples them.
 
     Seitz and Kim show that the epipolar surfaces of a compatible pair are doubly ruled; planes holding a pencil of
     rays of a two-slit (pencil, pinhole) camera contain a slit (the axis, the centre), so the planes families are
@@ -372,8 +373,8 @@ def stereo_compatible(cam0: LinearCamera, cam1: LinearCamera, *, rtol: float = D
         return result(True, "quadrics", case, None,
                       how + "the rays of camera 1 meeting a ray of camera 0 are all met by a regulus of camera-0 rays "
                       f"(second singular value {ratio:.2g} of the first): the epipolar surfaces are doubly ruled "
-                      "quadrics, not planes (no linear rectification; a resampling by the surface parameter would "
-                      "be needed)")
+                      "quadrics, not planes (no linear rectification; cameras.epipolar.rectify_quadrics resamples "
+                      "both views through a plane)")
     if ratio < 1e-3:
         return result(False, None, pair, None, "; ".join(why_not) + f"; close to a doubly ruled quadric family "
                       f"(singular value ratio {ratio:.2g}, between the tolerance {quad_tol:.1g} and 1e-3): "
