@@ -162,3 +162,23 @@ def test_bad_arguments_name_themselves() -> None:
     rect = rectify_quadrics(c0, c1, depth=6.0)
     with pytest.raises(cameras.CameraError, match="`view`: expected 0 or 1"):
         rect.rays(2, [[1.0, 1.0]])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_clifford_pairs_rectify_exactly(seed: int) -> None:
+    """Over the family: axis distance, stretch, offset, retina size, plane depth and placement drawn at random."""
+    rng = np.random.default_rng(100 + seed)
+    r0 = rng.uniform(1.5, 6)
+    c0, c1, _ = clifford_pair(random_rigid(rng), r0=r0, k=rng.uniform(3, 60), b=rng.uniform(0.1, 1.5),
+                              extent=rng.uniform(0.3, 1.2) * r0 / 1.5)
+    depth = rng.uniform(2, 15)
+    rect = rectify_quadrics(c0, c1, depth=depth)
+    X = _points(c0, 300, 0.5, depth, seed)
+    a, b = rect.rectified_coordinates(0, X), rect.rectified_coordinates(1, X)
+    ok = np.isfinite(a).all(1) & np.isfinite(b).all(1)
+    assert ok.mean() > 0.9 and np.max(np.abs(a[ok, 1] - b[ok, 1])) <= 1e-9
+    px = np.stack(np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5), -1).reshape(-1, 2)
+    P = rect.plane_points(px)
+    fin = np.isfinite(P).all(1)
+    assert fin.mean() > 0.99
+    assert np.max(np.abs(rect.rectified_coordinates(0, P[fin]) - px[fin])) <= 1e-7
