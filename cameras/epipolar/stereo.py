@@ -699,8 +699,8 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
         raise CameraError(f"`cam0`, `cam1`: not a stereo-compatible pair ({comp.case}): {comp.reason}")
     if comp.family != "planes":
         raise CameraError(f"`cam0`, `cam1`: compatible through {comp.family} ({comp.case}), whose epipolar surfaces "
-                          "are not planes: no plane retina turns them into rows (a resampling by the surface "
-                          "parameter would be needed, which lincam does not do)")
+                          "are not planes: no plane retina turns them into rows (cameras.epipolar.rectify_quadrics "
+                          "resamples both views through a plane instead)")
     xi = comp.line
     d, m = xi[:3], xi[3:]
     n_sum = cam0.normal + cam1.normal
