@@ -209,6 +209,16 @@ def test_compare_refuses_other_settings(tmp_path, capsys):
     write_exr(tmp_path / "v.exr", {"rgb": np.stack([ch[c] for c in "RGB"], axis=2)},
               {"camera": meta["camera"], "settings": json.dumps(dict(st, variant="cuda_ad_rgb"))})
     refused([tmp_path / "v.exr", tmp_path / "p.exr"], "variant (test cuda_ad_rgb, reference llvm_ad_rgb)")
+    # another integrator between two renders (a review found direct vs path at 47 dB called SAME): refused
+    assert main(["render", "cornell-box", "--camera", "pinhole", *flags, "--integrator", "direct",
+                 "--out", str(tmp_path / "d.exr")]) == 0
+    capsys.readouterr()
+    refused([tmp_path / "d.exr", tmp_path / "p.exr"], 'integrator (test {"type": "direct"}, reference',
+            '"type": "path"')
+    # against a reference (its own moment integrator wraps the scene's) the integrator is not compared
+    assert main(["compare", str(tmp_path / "d.exr"), str(refs / "cornell-box-pinhole.exr"),
+                 "--out", str(tmp_path / "r3")]) == 1
+    assert "DIFFERENT" in capsys.readouterr().out
     # --ignore-settings compares anyway: the two-slit picture is DIFFERENT (exit 1), not refused
     assert main(["compare", str(tmp_path / "t.exr"), str(refs / "cornell-box-pinhole.exr"), "--ignore-settings",
                  "--out", str(tmp_path / "r2")]) == 1
@@ -261,6 +271,7 @@ reference = "refs/street.exr"
     assert main(["regress", str(tmp_path / "suite.toml")]) == 1
     out = capsys.readouterr().out
     assert "DIFFERENT" in out and "[1/2  50%, ETA" in out and "[2/2 100%] street-pencil: same" in out, out
+    assert "settings differ: camera (test two-slit, reference two-slit, another pose or retina)" in out, out
     # the HTML report: a summary, column headers, links to both EXRs (which exist), the colour bar
     rep = tmp_path / "regress-report"
     page = (rep / "index.html").read_text()
@@ -275,6 +286,14 @@ reference = "refs/street.exr"
     # each case's picture is the fixture's: enlarged to >= 480 px, the colour bar and its numbers under the map
     pic = load_image(rep / "box-two-slit.png").codes
     assert pic.shape[1] >= 480 and pic.shape[0] > H * (pic.shape[1] // (3 * W)), pic.shape
+    # the headers are compared as compare and the fixture do: a reference of another camera is no pass, whatever
+    # its pixels say (a review found a pencil reference accepted for a two-slit test)
+    cameras.save_camera(cam, tmp_path / "cam.json")
+    (tmp_path / "refs" / "box.exr").write_bytes((tmp_path / "refs" / "street.exr").read_bytes())
+    assert main(["regress", str(tmp_path / "suite.toml")]) == 1  # street's reference: another scene and camera
+    out = capsys.readouterr().out
+    assert re.search(r"box-two-slit\s+DIFFERENT\s+settings differ: camera \(test two-slit, reference pencil\)",
+                     out), out
 
 
 def test_comparison_picture_draws_the_colour_bar_and_its_numbers():

@@ -424,7 +424,7 @@ def _check_report_path(p: Path, inputs: list[Path]) -> None:
 
 def render_settings(im: Image) -> dict[str, Any]:
     """What an image's header says was rendered: ``camera`` (its dict), ``size`` (W, H), ``filter``,
-    ``sampler``, ``spp``, ``variant`` (each only when known).
+    ``sampler``, ``spp``, ``variant``, ``integrator`` (its dict as sorted JSON; each only when known).
 
     A lincam mean/variance reference without ``lincam:settings`` (written before the header carried them)
     counts as box-filtered: every reference is rendered with one
@@ -455,6 +455,10 @@ def render_settings(im: Image) -> dict[str, Any]:
         out["spp"] = im.spp
     if "variant" in st:
         out["variant"] = str(st["variant"])
+    integ = st.get("integrator")
+    # "scene's" (an old tiled header) says nothing; "moment" is a reference's own (it wraps the scene's)
+    if isinstance(integ, dict) and integ.get("type") not in (None, "scene's", "moment"):
+        out["integrator"] = json.dumps(integ, sort_keys=True)
     return out
 
 
@@ -474,8 +478,8 @@ def _same_camera(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 def settings_differences(test: Image, ref: Image) -> list[str]:
     """What differs between the renders' headers, each as ``"what (test X, reference Y)"``: camera, size,
-    filter, spp (only between two renders; a reference has its own sample count), variant. A setting missing
-    from either header is not compared."""
+    filter, spp and integrator (these two only between two renders: a reference has its own sample count and
+    its moment integrator), variant. A setting missing from either header is not compared."""
     a, b = render_settings(test), render_settings(ref)
     out = []
     if a["size"] != b["size"]:
@@ -483,8 +487,8 @@ def settings_differences(test: Image, ref: Image) -> list[str]:
     if "camera" in a and "camera" in b and not _same_camera(a["camera"], b["camera"]):
         ta, tb = a["camera"].get("type", "camera"), b["camera"].get("type", "camera")
         out.append(f"camera (test {ta}, reference {tb}{'' if ta != tb else ', another pose or retina'})")
-    for key in ("filter", "spp", "variant"):
-        if key == "spp" and (test.var is not None or ref.var is not None):
+    for key in ("filter", "spp", "variant", "integrator"):
+        if key in ("spp", "integrator") and (test.var is not None or ref.var is not None):
             continue
         if key in a and key in b and a[key] != b[key]:
             out.append(f"{key} (test {a[key]}, reference {b[key]})")
@@ -499,7 +503,7 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     """Compare two image files; write ``<out>.compare.png`` (heat map) and ``<out>.compare.json`` (report).
 
     The headers are compared first (:func:`settings_differences`): renders of another camera, size, filter,
-    sample count or variant are refused (:class:`UnusableInputError` saying what differs) unless
+    sample count, variant or integrator are refused (:class:`UnusableInputError` saying what differs) unless
     ``ignore_settings``; images of different sizes are refused even then.
 
     ``ref_var`` is an EXR with the per-sample variance (``R, G, B`` or ``var.*``) in the reference's space.

@@ -22,13 +22,13 @@ from cameras.atomic import write_text_atomic
 from ...errors import ImageIOError, RendererError, UnknownSceneError, UnusableInputError
 from ...pipeline.imageio import read_exr, write_exr, write_png
 from ...pipeline.limits import SEED_MAX, check_int, check_render_size
-from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, default_camera
+from ...pipeline.render import default_camera
 from ...pipeline.scene import resolve_scene
 from ...plugins.variants import set_variant
 from .compare import CRITERIA, Image, compare, comparison_picture, flip_arrays, load_image, settings_differences
 from .report import write_report
 from .stats import RGB_TO_XYZ
-from .suite import DEFAULTS, Case, render_case, update_reference
+from .suite import DEFAULTS, Case, case_meta, render_case, update_reference
 
 __all__ = ["pytest_addoption", "pytest_configure", "pytest_sessionfinish", "lincam_image_regression",
            "reference_path", "resolve_input", "check_settings", "obtained_path", "OBTAINED_TAG"]
@@ -207,15 +207,6 @@ def _load_reference(path: Path) -> Image:
     return ref
 
 
-def _test_meta(case: Case, cam: cameras.LinearCamera, variant: str) -> dict[str, str]:
-    n = int(case.settings["spp"])
-    settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["seed"]), "variant": variant,
-                "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
-                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}}
-    return {"camera": json.dumps(cam.to_dict()), "spp": str(n), "settings": json.dumps(settings),
-            "obtained": OBTAINED_TAG}
-
-
 def _is_ours(p: Path) -> bool:
     try:
         return read_exr(p)[1].get("obtained") == OBTAINED_TAG
@@ -291,7 +282,7 @@ def lincam_image_regression(request: pytest.FixtureRequest, tmp_path_factory: py
             _fail(f"{case.name}: size differs: test {cam.width}x{cam.height}, reference {rw}x{rh} ({path}); "
                   "recreate the reference with --lincam-update-refs")
         img = render_case(case)
-        test = Image(img, meta=_test_meta(case, cam, mi.variant()))
+        test = Image(img, meta=dict(case_meta(case, cam, mi.variant()), obtained=OBTAINED_TAG))
         diffs = settings_differences(test, ref)
         try:
             res, score = compare(test, ref, spp=int(s["spp"]), alpha=float(s["alpha"]), criterion=str(s["criterion"]))

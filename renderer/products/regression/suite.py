@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
 import os
@@ -33,6 +34,7 @@ from .compare import (
     comparison_picture,
     heatmap,
     load_image,
+    settings_differences,
 )
 from .references import render_reference, write_reference
 from .stats import RGB_TO_XYZ
@@ -186,6 +188,17 @@ def render_case(case: Case, spp: int | None = None, seed: int | None = None) -> 
     return film_channels(sc.sensors()[0].film())["rgb"]
 
 
+def case_meta(case: Case, cam: cameras.LinearCamera, variant: str) -> dict[str, str]:
+    """The header of a case's test render (:func:`render_case`): camera, spp and settings as a render records
+    them (box filter, independent sampler), for :func:`~renderer.products.regression.compare.settings_differences`
+    against the reference's."""
+    n = int(case.settings["spp"])
+    settings = {"scene": case.scene, "spp": n, "seed": int(case.settings["seed"]), "variant": variant,
+                "film": {"type": "hdrfilm", "rfilter": {"type": DEFAULT_FILTER}},
+                "sampler": {"type": DEFAULT_SAMPLER, "sample_count": n}}
+    return {"camera": json.dumps(cam.to_dict()), "spp": str(n), "settings": json.dumps(settings)}
+
+
 def update_reference(case: Case) -> Path:
     """Render the case's mean, per-sample variance and third moment
     (:func:`~renderer.products.regression.references.render_reference`) and write the reference atomically."""
@@ -251,7 +264,9 @@ def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
     """Render and compare one case; writes ``<name>.png`` (test | reference | ``|z|``, enlarged for small images,
     the colour bar with its numbers under the heat map: :func:`~renderer.products.regression.compare.
     comparison_picture`) and the test render
-    ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable."""
+    ``<name>.exr`` into ``out``. ``(None, reason)`` when the case is unusable (a missing, unreadable or other-size
+    reference). A reference whose header says another camera, filter or variant is DIFFERENT whatever the pixels
+    say, the message naming what differs (as the pytest fixture)."""
     if not c.reference.exists():
         return None, f"missing reference {c.reference} (run with --update)"
     try:
@@ -259,18 +274,22 @@ def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
     except ImageIOError as e:
         return None, str(e)
     img = render_case(c)
+    cam = c.camera_object()
+    test = Image(img, meta=case_meta(c, cam, mi.variant()))
+    diffs = settings_differences(test, ref)  # as the fixture: a reference of another camera... is no pass
     try:
-        res, score = compare(Image(img), ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
+        res, score = compare(test, ref, spp=int(c.settings["spp"]), alpha=float(c.settings["alpha"]),
                              criterion=str(c.settings["criterion"]))
     except ImageIOError as e:
         return None, str(e)
+    if diffs:
+        res = dataclasses.replace(res, same=False)
     vmax = 2 * res.thresholds["z"] if res.method == "z-test" else 1.0
     ref_rgb = ref.rgb @ np.linalg.inv(RGB_TO_XYZ).T if ref.space == "xyz" else ref.rgb
     write_png(out / f"{c.name}.png", comparison_picture(img, ref_rgb, score, vmax)[0], linear=False)
-    cam = c.camera_object()
     write_exr(out / f"{c.name}.exr", {"rgb": img}, {"camera": json.dumps(cam.to_dict()),
                                                    "settings": json.dumps(dict(c.settings, scene=c.scene))})
-    return res, res.summary()
+    return res, (f"settings differ: {'; '.join(diffs)}; " if diffs else "") + res.summary()
 
 
 def _write_html(path: Path, rows: list, out: Path | None = None) -> None:
