@@ -69,6 +69,9 @@ def test_cli_tile_is_the_untiled_render_of_the_same_flags(kind, tmp_path):
     for st in (su, stt):
         assert st["film"]["rfilter"]["type"] == "box" and st["sampler"]["type"] == "independent", st
     assert su["spp"] == stt["spp"] == 8 and su["seed"] == stt["seed"] == 5
+    # the tiled header says what was rendered as the untiled one does: the integrator and the film's size
+    assert stt["integrator"] == su["integrator"] == {"type": "path", "max_depth": 8}, (stt, su)
+    assert (stt["film"]["width"], stt["film"]["height"]) == (su["film"]["width"], su["film"]["height"]) == (72, 40)
     # an untiled render of another seed differs (the comparison can fail)
     assert main(flags[:-3] + ["--seed", "6", "--quiet", "--out", str(tmp_path / "v.exr")]) == 0
     assert np.abs(_rgb(tmp_path / "v.exr")[0] - t).max() > 1e-3

@@ -105,15 +105,23 @@ class RenderSettings:
         settings.update({k: val for k, val in used.items() if k != "spp"})
         return settings
 
-    def tiled_header(self, scene: SceneSource, variant: str, *, tile: int, rfilter: str,
-                     sampler: str) -> dict[str, Any]:
+    def tiled_header(self, scene: SceneSource, variant: str, *, tile: int, rfilter: str, sampler: str,
+                     integrator: dict[str, Any] | None = None, size: tuple[int, int] | None = None
+                     ) -> dict[str, Any]:
         """The ``settings`` of a tiled render (:func:`~renderer.pipeline.tiles.render_tiled`) of ``scene`` in
         ``variant`` with tiles of ``tile`` pixels, the filter type ``rfilter`` and the sampler type ``sampler``
-        (its per-pixel seeding recorded as ``"implementation": "lincam_pixel"``), as the tiled EXR records them."""
+        (its per-pixel seeding recorded as ``"implementation": "lincam_pixel"``), as the tiled EXR records them:
+        ``integrator`` the one the tiles' load used (:meth:`~renderer.pipeline.scene.SceneSource.load`; default:
+        this request's, else ``{"type": "scene's"}``), ``size`` the whole image's ``(width, height)``."""
         spp = int(self.spp if self.spp is not None else DEFAULT_SPP)
+        film: dict[str, Any] = {"type": "hdrfilm"}
+        if size is not None:
+            film.update(width=int(size[0]), height=int(size[1]), pixel_format="rgb" if not self.aovs else "rgba",
+                        component_format="float32")
+        film["rfilter"] = {"type": rfilter}
         settings = {"scene": scene.name, "spp": spp, "seed": int(self.seed), "variant": variant, "tile": int(tile),
-                    "integrator": self.integrator or {"type": "scene's"},
-                    "film": {"type": "hdrfilm", "rfilter": {"type": rfilter}},
+                    "integrator": integrator or self.integrator or {"type": "scene's"},
+                    "film": film,
                     "sampler": {"type": sampler, "sample_count": spp, "implementation": "lincam_pixel"},
                     "sensor_index": int(scene.sensor_index), "aovs": list(self.aovs), "lincam": cameras.__version__}
         if scene.params:

@@ -78,13 +78,13 @@ def _scene(scene: SceneSource, camera: LinearCamera, crop: tuple[int, int, int, 
     sc_dict_sampler = {"type": "lincam_pixel", "sample_count": int(spp), "seed": int(base_seed),
                        "film_width": camera.width, "crop_x": crop[0], "crop_y": crop[1], "crop_w": crop[2]}
     return scene.load(camera, spp=spp, seed=0, crop=crop, rfilter={"type": "box"}, sampler_dict=sc_dict_sampler,
-                      integrator=integrator, aovs=aovs)[0]
+                      integrator=integrator, aovs=aovs)
 
 
 def render_full_pixel_seeded(scene: str | SceneSource, camera: LinearCamera, *, spp: int, seed: int = 0) -> np.ndarray:
     """The untiled render with the same sampler and filter as :func:`render_tiled` (for comparisons); for a
     standard scene it equals the untiled ``render`` with lincam's defaults (box, independent) and ``seed``."""
-    sc = _scene(resolve_scene(scene), camera, (0, 0, camera.width, camera.height), spp, seed)
+    sc = _scene(resolve_scene(scene), camera, (0, 0, camera.width, camera.height), spp, seed)[0]
     mi.render(sc, spp=spp, seed=seed)
     return film_channels(sc.sensors()[0].film())["rgb"]
 
@@ -117,8 +117,7 @@ def render_tiled(scene: str | SceneSource, camera: LinearCamera, out: str | Path
     tile = min(int(tile), max(W, H))  # a tile larger than the image is the image (its buffer is tile x tile)
     crops = tiles(W, H, tile)
 
-    settings = RenderSettings(spp=int(spp), seed=int(seed), aovs=tuple(aovs), integrator=integrator).tiled_header(
-        scene, mi.variant(), tile=tile, rfilter=f, sampler=smp)
+    rs = RenderSettings(spp=int(spp), seed=int(seed), aovs=tuple(aovs), integrator=integrator)
     full = np.zeros((H, W, 3), dtype=np.float32) if keep else None
 
     bar = Progress(len(crops), "tiles", enabled=progress is not False, stream=stream)
@@ -127,13 +126,15 @@ def render_tiled(scene: str | SceneSource, camera: LinearCamera, out: str | Path
     try:
         o = None
         for x, y, w, h in crops:
-            sc = _scene(scene, camera, (x, y, w, h), spp, base, integrator, tuple(aovs))
+            sc, used = _scene(scene, camera, (x, y, w, h), spp, base, integrator, tuple(aovs))
             mi.render(sc, spp=spp, seed=seed)
             chans = film_channels(sc.sensors()[0].film())
             del sc
             names, data = exr_planes(chans)
             img = chans["rgb"].astype(np.float32)
             if o is None and tmp is not None:  # opened after the first tile: its planes name the channels
+                settings = rs.tiled_header(scene, mi.variant(), tile=tile, rfilter=f, sampler=smp,
+                                           integrator=used["integrator"], size=(W, H))
                 spec = oiio.ImageSpec(W, H, len(names), "float")
                 spec.channelnames = tuple(names)
                 spec.tile_width = spec.tile_height = int(tile)

@@ -456,6 +456,8 @@ def render_settings(im: Image) -> dict[str, Any]:
     if "variant" in st:
         out["variant"] = str(st["variant"])
     integ = st.get("integrator")
+    if isinstance(integ, dict) and integ.get("type") == "aov":  # AOVs beside the image: the RGB is the inner one's
+        integ = integ.get("integrator", {"type": "path"})
     # "scene's" (an old tiled header) says nothing; "moment" is a reference's own (it wraps the scene's)
     if isinstance(integ, dict) and integ.get("type") not in (None, "scene's", "moment"):
         out["integrator"] = json.dumps(integ, sort_keys=True)
