@@ -280,3 +280,20 @@ def test_a_camera_file_named_toml_is_refused_before_writing_json_into_it(tmp_pat
     with pytest.raises(cameras.CameraFileError, match="name it .json"):
         cameras.save_camera(make_camera("pinhole"), out)
     assert not out.exists()
+
+
+def test_the_header_records_the_samples_drawn(tmp_path, capsys):
+    """A stratified sampler draws a square number of samples (8 -> 9), the low-discrepancy one a power of two
+    (6 -> 16): the header and the output line say what was drawn, and the requested count beside it."""
+    from renderer.pipeline.imageio import read_exr as _read_exr
+
+    flags = ["render", "cornell-box", "--camera", "pinhole", "--width", "24", "--height", "16", "--quiet",
+             "--sampler", "stratified"]
+    assert main(flags + ["--spp", "8", "--out", str(tmp_path / "s8.exr")]) == 0
+    assert "24x16, 9 spp, path, stratified sampler" in capsys.readouterr().out
+    assert main(flags + ["--spp", "9", "--out", str(tmp_path / "s9.exr")]) == 0
+    (c8, m8), (c9, m9) = _read_exr(tmp_path / "s8.exr"), _read_exr(tmp_path / "s9.exr")
+    st8, st9 = json.loads(m8["settings"]), json.loads(m9["settings"])
+    assert (st8["spp"], st8["spp_requested"], st8["sampler"]["sample_count"]) == (9, 8, 9)
+    assert st9["spp"] == 9 and "spp_requested" not in st9
+    assert all(np.array_equal(c8[k], c9[k]) for k in "RGB")  # the same 9 samples

@@ -362,6 +362,11 @@ def render_scene(scene: SceneSource, camera: LinearCamera, rs: RenderSettings, *
                          "crop_x": int(x), "crop_y": int(y), "crop_w": int(w), "spp_total": int(n)}
     sc, used = scene.load(camera, spp=rs.spp, seed=seed, aovs=rs.aovs, integrator=rs.integrator, crop=crop,
                           rfilter=rs.rfilter, sampler=rs.sampler, sampler_dict=pixel_sampler)
+    asked = int(n)
+    if len(plan) == 1:  # stratified samplers round up to a square, ldsampler to a power of two: record what is drawn
+        n = int(sc.sensors()[0].sampler().sample_count())
+        if n != asked:
+            used = dict(used, sampler=dict(used.get("sampler", {}), sample_count=n))
     label = f"render {scene.label} {camera.type} {camera.width}x{camera.height} {n} spp"
     try:
         if len(plan) == 1:
@@ -377,6 +382,8 @@ def render_scene(scene: SceneSource, camera: LinearCamera, rs: RenderSettings, *
     except RuntimeError as e:
         raise RendererError(f"rendering {scene.name!r} failed: {str(e).strip().splitlines()[-1][:400]}") from None
     settings = rs.header(scene, n, v, used)
+    if n != asked:
+        settings["spp_requested"] = asked
     if len(plan) > 1:  # recorded as what it equals: the one-pass independent sampler of this seed
         settings["sampler"] = {"type": "independent", "sample_count": int(n), "seed": int(base),
                                "implementation": "lincam_pixel"}
