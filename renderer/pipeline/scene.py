@@ -82,6 +82,10 @@ def check_aovs(aovs: tuple[str, ...] | list[str]) -> tuple[str, ...]:
     bad = [a for a in aovs if a not in AOV_TYPES]
     if bad:
         raise RendererError(f"`aov`: unknown AOV {bad[0]!r}; valid: {', '.join(AOV_TYPES)}")
+    twice = sorted({a for a in aovs if list(aovs).count(a) > 1})
+    if twice:
+        raise RendererError(f"`aov`: {', '.join(map(repr, twice))} given twice (each AOV is one set of channels); "
+                            f"got {', '.join(aovs)}")
     return tuple(aovs)
 
 

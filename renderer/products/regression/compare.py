@@ -77,11 +77,19 @@ def _srgb_to_linear(x: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
 
 
-def load_image(path: str | Path) -> Image:
-    """Read an EXR (``R, G, B``; or lincam references: ``mean.*`` and ``var.*``) or an 8-bit PNG/JPEG (sRGB)."""
+def _image_file(path: str | Path) -> Path:
+    """``path`` as a Path when it is a regular file; else :class:`ImageIOError` saying what it is."""
     p = Path(path)
     if not p.is_file():
-        raise ImageIOError(f"{p}: no such image file")
+        what = ("no such image file" if not p.exists() and not p.is_symlink() else
+                "a folder, not an image file" if p.is_dir() else "not a regular file (a device, FIFO or socket)")
+        raise ImageIOError(f"{p}: {what}")
+    return p
+
+
+def load_image(path: str | Path) -> Image:
+    """Read an EXR (``R, G, B``; or lincam references: ``mean.*`` and ``var.*``) or an 8-bit PNG/JPEG (sRGB)."""
+    p = _image_file(path)
     if p.suffix.lower() in (".png", ".jpg", ".jpeg"):
         try:
             pix, _ = read_pixels(p, "uint8")
@@ -519,6 +527,8 @@ def compare_files(test_path: str | Path, ref_path: str | Path, *, ref_var: str |
     _check_options(alpha, criterion, psnr_min, rel_mse_max, spp)
     if metric not in (None, "flip"):
         raise UnusableInputError(f"`metric`: expected 'flip' or none, got {metric!r}")
+    for p in [test_path, ref_path] + ([ref_var] if ref_var is not None else []):
+        _image_file(p)  # what each input is, before any name is made from it
     diff_png, report = report_paths(test_path, out)
     flip_png = diff_png.with_name(diff_png.name.replace(".compare.png", ".flip.png")) if metric else None
     inputs = [Path(test_path), Path(ref_path)] + ([Path(ref_var)] if ref_var is not None else [])
