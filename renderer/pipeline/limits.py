@@ -123,3 +123,16 @@ def check_choice(value: object, what: str, choices: tuple | list) -> str:
     if not isinstance(value, str) or value not in choices:
         raise RendererError(f"{what}: expected one of {', '.join(map(str, choices))}, got {value!r}")
     return value
+
+
+def check_out_folder(path: str | os.PathLike, what: str) -> Path:
+    """``path`` as a Path when it is a folder or does not exist yet; else :class:`RendererError` in one line
+    (before any work: a file, device or FIFO where an output folder goes)."""
+    p = Path(path)
+    if str(path) == "":
+        raise RendererError(f"`{what}`: expected a folder name, got ''")
+    if (p.exists() or p.is_symlink()) and not p.is_dir():
+        kind = "a symbolic link" if p.is_symlink() else ("a file" if p.is_file() else "a device, FIFO or socket")
+        raise RendererError(f"`{what}`: {p} is {kind}, not a folder (the outputs go into a folder)")
+    return p
+

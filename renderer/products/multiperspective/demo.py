@@ -16,6 +16,7 @@ from cameras.atomic import write_text_atomic
 
 from ...errors import RendererError, UnknownSceneError
 from ...pipeline.check import check_scene
+from ...pipeline.limits import check_out_folder
 from ...pipeline.progress import Progress
 from ...pipeline.render import RenderResult, film_channels, save_result
 from ...pipeline.scene import resolve_scene
@@ -33,6 +34,7 @@ def run_demo(out: Path = Path("outputs/demo"), width: int = 192, height: int = 1
              variant: str | None = None, stream=None) -> int:  # noqa: ANN001 - a text stream
     """Render, check and tile; returns 0 when every check passes, 1 otherwise."""
     stream = stream or sys.stdout
+    out = check_out_folder(out, "--out")
     scene_names = list(scene_names or DEMO_SCENES)
     kinds = list(kinds or cameras.VIEW_KINDS)
     resolved = [resolve_scene(s) for s in scene_names]

@@ -19,6 +19,7 @@ import scenes
 from ...errors import RendererError
 from ...pipeline.check import cast_pixel_centres
 from ...pipeline.imageio import write_exr, write_png
+from ...pipeline.limits import check_out_folder
 from ...pipeline.progress import Progress
 from ...pipeline.render import default_camera, film_channels, render
 from ...pipeline.scene import SceneSource, resolve_scene
@@ -122,6 +123,7 @@ def make_gallery(out: Path = Path("outputs/gallery"), *, spp: int = 128, stream:
     """The gallery: two-slit, pencil and oblique views of the checker room, a pushbroom street, a cubist
     Cornell box and a faux-animation strip; each as a PNG plus ``gallery.png`` (all of them)."""
     stream = stream or sys.stdout
+    out = check_out_folder(out, "--out")
     t0 = time.perf_counter()
     items: list[tuple[str, np.ndarray]] = []
     for kind in ("two-slit", "pencil", "oblique"):

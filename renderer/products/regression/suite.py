@@ -20,7 +20,14 @@ from cameras.camfile import read_data_file, write_text_atomic
 
 from ...errors import ImageIOError, RendererError
 from ...pipeline.imageio import write_exr, write_png
-from ...pipeline.limits import SEED_MAX, check_choice, check_inside, check_int, check_render_size
+from ...pipeline.limits import (
+    SEED_MAX,
+    check_choice,
+    check_inside,
+    check_int,
+    check_out_folder,
+    check_render_size,
+)
 from ...pipeline.progress import Progress
 from ...pipeline.render import DEFAULT_FILTER, DEFAULT_SAMPLER, film_channels, load_scene, resolve_camera
 from ...plugins.variants import set_variant
@@ -240,7 +247,7 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
                 bar.write(f"{bar.tag()} {'updated' if existed else 'created'} {path}  ({c.name}, "
                           f"{c.settings['ref_spp']} spp)", file=stream)
         return 0
-    out = Path(report_dir) if report_dir else Path(path).parent / "regress-report"
+    out = check_out_folder(report_dir if report_dir else Path(path).parent / "regress-report", "--report")
     rows: list[tuple[Case, CompareResult | None, str]] = []
     status = 0
     with Progress(len(cases), "cases", records=False) as bar:
