@@ -3,6 +3,7 @@ the memory probe on psutil, and every name still importable from where it was.""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import subprocess
@@ -172,3 +173,27 @@ def test_available_memory_is_memavailable_within_the_cgroup_limit():
                  if Path(p).exists() and (t := Path(p).read_text().strip()).isdigit()] or [2**62])
     # the kernel's figure moves between reads: within 64 MiB of the readings around it (or the cgroup limit)
     assert min(min(lo, hi), limit) - 2**26 <= got <= min(max(lo, hi), limit) + 2**26
+
+
+def test_a_run_that_fails_before_its_first_pair_leaves_nothing(tmp_path, monkeypatch):
+    """A review found a failed `--executor ray --address auto` run leaving dataset.json, README.md and the lock
+    (then a plain run to that folder was refused as "other settings"): a new dataset that failed before its
+    first pair is undone; an existing one keeps its files."""
+    from renderer.products.stereo import dataset as stereo
+
+    def no_cluster(*a, **k):
+        raise RendererError("`address`: no Ray cluster at 'auto' (test)")
+
+    monkeypatch.setattr(stereo, "run_tasks", no_cluster)
+    monkeypatch.setattr(stereo, "check_gpus", lambda *a, **k: None)
+    out = tmp_path / "ds"
+    with pytest.raises(RendererError, match="no Ray cluster"):
+        stereo.generate(out, pairs=1, width=16, height=12, spp=1, executor="ray", address="auto",
+                        stream=io.StringIO())
+    assert not out.exists()
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(RendererError, match="no Ray cluster"):
+        stereo.generate(out, pairs=1, width=16, height=12, spp=1, executor="ray", address="auto",
+                        stream=io.StringIO())
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]  # the user's folder and file are kept

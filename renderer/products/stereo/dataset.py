@@ -355,60 +355,84 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     settings = settings.with_variant(v, variant)  # recorded: the variant set; workers set the one asked for
     check_scenes(settings)
     outp = Path(out)
+    new_folder = not outp.exists()
     mkdir_mode(outp)
-    with DatasetLock(outp, command or "renderer.products.stereo.generate"):
-        _remove_leftovers(outp)
-        entries = _resume(outp, settings, stream)
-        manifest = {"format": FORMAT, "version": FORMAT_VERSION,
-                    "generator": command or "renderer.products.stereo.generate",
-                    "lincam_version": cameras.__version__, "settings": settings.to_dict(), "pairs": []}
-        mpath = outp / "dataset.json"
-        write_text_atomic(outp / "README.md", dataset_readme(settings))
-
-        def write_manifest() -> None:
-            manifest["pairs"] = [entries[k] for k in sorted(entries)]
-            write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
-
-        for pid in sorted(entries):
-            print(f"[{int(pid[5:]) + 1}/{pairs}] {pid} exists, skipped", file=stream, flush=True)
-        # the plan is lazy: pair i is planned when it is about to be made, so a dataset of 10^11 pairs starts at
-        # once in flat memory (the pairs already made are those of `entries`, all below `pairs`)
-        todo = (i for i in range(pairs) if f"pair_{i:04d}" not in entries)
-        t_start = time.perf_counter()
-        done = 0
-
-        bar = Progress(pairs - len(entries), "pairs", records=False)
-        if executor == "ray":
-            results = run_tasks(generate_pair, ((str(outp), i, settings) for i in todo), address=address,
-                                workers=workers, gpus_per_task=gpus_per_task, stream=stream)
-        else:
-            results = (generate_pair(outp, i, settings) for i in todo)
-        try:
-            for entry in results:
-                skipped = entry.pop("skipped", False)
-                if skipped:  # finished by another worker: take its record
-                    state, rec = pair_state(outp / entry["id"])
-                    if state == "complete":
-                        entry = dict(rec["entry"])
-                entries[entry["id"]] = {k: entry[k] for k in ENTRY_KEYS if k in entry}
-                write_manifest()
-                done += not skipped
-                bar.update()
-                if not skipped:
-                    bar.write(f"{bar.tag()} {entry['id']} {entry['scene']} {entry['kinds'][0]}/"
-                              f"{entry['kinds'][1]}: {entry['matches']} matches, F residual "
-                              f"{entry.get('F_residual') or float('nan'):.1e}, {entry['seconds']:.1f} s", file=stream)
-        except BaseException:
-            bar.close()
-            try:  # keep the manifest of the pairs made so far (it can be rebuilt from the folders anyway)
-                write_manifest()
-            except OSError:
-                pass
-            raise
-        bar.close()
-        write_manifest()
-        _remove_leftovers(outp)  # left by a worker that died mid-pair (its task was retried)
+    fresh = False  # a dataset this call started: undone if it fails before its first pair
+    try:
+        with DatasetLock(outp, command or "renderer.products.stereo.generate"):
+            fresh = not (outp / "dataset.json").exists() and not any(_is_pair_folder(p) for p in outp.iterdir())
+            done, t_start = _generate_locked(outp, settings, pairs, executor, address, workers, gpus_per_task,
+                                             command, stream)
+    except BaseException:
+        if fresh and not any(_is_pair_folder(p) for p in outp.iterdir()):
+            for name in ("dataset.json", "README.md", LOCK_NAME):
+                (outp / name).unlink(missing_ok=True)
+            if new_folder:
+                try:
+                    outp.rmdir()  # only when nothing else is in it
+                except OSError:
+                    pass
+        raise
     total = time.perf_counter() - t_start
     if done:
         print(f"{done} pairs in {total:.1f} s ({60 * done / total:.1f} pairs/min)", file=stream)
     return load(outp)
+
+
+def _generate_locked(outp: Path, settings: StereoSettings, pairs: int, executor: str | None, address: str | None,
+                     workers: int | None, gpus_per_task: float, command: str | None, stream: Any
+                     ) -> tuple[int, float]:
+    """:func:`generate`'s work under the dataset lock: resume, then make the missing pairs; returns the pairs
+    made and the start time."""
+    _remove_leftovers(outp)
+    entries = _resume(outp, settings, stream)
+    manifest = {"format": FORMAT, "version": FORMAT_VERSION,
+                "generator": command or "renderer.products.stereo.generate",
+                "lincam_version": cameras.__version__, "settings": settings.to_dict(), "pairs": []}
+    mpath = outp / "dataset.json"
+    write_text_atomic(outp / "README.md", dataset_readme(settings))
+
+    def write_manifest() -> None:
+        manifest["pairs"] = [entries[k] for k in sorted(entries)]
+        write_text_atomic(mpath, json.dumps(manifest, indent=1) + "\n")
+
+    for pid in sorted(entries):
+        print(f"[{int(pid[5:]) + 1}/{pairs}] {pid} exists, skipped", file=stream, flush=True)
+    # the plan is lazy: pair i is planned when it is about to be made, so a dataset of 10^11 pairs starts at
+    # once in flat memory (the pairs already made are those of `entries`, all below `pairs`)
+    todo = (i for i in range(pairs) if f"pair_{i:04d}" not in entries)
+    t_start = time.perf_counter()
+    done = 0
+
+    bar = Progress(pairs - len(entries), "pairs", records=False)
+    if executor == "ray":
+        results = run_tasks(generate_pair, ((str(outp), i, settings) for i in todo), address=address,
+                            workers=workers, gpus_per_task=gpus_per_task, stream=stream)
+    else:
+        results = (generate_pair(outp, i, settings) for i in todo)
+    try:
+        for entry in results:
+            skipped = entry.pop("skipped", False)
+            if skipped:  # finished by another worker: take its record
+                state, rec = pair_state(outp / entry["id"])
+                if state == "complete":
+                    entry = dict(rec["entry"])
+            entries[entry["id"]] = {k: entry[k] for k in ENTRY_KEYS if k in entry}
+            write_manifest()
+            done += not skipped
+            bar.update()
+            if not skipped:
+                bar.write(f"{bar.tag()} {entry['id']} {entry['scene']} {entry['kinds'][0]}/"
+                          f"{entry['kinds'][1]}: {entry['matches']} matches, F residual "
+                          f"{entry.get('F_residual') or float('nan'):.1e}, {entry['seconds']:.1f} s", file=stream)
+    except BaseException:
+        bar.close()
+        try:  # keep the manifest of the pairs made so far (it can be rebuilt from the folders anyway)
+            write_manifest()
+        except OSError:
+            pass
+        raise
+    bar.close()
+    write_manifest()
+    _remove_leftovers(outp)  # left by a worker that died mid-pair (its task was retried)
+    return done, t_start
