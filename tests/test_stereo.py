@@ -54,7 +54,8 @@ def test_ground_truth_satisfies_F_and_E(dataset):
         perp = np.linalg.norm(np.cross(m["points"] - o, d), axis=1)
         assert perp.max() < 1e-6
         # stored F matches
-        Fs = np.array(pair.epipolar["F"])
+        Fs = pair.epipolar["F"]
+        assert isinstance(Fs, np.ndarray) and Fs.shape == (6, 6) and Fs.dtype == np.float64  # not nested lists
         assert min(np.abs(Fs - F / np.linalg.norm(F)).max(), np.abs(Fs + F / np.linalg.norm(F)).max()) < 1e-12
         # depth and position channels
         v = pair.view(0)

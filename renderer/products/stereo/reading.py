@@ -59,6 +59,9 @@ def _is_pair_folder(f: Path) -> bool:
         return False
 
 
+_EPIPOLAR_MATRICES = ("F", "E", "K0", "K1", "M0", "M1", "camera0_from_world", "relative_pose")
+
+
 @dataclass
 class Pair:
     """One stereo pair of a dataset (files loaded lazily)."""
@@ -79,7 +82,17 @@ class Pair:
 
     @cached_property
     def epipolar(self) -> dict[str, Any]:
-        return read_data_file(self.path / "epipolar.json", "epipolar file", RendererError, follow_symlinks=False)
+        """``epipolar.json`` with its matrices (``F``, ``E``, ``K0``, ``K1``, ``M0``, ``M1``,
+        ``camera0_from_world``, ``relative_pose``) as float64 arrays; the other fields as written."""
+        d = read_data_file(self.path / "epipolar.json", "epipolar file", RendererError, follow_symlinks=False)
+        if isinstance(d, dict):
+            for k in _EPIPOLAR_MATRICES:
+                if isinstance(d.get(k), list):
+                    try:
+                        d[k] = np.asarray(d[k], dtype=np.float64)
+                    except (TypeError, ValueError):
+                        pass  # not numbers: left as written
+        return d
 
     def view(self, i: int) -> dict[str, np.ndarray]:
         """View ``i``: ``rgb`` (H, W, 3), ``depth`` (H, W), ``position`` (H, W, 3: world hit points).

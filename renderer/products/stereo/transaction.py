@@ -269,7 +269,7 @@ def _resume(outp: Path, settings: StereoSettings, stream: Any) -> dict[str, dict
                                 "to rebuild it from the pair folders, or use a new --out")
         if old.get("version") != FORMAT_VERSION:
             raise RendererError(f"{outp}: a dataset of format version {old.get('version')}, this lincam writes "
-                                f"version {FORMAT_VERSION} (dense ground truth); use a new --out")
+                                f"version {FORMAT_VERSION} (pairs planned with rays in free space); use a new --out")
         prev = {k: old["settings"].get(k) for k in _SAME_SETTINGS}
         if prev != now:
             diff = {k: prev[k] for k in _SAME_SETTINGS if prev[k] != now[k]}
