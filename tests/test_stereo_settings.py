@@ -49,7 +49,7 @@ def test_defaults_and_normal_forms_are_generates():
 
 @pytest.mark.parametrize("kw, fragment", [
     ({"kinds": ["fisheye"]}, "`kinds`: unknown kind 'fisheye'"),
-    ({"kind_pairs": [("pinhole", "fisheye")]}, "`kinds`: unknown kind 'fisheye'"),
+    ({"kind_pairs": [("pinhole", "fisheye")]}, "`kind_pairs`: unknown kind 'fisheye'"),
     ({"kinds": ["pinhole"], "kind_pairs": [("pinhole", "pinhole")], "explicit_kinds": True},
      "`kind_pairs` and `kinds`: give one"),
     ({"kind_pairs": []}, "`kind_pairs`: expected ordered pairs"),

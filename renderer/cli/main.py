@@ -531,7 +531,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("LINCAM_DEBUG"):
             raise
         if _mitsuba_input_error(e):
-            print(f"lincam: error: Mitsuba cannot build the scene: {_message(e)[:400]}", file=sys.stderr)
+            msg = re.sub(r"\[[A-Za-z_]+\.(cpp|h):\d+\]\s*", "", _message(e))  # no source tags, as elsewhere
+            print(f"lincam: error: Mitsuba cannot build the scene: {msg[:400]}", file=sys.stderr)
             return EXIT_USAGE
         print(f"lincam: internal error: {type(e).__name__}: {_message(e)[:300]} (a bug in lincam; "
               "LINCAM_DEBUG=1 shows the traceback)", file=sys.stderr)

@@ -115,9 +115,10 @@ class StereoSettings:
         put("baseline", tuple(float(x) for x in (self.baseline or DEFAULT_BASELINE)))
         put("split", tuple(float(x) for x in self.split) if self.split is not None else None)
         kinds, kind_pairs, baseline, split = self.kinds, self.kind_pairs, self.baseline, self.split
-        bad = [k for k in kinds + tuple(k for p in (kind_pairs or ()) for k in p) if k not in cameras.VIEW_KINDS]
-        if bad:
-            raise RendererError(f"`kinds`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
+        for name, given in (("kinds", kinds), ("kind_pairs", tuple(k for p in (kind_pairs or ()) for k in p))):
+            bad = [k for k in given if k not in cameras.VIEW_KINDS]
+            if bad:
+                raise RendererError(f"`{name}`: unknown kind {bad[0]!r}; valid: {', '.join(cameras.VIEW_KINDS)}")
         if kind_pairs is not None and explicit_kinds:
             raise RendererError("`kind_pairs` and `kinds`: give one of them (kind_pairs lists the ordered pairs "
                                 "itself)")
