@@ -183,7 +183,7 @@ def test_demo_small(tmp_path):
 
 
 def test_help_for_every_command():
-    for cmd in ("demo", "render", "check", "classify", "camera", "scenes"):
+    for cmd in ("demo", "render", "check", "classify", "camera", "scenes", "info"):
         r = run(cmd, "--help")
         assert r.returncode == 0 and "usage: lincam" in r.stdout
 
@@ -297,3 +297,23 @@ def test_the_header_records_the_samples_drawn(tmp_path, capsys):
     assert (st8["spp"], st8["spp_requested"], st8["sampler"]["sample_count"]) == (9, 8, 9)
     assert st9["spp"] == 9 and "spp_requested" not in st9
     assert all(np.array_equal(c8[k], c9[k]) for k in "RGB")  # the same 9 samples
+
+
+def test_info_prints_what_the_header_says(tmp_path, capsys):
+    out = tmp_path / "r.exr"
+    assert main(["render", "cornell-box", "--camera", "two-slit", "--width", "20", "--height", "14", "--spp", "3",
+                 "--seed", "4", "--aov", "depth", "--quiet", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert f"{out}: 20x14 openexr, channels R, G, B, A, depth.Z" in text, text
+    assert "camera: two-slit, 20x14" in text and "  spp: 3" in text and "  seed: 4" in text, text
+    assert main(["info", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["settings"]["integrator"]["integrator"]["type"] == "path" and d["camera"]["retina"]
+    assert main(["info", str(tmp_path / "r.png")]) == 0
+    assert "no lincam header" in capsys.readouterr().out
+    assert main(["info", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lincam: error:") and "not a regular file" in err[0], err
+

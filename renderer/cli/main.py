@@ -61,7 +61,7 @@ from .batch import cmd_batch
 from .geometry import cmd_camera, cmd_classify, cmd_scenes
 from .multiperspective import cmd_demo, cmd_gallery, cmd_mosaic, cmd_panorama
 from .regression import cmd_compare, cmd_regress
-from .render import cmd_check, cmd_render
+from .render import cmd_check, cmd_info, cmd_render
 from .stereo import cmd_stereo
 
 __all__ = ["build_parser", "main"]
@@ -330,6 +330,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenes", help="list the standard scenes")
     s.set_defaults(func=cmd_scenes)
+
+    inf = sub.add_parser("info", help="what a render's header says: size, channels, camera, settings")
+    inf.add_argument("image", type=Path, metavar="IMAGE", help="an EXR (or PNG) written by lincam")
+    inf.add_argument("--json", action="store_true", help="print the header as one JSON object")
+    inf.set_defaults(func=cmd_info)
     _show_defaults(p)
     # -1e-3 or -inf (a matrix entry, a --strength) is a number, not an option: argparse knows only -1 and -0.001
     for parser in (p, *sub.choices.values()):

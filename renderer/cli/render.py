@@ -87,3 +87,43 @@ def cmd_check(args: argparse.Namespace) -> int:
     res = check_scene(sc, cam, args.tol)
     print(f"{args.scene} / {cam.type}: {res.row()}  (tolerance {args.tol:g} px)")
     return 0 if res.ok else 1
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """What a render's header says: size, channels, the camera and the settings it was rendered with."""
+    import json
+
+    import cameras
+
+    from ..pipeline.imageio import read_header
+
+    info, meta = read_header(args.image)
+    camera = settings = None
+    try:
+        camera = json.loads(meta["camera"]) if "camera" in meta else None
+        settings = json.loads(meta["settings"]) if "settings" in meta else None
+    except ValueError:
+        pass
+    if args.json:
+        print(json.dumps({"file": str(args.image), **info, "camera": camera, "settings": settings,
+                          "other": {k: v for k, v in meta.items() if k not in ("camera", "settings")}}, indent=1))
+        return 0
+    print(f"{args.image}: {info['width']}x{info['height']} {info['format']}, channels {', '.join(info['channels'])}")
+    if camera is None and settings is None:
+        print("no lincam header (lincam:camera, lincam:settings): not written by lincam, or an 8-bit preview")
+        return 0
+    if isinstance(camera, dict):
+        try:
+            cam = cameras.camera_from_dict(camera)
+            print(f"camera: {cam.type}, {cam.width}x{cam.height} (lincam:camera; `lincam classify` reads its map)")
+        except Exception as e:  # noqa: BLE001 - a header is data: say what it holds, whatever it is
+            print(f"camera: not a valid camera ({str(e)[:200]})")
+    if isinstance(settings, dict):
+        print("settings (lincam:settings):")
+        for k, v in settings.items():
+            print(f"  {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}")
+    for k, v in meta.items():
+        if k not in ("camera", "settings"):
+            print(f"{k}: {v[:200]}")
+    return 0
+

@@ -201,6 +201,24 @@ def read_pixels(path: str | os.PathLike, pixel_type: str = "float") -> tuple[np.
     return data.reshape(spec.height, spec.width, spec.nchannels), spec
 
 
+def read_header(path: str | os.PathLike) -> tuple[dict[str, Any], dict[str, str]]:
+    """An image's header without its pixels: ``({"width", "height", "channels", "format"}, {lincam metadata key:
+    value})``; any failure as one :class:`ImageIOError`."""
+    oiio = _oiio()
+    check_input(path, "image", MAX_IMAGE_FILE, ImageIOError)
+    with _library_stderr():
+        inp = oiio.ImageInput.open(str(path))
+        if inp is None:
+            raise ImageIOError(f"cannot read {path}: {oiio.geterror().strip()[:300]}")
+        spec = inp.spec()
+        fmt = inp.format_name()
+        inp.close()
+    info = {"width": int(spec.width), "height": int(spec.height), "channels": list(spec.channelnames),
+            "format": fmt}
+    meta = {a.name[7:]: str(a.value) for a in spec.extra_attribs if a.name.startswith("lincam:")}
+    return info, meta
+
+
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
     data, spec = read_pixels(path, "float")
