@@ -338,6 +338,8 @@ CLI_CASES = [  # (argv, exit status, fragment of the one error line); each was a
     (["render", "cornell-box", "--camera", "pinhole", "--aov", "depth,depth", "--out", "a.exr"] + SMALL, 2,
      "`aov`: 'depth' given twice"),
     (["compare", "/dev/null", "a.exr"], 2, "/dev/null: not a regular file"),
+    (["stereo", "--baseline", "-1,1", "--out", "ds"], 2, "`baseline`: expected MIN,MAX with 0 < MIN <= MAX"),
+    (["stereo", "--split", "-1,1,1", "--out", "ds"], 2, "`split`: expected three fractions"),
     (["demo", "--out", "/dev/null"], 2, "`--out`: /dev/null is a device, FIFO or socket, not a folder"),
     (["gallery", "--out", "/dev/null"], 2, "`--out`: /dev/null is a device, FIFO or socket, not a folder"),
     (["compare", ".", "a.exr"], 2, ".: a folder, not an image file"),

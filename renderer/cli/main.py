@@ -99,7 +99,10 @@ def _show_defaults(parser: argparse.ArgumentParser) -> None:
 
 #: The help of every command's ``--variant``.
 VARIANT_HELP = "Mitsuba variant (default: cuda_ad_rgb with a GPU, else llvm_ad_rgb; scalar_rgb is ~60x slower)"
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+_NUM = r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|-?(?:inf|infinity|nan)"
+# a negative number, or a comma-separated list of numbers starting with one (--baseline -1,1; --split -1,1,1)
+_NEGATIVE_NUMBER = re.compile(rf"^-(?:\d+\.?\d*|\.\d+|inf|infinity|nan)(?:[eE][-+]?\d+)?(?:,(?:{_NUM}))*$",
+                              re.IGNORECASE)
 
 
 def build_parser() -> argparse.ArgumentParser:
