@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import json
 import time as _time
 from pathlib import Path
 
 import mitsuba as mi
 
+import cameras
+
 from ..pipeline.check import check_scene
-from ..pipeline.imageio import write_png
+from ..pipeline.imageio import read_header, write_png
 from ..pipeline.render import (
     render,
     save_result,
@@ -91,12 +94,6 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """What a render's header says: size, channels, the camera and the settings it was rendered with."""
-    import json
-
-    import cameras
-
-    from ..pipeline.imageio import read_header
-
     info, meta = read_header(args.image)
     camera = settings = None
     try:

@@ -539,6 +539,11 @@ def resolve_scene(scene: str | os.PathLike | SceneSource, *, sensor_index: int =
     if not isinstance(scene, (str, os.PathLike)):
         raise RendererError(f"`scene`: expected a scene name, a Mitsuba XML file or a SceneSource, got "
                             f"{type(scene).__name__}")
+    if isinstance(scene, str) and scene.startswith("random:") and not os.path.lexists(scene):
+        try:  # a malformed seed: the random scene's own message, not "no such XML file"
+            scenes.get(scene)
+        except KeyError as e:
+            raise UnknownSceneError(str(e.args[0])) from None
     if is_xml_scene(scene):
         return XmlScene(scene, sensor_index, params)
     name = str(scene)
