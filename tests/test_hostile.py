@@ -339,6 +339,8 @@ CLI_CASES = [  # (argv, exit status, fragment of the one error line); each was a
      "`aov`: 'depth' given twice"),
     (["compare", "/dev/null", "a.exr"], 2, "/dev/null: not a regular file"),
     (["stereo", "--baseline", "-1,1", "--out", "ds"], 2, "`baseline`: expected MIN,MAX with 0 < MIN <= MAX"),
+    (["stereo", "--address", "auto", "--out", "ds"], 2, "--address: only used with --executor ray"),
+    (["batch", "jobs.toml", "--gpus", "1"], 2, "--gpus: only used with --executor ray"),
     (["stereo", "--split", "-1,1,1", "--out", "ds"], 2, "`split`: expected three fractions"),
     (["demo", "--out", "/dev/null"], 2, "`--out`: /dev/null is a device, FIFO or socket, not a folder"),
     (["gallery", "--out", "/dev/null"], 2, "`--out`: /dev/null is a device, FIFO or socket, not a folder"),

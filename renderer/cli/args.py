@@ -11,7 +11,8 @@ import cameras
 from ..pipeline.limits import SEED_MAX, check_render_size
 from ..pipeline.scene import SceneSource
 
-__all__ = ["EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "VERDICT_COMMANDS", "CLIError"]
+__all__ = ["EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "VERDICT_COMMANDS", "CLIError",
+           "check_executor_options"]
 
 EXIT_FAILED = 1  # an output could not be written (full disk, read-only folder, ...), or a verdict "no"
 EXIT_USAGE = 2  # bad input: invalid arguments or files; also every error of the verdict commands below
@@ -23,6 +24,19 @@ VERDICT_COMMANDS = ("compare", "regress", "check")
 
 class CLIError(Exception):
     """A user error the CLI reports in one line (exit status 2)."""
+
+
+def check_executor_options(args: argparse.Namespace) -> None:
+    """``--address``, ``--workers`` and ``--gpus`` configure Ray: refused, in one line, without ``--executor ray``
+    (they would be ignored silently)."""
+    if getattr(args, "executor", None) == "ray":
+        return
+    for flag, value, default in (("--address", getattr(args, "address", None), None),
+                                 ("--workers", getattr(args, "workers", None), None),
+                                 ("--gpus", getattr(args, "gpus", 0.0), 0.0)):
+        if value != default:
+            raise CLIError(f"{flag}: only used with --executor ray (without it the work runs in this process); "
+                           f"got {flag} {value} alone")
 
 
 def _csv(text: str) -> tuple[str, ...]:

@@ -12,6 +12,7 @@ from ..pipeline.limits import SEED_MAX, check_int
 from ..products.stereo.dataset import generate
 from .args import (
     CLIError,
+    check_executor_options,
 )
 
 __all__ = ["cmd_stereo"]
@@ -58,6 +59,7 @@ def cmd_stereo(args: argparse.Namespace) -> int:
                            f"[[\"two-slit\", \"pencil\"]], got {v!r}")
         return v
 
+    check_executor_options(args)
     out = opt("out", None)
     if out is None:
         raise CLIError("--out: a dataset folder is required (or `out` in CONFIG)")
