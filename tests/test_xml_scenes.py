@@ -516,3 +516,25 @@ def test_kind_camera_at_another_aspect_is_reframed_not_squashed(room, kind):
     np.testing.assert_allclose(wide.retina_points(np.array([32.0, 16.0])), centre, atol=1e-9 * np.abs(centre).max())
     res = check_scene(load_scene(str(room), wide, spp=1), wide)
     assert res.ok, res.row()
+
+
+def test_a_film_without_a_filter_records_mitsubas_default(tmp_path, capsys):
+    """The header says which filter was used even when the scene's film names none (Mitsuba's gaussian)."""
+    from renderer.pipeline.imageio import read_exr
+
+    (tmp_path / "s.xml").write_text("""<scene version="3.0.0">
+  <integrator type="path"/>
+  <sensor type="perspective">
+    <float name="fov" value="45"/>
+    <transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="2"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+  </sensor>
+  <emitter type="constant"/>
+  <shape type="sphere"><bsdf type="diffuse"/></shape>
+</scene>""")
+    assert main(["render", str(tmp_path / "s.xml"), "--camera", "pinhole", "--quiet",
+                 "--out", str(tmp_path / "r.exr")]) == 0
+    assert "gaussian filter" in capsys.readouterr().out
+    st = json.loads(read_exr(tmp_path / "r.exr")[1]["settings"])
+    assert st["film"]["rfilter"] == {"type": "gaussian"}, st["film"]

@@ -500,7 +500,11 @@ class XmlScene(SceneSource):
         sc, st = load_xml(self.path, sd, sensor_index=self.sensor_index, spp=spp, seed=seed, integrator=integrator,
                           wrap_integrator=wrap, rfilter=rfilter, sampler=sampler, sampler_dict=sampler_dict,
                           params=self.params)
-        return sc, dict(st.to_dict(), spp=st.spp)
+        used = dict(st.to_dict(), spp=st.spp)
+        film = used.get("film")
+        if isinstance(film, dict) and "rfilter" not in film:  # the film names none: Mitsuba's default, said
+            used["film"] = dict(film, rfilter={"type": "gaussian"})
+        return sc, used
 
     def load_sensor(self, sensor: dict[str, Any], *, spp: int, seed: int = 0) -> Any:
         return load_xml(self.path, sensor, spp=spp, seed=seed, sensor_index=self.sensor_index,
