@@ -37,7 +37,10 @@ def sgbm(im0: np.ndarray, im1: np.ndarray, vmin: float, vmax: float) -> np.ndarr
     m = cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=bs, P1=8 * 3 * bs * bs,
                               P2=32 * 3 * bs * bs, disp12MaxDiff=1, uniquenessRatio=10, speckleWindowSize=100,
                               speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM)
-    d = m.compute(im0, im1).astype(np.float64) / 16.0
+    try:
+        d = m.compute(im0, im1).astype(np.float64) / 16.0
+    except cv2.error:  # OpenCV 5 refuses a disparity range wider than the image: nothing matched
+        return np.full(im0.shape[:2], np.nan)
     d[d < lo] = np.nan  # SGBM's invalid marker is minDisparity - 1
     return d
 

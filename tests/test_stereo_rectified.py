@@ -193,9 +193,8 @@ def mixed(tmp_path_factory):
 def _general_depth(rows, x, y, d, view):
     """The general row formula of docs/stereo-format.md ("Mixed pairs"), written out from rows.npz alone."""
     j = np.floor(y).astype(int)
-    h, shift = float(rows["pixel_size"]), float(rows["shift"])
-    a = (x + (shift if view == 1 else 0.0)) * h
-    a0, a1 = (a, a - h * (d - shift)) if view == 0 else (a + h * (d - shift), a)
+    h, shift, k = float(rows["pixel_size"]), float(rows["shift"]), float(rows["scale1"])
+    a0, a1 = (x * h, (k * (x - d) + shift) * h) if view == 0 else ((x + d) * h, (k * x + shift) * h)
     (s0, t0, w0), (s1, t1, w1) = rows["Q0"][j].T, rows["Q1"][j].T
     g0, g1 = (a0 * w0 - s0) / -t0, (a1 * w1 - s1) / -t1
     tau = (a0 - a1) / (g1 - g0)
@@ -243,7 +242,9 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
             u = cams[1 - v].project(X)[:, 0]
             d = x[use] - u if v == 0 else u - x[use]
             np.testing.assert_allclose(_general_depth(rows, x[use], y[use], d, v), gt["depth"][use], rtol=1e-6)
-            assert np.abs(disp[use] - d).max() <= 1e-4
+            # the stored disparity (float32 hit points) against that one (float32 depths): their rounding moves view
+            # 1's column 1 / scale1 times as far as view 0's (view 1's pixels are scale1 times as wide)
+            assert np.abs(disp[use] - d).max() <= 1e-4 / min(1.0, float(rows["scale1"])), pr.info
         cal = dict(line.split("=", 1) for line in (pr.path / "calib.txt").read_text().splitlines())
         assert "cam0" not in cal and "doffs" not in cal and "mixed kinds" in cal["model"]
 
@@ -254,4 +255,4 @@ def _epipoles(rows):
     E = np.cross(L, [0.0, 1.0, 0.0])
     a = E[:, 0] / E[:, 2]
     px0 = a / float(rows["pixel_size"])
-    return np.stack([px0, px0 - float(rows["shift"])], axis=1)
+    return np.stack([px0, (px0 - float(rows["shift"])) / float(rows["scale1"])], axis=1)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -412,20 +412,23 @@ class RectifiedPair:
     The cameras keep their maps (their rays); only the retinas change: both lie in one plane ``Pi`` parallel to
     the shared line ``l``, with square pixels of side ``h = pixel_size``, ``ex`` along ``l`` (for a line at
     infinity, along the retina's cut with the parallel epipolar planes), the same ``ey`` and the same row origin.
-    ``cam1``'s retina is ``cam0``'s moved by ``shift`` pixels along the rows: ``o1 = o0 + shift ex``. Everything
-    below is closed form in float64 (no iteration, no fitting).
+    ``cam1``'s retina is ``cam0``'s moved by ``shift`` pixels along the rows, its pixels ``scale1`` times as wide:
+    ``o1 = o0 + shift ex``, ``ex1 = scale1 ex`` (``scale1 = 1`` from :func:`rectify`; :meth:`with_columns` and
+    :meth:`matched_columns` choose another, so that a scene's image along a row has the same size in both views).
+    Everything below is closed form in float64 (no iteration, no fitting).
 
     **Row frame.** Row ``py`` (continuous) is the plane ``P(py)`` through ``l`` and the retina point
     ``o0 + py ey`` (:meth:`epipolar_plane`). Its frame has origin ``o0 + py ey`` (:meth:`row_origin`), unit axis
     ``e_s = ex / |ex|`` along the row and unit ``e_t(py)`` in ``P``, orthogonal to the row, on the rays' side of
     the retina (:meth:`row_normal_axis`). View ``v``'s retina point of column ``px`` is at ``a0 = px h``,
-    ``a1 = (px + shift) h`` along the row (:meth:`row_position`), and its ray is
+    ``a1 = (scale1 px + shift) h`` along the row (:meth:`row_position`), and its ray is
     ``X(tau) = origin + (a + g tau) e_s + tau e_t``, ``tau >= 0``. All rays of one row of view ``v`` pass through
     the in-plane centre ``Q_v(py) = (s, t, w)`` (:meth:`row_centres`, homogeneous; ``w = 0``: parallel rays, an
     in-plane orthographic camera), so the slope of the ray at ``a`` is ``g_v(a) = (a w - s) / (-t)``.
 
-    **Disparity to depth.** With ``d = px0 - px1``, ``a0 - a1 = h (d - shift)`` and the scene point of row ``py``
-    is at ``tau = (a0 - a1) / (g1(a1) - g0(a0))``; its distance from view 0's retina along view 0's ray is
+    **Disparity to depth.** With ``d = px0 - px1``, ``a0 = px0 h``, ``a1 = (scale1 (px0 - d) + shift) h``
+    (``a0 - a1 = h (d - shift)`` for ``scale1 = 1``) and the scene point of row ``py`` is at
+    ``tau = (a0 - a1) / (g1(a1) - g0(a0))``; its distance from view 0's retina along view 0's ray is
     ``tau sqrt(1 + g0(a0)^2)`` (:meth:`depth_from_disparity`).
     """
 
@@ -439,6 +442,7 @@ class RectifiedPair:
     _lp: np.ndarray = field(repr=False)
     _ld: np.ndarray | None = field(repr=False)
     _m: np.ndarray | None = field(repr=False)
+    scale1: float = 1.0
 
     @property
     def width(self) -> int:
@@ -488,12 +492,12 @@ class RectifiedPair:
 
     def row_position(self, view: int, px: ArrayLike) -> np.ndarray:
         """``a``: world distance along the row from the row origin to view ``view``'s retina point of column ``px``:
-        ``a0 = px h``, ``a1 = (px + shift) h``."""
+        ``a0 = px h``, ``a1 = (scale1 px + shift) h``."""
         p = np.asarray(px, dtype=np.float64)
         if view == 0:
             return p * self.pixel_size
         if view == 1:
-            return (p + self.shift) * self.pixel_size
+            return (self.scale1 * p + self.shift) * self.pixel_size
         raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
 
     def row_centres(self, view: int, py: ArrayLike) -> np.ndarray:
@@ -536,8 +540,9 @@ class RectifiedPair:
         """Distance from view ``view``'s retina along its ray to the scene point of disparity ``d = px0 - px1``.
 
         The closed form of the row model (class docstring), for ``view=0`` (``pixels = (px0, py)``, Middlebury's
-        ``disp0``): ``a0 = px0 h``, ``a1 = a0 - h (d - shift)``; for ``view=1`` (``pixels = (px1, py)``,
-        ``disp1``, the same sign: ``px0 = px1 + d``): ``a1 = (px1 + shift) h``, ``a0 = a1 + h (d - shift)``. Then
+        ``disp0``): ``a0 = px0 h``, ``a1 = (scale1 (px0 - d) + shift) h``; for ``view=1`` (``pixels = (px1, py)``,
+        ``disp1``, the same sign: ``px0 = px1 + d``): ``a1 = (scale1 px1 + shift) h``, ``a0 = (px1 + d) h``
+        (``scale1 = 1``: ``a0 - a1 = h (d - shift)``). Then
         ``g_v(a) = (a w_v - s_v) / (-t_v)`` with ``Q_v = (s_v, t_v, w_v)`` = :meth:`row_centres`,
         ``tau = (a0 - a1) / (g1(a1) - g0(a0))`` and the depth is ``tau sqrt(1 + g_view(a_view)^2)``. Infinite where
         the two in-plane rays are parallel (``g0 = g1``: a point at infinity), negative for a point behind the
@@ -563,10 +568,10 @@ class RectifiedPair:
         d = np.broadcast_to(np.asarray(disparity, dtype=np.float64), p.shape[:-1])
         if view == 0:
             a0 = self.row_position(0, p[..., 0])
-            a1 = a0 - self.pixel_size * (d - self.shift)
+            a1 = self.row_position(1, p[..., 0] - d)
         else:
             a1 = self.row_position(1, p[..., 0])
-            a0 = a1 + self.pixel_size * (d - self.shift)
+            a0 = self.row_position(0, p[..., 0] + d)
         Q0, Q1 = self.row_centres(0, p[..., 1]), self.row_centres(1, p[..., 1])
         g0 = (a0 * Q0[..., 2] - Q0[..., 0]) / -Q0[..., 1]
         g1 = (a1 * Q1[..., 2] - Q1[..., 0]) / -Q1[..., 1]
@@ -598,7 +603,7 @@ class RectifiedPair:
         with np.errstate(divide="ignore", invalid="ignore"):
             a = np.where(np.abs(E[..., 2]) > 1e-12 * np.abs(E[..., 0]), E[..., 0] / E[..., 2], np.inf)
         px0 = a / self.pixel_size
-        return np.stack([px0, px0 - self.shift], axis=-1)
+        return np.stack([px0, (px0 - self.shift) / self.scale1], axis=-1)
 
     def row_model(self) -> dict[str, np.ndarray]:
         """The row model at every row centre ``py = j + 0.5`` (arrays to store next to a rectified pair).
@@ -607,18 +612,101 @@ class RectifiedPair:
         -------
         dict
             ``py`` (H,), ``plane`` (H, 4) epipolar planes, ``origin`` (H, 3) row origins, ``e_s`` (3,),
-            ``e_t`` (H, 3), ``Q0``, ``Q1`` (H, 3) in-plane centres, and the scalars ``pixel_size``, ``shift``:
-            with them ``depth_from_disparity``'s closed form needs no camera.
+            ``e_t`` (H, 3), ``Q0``, ``Q1`` (H, 3) in-plane centres, and the scalars ``pixel_size``, ``shift``,
+            ``scale1``: with them ``depth_from_disparity``'s closed form needs no camera.
         """
         py = np.arange(self.height) + 0.5
         return {"py": py, "plane": self.epipolar_plane(py), "origin": self.row_origin(py), "e_s": self.e_s,
                 "e_t": self.row_normal_axis(py), "Q0": self.row_centres(0, py), "Q1": self.row_centres(1, py),
-                "pixel_size": np.float64(self.pixel_size), "shift": np.float64(self.shift)}
+                "pixel_size": np.float64(self.pixel_size), "shift": np.float64(self.shift),
+                "scale1": np.float64(self.scale1)}
+
+    def in_plane_depth(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Row ``py`` (view 0's, continuous) and coordinate ``tau`` along ``e_t`` (distance from the retina plane
+        inside the row's epipolar plane) of world points ``points`` (N, 3) -> (N,), (N,)."""
+        X = np.asarray(points, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise CameraError(f"`points`: expected shape (N, 3), got shape {X.shape}")
+        py = self.cam0.project(X)[:, 1]
+        tau = np.sum((X - self.row_origin(py)) * self.row_normal_axis(py), axis=-1)
+        return py, tau
+
+    def column_scale(self, py: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """``d px1 / d px0``: view 1's image of a short scene segment along row ``py`` at ``tau`` (along ``e_t``)
+        against view 0's, in pixels (1 for every translated same-kind pair).
+
+        A row's view ``v`` is a 1-D camera with centre ``Q_v = (s, t, w)`` (:meth:`row_centres`): a scene point
+        moving by ``ds`` along the row at ``tau`` moves its retina point by ``t / (t - tau w) ds`` (1 for parallel
+        rays, ``f / (f + tau)`` for a centre at distance ``f = -t / w`` behind the retina). The ratio of the two
+        views, over ``scale1``, is what a block matcher must tolerate: constant over depth only when both
+        in-plane centres lie on the shared line (pinhole and pencil cameras) or both are at infinity (pushbrooms);
+        otherwise it changes with ``tau`` (a forward step inside each epipolar plane).
+        """
+        p = self._rows(py)
+        t = np.asarray(tau, dtype=np.float64)
+        Q0, Q1 = self.row_centres(0, p), self.row_centres(1, p)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g0 = Q0[..., 1] / (Q0[..., 1] - t * Q0[..., 2])
+            g1 = Q1[..., 1] / (Q1[..., 1] - t * Q1[..., 2])
+        return g1 / g0 / self.scale1
+
+    def with_columns(self, scale1: float, shift: float) -> RectifiedPair:
+        """The same pair with view 1's retina ``o0 + shift ex`` and pixels ``scale1`` times as wide along the rows
+        (``ex1 = scale1 ex``, ``ey1 = ey``): the same rows (epipolar planes), exactly; an affine change of view 1's
+        column only.
+
+        Raises
+        ------
+        CameraError
+            ``scale1`` not a positive finite number or ``shift`` not finite.
+        """
+        for nm, v in (("scale1", scale1), ("shift", shift)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+                raise CameraError(f"`{nm}`: expected a finite number, got {v!r}")
+        if scale1 <= 0:
+            raise CameraError(f"`scale1`: expected a positive column scale, got {scale1!r}")
+        c0 = self.cam0
+        cam1 = LinearCamera(self.cam1.map, c0.retina_origin + float(shift) * c0.ex, float(scale1) * c0.ex, c0.ey,
+                            self.cam1.width, self.cam1.height)
+        return replace(self, cam1=cam1, shift=float(shift), scale1=float(scale1))
+
+    def matched_columns(self, points: ArrayLike, *, margin: float = 2.0) -> RectifiedPair:
+        """View 1's columns matched to view 0's on the scene points ``points`` (N, 3) that view 0 sees.
+
+        ``scale1`` is chosen so that :meth:`column_scale` is 1 at the median (in log) over ``points`` (view 1's image
+        of the scene along a row as wide as view 0's, where the scene is), and ``shift`` so that the smallest
+        disparity ``px0 - px1`` over ``points`` is ``margin`` pixels: Middlebury's positive disparities, the
+        smallest range a matcher searching ``[0, ndisp)`` needs. Rows stay exact (:meth:`with_columns`).
+
+        Raises
+        ------
+        CameraError
+            Fewer than one finite point, or a non-positive column scale (a point behind a view's centre).
+        """
+        X = np.asarray(points, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise CameraError(f"`points`: expected shape (N, 3), got shape {X.shape}")
+        X = X[np.all(np.isfinite(X), axis=1)]
+        if not len(X):
+            raise CameraError("`points`: expected at least one finite scene point, got none")
+        py, tau = self.in_plane_depth(X)
+        r = self.column_scale(py, tau) * self.scale1  # against view 1's retina of scale 1
+        r = r[np.isfinite(r)]
+        if not len(r) or np.any(r <= 0):
+            raise CameraError("`points`: some points are behind a view's in-plane centre (non-positive column "
+                              "scale); pass points in front of both views")
+        k = float(np.exp(np.median(np.log(r))))
+        px0 = self.cam0.project(X)[:, 0]
+        a1 = self.row_position(1, self.cam1.project(X)[:, 0]) / self.pixel_size  # view-1 positions, in h
+        ok = np.isfinite(px0) & np.isfinite(a1)
+        shift = float(np.max(a1[ok] - k * (px0[ok] - float(margin))))
+        return self.with_columns(k, shift)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description for a dataset manifest: the family, the line, ``shift``, pixel size, retinas."""
         return {"family": "planes", "case": self.compatibility.case, "line": self.line.tolist(),
-                "linear": True, "resampled": False, "shift": self.shift, "pixel_size": self.pixel_size,
+                "linear": True, "resampled": False, "shift": self.shift, "scale1": self.scale1,
+                "pixel_size": self.pixel_size,
                 "normal": self.normal.tolist(), "width": self.width, "height": self.height,
                 "cam0": self.cam0.to_dict(), "cam1": self.cam1.to_dict()}
 

@@ -36,7 +36,7 @@ from ...pipeline.render import film_channels
 from ...pipeline.scene import resolve_scene
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
-from .freespace import cameras_in_free_space
+from .freespace import cameras_in_free_space, grid_hits
 from .pictures import epipolar_picture
 from .plan import (
     _SAME_SETTINGS,
@@ -54,7 +54,7 @@ from .plan import (
     scene_split,
 )
 from .reading import Dataset, Pair, StereoDataset, _is_pair_folder, _pair_camera, _read_pair_exr, _read_pair_pfm, load
-from .rectified import middlebury_mask, write_rectified
+from .rectified import MATCH_GRID, matched_columns, middlebury_mask, write_rectified
 from .transaction import (
     COMPLETE_NAME,
     ENTRY_KEYS,
@@ -151,6 +151,12 @@ def _mono8(mask: np.ndarray) -> np.ndarray:
     return np.asarray(mask, dtype=np.uint8)[:, :, None]
 
 
+def _matched_plan(plan: Any, sc: Any, rng: np.random.Generator) -> tuple:
+    """``plan(rng)`` (a mixed rectified pair) with view 1's columns matched to view 0's in the loaded scene."""
+    cams = plan(rng)
+    return matched_columns(cams, grid_hits(sc, cams[0], MATCH_GRID))
+
+
 def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Mapping[str, Any]) -> dict[str, Any]:
     """Render pair ``i`` of a dataset into a temporary folder and rename it into place (one task).
 
@@ -184,6 +190,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = source.load(cam0, spp=spp)[0]
+        if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is
+            plan = partial(_matched_plan, plan, sc)
+            cams = matched_columns(cams, grid_hits(sc, cams[0], MATCH_GRID))
         # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
         cams, entry["free_space"] = cameras_in_free_space(
             sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye)

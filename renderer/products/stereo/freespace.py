@@ -27,9 +27,9 @@ from ...errors import RendererError
 from .rectified import rectification_of
 from .truth import SAME_POINT_RTOL
 
-__all__ = ["FreeSpace", "free_space", "cameras_in_free_space", "shrunk", "scene_diagonal", "FREE_SPACE_GRID",
-           "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS", "MAX_OPPOSITE_FRACTION",
-           "opposite_sides"]
+__all__ = ["FreeSpace", "free_space", "grid_hits", "cameras_in_free_space", "shrunk", "scene_diagonal",
+           "FREE_SPACE_GRID", "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS",
+           "MAX_OPPOSITE_FRACTION", "opposite_sides"]
 
 #: Rays cast per view: a (columns, rows) grid of pixel positions from the first pixel centre to the last, the same
 #: for every view (one compiled kernel).
@@ -239,6 +239,21 @@ def opposite_sides(scene_obj: Any, cam: LinearCamera, other: LinearCamera, *,
     nn = n[idx]
     opposite = same & (np.sum(nn * d[idx], axis=1) * np.sum(nn * d1, axis=1) <= 0)
     return int(opposite.sum()), int(same.sum())
+
+
+def grid_hits(scene_obj: Any, cam: LinearCamera, grid: tuple[int, int] = FREE_SPACE_GRID) -> np.ndarray:
+    """World points (M, 3) where a ``grid`` of ``cam``'s rays (first to last pixel centre, as :func:`free_space`
+    casts) first meets ``scene_obj``, front faces only (rays that miss, or meet a back face, are left out)."""
+    gx, gy = (int(g) for g in grid)
+    if gx < 1 or gy < 1:
+        raise ValueError(f"`grid`: expected two positive integers (columns, rows), got {grid!r}")
+    o, d = cam.rays(_grid_pixels(cam, (gx, gy)))
+    ok = np.all(np.isfinite(o), axis=1) & np.all(np.isfinite(d), axis=1)
+    o, d = np.where(ok[:, None], o, 0.0), np.where(ok[:, None], d, [0.0, 0.0, 1.0])
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    valid, t, n, _ = _cast(scene_obj, o, d)
+    keep = ok & valid & np.isfinite(t) & (np.sum(n * d, axis=1) < 0)
+    return o[keep] + t[keep, None] * d[keep]
 
 
 def shrunk(cam: LinearCamera, factor: float) -> LinearCamera:

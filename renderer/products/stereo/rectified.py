@@ -25,7 +25,8 @@ from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 
 __all__ = ["RECTIFIED_KINDS", "check_rectified_kind_pairs", "rectified_cameras", "pinhole_rectification",
            "rectification_of", "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
-           "write_rectified", "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
+           "write_rectified", "row_scale", "matched_columns", "MATCH_GRID",
+           "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
 #: Kinds whose pairs ``--rectified`` makes (same-kind and mixed): view 1 is ``stereo_partner(view 0, baseline)`` (or a
 #: camera of the other kind moved to share a line with view 0) and both are rectified with linear cameras (no
@@ -76,11 +77,19 @@ def rectification_of(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
     planes, e.g. a pinhole view 1 = view 0 translated along its rows, or the retinas of a ``rectify`` result scaled
     about their centres), holding exactly these two cameras (``rectify`` would rebuild them to 1e-12).
 
+    A view 1 whose pixels are not as wide as view 0's along the rows (``RectifiedPair.with_columns``: mixed pairs
+    with matched columns) is checked directly: the shared line, plane, ``ey`` and row direction are ``rectify``'s,
+    view 0 is ``rectify``'s view 0 (placement and size aside), and view 1's retina lies on the same rows
+    (``o1 - o0`` along ``ex``, ``ey1 = ey0``, ``ex1`` along ``ex0``), each to 1e-9.
+
     Raises
     ------
     RendererError
         ``rectify`` does not give back these cameras to 1e-9 (the pair is not rectified).
     """
+    k = float(np.linalg.norm(cam1.ex) / np.linalg.norm(cam0.ex))
+    if abs(k - 1.0) > 1e-12:
+        return _rectification_with_columns(cam0, cam1, k)
     rp = rectify(cam0, cam1)
     h = float(np.linalg.norm(cam0.ex))
     shift = float((cam1.retina_origin - cam0.retina_origin) @ (cam0.ex / h) / h)
@@ -91,6 +100,30 @@ def rectification_of(cam0: LinearCamera, cam1: LinearCamera) -> RectifiedPair:
             raise RendererError(f"view {v}: the {cam0.type} pair is not rectified (its rectification moves the retina "
                                 f"by {gap:.3g})")
     return dataclasses.replace(rp, cam0=cam0, cam1=cam1, pixel_size=h, shift=shift)
+
+
+def _rectification_with_columns(cam0: LinearCamera, cam1: LinearCamera, k: float) -> RectifiedPair:
+    """:func:`rectification_of` for a view 1 whose pixels are ``k`` times as wide as view 0's along the rows."""
+    try:
+        rp = rectify(cam0, cam1)  # the line, plane and row frame (its retinas are placed anew: not compared)
+    except CameraError as e:
+        raise RendererError(f"the {cam0.type}/{cam1.type} pair is not rectified: {e}") from None
+    h = float(np.linalg.norm(cam0.ex))
+    u, v = rp.e_s, rp.cam0.ey / np.linalg.norm(rp.cam0.ey)
+    L = max(1.0, float(np.abs(cam0.retina_origin).max()))
+    gaps = {"view 0's rows": np.abs(cam0.ex / h - u).max(),
+            "view 0's columns": np.abs(cam0.ey / np.linalg.norm(cam0.ey) - v).max(),
+            "view 0's plane": abs((cam0.retina_origin - rp.cam0.retina_origin) @ rp.normal) / L,
+            "view 1's rows": np.abs(cam1.ex / (k * h) - u).max(),
+            "view 1's columns": np.abs(cam1.ey - cam0.ey).max() / h,
+            "view 1's row origin": np.abs((cam1.retina_origin - cam0.retina_origin)
+                                          - ((cam1.retina_origin - cam0.retina_origin) @ u) * u).max() / L}
+    bad = {nm: g for nm, g in gaps.items() if not g <= 1e-9}
+    if bad:
+        nm, g = next(iter(bad.items()))
+        raise RendererError(f"the {cam0.type}/{cam1.type} pair is not rectified ({nm} off by {g:.3g})")
+    shift = float((cam1.retina_origin - cam0.retina_origin) @ u / h)
+    return dataclasses.replace(rp, cam0=cam0, cam1=cam1, pixel_size=h, shift=shift, scale1=k)
 
 
 #: The name :mod:`~renderer.products.stereo.dataset` uses for pinhole pairs (the function is not pinhole-specific).
@@ -125,6 +158,30 @@ def rectified_cameras(cam0: LinearCamera, baseline: float, partner: LinearCamera
         kinds = cam0.type if partner is None else f"{cam0.type}/{partner.type}"
         raise RendererError(f"`rectified`: a {kinds} pair cannot be rectified here: {e}") from None
     return rp, _translation(partner, cam1)
+
+
+#: Rays of view 0 cast to find where the scene is before view 1's columns are matched (:func:`matched_columns`).
+MATCH_GRID = (96, 72)
+
+
+def matched_columns(draw: tuple, points: np.ndarray) -> tuple:
+    """A planned rectified pair ``(cam0, cam1, T, rp)`` with view 1's columns matched to view 0's on the scene
+    points ``points`` (N, 3) that view 0 sees (``RectifiedPair.matched_columns``: the median row scale 1, the
+    smallest disparity 2 px). View 0, the rays of view 1 and ``T`` are unchanged; view 1's retina moves along the
+    rows and its pixels widen or narrow along them (an affine change of its columns; the rows stay exact).
+
+    Raises
+    ------
+    RendererError
+        No point to match on (view 0 sees nothing), or a point behind a view.
+    """
+    rp = draw[3]
+    try:
+        m = rp.matched_columns(points)
+    except CameraError as e:
+        raise RendererError(f"`rectified`: view 1's columns of the {rp.cam0.type}/{rp.cam1.type} pair cannot be "
+                            f"matched to view 0's: {e}") from None
+    return (m.cam0, m.cam1, draw[2], m) + tuple(draw[4:])
 
 
 def disparities(rp: RectifiedPair, points0: np.ndarray, points1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +232,8 @@ def row_formula(rp: RectifiedPair, baseline: float) -> dict[str, np.ndarray]:
     ``tau = f baseline / (d + doffs) - f h``, ``g_v = (a_v - s_v) / (f h)`` (``a0 = px0 h``,
     ``a1 = (px1 + shift) h``, ``s1 = s0 + baseline``) and ``depth_v = tau sqrt(1 + g_v^2)``
     (:func:`depth_from_rows`). For a mixed pair (``mixed``) that per-row form does not hold (view 1's in-plane
-    centre ``Q1`` is not ``Q0`` moved along the row); the general one does: ``a1 = a0 - h (d - shift)``,
+    centre ``Q1`` is not ``Q0`` moved along the row); the general one does: ``a0 = px0 h``,
+    ``a1 = (scale1 (px0 - d) + shift) h`` (``scale1``: view 1's column scale, ``rows.npz`` ``scale1``),
     ``g_v = (a_v w_v - s_v) / (-t_v)`` with ``Q_v = (s_v, t_v, w_v)``, ``tau = (a0 - a1) / (g1 - g0)``.
     """
     rows = rp.row_model()
@@ -201,8 +259,9 @@ def depth_from_rows(rows: dict[str, np.ndarray], pixels: np.ndarray, disparity: 
     h, B, doffs, shift = (float(rows[k]) for k in ("pixel_size", "baseline", "doffs", "shift"))
     d = np.asarray(disparity, dtype=np.float64)
     if bool(rows.get("mixed", False)):  # the general row formula (RectifiedPair.depth_from_disparity's)
-        a = (p[:, 0] + (shift if view == 1 else 0.0)) * h
-        a0, a1 = (a, a - h * (d - shift)) if view == 0 else (a + h * (d - shift), a)
+        k = float(rows.get("scale1", 1.0))  # view 1's column scale (1 before format 5)
+        x = p[:, 0]
+        a0, a1 = (x * h, (k * (x - d) + shift) * h) if view == 0 else ((x + d) * h, (k * x + shift) * h)
         Q0, Q1 = rows["Q0"][j], rows["Q1"][j]
         g0 = (a0 * Q0[:, 2] - Q0[:, 0]) / -Q0[:, 1]
         g1 = (a1 * Q1[:, 2] - Q1[:, 0]) / -Q1[:, 1]
@@ -229,7 +288,8 @@ def rectified_calib(rp: RectifiedPair, rows: dict[str, np.ndarray], disp: np.nda
     if bool(rows.get("mixed", False)):  # no per-row Middlebury form: no f, no doffs
         return (f"model={kinds}, planes through a shared line, mixed kinds: depth by the general row formula "
                 f"(rows.npz Q0, Q1; in-row epipoles masked)\nbaseline={float(rows['baseline']):.10g}\n"
-                f"pixel_size={rp.pixel_size:.10g}\nshift={rp.shift:.10g}\nwidth={rp.width}\nheight={rp.height}\n"
+                f"pixel_size={rp.pixel_size:.10g}\nshift={rp.shift:.10g}\nscale1={rp.scale1:.10g}\n"
+                f"width={rp.width}\nheight={rp.height}\n"
                 f"ndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\nvmin={vmin:.10g}\nvmax={vmax:.10g}\n"
                 "dyavg=0\ndymax=0\n")
     return (f"model={kinds}, planes through a shared line, per-row Z = baseline*f/(d+doffs) (rows.npz)\n"
@@ -267,7 +327,21 @@ def write_rectified(folder: Path, rp: RectifiedPair, truth: list[dict[str, np.nd
         np.savez(fh, **rows)
     info = {k: v for k, v in rp.to_dict().items() if k not in ("cam0", "cam1")}
     info.update(kinds=[rp.cam0.type, rp.cam1.type], baseline=float(baseline), doffs=float(rows["doffs"]),
-                epipoles_in_rows=bool(np.any(np.isfinite(rp.row_epipoles(rows["py"])))))
+                epipoles_in_rows=bool(np.any(np.isfinite(rp.row_epipoles(rows["py"])))),
+                row_scale=row_scale(rp, truth[0]))
     write_text_atomic(folder / "rectification.json",
                       json.dumps(dict(info, compatibility=rp.compatibility.to_dict()), indent=1) + "\n")
-    return {k: info[k] for k in ("family", "case", "linear", "resampled", "shift", "doffs", "baseline")}
+    return {k: info[k] for k in ("family", "case", "linear", "resampled", "shift", "scale1", "doffs", "baseline",
+                                 "row_scale")}
+
+
+def row_scale(rp: RectifiedPair, truth0: dict[str, np.ndarray]) -> dict[str, float] | None:
+    """View 1's scale along the rows against view 0's (``RectifiedPair.column_scale``) at view 0's visible pixels:
+    ``{"p5", "median", "p95"}`` (1 for translated same-kind pairs; what a block matcher must tolerate), None when
+    no pixel is visible in both."""
+    vis = truth0["status"] == VISIBLE
+    if not vis.any():
+        return None
+    cs = rp.column_scale(*rp.in_plane_depth(truth0["points"][vis].astype(np.float64)))
+    p5, med, p95 = (float(v) for v in np.percentile(cs[np.isfinite(cs)], [5, 50, 95]))
+    return {"p5": round(p5, 4), "median": round(med, 4), "p95": round(p95, 4)}
