@@ -573,3 +573,76 @@ def test_stereo_partner_refuses_lines_that_are_not_parallel_and_a_direction_with
     with pytest.raises(cameras.CameraError, match="direction"):
         stereo_partner(c0, 0.2, partner=cameras.look_at("pinhole", [0, 0, 2.0], [0, 0, -4.0], width=32, height=24),
                        direction=[1.0, 0, 0])
+
+
+def _mixed_rectified(k0, k1):
+    from cameras.epipolar import rectify, stereo_partner
+
+    eye, target = [0.1, 0.05, 1.9], [0.0, 0.0, -4.0]
+    c0 = cameras.look_at(k0, eye, target, fov=60, width=64, height=48, extent=1.9)
+    placed = cameras.look_at(k1, eye, target, fov=60, width=64, height=48, extent=1.9)
+    return rectify(c0, stereo_partner(c0, 0.3, partner=placed), width=64, height=48)
+
+
+@pytest.mark.parametrize("k0, k1", [(a, b) for a in MIXED_KINDS for b in MIXED_KINDS if a != b])
+def test_matched_columns_keep_the_rows_and_match_the_row_scale(k0, k1):
+    # view 1's columns matched to view 0's on scene points (RectifiedPair.matched_columns): an affine change of view
+    # 1's column only, checked against the cameras' own projections (not the closed forms under test)
+    from renderer.products.stereo.freespace import shrunk
+    from renderer.products.stereo.rectified import rectification_of
+
+    rp = _mixed_rectified(k0, k1)
+    rng = np.random.default_rng(3)
+    px = rng.uniform([0, 0], [rp.width, rp.height], (3000, 2))
+    o, dirs = rp.cam0.rays(px)
+    X = o + rng.uniform(2, 6, (3000, 1)) * dirs
+    m = rp.matched_columns(X)
+    assert m.scale1 != pytest.approx(1.0, abs=1e-3) or k0 in ("pinhole", "pencil") and k1 in ("pinhole", "pencil")
+    np.testing.assert_array_equal(m.cam0.retina_origin, rp.cam0.retina_origin)  # view 0 untouched
+    np.testing.assert_array_equal(m.cam1.map, rp.cam1.map)  # view 1's rays untouched
+    u0, u1 = m.cam0.project(X), m.cam1.project(X)
+    assert np.abs(u0[:, 1] - u1[:, 1]).max() < 1e-8  # rows (exact geometry; measured ~1e-13)
+    d = u0[:, 0] - u1[:, 0]
+    assert d.min() == pytest.approx(2.0, abs=1e-9)  # the smallest disparity is the margin, 2 px
+    # the row scale: d px1 / d px0 by a finite step along the row against column_scale; its median over X is 1
+    py, tau = m.in_plane_depth(X)
+    np.testing.assert_allclose(py, u0[:, 1], atol=1e-9)
+    step = 1e-4 * m.e_s
+    num = (m.cam1.project(X + step)[:, 0] - u1[:, 0]) / (m.cam0.project(X + step)[:, 0] - u0[:, 0])
+    cs = m.column_scale(py, tau)
+    np.testing.assert_allclose(cs, num, rtol=1e-5)
+    assert np.median(cs) == pytest.approx(1.0, rel=1e-6)
+    # disparity to depth in both views (away from the in-row epipoles, where depth is undetermined)
+    e = m.row_epipoles(u0[:, 1])
+    far = (np.abs(u0[:, 0] - e[:, 0]) > 2) & (np.abs(u1[:, 0] - e[:, 1]) > 2)
+    o1, dirs1 = m.cam1.rays(u1)
+    for v, (u, oo, dd) in enumerate(((u0, o, dirs), (u1, o1, dirs1))):
+        true = np.linalg.norm(X - oo, axis=1) / np.linalg.norm(dd, axis=1)
+        np.testing.assert_allclose(m.depth_from_disparity(u, d, view=v)[far], true[far], rtol=1e-9)
+    # the epipole of a row is seen by both views along one ray: view 1's column of it follows scale1
+    fin = np.isfinite(e[:, 0])
+    if fin.any():
+        oe, de = m.cam0.rays(np.stack([e[fin, 0], u0[fin, 1]], 1))
+        np.testing.assert_allclose(m.cam1.project(oe + 3 * de)[:, 0], e[fin, 1], atol=1e-6)
+    # the dataset's rebuild of a rectified pair holds it exactly, also with both retinas scaled about their centres
+    back = rectification_of(m.cam0, m.cam1)
+    assert back.scale1 == pytest.approx(m.scale1, rel=1e-12) and back.shift == pytest.approx(m.shift, rel=1e-12)
+    a, b = shrunk(m.cam0, 0.8), shrunk(m.cam1, 0.8)
+    s = rectification_of(a, b)
+    ua, ub = s.cam0.project(X), s.cam1.project(X)
+    assert np.abs(ua[:, 1] - ub[:, 1]).max() < 1e-8
+    np.testing.assert_allclose(s.depth_from_disparity(ua, ua[:, 0] - ub[:, 0])[far], np.linalg.norm(
+        X - s.cam0.rays(ua)[0], axis=1)[far] / np.linalg.norm(s.cam0.rays(ua)[1], axis=1)[far], rtol=1e-9)
+
+
+def test_a_camera_pair_off_the_rows_is_not_taken_for_rectified():
+    from renderer.errors import RendererError
+    from renderer.products.stereo.rectified import rectification_of
+
+    m = _mixed_rectified("pinhole", "two-slit").with_columns(0.5, 10.0)
+    c1 = m.cam1
+    moved = cameras.LinearCamera(c1.map, c1.retina_origin + 0.01 * c1.ey, c1.ex, c1.ey, c1.width, c1.height)
+    with pytest.raises(RendererError, match="view 1's row origin"):
+        rectification_of(m.cam0, moved)
+    with pytest.raises(cameras.CameraError, match="`scale1`"):
+        m.with_columns(0.0, 1.0)

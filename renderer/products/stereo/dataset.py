@@ -151,10 +151,14 @@ def _mono8(mask: np.ndarray) -> np.ndarray:
     return np.asarray(mask, dtype=np.uint8)[:, :, None]
 
 
-def _matched_plan(plan: Any, sc: Any, rng: np.random.Generator) -> tuple:
-    """``plan(rng)`` (a mixed rectified pair) with view 1's columns matched to view 0's in the loaded scene."""
-    cams = plan(rng)
+def _matched(sc: Any, cams: tuple) -> tuple:
+    """A mixed rectified pair with view 1's columns matched to view 0's on what view 0 sees of the loaded scene."""
     return matched_columns(cams, grid_hits(sc, cams[0], MATCH_GRID))
+
+
+def _matched_plan(plan: Any, adjust: Any, rng: np.random.Generator) -> tuple:
+    """``adjust(plan(rng))``: a redraw of a mixed rectified pair, its columns matched."""
+    return adjust(plan(rng))
 
 
 def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Mapping[str, Any]) -> dict[str, Any]:
@@ -190,12 +194,15 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = source.load(cam0, spp=spp)[0]
+        adjust = None
         if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is
-            plan = partial(_matched_plan, plan, sc)
-            cams = matched_columns(cams, grid_hits(sc, cams[0], MATCH_GRID))
+            adjust = partial(_matched, sc)
+            plan = partial(_matched_plan, plan, adjust)
+            cams = adjust(cams)
         # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
         cams, entry["free_space"] = cameras_in_free_space(
-            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye)
+            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
+            adjust=adjust)
         cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))

@@ -277,7 +277,8 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                           reference: np.ndarray | None = None, tries: int = MAX_REDRAWS,
                           max_fraction: float = MAX_BAD_FRACTION, max_opposite: float = MAX_OPPOSITE_FRACTION,
                           grid: tuple[int, int] = FREE_SPACE_GRID,
-                          shrink: tuple[float, ...] = SHRINK_FACTORS) -> tuple[tuple, dict[str, Any]]:
+                          shrink: tuple[float, ...] = SHRINK_FACTORS,
+                          adjust: Callable[[tuple], tuple] | None = None) -> tuple[tuple, dict[str, Any]]:
     """A pair's cameras whose two views are in free space: ``cams`` if they are, else the first redraw that is.
 
     A draw passes when each view has at most ``max_fraction`` bad grid rays (:func:`free_space`: one-sided back
@@ -313,6 +314,9 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         Rays cast per view (:func:`free_space`).
     shrink : tuple of float
         Retina scales tried, in order, after the redraws (empty: none).
+    adjust : callable, optional
+        Applied to each shrunk draw before it is checked (a mixed rectified pair: view 1's columns matched to view
+        0's again, ``renderer.products.stereo.rectified.matched_columns``); a draw it refuses is skipped.
 
     Returns
     -------
@@ -355,6 +359,7 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         if len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
             try:
                 trial = (a, b, draw[2], rectification_of(a, b)) + tuple(draw[4:])
+                trial = adjust(trial) if adjust is not None else trial
             except (RendererError, CameraError):
                 continue
         else:
