@@ -120,6 +120,9 @@ def test_rectified_pairs_of_every_family_have_middlebury_ground_truth(rect):
     ({"kinds": ["orthographic"]}, "same rays"),
     ({"kinds": ["pinhole", "oblique"]}, "pinhole/oblique cannot be rectified"),
     ({"kind_pairs": [("two-slit", "orthographic")]}, "two-slit/orthographic cannot be rectified"),
+    ({"kind_pairs": [("pinhole", "pushbroom")]}, "pinhole/pushbroom is not made: in each epipolar plane"),
+    ({"kind_pairs": [("pushbroom", "pencil")]}, "pushbroom/pencil is not made"),
+    ({"kinds": ["two-slit", "pushbroom"]}, "two-slit/pushbroom is not made"),
 ])
 def test_incompatible_kind_pairs_are_refused_before_writing(tmp_path, kw, msg):
     from renderer.products.stereo import dataset as stereo
@@ -138,6 +141,18 @@ def test_cli_refuses_an_incompatible_rectified_pair_in_one_line(tmp_path):
                        timeout=120)
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "oblique" in r.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_refuses_a_mixed_pushbroom_pair_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "renderer.cli", "stereo", "--out", str(tmp_path / "x"), "--rectified",
+                        "--kind-pairs", "pushbroom/pinhole", "--width", "8", "--height", "6"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "in proportion to the depth" in r.stderr
     assert not (tmp_path / "x").exists()
 
 
@@ -177,7 +192,7 @@ def test_masks_are_invalid_near_the_in_row_epipoles_of_a_mixed_pair():
 
 
 # ------------------------------------------------------------------------------------------------ mixed pairs
-MIXED = [("pinhole", "two-slit"), ("two-slit", "pencil"), ("pushbroom", "pinhole"), ("pencil", "pushbroom")]
+MIXED = [("pinhole", "two-slit"), ("two-slit", "pencil"), ("two-slit", "pinhole"), ("pencil", "pinhole")]
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +200,10 @@ def mixed(tmp_path_factory):
     from renderer.products.stereo import dataset as stereo
 
     out = tmp_path_factory.mktemp("st") / "mixed"
-    stereo.generate(out, pairs=4, rectified=True, kind_pairs=MIXED, scene_names=["checker-room", "cornell-box"],
+    # not the checker-room: seen from near its walls, a two-slit mix's row scale spreads over 1.7 to 3.4 (the
+    # forward step of 1.5 units between the in-plane centres against depths of 2 to 8), so no column scale fits
+    # the whole view (docs/stereo-format.md, "Mixed pairs a matcher can use")
+    stereo.generate(out, pairs=4, rectified=True, kind_pairs=MIXED, scene_names=["street", "cornell-box"],
                     width=W, height=H, spp=1, seed=5, stream=open("/dev/null", "w"))  # noqa: SIM115
     return out
 
@@ -214,7 +232,10 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
         info = pr.info["rectification"]
         assert info["family"] == "planes" and info["linear"] is True and info["resampled"] is False
         rj = json.loads((pr.path / "rectification.json").read_text())
-        assert rj["kinds"] == pr.info["kinds"] and rj["epipoles_in_rows"] is True
+        # in-row epipoles, but for a pinhole and a pencil camera: both in-plane centres on the shared line, whose
+        # direction is the rows'
+        assert rj["kinds"] == pr.info["kinds"] and rj["epipoles_in_rows"] is (set(pr.info["kinds"]) != {"pinhole",
+                                                                                                        "pencil"})
         rows = dict(np.load(pr.path / "rows.npz"))
         assert bool(rows["mixed"])
         cams = pr.cameras
@@ -247,6 +268,19 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
             assert np.abs(disp[use] - d).max() <= 1e-4 / min(1.0, float(rows["scale1"])), pr.info
         cal = dict(line.split("=", 1) for line in (pr.path / "calib.txt").read_text().splitlines())
         assert "cam0" not in cal and "doffs" not in cal and "mixed kinds" in cal["model"]
+        assert float(cal["scale1"]) == pytest.approx(float(rows["scale1"]), rel=1e-9)
+        # view 1's columns are matched to view 0's: its image along a row has view 0's size where the scene is, as
+        # the ground truth says (d corr0.x / dx between visible neighbours, not the closed form the manifest uses)
+        st = pr.truth(0)["status"]
+        both = (st[:, 1:] == VISIBLE) & (st[:, :-1] == VISIBLE)
+        dx = np.diff(pr.truth(0)["corr"][..., 0], axis=1)[both]
+        assert np.median(dx) == pytest.approx(1.0, abs=0.1), pr.info
+        assert info["row_scale"]["median"] == pytest.approx(1.0, abs=0.1)
+        assert info["row_scale"]["p5"] <= info["row_scale"]["median"] <= info["row_scale"]["p95"]
+        # positive disparities (smallest 2 px on view 0's probe of the scene): what a matcher searching [0, ndisp)
+        # needs; a pixel between the probe's rays may go a little below
+        vis0 = pr.truth(0)["status"] == VISIBLE
+        assert np.percentile(read_pfm(pr.path / "disp0.pfm")[vis0], 1) >= 0, pr.info
 
 
 def _epipoles(rows):

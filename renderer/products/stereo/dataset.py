@@ -36,7 +36,7 @@ from ...pipeline.render import film_channels
 from ...pipeline.scene import resolve_scene
 from ...plugins import set_camera
 from ...plugins.variants import set_variant
-from .freespace import cameras_in_free_space, grid_hits
+from .freespace import cameras_in_free_space
 from .pictures import epipolar_picture
 from .plan import (
     _SAME_SETTINGS,
@@ -152,8 +152,8 @@ def _mono8(mask: np.ndarray) -> np.ndarray:
 
 
 def _matched(sc: Any, cams: tuple) -> tuple:
-    """A mixed rectified pair with view 1's columns matched to view 0's on what view 0 sees of the loaded scene."""
-    return matched_columns(cams, grid_hits(sc, cams[0], MATCH_GRID))
+    """A mixed rectified pair with view 1's columns matched to view 0's in the loaded scene."""
+    return matched_columns(cams, sc, MATCH_GRID)
 
 
 def _matched_plan(plan: Any, adjust: Any, rng: np.random.Generator) -> tuple:

@@ -242,18 +242,27 @@ def opposite_sides(scene_obj: Any, cam: LinearCamera, other: LinearCamera, *,
 
 
 def grid_hits(scene_obj: Any, cam: LinearCamera, grid: tuple[int, int] = FREE_SPACE_GRID) -> np.ndarray:
-    """World points (M, 3) where a ``grid`` of ``cam``'s rays (first to last pixel centre, as :func:`free_space`
-    casts) first meets ``scene_obj``, front faces only (rays that miss, or meet a back face, are left out)."""
+    """World points (rows, columns, 3) where a ``grid`` (columns, rows) of ``cam``'s rays (first to last pixel
+    centre, as :func:`free_space` casts them) first meets ``scene_obj`` on a front face; NaN where a ray misses or
+    first meets a back face."""
     gx, gy = (int(g) for g in grid)
     if gx < 1 or gy < 1:
         raise ValueError(f"`grid`: expected two positive integers (columns, rows), got {grid!r}")
+    out = np.full((gy * gx, 3), np.nan)
     o, d = cam.rays(_grid_pixels(cam, (gx, gy)))
+    _front_hits(scene_obj, o, d, out)
+    return out.reshape(gy, gx, 3)
+
+
+def _front_hits(scene_obj: Any, o: np.ndarray, d: np.ndarray, out: np.ndarray, pad_to: int = 0) -> np.ndarray:
+    """First front-face hits of rays ``(o, d)`` written into ``out`` (N, 3) where there is one; returns where."""
     ok = np.all(np.isfinite(o), axis=1) & np.all(np.isfinite(d), axis=1)
     o, d = np.where(ok[:, None], o, 0.0), np.where(ok[:, None], d, [0.0, 0.0, 1.0])
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    valid, t, n, _ = _cast(scene_obj, o, d)
+    valid, t, n, _ = _cast(scene_obj, o, d, pad_to=pad_to)
     keep = ok & valid & np.isfinite(t) & (np.sum(n * d, axis=1) < 0)
-    return o[keep] + t[keep, None] * d[keep]
+    out[keep] = o[keep] + t[keep, None] * d[keep]
+    return keep
 
 
 def shrunk(cam: LinearCamera, factor: float) -> LinearCamera:

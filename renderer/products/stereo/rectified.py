@@ -23,15 +23,18 @@ from ...errors import RendererError
 from ...pipeline.imageio import write_pfm, write_png
 from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 
-__all__ = ["RECTIFIED_KINDS", "check_rectified_kind_pairs", "rectified_cameras", "pinhole_rectification",
-           "rectification_of", "disparities", "middlebury_mask", "row_formula", "depth_from_rows", "rectified_calib",
-           "write_rectified", "row_scale", "matched_columns", "MATCH_GRID",
+__all__ = ["RECTIFIED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
+           "pinhole_rectification", "rectification_of", "disparities", "middlebury_mask", "row_formula",
+           "depth_from_rows", "rectified_calib", "write_rectified", "row_scale", "matched_columns", "MATCH_GRID",
            "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
 #: Kinds whose pairs ``--rectified`` makes (same-kind and mixed): view 1 is ``stereo_partner(view 0, baseline)`` (or a
 #: camera of the other kind moved to share a line with view 0) and both are rectified with linear cameras (no
 #: resampling).
 RECTIFIED_KINDS = ("pinhole", "two-slit", "pushbroom", "pencil")
+#: Mixed kind pairs ``--rectified`` refuses (:func:`check_rectified_kind_pairs`): a pushbroom with another kind.
+MIXED_REFUSED = tuple((a, b) for a in RECTIFIED_KINDS for b in RECTIFIED_KINDS
+                      if a != b and "pushbroom" in (a, b))
 #: MiddEval3's ``mask0nocc.png`` values: invalid (no ground truth), occluded, visible (non-occluded).
 MASK_INVALID, MASK_OCCLUDED, MASK_VISIBLE = 0, 128, 255
 #: Pixels this close (rectified pixels) to an in-row epipole are invalid in the masks: depth is undetermined there.
@@ -53,10 +56,16 @@ def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
     the other kind placed like view 0, then moved so that the two share a line: the pinhole's centre on the other's
     slit, path or axis, or a slit, path or axis of each made to coincide; ``stereo_partner(..., partner=)``).
 
+    A pushbroom pairs only with a pushbroom (:data:`MIXED_REFUSED`): inside every epipolar plane its rays are
+    parallel while a pinhole's, two-slit's or pencil's meet in a point, so view 1's image along a row is scaled
+    against view 0's in proportion to the depth; no retina makes that scale one over a scene, and a block matcher
+    fails on such pairs (``benchmarks/bench_rectified.py``: SGBM bad-2 about 2 to 3 times the pinhole pairs' with
+    the columns matched at the scene's median depth, docs/stereo-format.md).
+
     Raises
     ------
     RendererError
-        A kind without a planes partner (oblique, orthographic).
+        A kind without a planes partner (oblique, orthographic), or a pushbroom with a camera of another kind.
     """
     for pair in pairs:
         for a in pair:
@@ -64,6 +73,14 @@ def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
                 raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} cannot be rectified with linear "
                                     f"cameras: {_WHY_NOT.get(a, a)}; rectified kinds (any pair of them): "
                                     f"{', '.join(RECTIFIED_KINDS)}")
+        if pair[0] != pair[1] and "pushbroom" in pair:
+            other = pair[1] if pair[0] == "pushbroom" else pair[0]
+            raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} is not made: in each epipolar plane "
+                                f"the pushbroom's rays are parallel and the {other} camera's meet in a point, so "
+                                "view 1's image along a row is scaled against view 0's in proportion to the depth "
+                                "(no retina makes it one over a scene; a stereo matcher fails on it); a pushbroom "
+                                "pairs with a pushbroom only (mixed rectified pairs: any two of pinhole, two-slit, "
+                                "pencil)")
 
 
 def _translation(cam0: LinearCamera, cam1: LinearCamera) -> np.ndarray:
@@ -164,20 +181,25 @@ def rectified_cameras(cam0: LinearCamera, baseline: float, partner: LinearCamera
 MATCH_GRID = (96, 72)
 
 
-def matched_columns(draw: tuple, points: np.ndarray) -> tuple:
-    """A planned rectified pair ``(cam0, cam1, T, rp)`` with view 1's columns matched to view 0's on the scene
-    points ``points`` (N, 3) that view 0 sees (``RectifiedPair.matched_columns``: the median row scale 1, the
-    smallest disparity 2 px). View 0, the rays of view 1 and ``T`` are unchanged; view 1's retina moves along the
-    rows and its pixels widen or narrow along them (an affine change of its columns; the rows stay exact).
+def matched_columns(draw: tuple, scene_obj: Any, grid: tuple[int, int] = MATCH_GRID) -> tuple:
+    """A planned rectified pair ``(cam0, cam1, T, rp)`` with view 1's columns matched to view 0's in the loaded
+    scene ``scene_obj`` (``RectifiedPair.matched_columns`` on the points a ``grid`` of view 0's rays meets): view 1's
+    image along a row as wide as view 0's at the median of the scene's row scale, the smallest disparity 2 px. View
+    0, the rays of view 1 and ``T`` are unchanged; view 1's retina moves along the rows and its pixels widen or
+    narrow along them (an affine change of its columns; the rows stay exact).
 
     Raises
     ------
     RendererError
-        No point to match on (view 0 sees nothing), or a point behind a view.
+        View 0 sees nothing of the scene, or a point is behind a view.
     """
+    from .freespace import grid_hits  # freespace imports this module
+
     rp = draw[3]
+    X = grid_hits(scene_obj, rp.cam0, grid)
+    hit = np.all(np.isfinite(X), axis=2)
     try:
-        m = rp.matched_columns(points)
+        m = rp.matched_columns(X[hit])
     except CameraError as e:
         raise RendererError(f"`rectified`: view 1's columns of the {rp.cam0.type}/{rp.cam1.type} pair cannot be "
                             f"matched to view 0's: {e}") from None
