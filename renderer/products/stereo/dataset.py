@@ -54,7 +54,7 @@ from .plan import (
     scene_split,
 )
 from .reading import Dataset, Pair, StereoDataset, _is_pair_folder, _pair_camera, _read_pair_exr, _read_pair_pfm, load
-from .rectified import MATCH_GRID, matched_columns, middlebury_mask, write_rectified
+from .rectified import MATCH_GRID, match_score, matched_columns, middlebury_mask, write_rectified
 from .transaction import (
     COMPLETE_NAME,
     ENTRY_KEYS,
@@ -156,6 +156,11 @@ def _matched(sc: Any, cams: tuple) -> tuple:
     return matched_columns(cams, sc, MATCH_GRID)
 
 
+def _match_score(sc: Any, cams: tuple) -> float:
+    """How far a mixed rectified pair is from one a matcher can use (at most 1 passes)."""
+    return match_score(cams, sc, MATCH_GRID)
+
+
 def _matched_plan(plan: Any, adjust: Any, rng: np.random.Generator) -> tuple:
     """``adjust(plan(rng))``: a redraw of a mixed rectified pair, its columns matched."""
     return adjust(plan(rng))
@@ -194,15 +199,16 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = source.load(cam0, spp=spp)[0]
-        adjust = None
-        if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is
-            adjust = partial(_matched, sc)
+        adjust = score = None
+        if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is, and
+            adjust = partial(_matched, sc)  # a pair a matcher can use (row scale and disparity span) sought
+            score = partial(_match_score, sc)
             plan = partial(_matched_plan, plan, adjust)
             cams = adjust(cams)
         # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
         cams, entry["free_space"] = cameras_in_free_space(
             sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
-            adjust=adjust)
+            adjust=adjust, extra_score=score)
         cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))

@@ -287,7 +287,8 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                           max_fraction: float = MAX_BAD_FRACTION, max_opposite: float = MAX_OPPOSITE_FRACTION,
                           grid: tuple[int, int] = FREE_SPACE_GRID,
                           shrink: tuple[float, ...] = SHRINK_FACTORS,
-                          adjust: Callable[[tuple], tuple] | None = None) -> tuple[tuple, dict[str, Any]]:
+                          adjust: Callable[[tuple], tuple] | None = None,
+                          extra_score: Callable[[tuple], float] | None = None) -> tuple[tuple, dict[str, Any]]:
     """A pair's cameras whose two views are in free space: ``cams`` if they are, else the first redraw that is.
 
     A draw passes when each view has at most ``max_fraction`` bad grid rays (:func:`free_space`: one-sided back
@@ -326,6 +327,10 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     adjust : callable, optional
         Applied to each shrunk draw before it is checked (a mixed rectified pair: view 1's columns matched to view
         0's again, ``renderer.products.stereo.rectified.matched_columns``); a draw it refuses is skipped.
+    extra_score : callable, optional
+        A further requirement on a draw, as a score (at most 1 passes; a mixed rectified pair: a matcher can use it,
+        ``renderer.products.stereo.rectified.match_score``): redraws and smaller retinas are then sought until both
+        it and free space pass, and the summary adds ``extra_score`` (the kept draw's) and ``extra_passed``.
 
     Returns
     -------
@@ -342,12 +347,18 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                          f"{max_opposite!r}")
     near = _near_distance(scene_obj)
 
+    extras: dict[int, float] = {}
+
     def check(draw: tuple) -> tuple[float, tuple[FreeSpace, ...], float]:
         fs = tuple(free_space(scene_obj, c, reference=reference, grid=grid, near=near) for c in draw[:2])
         sides = [opposite_sides(scene_obj, a, b, grid=grid) for a, b in ((draw[0], draw[1]), (draw[1], draw[0]))]
         opp = max(op / se if se else 0.0 for op, se in sides)
         # one score: the worse of a view's bad rays and the opposite-side share, each over its own limit
-        return max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite), fs, opp
+        score = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+        if extra_score is not None:
+            extras[id(draw)] = float(extra_score(draw))
+            score = max(score, extras[id(draw)])
+        return score, fs, opp
 
     first = check(cams)
     best = (first, 0, cams)
@@ -377,8 +388,12 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         if res[0] <= 1:
             (score, fs, opp), draw, scale = res, trial, float(f)
             break
-    return draw, {"redraws": k, "retina_scale": scale, "in_free_space": bool(score <= 1),
-                  "max_bad_fraction": max_fraction, "max_opposite": max_opposite,
-                  "first_bad_fraction": round(max(f.fraction for f in first[1]), 6),
-                  "first_opposite": round(first[2], 6), "opposite": round(opp, 6),
-                  "view0": fs[0].to_dict(), "view1": fs[1].to_dict()}
+    free = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+    summary = {"redraws": k, "retina_scale": scale, "in_free_space": bool(free <= 1),
+               "max_bad_fraction": max_fraction, "max_opposite": max_opposite,
+               "first_bad_fraction": round(max(f.fraction for f in first[1]), 6),
+               "first_opposite": round(first[2], 6), "opposite": round(opp, 6),
+               "view0": fs[0].to_dict(), "view1": fs[1].to_dict()}
+    if extra_score is not None:
+        summary.update(extra_score=round(extras[id(draw)], 4), extra_passed=bool(extras[id(draw)] <= 1))
+    return draw, summary

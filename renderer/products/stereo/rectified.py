@@ -26,6 +26,7 @@ from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 __all__ = ["RECTIFIED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
            "pinhole_rectification", "rectification_of", "disparities", "middlebury_mask", "row_formula",
            "depth_from_rows", "rectified_calib", "write_rectified", "row_scale", "matched_columns", "MATCH_GRID",
+           "match_score", "MAX_ROW_SCALE", "MAX_DISPARITY_SPAN",
            "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
 #: Kinds whose pairs ``--rectified`` makes (same-kind and mixed): view 1 is ``stereo_partner(view 0, baseline)`` (or a
@@ -204,6 +205,38 @@ def matched_columns(draw: tuple, scene_obj: Any, grid: tuple[int, int] = MATCH_G
         raise RendererError(f"`rectified`: view 1's columns of the {rp.cam0.type}/{rp.cam1.type} pair cannot be "
                             f"matched to view 0's: {e}") from None
     return (m.cam0, m.cam1, draw[2], m) + tuple(draw[4:])
+
+
+#: A mixed pair is one a matcher can use (:func:`match_score`) when view 1's row scale against view 0's stays within
+#: ``[1 / MAX_ROW_SCALE, MAX_ROW_SCALE]`` over 90 % of what view 0 sees (5th to 95th percentile) ...
+MAX_ROW_SCALE = 1.25
+#: ... and its disparities span at most this fraction of the image width (pinhole pairs: up to about a third).
+MAX_DISPARITY_SPAN = 0.5
+
+
+def match_score(draw: tuple, scene_obj: Any, grid: tuple[int, int] = MATCH_GRID) -> float:
+    """How far a planned mixed rectified pair ``(cam0, cam1, T, rp)`` is from one a block matcher can use, as a
+    score (at most 1 passes): the larger of ``max(p95, 1 / p5) / MAX_ROW_SCALE`` with ``p5``, ``p95`` the
+    percentiles of view 1's row scale against view 0's (``RectifiedPair.column_scale``) and of the disparity span
+    (largest minus smallest) over ``MAX_DISPARITY_SPAN`` times the width, both on the points a ``grid`` of view 0's
+    rays meets. A two-slit camera's in-plane centre is a forward step from the other view's, so the row scale changes
+    with depth (``Z / (Z - step)``): near surfaces (a room's walls seen from close) spread it, and a smaller field of
+    view or another viewpoint brings it back (:func:`~.freespace.cameras_in_free_space` with ``extra_score``)."""
+    from .freespace import grid_hits  # freespace imports this module
+
+    rp = draw[3]
+    X = grid_hits(scene_obj, rp.cam0, grid)
+    X = X[np.all(np.isfinite(X), axis=2)]
+    if len(X) < 2:
+        return float("inf")
+    cs = rp.column_scale(*rp.in_plane_depth(X))
+    cs = cs[np.isfinite(cs) & (cs > 0)]
+    if not len(cs):
+        return float("inf")
+    p5, p95 = np.percentile(cs, [5, 95])
+    d = rp.cam0.project(X)[:, 0] - rp.cam1.project(X)[:, 0]
+    span = float(np.ptp(d[np.isfinite(d)])) if np.isfinite(d).any() else float("inf")
+    return float(max(max(p95, 1.0 / p5) / MAX_ROW_SCALE, span / (MAX_DISPARITY_SPAN * rp.width)))
 
 
 def disparities(rp: RectifiedPair, points0: np.ndarray, points1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
