@@ -184,3 +184,22 @@ def test_street_pushbroom_dataset_retinas_stay_above_the_ground(tmp_path):
         assert max(below_ground(c) for c in first[:2]) > 0.05
         for v in (0, 1):
             assert below_ground(cameras.load_camera(out / e["id"] / f"cam{v}.json")) <= 0.005
+
+
+def test_an_extra_score_is_sought_like_free_space_and_reported_apart():
+    # good is in free space, bad is not; the extra requirement fails good (score 2) and passes "other" (0.5)
+    sc = _scene()
+    bad = (_ortho(4.0), _moved(_ortho(4.0), [0.1, 0, 0]), np.eye(4))
+    good = (_ortho(2.0), _moved(_ortho(2.0), [0.1, 0, 0]), np.eye(4))
+    other = (_ortho(2.0), _moved(_ortho(2.0), [0.2, 0, 0]), np.eye(4))
+    scores = {id(good): 2.0, id(other): 0.5, id(bad): 0.5}
+    out, info = cameras_in_free_space(sc, good, lambda k: other if k == 2 else bad, tries=4, shrink=(),
+                                      extra_score=lambda d: scores[id(d)])
+    assert out is other and info["redraws"] == 2 and info["in_free_space"]
+    assert info["extra_score"] == 0.5 and info["extra_passed"] is True
+    # nothing passes the extra requirement: the draw in free space with the lowest score is kept, and says so
+    out, info = cameras_in_free_space(sc, good, lambda k: bad, tries=2, shrink=(), extra_score=lambda d: 2.0)
+    assert out is good and info["in_free_space"] and info["extra_passed"] is False and info["extra_score"] == 2.0
+    # without it, the summary has no such keys
+    _, info = cameras_in_free_space(sc, good, lambda k: bad, tries=2)
+    assert "extra_score" not in info

@@ -276,6 +276,7 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
         dx = np.diff(pr.truth(0)["corr"][..., 0], axis=1)[both]
         assert np.median(dx) == pytest.approx(1.0, abs=0.1), pr.info
         assert info["row_scale"]["median"] == pytest.approx(1.0, abs=0.1)
+        assert pr.info["free_space"]["extra_passed"] is True  # planned matchable (rectified.match_score <= 1)
         assert info["row_scale"]["p5"] <= info["row_scale"]["median"] <= info["row_scale"]["p95"]
         # positive disparities (smallest 2 px on view 0's probe of the scene): what a matcher searching [0, ndisp)
         # needs; a pixel between the probe's rays may go a little below
