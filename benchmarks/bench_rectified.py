@@ -8,7 +8,10 @@ as Middlebury does: bad-1 and bad-2 (% of pixels whose error exceeds 1 or 2 px; 
 as bad; "bad-2 given" counts only the pixels SGBM gives), the average absolute error (over the pixels SGBM gives)
 and the density (share of non-occluded pixels SGBM gives); "row scale" is view 1's scale along the rows against
 view 0's (median ``d corr0.x / dx`` between visible neighbours: 1 for translated pairs; mixed pairs can be far
-from it, which no block matcher tolerates). The disparity range is calib.txt's
+from it, which no block matcher tolerates; lincam matches view 1's columns to view 0's, so it is about 1 at the
+median); "matchable" is the pair's ``free_space.extra_passed`` (mixed pairs: planned so that a matcher can use them,
+``renderer.products.stereo.rectified.match_score``; "-" for same-kind pairs), and the per-family summary is given
+over all pairs and over the matchable ones. The disparity range is calib.txt's
 ``vmin``..``vmax`` (widened by 2 px each side, rounded to a multiple of 16), as MiddEval3 gives it.
 
 Needs ``opencv-python-headless`` (``pip install -e '.[bench]'``).
@@ -68,9 +71,9 @@ def main() -> None:
     W, H = (int(v) for v in a.size.split("x"))
     stereo.generate(a.out, pairs=a.pairs, rectified=True, kind_pairs=kind_pairs, scene_names=a.scenes.split(","),
                     width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
-    rows = defaultdict(list)
+    rows, matchable = defaultdict(list), defaultdict(list)
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
-          f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s} {'row scale':>9s}")
+          f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s} {'row scale':>9s} {'matchable':>9s}")
     for pr in stereo.load(a.out).pairs:
         p = Path(pr.path)
         gt = read_pfm(p / "disp0.pfm")
@@ -91,17 +94,22 @@ def main() -> None:
         both = (t0["status"][:, 1:] == 255) & (t0["status"][:, :-1] == 255)
         dx = np.diff(t0["corr"][..., 0], axis=1)[both]
         scale = float(np.median(dx)) if dx.size else float("nan")
+        ok_pair = pr.info.get("free_space", {}).get("extra_passed")
         rows[fam].append((bad1, bad2, avg, dens, bad2g))
+        if ok_pair is not False:
+            matchable[fam].append((bad1, bad2, avg, dens, bad2g))
         print(f"{pr.info['id']:10s} {pr.info['scene']:13s} {fam:20s} {gt.shape[1]:4d}x{gt.shape[0]:<4d} "
-              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f} {scale:9.3f}")
-    print("\nper family (mean over its pairs):")
+              f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f} {scale:9.3f} "
+              f"{'-' if ok_pair is None else 'yes' if ok_pair else 'no':>9s}")
     pin = rows.get("pinhole/pinhole")
     ref = np.mean(pin, axis=0) if pin else np.full(5, np.nan)
-    for fam, rs in rows.items():
-        m = np.mean(rs, axis=0)
-        print(f"  {fam:20s} pairs {len(rs)}  bad-1 {m[0]:5.1f} %  bad-2 {m[1]:5.1f} %  avgerr {m[2]:5.2f} px  "
-              f"density {m[3]:5.1f} %  bad-2 given {m[4]:5.1f} %  bad-2 / pinhole's {m[1] / ref[1]:4.2f} "
-              f"(given: {m[4] / ref[4]:4.2f})")
+    for title, table in (("all its pairs", rows), ("its matchable pairs", matchable)):
+        print(f"\nper family (mean over {title}):")
+        for fam, rs in table.items():
+            m = np.mean(rs, axis=0)
+            print(f"  {fam:20s} pairs {len(rs)}  bad-1 {m[0]:5.1f} %  bad-2 {m[1]:5.1f} %  avgerr {m[2]:5.2f} px  "
+                  f"density {m[3]:5.1f} %  bad-2 given {m[4]:5.1f} %  bad-2 / pinhole's {m[1] / ref[1]:4.2f} "
+                  f"(given: {m[4] / ref[4]:4.2f})")
 
 
 if __name__ == "__main__":

@@ -200,6 +200,10 @@ def test_an_extra_score_is_sought_like_free_space_and_reported_apart():
     # nothing passes the extra requirement: the draw in free space with the lowest score is kept, and says so
     out, info = cameras_in_free_space(sc, good, lambda k: bad, tries=2, shrink=(), extra_score=lambda d: 2.0)
     assert out is good and info["in_free_space"] and info["extra_passed"] is False and info["extra_score"] == 2.0
+    # free space comes first: a draw out of it never wins on its extra score (bad scores 0.5, good 5)
+    out, info = cameras_in_free_space(sc, bad, lambda k: good, tries=1, shrink=(),
+                                      extra_score=lambda d: 5.0 if d is good else 0.5)
+    assert out is good and info["in_free_space"] and info["extra_score"] == 5.0 and not info["extra_passed"]
     # without it, the summary has no such keys
     _, info = cameras_in_free_space(sc, good, lambda k: bad, tries=2)
     assert "extra_score" not in info

@@ -328,9 +328,11 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         Applied to each shrunk draw before it is checked (a mixed rectified pair: view 1's columns matched to view
         0's again, ``renderer.products.stereo.rectified.matched_columns``); a draw it refuses is skipped.
     extra_score : callable, optional
-        A further requirement on a draw, as a score (at most 1 passes; a mixed rectified pair: a matcher can use it,
-        ``renderer.products.stereo.rectified.match_score``): redraws and smaller retinas are then sought until both
-        it and free space pass, and the summary adds ``extra_score`` (the kept draw's) and ``extra_passed``.
+        A further requirement on a draw in free space, as a score (at most 1 passes; a mixed rectified pair: a
+        matcher can use it, ``renderer.products.stereo.rectified.match_score``): redraws and smaller retinas are
+        then sought until both pass. Free space comes first: a draw in free space beats one that is not, whatever
+        their scores; among draws in free space the lower score wins. The summary adds ``extra_score`` (the kept
+        draw's; None when it is not in free space) and ``extra_passed``.
 
     Returns
     -------
@@ -349,21 +351,27 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
 
     extras: dict[int, float] = {}
 
-    def check(draw: tuple) -> tuple[float, tuple[FreeSpace, ...], float]:
+    def check(draw: tuple) -> tuple[tuple[int, float], tuple[FreeSpace, ...], float]:
+        """``(key, fs, opp)``: ``key`` orders draws, free space first: ``(0, extra)`` for a draw in free space
+        (``extra``: its extra score, 0 without one), ``(1, free)`` otherwise (``free``: the worse of a view's bad
+        rays and the opposite-side share, each over its own limit)."""
         fs = tuple(free_space(scene_obj, c, reference=reference, grid=grid, near=near) for c in draw[:2])
         sides = [opposite_sides(scene_obj, a, b, grid=grid) for a, b in ((draw[0], draw[1]), (draw[1], draw[0]))]
         opp = max(op / se if se else 0.0 for op, se in sides)
-        # one score: the worse of a view's bad rays and the opposite-side share, each over its own limit
-        score = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+        free = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+        if free > 1:
+            return (1, free), fs, opp
         if extra_score is not None:
             extras[id(draw)] = float(extra_score(draw))
-            score = max(score, extras[id(draw)])
-        return score, fs, opp
+        return (0, extras.get(id(draw), 0.0)), fs, opp
+
+    def passes(key: tuple[int, float]) -> bool:
+        return key[0] == 0 and key[1] <= 1
 
     first = check(cams)
     best = (first, 0, cams)
     for k in range(1, int(tries) + 1):
-        if best[0][0] <= 1:
+        if passes(best[0][0]):
             break
         try:
             draw = redraw(k)
@@ -372,9 +380,9 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         res = check(draw)
         if res[0] < best[0][0]:
             best = (res, k, draw)
-    (score, fs, opp), k, draw = best
-    scale = 1.0
-    for f in shrink if score > 1 else ():
+    (key, fs, opp), k, draw = best
+    scale, fallback = 1.0, None
+    for f in shrink if not passes(key) else ():
         a, b = shrunk(draw[0], f), shrunk(draw[1], f)
         if len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
             try:
@@ -385,15 +393,20 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         else:
             trial = (a, b) + tuple(draw[2:])
         res = check(trial)
-        if res[0] <= 1:
-            (score, fs, opp), draw, scale = res, trial, float(f)
+        if passes(res[0]):
+            (key, fs, opp), draw, scale, fallback = res, trial, float(f), None
             break
+        if key[0] == 1 and res[0][0] == 0 and fallback is None:  # in free space at least: kept if nothing passes
+            fallback = (res, trial, float(f))
+    if fallback is not None:
+        (key, fs, opp), draw, scale = fallback
     free = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
     summary = {"redraws": k, "retina_scale": scale, "in_free_space": bool(free <= 1),
                "max_bad_fraction": max_fraction, "max_opposite": max_opposite,
                "first_bad_fraction": round(max(f.fraction for f in first[1]), 6),
                "first_opposite": round(first[2], 6), "opposite": round(opp, 6),
                "view0": fs[0].to_dict(), "view1": fs[1].to_dict()}
-    if extra_score is not None:
-        summary.update(extra_score=round(extras[id(draw)], 4), extra_passed=bool(extras[id(draw)] <= 1))
+    if extra_score is not None:  # scored only in free space
+        extra = extras.get(id(draw), float("nan"))
+        summary.update(extra_score=round(extra, 4) if np.isfinite(extra) else None, extra_passed=bool(extra <= 1))
     return draw, summary
