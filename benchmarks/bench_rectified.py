@@ -72,6 +72,7 @@ def main() -> None:
     stereo.generate(a.out, pairs=a.pairs, rectified=True, kind_pairs=kind_pairs, scene_names=a.scenes.split(","),
                     width=W, height=H, spp=a.spp, seed=a.seed, stream=sys.stderr)
     rows, matchable = defaultdict(list), defaultdict(list)
+    scenes, matchable_scenes = defaultdict(list), defaultdict(list)
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
           f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s} {'row scale':>9s} {'matchable':>9s}")
     for pr in stereo.load(a.out).pairs:
@@ -96,17 +97,25 @@ def main() -> None:
         scale = float(np.median(dx)) if dx.size else float("nan")
         ok_pair = pr.info.get("free_space", {}).get("extra_passed")
         rows[fam].append((bad1, bad2, avg, dens, bad2g))
+        scenes[fam].append(pr.info["scene"])
         if ok_pair is not False:
             matchable[fam].append((bad1, bad2, avg, dens, bad2g))
+            matchable_scenes[fam].append(pr.info["scene"])
         print(f"{pr.info['id']:10s} {pr.info['scene']:13s} {fam:20s} {gt.shape[1]:4d}x{gt.shape[0]:<4d} "
               f"{mask.sum():7d} {bad1:8.1f} {bad2:8.1f} {avg:7.2f} {dens:9.1f} {bad2g:13.1f} {scale:9.3f} "
               f"{'-' if ok_pair is None else 'yes' if ok_pair else 'no':>9s}")
-    pin = rows.get("pinhole/pinhole")
-    ref = np.mean(pin, axis=0) if pin else np.full(5, np.nan)
-    for title, table in (("all its pairs", rows), ("its matchable pairs", matchable)):
+    # the reference: the pinhole pairs of the same scenes (their per-scene mean, over the family's pairs' scenes)
+    pin = defaultdict(list)
+    for r, sc in zip(rows.get("pinhole/pinhole", []), scenes.get("pinhole/pinhole", [])):
+        pin[sc].append(r)
+    pin_mean = {sc: np.mean(rs, axis=0) for sc, rs in pin.items()}
+    print("\n'/ pinhole's': against the pinhole pairs of the same scenes (their mean per scene, averaged over the "
+          "family's pairs)")
+    for title, table, where in (("all its pairs", rows, scenes), ("its matchable pairs", matchable, matchable_scenes)):
         print(f"\nper family (mean over {title}):")
         for fam, rs in table.items():
             m = np.mean(rs, axis=0)
+            ref = np.mean([pin_mean.get(sc, np.full(5, np.nan)) for sc in where[fam]], axis=0)
             print(f"  {fam:20s} pairs {len(rs)}  bad-1 {m[0]:5.1f} %  bad-2 {m[1]:5.1f} %  avgerr {m[2]:5.2f} px  "
                   f"density {m[3]:5.1f} %  bad-2 given {m[4]:5.1f} %  bad-2 / pinhole's {m[1] / ref[1]:4.2f} "
                   f"(given: {m[4] / ref[4]:4.2f})")
