@@ -225,6 +225,7 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
 
     from renderer.pipeline.imageio import read_pfm, read_pixels
     from renderer.products.stereo import dataset as stereo
+    from renderer.products.stereo import rectified as rect_mod
 
     ds = stereo.load(mixed)
     assert [tuple(p.info["kinds"]) for p in ds.pairs] == MIXED
@@ -263,6 +264,8 @@ def test_mixed_rectified_pairs_have_rows_and_disparities_to_the_issue_tolerances
             u = cams[1 - v].project(X)[:, 0]
             d = x[use] - u if v == 0 else u - x[use]
             np.testing.assert_allclose(_general_depth(rows, x[use], y[use], d, v), gt["depth"][use], rtol=1e-6)
+            np.testing.assert_allclose(rect_mod.depth_from_rows(rows, np.stack([x[use], y[use]], 1), d, v),
+                                       gt["depth"][use], rtol=1e-6)  # the library's reader of rows.npz, the same
             # the stored disparity (float32 hit points) against that one (float32 depths): their rounding moves view
             # 1's column 1 / scale1 times as far as view 0's (view 1's pixels are scale1 times as wide)
             assert np.abs(disp[use] - d).max() <= 1e-4 / min(1.0, float(rows["scale1"])), pr.info
