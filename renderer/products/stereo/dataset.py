@@ -54,7 +54,7 @@ from .plan import (
     scene_split,
 )
 from .reading import Dataset, Pair, StereoDataset, _is_pair_folder, _pair_camera, _read_pair_exr, _read_pair_pfm, load
-from .rectified import middlebury_mask, write_rectified
+from .rectified import MATCH_GRID, match_score, matched_columns, middlebury_mask, write_rectified
 from .transaction import (
     COMPLETE_NAME,
     ENTRY_KEYS,
@@ -151,6 +151,21 @@ def _mono8(mask: np.ndarray) -> np.ndarray:
     return np.asarray(mask, dtype=np.uint8)[:, :, None]
 
 
+def _matched(sc: Any, cams: tuple) -> tuple:
+    """A mixed rectified pair with view 1's columns matched to view 0's in the loaded scene."""
+    return matched_columns(cams, sc, MATCH_GRID)
+
+
+def _match_score(sc: Any, cams: tuple) -> float:
+    """How far a mixed rectified pair is from one a matcher can use (at most 1 passes)."""
+    return match_score(cams, sc, MATCH_GRID)
+
+
+def _matched_plan(plan: Any, adjust: Any, rng: np.random.Generator) -> tuple:
+    """``adjust(plan(rng))``: a redraw of a mixed rectified pair, its columns matched."""
+    return adjust(plan(rng))
+
+
 def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Mapping[str, Any]) -> dict[str, Any]:
     """Render pair ``i`` of a dataset into a temporary folder and rename it into place (one task).
 
@@ -184,9 +199,16 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         rgbs, truth = [], []
         # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
         sc = source.load(cam0, spp=spp)[0]
+        adjust = score = None
+        if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is, and
+            adjust = partial(_matched, sc)  # a pair a matcher can use (row scale and disparity span) sought
+            score = partial(_match_score, sc)
+            plan = partial(_matched_plan, plan, adjust)
+            cams = adjust(cams)
         # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
         cams, entry["free_space"] = cameras_in_free_space(
-            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye)
+            sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
+            adjust=adjust, extra_score=score)
         cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
@@ -255,7 +277,8 @@ def dataset_readme(settings: StereoSettings | Mapping[str, Any]) -> str:
             "model (`f`, `s0`, `pixel_size`, `shift`, `baseline`, `doffs`, ...); depth along the ray: "
             "`tau = f B / (d + doffs) - f h`, `g = (x h - s0) / (f h)` (view 1: `((x + shift) h - s0 - B) / (f h)`), "
             "`depth = tau sqrt(1 + g^2)`. Mixed pairs (two kinds, `mixed` in `rows.npz`; no `f`, `doffs` in "
-            "calib.txt): `a0 = x h`, `a1 = a0 - h (d - shift)`, `g_v = (a_v w_v - s_v) / (-t_v)` with "
+            "calib.txt): `a0 = x h`, `a1 = (scale1 (x - d) + shift) h` (view 1's pixels `scale1` times as wide, "
+            "its columns matched to view 0's), `g_v = (a_v w_v - s_v) / (-t_v)` with "
             "`Q_v = (s_v, t_v, w_v)` (`rows.npz` `Q0`, `Q1`), `tau = (a0 - a1) / (g1 - g0)`; the masks are 0 "
             "within 2 px of each row's epipole. `rectification.json`: family, case, shared line; the rectified "
             "views are linear cameras (`linear: true`, `resampled: false`)."

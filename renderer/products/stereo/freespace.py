@@ -27,9 +27,9 @@ from ...errors import RendererError
 from .rectified import rectification_of
 from .truth import SAME_POINT_RTOL
 
-__all__ = ["FreeSpace", "free_space", "cameras_in_free_space", "shrunk", "scene_diagonal", "FREE_SPACE_GRID",
-           "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS", "MAX_OPPOSITE_FRACTION",
-           "opposite_sides"]
+__all__ = ["FreeSpace", "free_space", "grid_hits", "cameras_in_free_space", "shrunk", "scene_diagonal",
+           "FREE_SPACE_GRID", "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS",
+           "MAX_OPPOSITE_FRACTION", "opposite_sides"]
 
 #: Rays cast per view: a (columns, rows) grid of pixel positions from the first pixel centre to the last, the same
 #: for every view (one compiled kernel).
@@ -241,6 +241,30 @@ def opposite_sides(scene_obj: Any, cam: LinearCamera, other: LinearCamera, *,
     return int(opposite.sum()), int(same.sum())
 
 
+def grid_hits(scene_obj: Any, cam: LinearCamera, grid: tuple[int, int] = FREE_SPACE_GRID) -> np.ndarray:
+    """World points (rows, columns, 3) where a ``grid`` (columns, rows) of ``cam``'s rays (first to last pixel
+    centre, as :func:`free_space` casts them) first meets ``scene_obj`` on a front face; NaN where a ray misses or
+    first meets a back face."""
+    gx, gy = (int(g) for g in grid)
+    if gx < 1 or gy < 1:
+        raise ValueError(f"`grid`: expected two positive integers (columns, rows), got {grid!r}")
+    out = np.full((gy * gx, 3), np.nan)
+    o, d = cam.rays(_grid_pixels(cam, (gx, gy)))
+    _front_hits(scene_obj, o, d, out)
+    return out.reshape(gy, gx, 3)
+
+
+def _front_hits(scene_obj: Any, o: np.ndarray, d: np.ndarray, out: np.ndarray, pad_to: int = 0) -> np.ndarray:
+    """First front-face hits of rays ``(o, d)`` written into ``out`` (N, 3) where there is one; returns where."""
+    ok = np.all(np.isfinite(o), axis=1) & np.all(np.isfinite(d), axis=1)
+    o, d = np.where(ok[:, None], o, 0.0), np.where(ok[:, None], d, [0.0, 0.0, 1.0])
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    valid, t, n, _ = _cast(scene_obj, o, d, pad_to=pad_to)
+    keep = ok & valid & np.isfinite(t) & (np.sum(n * d, axis=1) < 0)
+    out[keep] = o[keep] + t[keep, None] * d[keep]
+    return keep
+
+
 def shrunk(cam: LinearCamera, factor: float) -> LinearCamera:
     """``cam`` with its retina scaled by ``factor`` about its centre: the same map (the same family of rays, the
     same kind), the same pixel count, a smaller retina (for a pinhole a longer focal length: a centred crop)."""
@@ -262,7 +286,9 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                           reference: np.ndarray | None = None, tries: int = MAX_REDRAWS,
                           max_fraction: float = MAX_BAD_FRACTION, max_opposite: float = MAX_OPPOSITE_FRACTION,
                           grid: tuple[int, int] = FREE_SPACE_GRID,
-                          shrink: tuple[float, ...] = SHRINK_FACTORS) -> tuple[tuple, dict[str, Any]]:
+                          shrink: tuple[float, ...] = SHRINK_FACTORS,
+                          adjust: Callable[[tuple], tuple] | None = None,
+                          extra_score: Callable[[tuple], float] | None = None) -> tuple[tuple, dict[str, Any]]:
     """A pair's cameras whose two views are in free space: ``cams`` if they are, else the first redraw that is.
 
     A draw passes when each view has at most ``max_fraction`` bad grid rays (:func:`free_space`: one-sided back
@@ -298,6 +324,15 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         Rays cast per view (:func:`free_space`).
     shrink : tuple of float
         Retina scales tried, in order, after the redraws (empty: none).
+    adjust : callable, optional
+        Applied to each shrunk draw before it is checked (a mixed rectified pair: view 1's columns matched to view
+        0's again, ``renderer.products.stereo.rectified.matched_columns``); a draw it refuses is skipped.
+    extra_score : callable, optional
+        A further requirement on a draw in free space, as a score (at most 1 passes; a mixed rectified pair: a
+        matcher can use it, ``renderer.products.stereo.rectified.match_score``): redraws and smaller retinas are
+        then sought until both pass. Free space comes first: a draw in free space beats one that is not, whatever
+        their scores; among draws in free space the lower score wins. The summary adds ``extra_score`` (the kept
+        draw's; None when it is not in free space) and ``extra_passed``.
 
     Returns
     -------
@@ -314,17 +349,29 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                          f"{max_opposite!r}")
     near = _near_distance(scene_obj)
 
-    def check(draw: tuple) -> tuple[float, tuple[FreeSpace, ...], float]:
+    extras: dict[int, float] = {}
+
+    def check(draw: tuple) -> tuple[tuple[int, float], tuple[FreeSpace, ...], float]:
+        """``(key, fs, opp)``: ``key`` orders draws, free space first: ``(0, extra)`` for a draw in free space
+        (``extra``: its extra score, 0 without one), ``(1, free)`` otherwise (``free``: the worse of a view's bad
+        rays and the opposite-side share, each over its own limit)."""
         fs = tuple(free_space(scene_obj, c, reference=reference, grid=grid, near=near) for c in draw[:2])
         sides = [opposite_sides(scene_obj, a, b, grid=grid) for a, b in ((draw[0], draw[1]), (draw[1], draw[0]))]
         opp = max(op / se if se else 0.0 for op, se in sides)
-        # one score: the worse of a view's bad rays and the opposite-side share, each over its own limit
-        return max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite), fs, opp
+        free = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+        if free > 1:
+            return (1, free), fs, opp
+        if extra_score is not None:
+            extras[id(draw)] = float(extra_score(draw))
+        return (0, extras.get(id(draw), 0.0)), fs, opp
+
+    def passes(key: tuple[int, float]) -> bool:
+        return key[0] == 0 and key[1] <= 1
 
     first = check(cams)
     best = (first, 0, cams)
     for k in range(1, int(tries) + 1):
-        if best[0][0] <= 1:
+        if passes(best[0][0]):
             break
         try:
             draw = redraw(k)
@@ -333,23 +380,33 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
         res = check(draw)
         if res[0] < best[0][0]:
             best = (res, k, draw)
-    (score, fs, opp), k, draw = best
-    scale = 1.0
-    for f in shrink if score > 1 else ():
+    (key, fs, opp), k, draw = best
+    scale, fallback = 1.0, None
+    for f in shrink if not passes(key) else ():
         a, b = shrunk(draw[0], f), shrunk(draw[1], f)
         if len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
             try:
                 trial = (a, b, draw[2], rectification_of(a, b)) + tuple(draw[4:])
+                trial = adjust(trial) if adjust is not None else trial
             except (RendererError, CameraError):
                 continue
         else:
             trial = (a, b) + tuple(draw[2:])
         res = check(trial)
-        if res[0] <= 1:
-            (score, fs, opp), draw, scale = res, trial, float(f)
+        if passes(res[0]):
+            (key, fs, opp), draw, scale, fallback = res, trial, float(f), None
             break
-    return draw, {"redraws": k, "retina_scale": scale, "in_free_space": bool(score <= 1),
-                  "max_bad_fraction": max_fraction, "max_opposite": max_opposite,
-                  "first_bad_fraction": round(max(f.fraction for f in first[1]), 6),
-                  "first_opposite": round(first[2], 6), "opposite": round(opp, 6),
-                  "view0": fs[0].to_dict(), "view1": fs[1].to_dict()}
+        if key[0] == 1 and res[0][0] == 0 and fallback is None:  # in free space at least: kept if nothing passes
+            fallback = (res, trial, float(f))
+    if fallback is not None:
+        (key, fs, opp), draw, scale = fallback
+    free = max(max(f.fraction for f in fs) / max_fraction, opp / max_opposite)
+    summary = {"redraws": k, "retina_scale": scale, "in_free_space": bool(free <= 1),
+               "max_bad_fraction": max_fraction, "max_opposite": max_opposite,
+               "first_bad_fraction": round(max(f.fraction for f in first[1]), 6),
+               "first_opposite": round(first[2], 6), "opposite": round(opp, 6),
+               "view0": fs[0].to_dict(), "view1": fs[1].to_dict()}
+    if extra_score is not None:  # scored only in free space
+        extra = extras.get(id(draw), float("nan"))
+        summary.update(extra_score=round(extra, 4) if np.isfinite(extra) else None, extra_passed=bool(extra <= 1))
+    return draw, summary
