@@ -258,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--executor", choices=("ray",), default=None,
                         help="run one Ray task per pair/render (default: in this process)")
         sp.add_argument("--address", default=None, help="Ray cluster: auto, HOST:PORT (default: start a local one)")
-        sp.add_argument("--workers", type=_positive, default=None, help="CPUs of the local Ray cluster")
+        sp.add_argument("--workers", type=_positive, default=None,
+                        help="CPUs of the local Ray cluster (default: every CPU of this machine)")
         sp.add_argument("--gpus", type=_NONNEGATIVE, default=0.0, help="GPUs per task (a Ray resource; default 0)")
 
     executor_args(st)
