@@ -163,11 +163,11 @@ def main() -> None:
     ap.add_argument("--no-dataset", action="store_true", help="skip the lincam stereo --rectified pinhole pairs")
     a = ap.parse_args()
     import cv2
-    from bench_rectified import sgbm
+    from bench_rectified import sgbm, sgbm_pair
 
     import renderer
     from cameras.epipolar import rectify_quadrics, stereo_compatible
-    from renderer.pipeline.imageio import read_pfm, to_srgb8
+    from renderer.pipeline.imageio import to_srgb8
     from renderer.pipeline.render import render
     from renderer.pipeline.scene import resolve_scene
     from renderer.products.stereo import dataset as stereo
@@ -236,12 +236,7 @@ def main() -> None:
         stereo.generate(ds_dir, pairs=len(names), rectified=True, kind_pairs=[("pinhole", "pinhole")],
                         scene_names=names, width=W, height=H, spp=a.spp, seed=0, stream=sys.stderr)
         for pr in stereo.load(ds_dir).pairs:
-            p = Path(pr.path)
-            gt = read_pfm(p / "disp0.pfm")
-            mask = cv2.imread(str(p / "mask0nocc.png"), cv2.IMREAD_GRAYSCALE) == 255
-            cal = dict(line.split("=", 1) for line in (p / "calib.txt").read_text().splitlines())
-            im0, im1 = (cv2.imread(str(p / f"im{v}.png"), cv2.IMREAD_COLOR) for v in (0, 1))
-            est = sgbm(im0, im1, float(cal["vmin"]), float(cal["vmax"]))
+            est, gt, mask, cal = sgbm_pair(Path(pr.path))
             results[(pr.info["scene"], "pinhole, dataset")] = score(est, gt, mask) + (
                 float("nan"), float("nan"), int(mask.sum()), f"{float(cal['vmin']):.1f}..{float(cal['vmax']):.1f}")
     print("\n| scene | pair | disparity px | non-occluded | bad-1 % | bad-2 % | avg err px | density % | "

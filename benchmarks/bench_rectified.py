@@ -48,6 +48,19 @@ def sgbm(im0: np.ndarray, im1: np.ndarray, vmin: float, vmax: float) -> np.ndarr
     return d
 
 
+def sgbm_pair(p: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, str]]:
+    """SGBM on a rectified pair folder's ``im0/im1.png``: ``(estimate, disp0, non-occluded mask, calib.txt)``."""
+    import cv2
+
+    from renderer.pipeline.imageio import read_pfm
+
+    gt = read_pfm(p / "disp0.pfm")
+    mask = cv2.imread(str(p / "mask0nocc.png"), cv2.IMREAD_GRAYSCALE) == 255
+    cal = dict(line.split("=", 1) for line in (p / "calib.txt").read_text().splitlines())
+    im0, im1 = (cv2.imread(str(p / f"im{v}.png"), cv2.IMREAD_COLOR) for v in (0, 1))
+    return sgbm(im0, im1, float(cal["vmin"]), float(cal["vmax"])), gt, mask, cal
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="/tmp/lincam_bench_rectified")
@@ -61,10 +74,8 @@ def main() -> None:
                          "mixed pairs, whose in-row epipoles the masks leave out)")
     a = ap.parse_args()
     kind_pairs = [tuple(t.split("/")) for t in a.kind_pairs.split(",")] if a.kind_pairs else KIND_PAIRS
-    import cv2
 
     import renderer
-    from renderer.pipeline.imageio import read_pfm
     from renderer.products.stereo import dataset as stereo
 
     renderer.set_variant("llvm_ad_rgb")
@@ -76,12 +87,7 @@ def main() -> None:
     print(f"{'pair':10s} {'scene':13s} {'kinds':20s} {'size':>8s} {'nonocc':>7s} {'bad-1 %':>8s} {'bad-2 %':>8s} "
           f"{'avgerr':>7s} {'density %':>9s} {'bad-2 given %':>13s} {'row scale':>9s} {'matchable':>9s}")
     for pr in stereo.load(a.out).pairs:
-        p = Path(pr.path)
-        gt = read_pfm(p / "disp0.pfm")
-        mask = cv2.imread(str(p / "mask0nocc.png"), cv2.IMREAD_GRAYSCALE) == 255
-        cal = dict(line.split("=", 1) for line in (p / "calib.txt").read_text().splitlines())
-        im0, im1 = (cv2.imread(str(p / f"im{v}.png"), cv2.IMREAD_COLOR) for v in (0, 1))
-        est = sgbm(im0, im1, float(cal["vmin"]), float(cal["vmax"]))
+        est, gt, mask, cal = sgbm_pair(Path(pr.path))
         err = np.abs(est - gt)[mask]
         ok = np.isfinite(err)
         bad1 = 100 * np.mean(~ok | (err > 1))
