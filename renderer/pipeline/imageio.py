@@ -19,8 +19,8 @@ from cameras.safeio import MAX_IMAGE_FILE, check_input
 
 from ..errors import ImageIOError, WriteError
 
-__all__ = ["PIXEL_FORMAT_CHANNELS", "write_exr", "exr_planes", "read_exr", "read_pixels", "write_png", "write_pfm",
-           "read_pfm", "write_flo", "FLO_MAGIC", "FLO_UNKNOWN", "to_srgb8", "atomic_path"]
+__all__ = ["PIXEL_FORMAT_CHANNELS", "write_exr", "exr_planes", "read_exr", "read_header", "read_pixels", "write_png",
+           "write_pfm", "read_pfm", "write_flo", "FLO_MAGIC", "FLO_UNKNOWN", "to_srgb8", "atomic_path"]
 
 
 def _reason(path: Path, oiio_msg: str) -> str:
