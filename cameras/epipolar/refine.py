@@ -304,7 +304,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
                    max_iter: int = 30, tol: float = 1e-10, max_growth: float = 2.0,
                    t_floor: float = 0.0, symmetric: bool = False,
                    gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
-                   ) -> tuple[np.ndarray, np.ndarray, float]:
+                   weights: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Levenberg-Marquardt on the Sampson distances in pixels over the motion (6 parameters).
 
     Minimizes ``sum_i s_i(R, t)^2``, ``s_i = q_i / |grad q_i|`` with ``q_i = lift(u0_i) F(R, t) lift(u1_i)``
@@ -336,6 +336,9 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     gauge : (g0, g1)
         Ray direction of an orthographic camera 0 (``g0``, its frame) or 1 (``g1``), else None: ``t`` has no
         component along ``R g0`` (or ``g1``), which no match observes (it is kept at 0).
+    weights : (N,) array_like, optional
+        Non-negative weight of each match: minimizes ``sum_i w_i s_i^2`` (one step of iteratively reweighted
+        least squares for a robust loss; all ones by default).
 
     Returns
     -------
@@ -347,15 +350,19 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
     h = 1e-7
     eye = np.eye(6) * h
+    sw = None if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64))
     if symmetric:
         u0 = np.asarray(px0, dtype=np.float64)
         L1 = lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1))
 
-        def residuals(F: np.ndarray) -> np.ndarray:
+        def distances(F: np.ndarray) -> np.ndarray:
             return _symmetric_sampson_batch(F, L0, u0, L1, u1)
     else:
-        def residuals(F: np.ndarray) -> np.ndarray:
+        def distances(F: np.ndarray) -> np.ndarray:
             return _sampson_batch(F, L0, u1)
+
+    def residuals(F: np.ndarray) -> np.ndarray:
+        return distances(F) if sw is None else distances(F) * sw
 
     g0, g1 = gauge
 

@@ -537,6 +537,13 @@ _EXPLORE = 3
 _POOL = 3
 
 
+#: Rounds and Levenberg-Marquardt iterations of the brief refinement of each of those optima (step 2).
+_POOL_ROUNDS, _POOL_ITER = 2, 30
+
+#: Iteratively reweighted rounds at most of step 4's Tukey biweight refinement, and the iterations of each.
+_ROBUST_ROUNDS, _ROBUST_ITER = 8, 30
+
+
 def _same_motion(a: GeneralizedEpipolarModel, b: GeneralizedEpipolarModel | None) -> bool:
     """Whether two motions are within 1 degree and 5 % of the translation of each other (a local optimization
     from ``a`` would end where the one from ``b`` did: it is skipped)."""
@@ -592,7 +599,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 24, max_leverage: float = 0.5,
                            max_pruned: int = 10, final_iter: int = 200,
-                           noise: str = "both") -> RelativePoseEstimate | Any:
+                           noise: str = "both", robust: float = 1.3) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -889,6 +896,23 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 best, inl, cost = cand, new, c
             return best
 
+        def tukey(model: GeneralizedEpipolarModel, c: float) -> tuple[GeneralizedEpipolarModel, np.ndarray]:
+            """Iteratively reweighted Sampson least squares with Tukey's biweight ``(1 - (r / c)^2)^2`` (``r < c``,
+            in front, not left out) from the model, until the rotation moves by less than 1e-4 degrees."""
+            for _ in range(_ROBUST_ROUNDS):
+                r = residuals_of(model.R[None], np.asarray(model.t, dtype=np.float64)[None], tol)[0]
+                sel = (r < c) & ~excluded
+                if sel.sum() < 12:
+                    break
+                w = (1.0 - (r[sel] / c) ** 2) ** 2
+                R, t, _ = refine_sampson(P0, P1, p0[sel], p1[sel], model.R, model.t, t_floor=0.1,
+                                         max_iter=_ROBUST_ITER, symmetric=sym, gauge=gauge, weights=w)
+                moved = np.arccos(np.clip((np.trace(R @ model.R.T) - 1) / 2, -1.0, 1.0))
+                model = Model(R, t, P0, P1)
+                if moved < np.radians(1e-4):
+                    break
+            return model, msac(model)[0]
+
         if solver == "6pt":
             model, others = lo_ransac(tol, local)
         else:
@@ -928,7 +952,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         if others:
             # the distinct basins RANSAC found, each refined briefly (2 rounds of 30 iterations): the lowest
             # truncated cost wins and is refined to its fixed point
-            short = [fixed_point(m, 2, 30)[0] for m in [model, *others]]
+            short = [fixed_point(m, _POOL_ROUNDS, _POOL_ITER)[0] for m in [model, *others]]
             model = short[int(np.argmin([msac(m)[1] for m in short]))]
         model, inl, rounds = fixed_point(model)
         # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
@@ -943,6 +967,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
             model, inl, more = fixed_point(model)
             rounds += more
+        if robust > 0 and inl.sum() > 12:
+            model, inl = tukey(model, robust * thr)
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
