@@ -23,6 +23,11 @@ Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
   squares as the oracle on its inliers (PoseLib's RANSAC + pixel-Sampson refinement, the
   stronger anchor of the issue; PoseLib's own generalized RANSAC never returns with one camera per ray).
 
+* **ceiling** (not an estimator): the oracle's least squares from the true motion on the matches whose
+  symmetric Sampson distance *there* is below the threshold, near misses inside it included (no thresholded
+  estimator can tell those from true matches). Its success rate bounds what a thresholded estimator reaches
+  with that criterion: with near misses, below 100 % (the oracle knows which matches are wrong).
+
 Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation error <= 2x the oracle's + 0.05
 (with an orthographic camera, the translation error is measured orthogonal to the unobservable direction, and
 relative to the true ``t``'s part there). A pose is **backwards** when fewer than half of 40 exact held-out matches
@@ -215,6 +220,10 @@ def main() -> None:
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
             P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
             orc = errors(P, sampson_ls(P0, P1, px0[good], px1[good], P["T"][:3, :3], P["T"][:3, 3]), g)
+            # the ceiling of a thresholded estimator: the same least squares from the truth on the matches inside
+            # the threshold there (near misses inside it included: nothing in the data tells them apart)
+            near = np.abs(sym_sampson(pose_F(P0, P1, P["T"][:3, :3], P["T"][:3, 3]), px0, px1)) < thr
+            cei = errors(P, sampson_ls(P0, P1, px0[near], px1[near], P["T"][:3, :3], P["T"][:3, 3]), g)
             t0, c0_ = time.perf_counter(), time.process_time()
             res = estimate_relative_pose(c0, c1, px0, px1, rng=i, residual_threshold=thr)
             t_lc, cpu_lc = time.perf_counter() - t0, time.process_time() - c0_
@@ -238,6 +247,7 @@ def main() -> None:
                     e = errors(P, est, g)
                     row["ok_pl"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
             row["orc"] = orc
+            row["ok_ceil"] = bool(cei[0] <= 2 * orc[0] + 0.25 and cei[1] <= 2 * orc[1] + 0.05)
             cell.append(row)
             rows.append(row)
             if not row["ok_lc"]:
@@ -257,10 +267,20 @@ def main() -> None:
             if sel:
                 print(f"  {key}={v:<6} trials {len(sel):3d}  lincam {np.mean([r['ok_lc'] for r in sel]):5.0%}  "
                       f"PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
+                      f"ceiling {np.mean([r['ok_ceil'] for r in sel]):5.0%}  "
                       f"median cpu s lincam {np.median([r['cpu_lc'] for r in sel]):.2f} "
                       f"PoseLib+S {np.nanmedian([r['cpu_pl'] for r in sel]):.2f}")
+    print("by noise and outlier rate (all pairs): lincam / PoseLib+S / ceiling, trials")
+    for v in sigmas:
+        cells = []
+        for f in fracs:
+            sel = [r for r in rows if r["sigma"] == v and r["frac"] == f]
+            cells.append(f"{f:.0%}: " + (" / ".join(f"{np.mean([r[k] for r in sel]):.0%}" for k in
+                                                    ("ok_lc", "ok_pl", "ok_ceil")) + f", {len(sel)}" if sel else "-"))
+        print(f"  sigma={v:<4}  " + "   ".join(cells))
     print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
-          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, backwards {sum(r['back'] for r in rows)}, falsy "
+          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, ceiling {np.mean([r['ok_ceil'] for r in rows]):.0%}, "
+          f"backwards {sum(r['back'] for r in rows)}, falsy "
           f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}\n"
           f"CPU s: lincam median {np.median([r['cpu_lc'] for r in rows]):.2f} (max "
           f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median "

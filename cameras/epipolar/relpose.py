@@ -540,8 +540,35 @@ _POOL = 3
 #: Rounds and Levenberg-Marquardt iterations of the brief refinement of each of those optima (step 2).
 _POOL_ROUNDS, _POOL_ITER = 2, 30
 
-#: Iteratively reweighted rounds at most of step 4's Tukey biweight refinement, and the iterations of each.
+#: Reweighted rounds at most of step 4 (the mixture weights of :func:`_mixture_weights`), and the
+#: Levenberg-Marquardt iterations of each.
 _ROBUST_ROUNDS, _ROBUST_ITER = 8, 30
+
+#: Inlier shares over which :func:`_mixture_weights` maximizes the likelihood.
+_EPS_GRID = np.linspace(0.02, 0.98, 25)[:, None]
+
+
+def _mixture_weights(r: np.ndarray, thr: float, chance: float) -> np.ndarray:
+    """Posterior probability (N,) that each match is an inlier under a mixture of inliers and outliers.
+
+    An inlier's residual ``r`` (symmetric Sampson distance, px) is the absolute value of a Gaussian of sigma
+    ``thr / 3`` (the threshold is 3 sigma); an outlier's falls below the threshold with probability ``chance``
+    (uniformly there: the matches paired at random) and above it otherwise (``inf``, behind a camera, counts as
+    above). The inlier share ``eps`` is the most likely one on :data:`_EPS_GRID`; the weight of a match below
+    the threshold is ``eps g(r) / (eps g(r) + (1 - eps) chance / thr)``, ``g`` the half-normal density, and 0
+    at or above it. A near miss inside the threshold (a wrong match a few pixels off) mostly lies at 2-3 sigma,
+    where it gets a small weight; with few outliers ``eps`` is near 1 and the weights stay near 1 (least
+    squares).
+    """
+    s = thr / 3.0
+    inside = r < thr
+    g = np.zeros(len(r))
+    g[inside] = np.sqrt(2.0 / np.pi) / s * np.exp(-0.5 * (r[inside] / s) ** 2)
+    u = chance / thr
+    ll = np.log(_EPS_GRID * g[None, inside] + (1 - _EPS_GRID) * u).sum(axis=1)
+    ll += (len(r) - int(inside.sum())) * np.log((1 - _EPS_GRID[:, 0]) * (1 - chance))
+    eps = float(_EPS_GRID[int(np.argmax(ll)), 0])
+    return np.where(inside, eps * g / (eps * g + (1 - eps) * u), 0.0)
 
 
 def _same_motion(a: GeneralizedEpipolarModel, b: GeneralizedEpipolarModel | None) -> bool:
@@ -599,7 +626,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 24, max_leverage: float = 0.5,
                            max_pruned: int = 10, final_iter: int = 200,
-                           noise: str = "both", robust: float = 1.3) -> RelativePoseEstimate | Any:
+                           noise: str = "both", robust: bool = True) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
     Each camera is given in its own local frame; the result ``(R, t)`` maps a point ``X0`` of camera 0's
@@ -638,10 +665,19 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
        the true matches stay below 0.3), the most influential one is left out of the fit for good
        (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
-    4. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
+    4. **Reweighting** (``robust=True``): the hard threshold keeps the near misses that fall inside it (wrong
+       matches a few pixels off: 5-25 % of the matches inside the threshold at the true motion in the 1-2 px /
+       40 % outlier failures of ``benchmarks/bench_relpose.py`` on tuning seeds), and their residuals of
+       2-3 sigma pull the fit. The last stage is an EM of a mixture of
+       inliers (Gaussian residuals of sigma ``threshold / 3``) and outliers (uniform below the threshold at the
+       rate of the matches paired at random): Sampson least squares on the matches in front weighted by each
+       one's posterior probability of being an inlier (:func:`_mixture_weights`), the weights re-computed
+       from each result, until the rotation moves by less than 1e-4 degrees (at most 8 rounds of 30
+       iterations). With few outliers the weights are near 1: it ends where step 2 did.
+    5. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
-       front by the *strict* test (no tolerance, below), steps 1-3 run again with the strict test.
-    5. **Confidence checks** (see Returns): a motion that RANSAC could not have found with
+       front by the *strict* test (no tolerance, below), steps 1-4 run again with the strict test.
+    6. **Confidence checks** (see Returns): a motion that RANSAC could not have found with
        ``stop_probability`` or that does not stand out from chance is a falsy result, not a pose.
 
     **Noise in both images** (``noise="both"``, the default): every score and every least squares above uses
@@ -703,6 +739,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         Iterations of each Levenberg-Marquardt run of step 2.
     noise : {"both", "image1"}
         Which images carry the pixel noise (see above).
+    robust : bool
+        Step 4, the reweighted final stage (False: the fit of steps 2-3 on the hard-thresholded inliers).
 
     Returns
     -------
@@ -896,17 +934,28 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 best, inl, cost = cand, new, c
             return best
 
-        def tukey(model: GeneralizedEpipolarModel, c: float) -> tuple[GeneralizedEpipolarModel, np.ndarray]:
-            """Iteratively reweighted Sampson least squares with Tukey's biweight ``(1 - (r / c)^2)^2`` (``r < c``,
-            in front, not left out) from the model, until the rotation moves by less than 1e-4 degrees."""
+        def chance_rate(model: GeneralizedEpipolarModel) -> float:
+            """Share of the matches paired at random (:func:`_permutations`) below the threshold and in front."""
+            got = []
+            for perm in _permutations(len(p0)):
+                rp = model.sampson(p0, p1[perm])
+                got.append(np.mean((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t, tol)))
+            return float(np.mean(got))
+
+        def reweighted(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray]:
+            """Step 4: Sampson least squares weighted by :func:`_mixture_weights` (the matches in front, not left
+            out), the weights re-computed from each result (an EM of the mixture), until the rotation moves by
+            less than 1e-4 degrees (at most :data:`_ROBUST_ROUNDS` rounds)."""
+            rate = float(np.clip(chance_rate(model), 1e-3, 0.5))
             for _ in range(_ROBUST_ROUNDS):
                 r = residuals_of(model.R[None], np.asarray(model.t, dtype=np.float64)[None], tol)[0]
-                sel = (r < c) & ~excluded
+                r[excluded] = np.inf
+                w = _mixture_weights(r, thr, rate)
+                sel = w > 1e-6
                 if sel.sum() < 12:
                     break
-                w = (1.0 - (r[sel] / c) ** 2) ** 2
                 R, t, _ = refine_sampson(P0, P1, p0[sel], p1[sel], model.R, model.t, t_floor=0.1,
-                                         max_iter=_ROBUST_ITER, symmetric=sym, gauge=gauge, weights=w)
+                                         max_iter=_ROBUST_ITER, symmetric=sym, gauge=gauge, weights=w[sel])
                 moved = np.arccos(np.clip((np.trace(R @ model.R.T) - 1) / 2, -1.0, 1.0))
                 model = Model(R, t, P0, P1)
                 if moved < np.radians(1e-4):
@@ -967,8 +1016,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
             model, inl, more = fixed_point(model)
             rounds += more
-        if robust > 0 and inl.sum() > 12:
-            model, inl = tukey(model, robust * thr)
+        if robust and inl.sum() > 12:
+            model, inl = reweighted(model)
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
