@@ -243,3 +243,43 @@ def test_the_leverage_step_is_bounded_and_the_pose_holds_without_it():
                                  noise="image1")
     assert low and 1 <= low.left_out.sum() <= min(3, 0.05 * kept.inliers.sum())
     assert t_err(low) < 0.5 and _rot_err(low.R, T[:3, :3]) < 1.0
+
+
+def test_mixture_weights_are_the_posterior_inlier_probability():
+    from scipy.stats import halfnorm
+
+    from cameras.epipolar.relpose import _mixture_weights
+
+    rng = np.random.default_rng(23)
+    thr = 3.0  # sigma 1
+    inl = np.abs(rng.normal(0.0, 1.0, 1000))
+    # 400 outliers: 100 below the threshold (uniformly: a chance rate of 0.25), the rest above or behind
+    out = np.concatenate([rng.uniform(0, thr, 100), rng.uniform(thr, 40, 250), np.full(50, np.inf)])
+    r = np.concatenate([inl, out])
+    w = _mixture_weights(r, thr, 0.25)
+    assert np.all(w[r >= thr] == 0) and np.all((w >= 0) & (w <= 1))
+    # Bayes' rule with the true inlier share (1000 of 1400; the function finds it on a grid of step 0.04)
+    eps = 1000 / 1400
+    g = halfnorm.pdf(r[r < thr], scale=1.0)
+    expected = eps * g / (eps * g + (1 - eps) * 0.25 / thr)
+    np.testing.assert_allclose(w[r < thr], expected, atol=0.03)
+    # a residual at 2.8 sigma (a near miss inside the threshold) weighs far less than one at 0.5 sigma
+    w_at = _mixture_weights(np.array([0.5, 2.8] + list(r)), thr, 0.25)[:2]
+    assert w_at[0] > 0.9 and w_at[1] < 0.4
+    # without outliers the share is the grid's top and every weight of r < 2 sigma stays above 0.95
+    w0 = _mixture_weights(inl, thr, 0.25)
+    assert w0[inl < 2.0].min() > 0.95
+
+
+def test_the_reweighted_stage_can_be_switched_off():
+    # two-slit/pencil, 1 px noise in image 1, 30 % uniform outliers (no near misses): both stages find the motion
+    # and the reweighting moves it little (uniform outliers rarely fall inside the threshold)
+    c0, c1l, T, p0, p1, _, _, good = _matches("two-slit", "pencil", 6, n=200, sigma=1.0, frac=0.3)
+    got = []
+    for robust in (True, False):
+        res = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=3.0, robust=robust)
+        assert res, res.message
+        assert _rot_err(res.R, T[:3, :3]) < 1.0 and np.linalg.norm(res.t - T[:3, 3]) < 0.3 * np.linalg.norm(T[:3, 3])
+        assert (res.inliers & good).sum() >= 0.9 * good.sum()
+        got.append(res)
+    assert _rot_err(got[0].R, got[1].R) < 0.1
