@@ -666,7 +666,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        the true matches stay below 0.3), the most influential one is left out of the fit for good
        (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
     4. **Reweighting** (``robust=True``): the hard threshold keeps the near misses that fall inside it (wrong
-       matches a few pixels off: 5-25 % of the matches inside the threshold at the true motion in the 1-2 px /
+       matches a few pixels off: 3-27 % of the matches inside the threshold at the true motion in the 1-2 px /
        40 % outlier failures of ``benchmarks/bench_relpose.py`` on tuning seeds), and their residuals of
        2-3 sigma pull the fit. The last stage is an EM of a mixture of
        inliers (Gaussian residuals of sigma ``threshold / 3``) and outliers (uniform below the threshold at the
