@@ -172,6 +172,7 @@ def test_bad_options_are_refused_with_the_choices():
     assert "max_leverage" in estimate_relative_pose(c0, c1l, p0, p1, max_leverage=0).message
     assert "final_iter" in estimate_relative_pose(c0, c1l, p0, p1, final_iter=0).message
     assert "max_pruned" in estimate_relative_pose(c0, c1l, p0, p1, max_pruned=1.5).message
+    assert "`robust`: expected True or False, got 1.3" in estimate_relative_pose(c0, c1l, p0, p1, robust=1.3).message
     with pytest.raises(ValueError, match="'count' or 'msac'"):
         ransac(None, (p0,), min_samples=6, residual_threshold=1.0, score="l2")
 

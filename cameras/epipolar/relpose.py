@@ -778,6 +778,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             "decomposition (t up to scale)")
     if noise not in ("both", "image1"):
         return EstimationFailure(f"`noise`: expected one of 'both', 'image1', got {noise!r}")
+    if not isinstance(robust, (bool, np.bool_)):
+        return EstimationFailure(f"`robust`: expected True or False, got {robust!r}")
     if solver not in ("6pt", "essential"):
         return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
     if not (np.isfinite(max_leverage) and max_leverage > 0):
