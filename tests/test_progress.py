@@ -107,3 +107,12 @@ def test_tiled_render_in_a_pipe_logs_lines_not_carriage_returns(tmp_path, quiet)
         assert lines == []
     else:
         assert lines[-1].startswith("tiles 8/8 (100%)") and len(lines) == 8, r.stderr  # 8 tiles: one line each
+
+
+def test_a_resumed_job_counts_on_from_what_was_done():
+    log = io.StringIO()
+    p = Progress(12, "pairs", records=False, stream=log, initial=7)
+    assert p.tag() == "[7/12  58%]"  # no ETA before this run's first item
+    p.update()
+    assert p.tag().startswith("[8/12  67%, ETA ")
+    assert Progress(3, "pairs", records=False, stream=log, initial=9).n == 3  # never past the total

@@ -95,6 +95,7 @@ def test_resume_skips_and_regenerates_deterministically(dataset, tmp_path):
                     spp=4, seed=5, stream=S())
     text = "".join(lines)
     assert "pair_0000 exists, skipped" in text and "pair_0002 exists, skipped" in text
+    assert "[3/3 100%] pair_0001 " in text, text  # counted on from the pairs kept, as the skipped lines are
     np.testing.assert_array_equal(np.load(copy / "pair_0001" / "matches.npz")["px1"], before)
     assert (copy / "pair_0001" / "cam1.json").read_text() == cam_before
     assert not list(copy.glob(".tmp-*"))

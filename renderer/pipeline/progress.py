@@ -57,13 +57,16 @@ class Progress:
         Write the throttled one-line records when there is no terminal.
     stream : text stream, optional
         Where the bar and records go (default ``sys.stderr``).
+    initial : int, optional
+        Items done before (a resumed job): the count starts there, the ETA from this run's rate.
     """
 
     def __init__(self, total: int, desc: str, *, enabled: bool = True, records: bool = True,
-                 stream: Any = None) -> None:
+                 stream: Any = None, initial: int = 0) -> None:
         self.total = max(int(total), 0)
         self.desc = desc
-        self.n = 0
+        self.n0 = min(max(int(initial), 0), self.total)
+        self.n = self.n0
         self.stream = stream or sys.stderr
         self.enabled = enabled
         self.records = records and enabled
@@ -73,8 +76,8 @@ class Progress:
         if enabled and is_terminal(self.stream):
             from tqdm import tqdm  # deferred: loaded only when a bar is drawn on a terminal
 
-            self.bar = tqdm(total=self.total, desc=desc, unit=desc.rstrip("s") or "item", file=self.stream,
-                            leave=False, dynamic_ncols=True)
+            self.bar = tqdm(total=self.total, initial=self.n0, desc=desc, unit=desc.rstrip("s") or "item",
+                            file=self.stream, leave=False, dynamic_ncols=True)
 
     def __enter__(self) -> Progress:
         return self
@@ -88,9 +91,9 @@ class Progress:
 
     def eta(self) -> float | None:
         """Seconds left at the mean rate so far (None before the first item)."""
-        if self.n <= 0:
+        if self.n <= self.n0:
             return None
-        return self.elapsed / self.n * max(self.total - self.n, 0)
+        return self.elapsed / (self.n - self.n0) * max(self.total - self.n, 0)
 
     def tag(self) -> str:
         """``[n/total pct%, ETA t]`` for a caller's own record line."""

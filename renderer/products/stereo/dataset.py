@@ -427,7 +427,7 @@ def _generate_locked(outp: Path, settings: StereoSettings, pairs: int, executor:
     t_start = time.perf_counter()
     done = 0
 
-    bar = Progress(pairs - len(entries), "pairs", records=False)
+    bar = Progress(pairs, "pairs", records=False, initial=len(entries))  # counted as the skipped lines are
     if executor == "ray":
         results = run_tasks(generate_pair, ((str(outp), i, settings) for i in todo), address=address,
                             workers=workers, gpus_per_task=gpus_per_task, stream=stream)
