@@ -286,6 +286,15 @@ reference = "refs/street.exr"
     # each case's picture is the fixture's: enlarged to >= 480 px, the colour bar and its numbers under the map
     pic = load_image(rep / "box-two-slit.png").codes
     assert pic.shape[1] >= 480 and pic.shape[0] > H * (pic.shape[1] // (3 * W)), pic.shape
+    # a case taken out of the suite takes its files out of the report folder (the index lists only the current)
+    suite = (tmp_path / "suite.toml").read_text()
+    assert (rep / "street-pencil.png").exists() and (rep / "street-pencil.exr").exists()
+    (tmp_path / "suite.toml").write_text(suite[:suite.index('[[case]]\nname = "street-pencil"')])
+    assert main(["regress", str(tmp_path / "suite.toml")]) in (0, 1)
+    capsys.readouterr()
+    assert not (rep / "street-pencil.png").exists() and not (rep / "street-pencil.exr").exists()
+    assert (rep / "box-two-slit.png").exists()
+    (tmp_path / "suite.toml").write_text(suite)
     # the headers are compared as compare and the fixture do: a reference of another camera is no pass, whatever
     # its pixels say (a review found a pencil reference accepted for a two-slit test)
     cameras.save_camera(cam, tmp_path / "cam.json")

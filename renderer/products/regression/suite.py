@@ -263,8 +263,32 @@ def run_suite(path: str | Path, *, update: bool = False, report_dir: str | Path 
         verdict = "unusable" if res is None else ("same" if res.same else "DIFFERENT")
         print(f"{c.name:24s} {verdict:10s} {msg}", file=stream)
     _write_html(out / "index.html", rows, out)
+    _forget_old_cases(out, [c.name for c in cases])
     print(f"\nreport: {out / 'index.html'}", file=stream)
     return status
+
+
+#: The report folder's record of the case files it holds (so that a later run removes those of cases it no longer
+#: has: the index lists only the current ones).
+REPORT_RECORD = "regress-cases.json"
+
+
+def _forget_old_cases(out: Path, names: list[str]) -> None:
+    """Remove ``<case>.png`` / ``<case>.exr`` of the cases an earlier run of this report folder recorded and this
+    suite no longer has (only regular files, only names the record lists), then record this run's cases."""
+    rec = out / REPORT_RECORD
+    old: list[str] = []
+    try:
+        d = json.loads(rec.read_text()) if rec.is_file() and rec.stat().st_size < 1 << 20 else {}
+        if isinstance(d, dict) and d.get("tool") == "lincam regress" and isinstance(d.get("cases"), list):
+            old = [n for n in d["cases"] if isinstance(n, str) and _NAME.fullmatch(n)]
+    except (OSError, ValueError, UnicodeDecodeError):
+        old = []
+    for n in set(old) - set(names):
+        for f in (out / f"{n}.png", out / f"{n}.exr"):
+            if f.is_file() and not f.is_symlink():
+                f.unlink()
+    write_text_atomic(rec, json.dumps({"tool": "lincam regress", "cases": sorted(names)}) + "\n")
 
 
 def _run_case(c: Case, out: Path) -> tuple[CompareResult | None, str]:
