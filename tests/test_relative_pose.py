@@ -54,6 +54,7 @@ def test_exact_matches_give_the_motion_with_its_metric_scale(k0, k1):
     assert res, getattr(res, "message", "")
     np.testing.assert_allclose(res.R, T[:3, :3], atol=1e-7)
     np.testing.assert_allclose(res.t, T[:3, 3], atol=1e-7)  # |t| included: metric, not up to scale
+    assert res.gauge is None  # fully observable: no flat direction is claimed (a rectified pair has one)
     assert res.inliers.all() and res.in_front.all()
     assert res.residuals.shape == (len(p0),) and res.residuals.max() < 1e-6
     np.testing.assert_allclose(res.matrix[:3, :3], res.R)
@@ -284,3 +285,32 @@ def test_the_reweighted_stage_can_be_switched_off():
         assert (res.inliers & good).sum() >= 0.9 * good.sum()
         got.append(res)
     assert _rot_err(got[0].R, got[1].R) < 0.1
+
+
+@pytest.mark.parametrize("kind", ["two-slit", "pencil"])
+def test_a_rectified_pair_reports_the_shared_line_as_a_gauge(kind):
+    """All rays of a rectified (pencil-of-planes) pair meet one line: moving camera 1 along it keeps every pair
+    of corresponding rays in their plane, so the translation along it is unobservable (a review found a
+    "metric" t 75-600 % off on exact matches). The estimate says so: the gauge is the line's direction."""
+    from cameras.epipolar import stereo_partner
+
+    c0 = cameras.look_at(kind, [0, 0, 4], [0, 0, 0], width=320, height=240)
+    c1 = stereo_partner(c0, 0.4)
+    (l0, M0), (l1, M1) = c0.local(), c1.local()
+    rng = np.random.default_rng(3)
+    px0 = rng.uniform([0, 0], [320, 240], (300, 2))
+    o, d = c0.rays(px0)
+    px1 = c1.project(o + rng.uniform(2, 6, (300, 1)) * d)
+    res = estimate_relative_pose(l0, l1, px0, px1)
+    T = np.linalg.inv(M1) @ M0  # camera 1 from camera 0, the pose's convention
+    if not res:  # the estimate sat at zero translation (every point of the line fits): said, not a wrong pose
+        assert "no translation" in res.message and "do not determine it" in res.message, res.message
+        return
+    assert res.gauge is not None
+    t_true = T[:3, 3]
+    assert abs(abs(res.gauge @ t_true) - np.linalg.norm(t_true)) < 1e-6  # the truth lies along the gauge
+    def off(t):
+        return t - (t @ res.gauge) * res.gauge
+
+    assert np.linalg.norm(off(res.t) - off(t_true)) < 1e-6  # and agrees off it
+    assert np.degrees(np.arccos(np.clip((np.trace(res.R.T @ T[:3, :3]) - 1) / 2, -1, 1))) < 1e-4

@@ -439,12 +439,38 @@ class GeneralizedEpipolarModel:
 
     def _distances(self, Rs: np.ndarray, ts: np.ndarray, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
         """Sampson distances (K, N) of the matches under K motions (no cheirality)."""
+        return np.abs(self._signed(Rs, ts, px0, px1))
+
+    def _signed(self, Rs: np.ndarray, ts: np.ndarray, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
+        """Signed Sampson residuals (K, N) of the matches under K motions."""
         F = _pose_fundamentals(self.P0, self.P1, Rs, ts)
         L0 = lift(np.concatenate([px0, np.ones((len(px0), 1))], axis=1))
         if self.symmetric:
             L1 = lift(np.concatenate([px1, np.ones((len(px1), 1))], axis=1))
-            return np.abs(_symmetric_sampson_batch(F, L0, px0, L1, px1))
-        return np.abs(_sampson_batch(F, L0, px1))
+            return _symmetric_sampson_batch(F, L0, px0, L1, px1)
+        return _sampson_batch(F, L0, px1)
+
+    def flat_direction(self, px0: np.ndarray, px1: np.ndarray, threshold: float) -> np.ndarray | None:
+        """The unit direction ``v`` (camera 1's frame) along which the translation is not seen by the matches
+        ``px0, px1`` (inliers), or None: the weakest direction of the residuals' Jacobian in ``t``, kept when
+        moving ``t`` by ``+- |t| / 2`` along it changes no match's Sampson distance by more than ``threshold / 20``.
+
+        A pair whose rays all meet one line (a rectified stereo pair: planes through the line hold both
+        cameras' corresponding rays) has one: moving camera 1 along the line keeps every pair of corresponding
+        rays in their plane, so they still meet.
+        """
+        R, t = self.R, np.asarray(self.t, dtype=np.float64)
+        s = float(np.linalg.norm(t)) or 1.0
+        h = 1e-6 * s
+        r0 = self._signed(R[None], t[None], px0, px1)[0]
+        rs = self._signed(np.broadcast_to(R, (3, 3, 3)), t[None] + h * np.eye(3), px0, px1)
+        v = np.linalg.svd(((rs - r0) / h).T, full_matrices=False)[2][-1]
+        # half |t| each way: a translation that lies along v is not shrunk to zero (no parallax: 0 / 0 distances)
+        moved = self._distances(np.broadcast_to(R, (2, 3, 3)), np.stack([t + 0.5 * s * v, t - 0.5 * s * v]),
+                                px0, px1)
+        if np.all(np.isfinite(moved)) and float(np.max(np.abs(moved - np.abs(r0)))) <= threshold / 20:
+            return v / np.linalg.norm(v)
+        return None
 
     def sampson(self, px0: np.ndarray, px1: np.ndarray) -> np.ndarray:
         """Sampson distances in pixels (symmetric, or of image 1: :attr:`symmetric`; no cheirality), (N,)."""
@@ -490,9 +516,14 @@ class RelativePoseEstimate:
         Matches left out of the final fit for their leverage (the fit depended on each alone; they may
         still be ``inliers`` of the final motion).
     gauge : (3,) ndarray or None
-        With an orthographic camera, the unit direction (camera 1's frame) along which ``t`` is unobservable
-        (a shift of the orthographic camera along its rays moves none of them): every ``t + s * gauge`` fits
-        the matches equally, and ``t`` is the one orthogonal to ``gauge``. None when ``t`` is fully observable.
+        The unit direction (camera 1's frame) along which ``t`` is unobservable: every ``t + s * gauge`` fits
+        the matches equally. With an orthographic camera, its rays' direction (a shift along them moves none
+        of them), and ``t`` is the one orthogonal to ``gauge``; for a pair whose rays all meet one line (a
+        rectified stereo pair, e.g. two-slit cameras sharing a slit), that line's direction: moving camera 1
+        along it keeps every pair of corresponding rays in their epipolar plane (found from the inliers:
+        :meth:`GeneralizedEpipolarModel.flat_direction`), and ``t`` is the estimate's point of that line (only
+        its part orthogonal to ``gauge`` is measured). None when ``t`` is fully observable. An estimate with no
+        translation at all (the cameras would have the same rays) is a falsy result saying so.
     """
 
     R: np.ndarray
@@ -1049,7 +1080,19 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
                                      f"and {c:.0f} of them when image 1's pixels are paired at random")
         g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
-        return RelativePoseEstimate(model.R, model.t, epi & front, r, front, trials_box[0], rounds, excluded,
+        t_out = model.t
+        if g is None:
+            size = float(max(np.ptp(o0, axis=0).max(), np.ptp(o1, axis=0).max()))  # the retinas' extent
+            if np.linalg.norm(model.t) <= 1e-6 * size:
+                return EstimationFailure(
+                    "the best motion has no translation (the two cameras would then have the same rays: no "
+                    "parallax), so the matches do not determine it; a pair whose rays all meet one line, moved "
+                    "along it (a rectified stereo pair), looks like this")
+            # a pair sharing a line (rectified): the translation along it is not seen
+            v = model.flat_direction(p0[epi & front], p1[epi & front], thr)
+            if v is not None:  # said; t stays the estimate's point of its line (its cheirality was checked there)
+                g = v[None]
+        return RelativePoseEstimate(model.R, t_out, epi & front, r, front, trials_box[0], rounds, excluded,
                                     None if g is None else g[0].copy())
 
     res = attempt(tol)

@@ -212,7 +212,8 @@ class StereoDataset:
         relative pose between those frames: ``(cam0_local, cam1_local, R, t)`` with ``X1 = R @ X0 + t`` for a
         point ``X0`` of camera 0's frame, ``[[R, t], [0, 1]] = inv(F1) @ F0`` — what
         :func:`cameras.epipolar.estimate_relative_pose` takes and estimates (``t`` in scene units: metric for
-        non-central cameras)."""
+        non-central cameras, but for a rectified pair, whose rays all meet one line: ``t`` along it is not seen,
+        and the estimate says so in its ``gauge``)."""
         cam0, cam1 = self.pair(i).cameras
         (local0, F0), (local1, F1) = cam0.local(), cam1.local()
         T = np.linalg.solve(F1, F0)
