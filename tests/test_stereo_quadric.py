@@ -182,3 +182,11 @@ def test_random_clifford_pairs_rectify_exactly(seed: int) -> None:
     fin = np.isfinite(P).all(1)
     assert fin.mean() > 0.99
     assert np.max(np.abs(rect.rectified_coordinates(0, P[fin]) - px[fin])) <= 1e-7
+
+
+@pytest.mark.parametrize("depth", [1e-3, 1e5])
+def test_a_depth_far_from_the_scene_names_depth_not_the_pair(depth: float) -> None:
+    c0, c1, _ = clifford_pair(np.eye(4))
+    assert stereo_compatible(c0, c1).family == "quadrics"
+    with pytest.raises(cameras.CameraError, match="`depth`: .*choose a depth within the scene"):
+        rectify_quadrics(c0, c1, depth=depth)

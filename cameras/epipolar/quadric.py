@@ -348,10 +348,14 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     normal = d / np.linalg.norm(d)
     origin = 0.5 * (centre + o)
     scale = float(max(depth, np.linalg.norm(cam0.ex) * cam0.width, np.linalg.norm(cam0.ey) * cam0.height))
-    A, B, gap = _pencil(cam0, cam1, float(depth), origin, scale)
+    try:
+        A, B, gap = _pencil(cam0, cam1, float(depth), origin, scale)
+    except CameraError as e:  # the pair is a quadric family (checked): at this depth the fit is ill-conditioned
+        raise CameraError(f"`depth`: {depth!r} is too far from the cameras' scale to fit their pencil of quadrics "
+                          f"({e}); choose a depth within the scene") from None
     if gap > 1e-6:
-        raise CameraError(f"the pair's epipolar quadrics do not form a pencil (third singular value {gap:.2g} of "
-                          "the second): cannot rectify by quadric angle")
+        raise CameraError(f"`depth`: at {depth!r} the fitted epipolar quadrics do not form a pencil (third singular "
+                          f"value {gap:.2g} of the second: an ill-conditioned fit); choose a depth within the scene")
 
     # the view's part of the plane: camera 0's border rays met with it
     n = 9

@@ -112,7 +112,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     if isinstance(camera, dict):
         try:
             cam = cameras.camera_from_dict(camera)
-            print(f"camera: {cam.type}, {cam.width}x{cam.height} (lincam:camera; `lincam classify` reads its map)")
+            print(f"camera: {cam.type}, {cam.width}x{cam.height} (lincam:camera; `--json` prints it, a camera "
+                  "file's content)")
         except Exception as e:  # noqa: BLE001 - a header is data: say what it holds, whatever it is
             print(f"camera: not a valid camera ({str(e)[:200]})")
     if isinstance(settings, dict):

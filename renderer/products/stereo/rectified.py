@@ -44,8 +44,9 @@ EPIPOLE_MARGIN = 2.0
 _WHY_NOT = {
     "oblique": "an oblique camera has no real line that meets all its rays, so no translation makes a pencil of "
                "epipolar planes (its compatible partners share doubly ruled quadrics, which no plane retina turns "
-               "into rows)",
-    "orthographic": "a translated orthographic camera has the same rays (no parallax)",
+               "into rows; the library's cameras.epipolar.rectify_quadrics resamples such pairs)",
+    "orthographic": "a translated orthographic camera has the same rays (no parallax), and with a pinhole it is "
+                    "not rectifiable this way",
 }
 
 
@@ -72,8 +73,9 @@ def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
         for a in pair:
             if a not in RECTIFIED_KINDS:
                 raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} cannot be rectified with linear "
-                                    f"cameras: {_WHY_NOT.get(a, a)}; rectified kinds (any pair of them): "
-                                    f"{', '.join(RECTIFIED_KINDS)}")
+                                    f"cameras: {_WHY_NOT.get(a, a)}; rectified kinds: "
+                                    f"{', '.join(RECTIFIED_KINDS)} (any pair of them, but a pushbroom pairs "
+                                    "with a pushbroom only)")
         if pair[0] != pair[1] and "pushbroom" in pair:
             other = pair[1] if pair[0] == "pushbroom" else pair[0]
             raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} is not made: in each epipolar plane "
