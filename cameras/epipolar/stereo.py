@@ -745,8 +745,9 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
     of view 0's rows, else towards view 1's retina centre: view 1 on the right), ``ey = n x ex`` and square
     pixels. Every plane through ``l`` cuts ``Pi`` in a line parallel to ``ex``: a row, the same row in both
     images because both retinas share the row origin and ``ey``. The rectified views are therefore linear cameras
-    (no resampling) for every pencil-of-planes family; the image frame of each view is the bounding box of its
-    original rays' crossings with ``Pi``, both of the same size, view 1's moved along the rows by ``shift`` pixels.
+    (no resampling) for every pencil-of-planes family; the image frame is the bounding box of view 0's original
+    rays' crossings with ``Pi``, view 1's of the same size centred on its own box, moved along the rows by
+    ``shift`` pixels.
 
     Where a linear rectified view is impossible this raises: a doubly ruled quadric family (epipolar surfaces cut
     any plane in conics, so rows need a resampling of each view by the surface parameter), an original ray nearly
@@ -829,8 +830,11 @@ def rectify(cam0: LinearCamera, cam1: LinearCamera, *, width: int | None = None,
         raise CameraError(f"`cam0`, `cam1`: the rectified retina plane would contain the shared line ({_fmt_line(xi)})")
     b0 = _extent_on_plane(cam0, q, n, ex, ey, "cam0")
     b1 = _extent_on_plane(cam1, q, n, ex, ey, "cam1")
-    ymin, ymax = min(b0[2], b1[2]), max(b0[3], b1[3])
-    wx = max(b0[1] - b0[0], b1[1] - b1[0])
+    # the frame is view 0's: its rows and width (view 1's frame, of the same size, is centred on its own box).
+    # The union of both, as before, framed a mixed pair by its wider view: a two-slit view 0 beside a pinhole
+    # then showed the scene on 7-22 % of its pixels (a review measured it)
+    ymin, ymax = b0[2], b0[3]
+    wx = b0[1] - b0[0]
     if pixel_size is not None:
         if isinstance(pixel_size, bool) or not np.isfinite(pixel_size) or pixel_size <= 0:
             raise CameraError(f"`pixel_size`: expected a positive number of world units, got {pixel_size!r}")
