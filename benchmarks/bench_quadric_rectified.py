@@ -188,6 +188,7 @@ def main() -> None:
                                                       f"{dv.min():.1f}..{dv.max():.1f}")
 
     for name in names:
+        stem = name.replace(":", "-")  # random:1 -> random-1 in file names
         source = resolve_scene(name)
         ortho = source.default_camera("orthographic", W, H)
         sc, _ = source.load(ortho, spp=1)
@@ -211,12 +212,12 @@ def main() -> None:
             rs = cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                            borderValue=(0, 0, 0))
             ims.append(to_srgb8(rs)[..., ::-1].copy())   # OpenCV's BGR
-            cv2.imwrite(str(out / f"{name}_oblique_im{v}.png"), ims[-1])
+            cv2.imwrite(str(out / f"{stem}_oblique_im{v}.png"), ims[-1])
         gt, mask, X, t0, vis, rows, row_scale = ground_truth(
             sc, _cast, *rect.rays(0, g), partial(rect.rectified_coordinates, 1), c1, g, W, H)
         Xt = rect.triangulate(g[vis], gt.ravel()[vis])
         tri = float(np.max(np.linalg.norm(Xt - X[vis], axis=1) / t0[vis])) if vis.any() else float("nan")
-        cv2.imwrite(str(out / f"{name}_oblique_mask0nocc.png"), mask)
+        cv2.imwrite(str(out / f"{stem}_oblique_mask0nocc.png"), mask)
         scored((name, "oblique/oblique"), ims, gt, mask, rows, tri)
         dv = gt[mask == 255]
         print(f"{name}: oblique pair {comp.case}; r0 {info['r0']:.3g}, stretch {info['k']:.3g}, tilt "
@@ -227,7 +228,7 @@ def main() -> None:
         p0, p1 = pinhole_pair(ortho, W, H, D, near, a.max_disparity)
         pims = [to_srgb8(render(source, p, spp=a.spp, progress=False).rgb)[..., ::-1].copy() for p in (p0, p1)]
         for v in (0, 1):
-            cv2.imwrite(str(out / f"{name}_pinhole_im{v}.png"), pims[v])
+            cv2.imwrite(str(out / f"{stem}_pinhole_im{v}.png"), pims[v])
         gt, mask, X, t0, vis, rows, _ = ground_truth(sc, _cast, *p0.rays(g), p1.project, p1, g, W, H)
         scored((name, "pinhole, same view"), pims, gt, mask, rows, float("nan"))
     if not a.no_dataset:  # lincam stereo --rectified pinhole pairs of the same scenes (their own views)
