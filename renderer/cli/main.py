@@ -464,6 +464,10 @@ def _interrupted(e: BaseException) -> bool:
             continue
         if isinstance(x, KeyboardInterrupt):
             return True
+        # Mitsuba turns a Ctrl-C inside a Python plugin's constructor (a scene being loaded) into a RuntimeError
+        # whose text ends with the plugin's traceback: "... KeyboardInterrupt"
+        if isinstance(x, RuntimeError) and re.search(r"(^|\s)KeyboardInterrupt\s*$", str(x).strip()):
+            return True
         seen.add(id(x))
         stack += [x.__cause__, x.__context__]
     return False

@@ -16,14 +16,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import drjit as dr
-import mitsuba as mi
 import numpy as np
 
 from cameras import LinearCamera
 from cameras.errors import CameraError
 
 from ...errors import RendererError
+from .casting import FREE_SPACE_GRID, _cast, _grid_pixels, grid_hits
 from .rectified import rectification_of
 from .truth import SAME_POINT_RTOL
 
@@ -31,9 +30,6 @@ __all__ = ["FreeSpace", "free_space", "grid_hits", "cameras_in_free_space", "shr
            "FREE_SPACE_GRID", "MAX_BAD_FRACTION", "NEAR_FRACTION", "MAX_REDRAWS", "SHRINK_FACTORS",
            "MAX_OPPOSITE_FRACTION", "opposite_sides"]
 
-#: Rays cast per view: a (columns, rows) grid of pixel positions from the first pixel centre to the last, the same
-#: for every view (one compiled kernel).
-FREE_SPACE_GRID = (48, 36)
 #: A view is in free space when at most this fraction of its grid rays hit a one-sided back face or hit too near.
 MAX_BAD_FRACTION = 0.002
 #: "Too near": a first hit closer to the retina than this fraction of the scene's bounding-box diagonal.
@@ -84,14 +80,6 @@ class FreeSpace:
                 "hidden": self.hidden, "bad_fraction": round(self.fraction, 6), "near_distance": self.near_distance}
 
 
-def _grid_pixels(cam: LinearCamera, grid: tuple[int, int]) -> np.ndarray:
-    gx, gy = grid  # evenly spaced from the first pixel centre to the last (the image's outermost rays included)
-    xs = np.linspace(0.5, cam.width - 0.5, gx) if gx > 1 else np.array([0.5 * cam.width])
-    ys = np.linspace(0.5, cam.height - 0.5, gy) if gy > 1 else np.array([0.5 * cam.height])
-    jj, ii = np.meshgrid(ys, xs, indexing="ij")
-    return np.stack([ii.ravel(), jj.ravel()], axis=1)
-
-
 def scene_diagonal(scene_obj: Any) -> float:
     """The length of the diagonal of the scene's bounding box (scene units); ``nan`` when Mitsuba reports none
     (it can for shapes it merged into one mesh)."""
@@ -103,42 +91,6 @@ def scene_diagonal(scene_obj: Any) -> float:
 def _near_distance(scene_obj: Any) -> float | None:
     d = scene_diagonal(scene_obj)
     return NEAR_FRACTION * d if np.isfinite(d) else None
-
-
-def _cast(scene_obj: Any, o: np.ndarray, d: np.ndarray, pad_to: int = 0) -> tuple[np.ndarray, ...]:
-    """First hits of rays ``(o, d)`` (N, 3): ``valid``, distance ``t``, geometric normal ``n``, ``two_sided``.
-
-    At least ``pad_to`` rays are cast (copies of the first, discarded): Dr.Jit writes the array size into the
-    kernel, so casts of varying sizes padded to one size reuse one compiled kernel."""
-    k = len(o)
-    if mi.variant().startswith(("llvm", "cuda")):
-        if 0 < k < pad_to:
-            o = np.concatenate([o, np.broadcast_to(o[:1], (pad_to - k, 3))])
-            d = np.concatenate([d, np.broadcast_to(d[:1], (pad_to - k, 3))])
-        oc = np.ascontiguousarray(o.T, dtype=np.float32)
-        dc = np.ascontiguousarray(d.T, dtype=np.float32)
-        ray = mi.Ray3f(mi.Point3f(*(dr.copy(mi.Float(c)) for c in oc)),
-                       mi.Vector3f(*(dr.copy(mi.Float(c)) for c in dc)))
-        si = scene_obj.ray_intersect(ray)
-        valid = np.array(si.is_valid(), dtype=bool).ravel()
-        t = np.array(dr.detach(si.t), dtype=np.float64).ravel()
-        n = np.array(dr.detach(si.n), dtype=np.float64).reshape(3, -1).T
-        flags = np.array(si.bsdf().flags(), dtype=np.uint64).ravel()
-        m = len(o)
-        valid, t, flags = (np.broadcast_to(a, (m,))[:k].copy() for a in (valid, t, flags))
-        n = np.broadcast_to(n, (m, 3))[:k].copy()
-    else:  # scalar variants: one ray at a time
-        rows = []
-        for oo, dd in zip(o, d):
-            si = scene_obj.ray_intersect(mi.Ray3f(mi.Point3f(*oo), mi.Vector3f(*dd)))
-            ok = bool(si.is_valid())
-            rows.append((ok, float(si.t), [float(si.n[j]) for j in range(3)], int(si.bsdf().flags()) if ok else 0))
-        valid = np.array([r[0] for r in rows], dtype=bool)
-        t = np.array([r[1] for r in rows], dtype=np.float64)
-        n = np.array([r[2] for r in rows], dtype=np.float64).reshape(-1, 3)
-        flags = np.array([r[3] for r in rows], dtype=np.uint64)
-    two_sided = (flags & np.uint64(int(mi.BSDFFlags.BackSide))) != 0
-    return valid, t, n, two_sided
 
 
 def free_space(scene_obj: Any, cam: LinearCamera, *, reference: np.ndarray | None = None,
@@ -239,30 +191,6 @@ def opposite_sides(scene_obj: Any, cam: LinearCamera, other: LinearCamera, *,
     nn = n[idx]
     opposite = same & (np.sum(nn * d[idx], axis=1) * np.sum(nn * d1, axis=1) <= 0)
     return int(opposite.sum()), int(same.sum())
-
-
-def grid_hits(scene_obj: Any, cam: LinearCamera, grid: tuple[int, int] = FREE_SPACE_GRID) -> np.ndarray:
-    """World points (rows, columns, 3) where a ``grid`` (columns, rows) of ``cam``'s rays (first to last pixel
-    centre, as :func:`free_space` casts them) first meets ``scene_obj`` on a front face; NaN where a ray misses or
-    first meets a back face."""
-    gx, gy = (int(g) for g in grid)
-    if gx < 1 or gy < 1:
-        raise ValueError(f"`grid`: expected two positive integers (columns, rows), got {grid!r}")
-    out = np.full((gy * gx, 3), np.nan)
-    o, d = cam.rays(_grid_pixels(cam, (gx, gy)))
-    _front_hits(scene_obj, o, d, out)
-    return out.reshape(gy, gx, 3)
-
-
-def _front_hits(scene_obj: Any, o: np.ndarray, d: np.ndarray, out: np.ndarray, pad_to: int = 0) -> np.ndarray:
-    """First front-face hits of rays ``(o, d)`` written into ``out`` (N, 3) where there is one; returns where."""
-    ok = np.all(np.isfinite(o), axis=1) & np.all(np.isfinite(d), axis=1)
-    o, d = np.where(ok[:, None], o, 0.0), np.where(ok[:, None], d, [0.0, 0.0, 1.0])
-    d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    valid, t, n, _ = _cast(scene_obj, o, d, pad_to=pad_to)
-    keep = ok & valid & np.isfinite(t) & (np.sum(n * d, axis=1) < 0)
-    out[keep] = o[keep] + t[keep, None] * d[keep]
-    return keep
 
 
 def shrunk(cam: LinearCamera, factor: float) -> LinearCamera:

@@ -21,6 +21,7 @@ from cameras.errors import CameraError
 
 from ...errors import RendererError
 from ...pipeline.imageio import write_pfm, write_png
+from .casting import grid_hits
 from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 
 __all__ = ["RECTIFIED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
@@ -196,7 +197,6 @@ def matched_columns(draw: tuple, scene_obj: Any, grid: tuple[int, int] = MATCH_G
     RendererError
         View 0 sees nothing of the scene, or a point is behind a view.
     """
-    from .freespace import grid_hits  # freespace imports this module
 
     rp = draw[3]
     X = grid_hits(scene_obj, rp.cam0, grid)
@@ -224,7 +224,6 @@ def match_score(draw: tuple, scene_obj: Any, grid: tuple[int, int] = MATCH_GRID)
     rays meets. A two-slit camera's in-plane centre is a forward step from the other view's, so the row scale changes
     with depth (``Z / (Z - step)``): near surfaces (a room's walls seen from close) spread it, and a smaller field of
     view or another viewpoint brings it back (:func:`~.freespace.cameras_in_free_space` with ``extra_score``)."""
-    from .freespace import grid_hits  # freespace imports this module
 
     rp = draw[3]
     X = grid_hits(scene_obj, rp.cam0, grid)
