@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from cameras.safeio import file_kind
+
 from ..errors import RendererError
 
 __all__ = ["SEED_MAX", "MAX_SAMPLES", "BYTES_PER_PIXEL", "available_memory", "check_seed",
@@ -132,7 +134,7 @@ def check_out_folder(path: str | os.PathLike, what: str) -> Path:
     if str(path) == "":
         raise RendererError(f"`{what}`: expected a folder name, got ''")
     if (p.exists() or p.is_symlink()) and not p.is_dir():
-        kind = "a symbolic link" if p.is_symlink() else ("a file" if p.is_file() else "a device, FIFO or socket")
-        raise RendererError(f"`{what}`: {p} is {kind}, not a folder (the outputs go into a folder)")
+        raise RendererError(f"`{what}`: {p} is {file_kind(os.lstat(p).st_mode)}, not a folder (the outputs go into "
+                            "a folder)")
     return p
 

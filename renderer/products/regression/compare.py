@@ -12,7 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from cameras.atomic import write_text_atomic
-from cameras.safeio import read_input
+from cameras.safeio import MAX_IMAGE_FILE, check_input, read_input
 
 from ...errors import ImageIOError, UnusableInputError
 from ...pipeline.imageio import read_exr, read_pixels, to_srgb8, write_png
@@ -78,12 +78,12 @@ def _srgb_to_linear(x: np.ndarray) -> np.ndarray:
 
 
 def _image_file(path: str | Path) -> Path:
-    """``path`` as a Path when it is a regular file; else :class:`ImageIOError` saying what it is."""
+    """``path`` as a Path when it is a regular file; else :class:`ImageIOError` saying what it is
+    (:func:`cameras.safeio.check_input`: a folder, a device, a FIFO...)."""
     p = Path(path)
-    if not p.is_file():
-        what = ("no such image file" if not p.exists() and not p.is_symlink() else
-                "a folder, not an image file" if p.is_dir() else "not a regular file (a device, FIFO or socket)")
-        raise ImageIOError(f"{p}: {what}")
+    if not p.exists() and not p.is_symlink():
+        raise ImageIOError(f"{p}: no such image file")
+    check_input(p, "image", MAX_IMAGE_FILE, ImageIOError)
     return p
 
 
@@ -679,8 +679,3 @@ def comparison_picture(img: np.ndarray, ref_rgb: np.ndarray, score: np.ndarray, 
         x = max(0, min(x, 3 * W * k - w))
         lab[2:2 + m.shape[0], x:x + w][m] = 230
     return np.concatenate([row, gap, bar, lab], axis=0), k
-
-
-def side_by_side(test: np.ndarray, ref: np.ndarray, score: np.ndarray, vmax: float) -> np.ndarray:
-    """test | reference | heat map, as one 8-bit image."""
-    return np.concatenate([to_srgb8(test), to_srgb8(ref), heatmap(score, vmax)], axis=1)
