@@ -215,19 +215,19 @@ def read_header(path: str | os.PathLike) -> tuple[dict[str, Any], dict[str, str]
         inp.close()
     info = {"width": int(spec.width), "height": int(spec.height), "channels": list(spec.channelnames),
             "format": fmt}
-    meta = {a.name[7:]: str(a.value) for a in spec.extra_attribs if a.name.startswith("lincam:")}
-    return info, meta
+    return info, _lincam_meta(spec)
+
+
+def _lincam_meta(spec: Any) -> dict[str, str]:
+    """The ``lincam:*`` attributes of an ``ImageSpec``, without the prefix."""
+    return {a.name[7:]: str(a.value) for a in spec.extra_attribs if a.name.startswith("lincam:")}
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Read an image: ``({channel name: (H, W) float32}, {lincam metadata key: value})``."""
     data, spec = read_pixels(path, "float")
     chans = {n: data[:, :, i] for i, n in enumerate(spec.channelnames)}
-    meta = {}
-    for a in spec.extra_attribs:
-        if a.name.startswith("lincam:"):
-            meta[a.name[7:]] = str(a.value)
-    return chans, meta
+    return chans, _lincam_meta(spec)
 
 
 def to_srgb8(rgb: np.ndarray, exposure: float = 0.0) -> np.ndarray:
