@@ -72,13 +72,11 @@ def oblique_pair(ortho, W: int, H: int, plane_depth: float, near_depth: float, m
     c0 = cameras.from_map(J0, retina=ret0, width=W, height=H).transformed(M)
     c1 = cameras.from_map(J1, retina=ret1, width=W, height=H).transformed(M)
     # the tilt makes the pair diverge or converge: view 1 must see the plane where view 0 does
-    P = c0.retina_points(np.array([[0.5 * W, 0.5 * H]]))
     oo, dd = c0.rays(np.array([[0.5 * W, 0.5 * H]]))
     X = oo + plane_depth * dd
     if not c1.in_image(c1.project(X))[0]:
         ret1 = cameras.look_at_retina([r0, b, 0], [r0, b, 1], [0, 1, 0], E, W, H)
         c1 = cameras.from_map(J1, retina=ret1, width=W, height=H).transformed(M)
-    del P
     return c0, c1, {"r0": r0, "k": k, "b": b, "extent": E, "tilt_deg": float(np.degrees(np.arctan(r0 / k)))}
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -372,12 +372,11 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     Pb = ob + tb[:, None] * db
 
     # the rotation ``mu`` of the pencil: the view's quadric angles centred (doubled angles, circular mean)
-    tmp = QuadricRectification(cam0, cam1, W, H, centre, normal, normal, normal, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, A, B,
-                               origin, scale, 0.0)
+    # (``tmp``: unit coordinates, filled in below as they are found; the last ``replace`` is the result)
+    tmp = QuadricRectification(cam0, cam1, int(W), int(H), centre, normal, normal, normal, 0.0, 1.0, 0.0, 1.0, 0.0,
+                               1.0, A, B, origin, scale, 0.0)
     g = tmp.quadric_angle(Pb)
-    mu = float(np.angle(np.mean(np.exp(2j * g))))
-    tmp = QuadricRectification(cam0, cam1, W, H, centre, normal, normal, normal, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, A, B,
-                               origin, scale, mu)
+    tmp = replace(tmp, mu=float(np.angle(np.mean(np.exp(2j * g)))))
     # the directions: e_n along the in-plane gradient of the centre's quadric, e_c along its conic
     gc = tmp.quadric_angle(centre[None])[0]
     grad = (tmp._Q(gc) @ tmp._h(centre[None])[0])[:3]
@@ -391,14 +390,11 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     for cam_probe in (cam0, cam1):
         if not np.all(np.isfinite(cam_probe.project(Xn[None]))):
             raise CameraError("the probe point halfway to the plane is not seen by both cameras")
-    tmp = QuadricRectification(cam0, cam1, W, H, centre, normal, e_c, e_n, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, A, B,
-                               origin, scale, mu)
+    tmp = replace(tmp, e_c=e_c, e_n=e_n)
     x0, x1 = tmp.rectified_coordinates(0, Xn[None])[0, 0], tmp.rectified_coordinates(1, Xn[None])[0, 0]
     if x0 - x1 < 0:
-        e_c = -e_c
+        tmp = replace(tmp, e_c=-e_c)
     # rows: the quadric angle over camera 0's view; columns: s along e_c; the view's w range for the roots
-    tmp = QuadricRectification(cam0, cam1, W, H, centre, normal, e_c, e_n, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, A, B,
-                               origin, scale, mu)
     sg = tmp.rectified_coordinates(0, Pb)
     if not np.all(np.isfinite(sg)):
         raise CameraError("camera 0's view meets the pencil's base curve on the plane (no quadric angle there): "
@@ -414,8 +410,7 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     # rows run the way w runs (the picture is not flipped): the angle at the top is the one of the smallest w
     if np.corrcoef(w, sg[:, 1])[0, 1] < 0:
         g0, g1 = g1, g0
-    rect = QuadricRectification(cam0, cam1, int(W), int(H), centre, normal, e_c, e_n, s0, (s1 - s0) / W,
-                                g0, (g1 - g0) / H, w0, (w1 - w0) / H, A, B, origin, scale, mu)
+    rect = replace(tmp, s_left=s0, ds=(s1 - s0) / W, g_top=g0, dg=(g1 - g0) / H, w_top=w0, dw=(w1 - w0) / H)
     # one rectified pixel per point of camera 0's view: a row's conic crossing a column's line twice inside the
     # view would give two points one pixel (the columns fold)
     fx = (np.arange(17) + 0.5) / 17
