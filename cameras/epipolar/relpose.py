@@ -967,19 +967,21 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 best, inl, cost = cand, new, c
             return best
 
-        def chance_rate(model: GeneralizedEpipolarModel) -> float:
-            """Share of the matches paired at random (:func:`_permutations`) below the threshold and in front."""
+        def chance_count(model: GeneralizedEpipolarModel) -> float:
+            """Mean number of the matches paired at random (:func:`_permutations`) below the threshold and in
+            front of both cameras under ``model``."""
             got = []
             for perm in _permutations(len(p0)):
                 rp = model.sampson(p0, p1[perm])
-                got.append(np.mean((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t, tol)))
+                got.append(int(np.sum((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t,
+                                                                  tol))))
             return float(np.mean(got))
 
         def reweighted(model: GeneralizedEpipolarModel) -> tuple[GeneralizedEpipolarModel, np.ndarray]:
             """Step 4: Sampson least squares weighted by :func:`_mixture_weights` (the matches in front, not left
             out), the weights re-computed from each result (an EM of the mixture), until the rotation moves by
             less than 1e-4 degrees (at most :data:`_ROBUST_ROUNDS` rounds)."""
-            rate = float(np.clip(chance_rate(model), 1e-3, 0.5))
+            rate = float(np.clip(chance_count(model) / len(p0), 1e-3, 0.5))
             for _ in range(_ROBUST_ROUNDS):
                 r = residuals_of(model.R[None], np.asarray(model.t, dtype=np.float64)[None], tol)[0]
                 r[excluded] = np.inf
@@ -1071,11 +1073,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 f"too few for {trials_box[0]} samples of {k} to have found it with probability {stop_probability:g} "
                 f"(raise `max_trials`, or the cameras share too few true matches)")
         # chance: the motion must explain far more matches than it does of the same pixels paired at random
-        chance = []
-        for perm in _permutations(len(p0)):
-            rp = model.sampson(p0, p1[perm])
-            chance.append(int(np.sum((rp < thr) & front_of_both(o0, d0, o1[perm], d1[perm], model.R, model.t, tol))))
-        c = float(np.mean(chance))
+        c = chance_count(model)
         if count < c + 4 * np.sqrt(c) + k:  # a wrong motion fits its own sample (k) and what chance gives
             return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
                                      f"and {c:.0f} of them when image 1's pixels are paired at random")
