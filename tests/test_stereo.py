@@ -22,7 +22,7 @@ def dataset(tmp_path_factory):
 
 def test_files_and_manifest(dataset):
     man = json.loads((dataset / "dataset.json").read_text())
-    assert man["format"] == "lincam-stereo" and man["version"] == stereo.FORMAT_VERSION == 4 and len(man["pairs"]) == 3
+    assert man["format"] == "lincam-stereo" and man["version"] == stereo.FORMAT_VERSION == 5 and len(man["pairs"]) == 3
     assert man["settings"]["seed"] == 5
     for p in man["pairs"]:
         d = dataset / p["id"]

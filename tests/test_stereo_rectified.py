@@ -116,7 +116,7 @@ def test_rectified_pairs_of_every_family_have_middlebury_ground_truth(rect):
 
 
 @pytest.mark.parametrize("kw, msg", [
-    ({"kinds": ["oblique"]}, "oblique camera has no real line"),
+    ({"kind_pairs": [("oblique", "two-slit")]}, "oblique/two-slit cannot be rectified: an oblique camera"),
     ({"kinds": ["orthographic"]}, "same rays"),
     ({"kinds": ["pinhole", "oblique"]}, "pinhole/oblique cannot be rectified"),
     ({"kind_pairs": [("two-slit", "orthographic")]}, "two-slit/orthographic cannot be rectified"),
@@ -137,7 +137,7 @@ def test_cli_refuses_an_incompatible_rectified_pair_in_one_line(tmp_path):
     import sys
 
     r = subprocess.run([sys.executable, "-m", "renderer.cli", "stereo", "--out", str(tmp_path / "x"), "--rectified",
-                        "--kinds", "oblique", "--width", "8", "--height", "6"], capture_output=True, text=True,
+                        "--kinds", "pencil,oblique", "--width", "8", "--height", "6"], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "oblique" in r.stderr

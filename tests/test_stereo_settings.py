@@ -60,7 +60,7 @@ def test_defaults_and_normal_forms_are_generates():
     ({"baseline": (0.1, 2.0)}, "must be at most 1"),
     ({"viewpoints": "anywhere"}, "`viewpoints`: expected one of default, random"),
     ({"kind_sampling": "shuffle"}, "`kind_sampling`: expected 'cycle' or 'random'"),
-    ({"rectified": True, "kinds": ["oblique"]}, "oblique"),
+    ({"rectified": True, "kinds": ["oblique", "pinhole"]}, "oblique/pinhole cannot be rectified"),
     ({"split": (0.5, 0.5)}, "`split`: expected three fractions"),
     ({"split": (0.5, 0.6, -0.1)}, "`split`: expected three fractions"),
     ({"split_by": "kind"}, "`split_by`: expected 'pair' or 'scene'"),

@@ -59,7 +59,7 @@ def test_files_codes_and_readme(dataset):
     for code in ("| 0 |", "| 64 |", "| 128 |", "| 255 |", "corr.X/Y", "(i + 0.5, j + 0.5)"):
         assert code in readme
     man = json.loads((dataset / "dataset.json").read_text())
-    assert man["version"] == 4 and {e["split"] for e in man["pairs"]} <= {"train", "val", "test"}
+    assert man["version"] == 5 and {e["split"] for e in man["pairs"]} <= {"train", "val", "test"}
 
 
 def test_dense_truth_agrees_with_an_independent_recast(dataset):
@@ -247,7 +247,7 @@ def test_random_viewpoints_stay_in_the_eye_region(tmp_path):
     ({"baseline": (0.1, 0.05)}, "0 < MIN <= MAX"),
     ({"baseline": (0.0, 0.05)}, "0 < MIN <= MAX"),
     ({"baseline": (0.1, 1.5)}, "at most 1"),
-    ({"rectified": True, "kinds": ["pinhole", "oblique"]}, "cannot be rectified with linear cameras"),
+    ({"rectified": True, "kinds": ["pinhole", "oblique"]}, "pinhole/oblique cannot be rectified"),
     ({"split": (0.5, 0.5)}, "three fractions"),
     ({"viewpoints": "anywhere"}, "expected one of default, random"),
 ])

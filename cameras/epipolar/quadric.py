@@ -220,6 +220,42 @@ class QuadricRectification:
             raise CameraError(f"`view`: expected 0 or 1, got {view!r}")
         return self.cam0 if view == 0 else self.cam1
 
+    def depth_from_disparity(self, pixels: ArrayLike, disparity: ArrayLike) -> np.ndarray:
+        """Distance along camera 0's ray from its retina to the scene point of view-0 rectified pixels ``(x, y)``
+        with disparity ``x0 - x1``, (N,): ``|triangulate(p, d) - o0|`` with ``o0`` the ray's origin on camera 0's
+        retina (NaN where a pixel has no ray)."""
+        p = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        o0, _ = self.rays(0, p)
+        return np.linalg.norm(self.triangulate(p, disparity) - o0, axis=1)
+
+    @property
+    def plane_depth(self) -> float:
+        """Distance of ``Pi`` from camera 0's retina centre along its central ray (``rectify_quadrics``' depth)."""
+        o, _ = self.cam0.rays(np.array([[0.5 * self.cam0.width, 0.5 * self.cam0.height]]))
+        return float(abs((self.centre - o[0]) @ self.normal))
+
+    @classmethod
+    def from_dict(cls, d: dict, cam0: LinearCamera, cam1: LinearCamera) -> QuadricRectification:
+        """The rectification :meth:`to_dict` described, for its two cameras (a dataset's ``rectification.json`` and
+        ``cam0.json``, ``cam1.json``).
+
+        Raises
+        ------
+        CameraError
+            A key is missing or a value has the wrong shape.
+        """
+        cam0 = _check_camera("cam0", cam0)
+        cam1 = _check_camera("cam1", cam1)
+        try:
+            vec = {k: np.asarray(d[k], dtype=np.float64).reshape(3) for k in ("centre", "normal", "e_c", "e_n",
+                                                                            "origin")}
+            mat = {k: np.asarray(d[k], dtype=np.float64).reshape(4, 4) for k in ("A", "B")}
+            num = {k: float(d[k]) for k in ("s_left", "ds", "g_top", "dg", "w_top", "dw", "scale", "mu")}
+            size = {k: int(d[k]) for k in ("width", "height")}
+        except (KeyError, TypeError, ValueError) as e:
+            raise CameraError(f"`d`: not a QuadricRectification description ({type(e).__name__}: {e})") from None
+        return cls(cam0=cam0, cam1=cam1, **size, **vec, **mat, **num)
+
     def to_dict(self) -> dict:
         """JSON-ready description (for a dataset manifest): the plane, the coordinates and the pencil."""
         return {"method": "resampled through a plane (quadric family)", "width": self.width, "height": self.height,

@@ -55,6 +55,17 @@ from .plan import (
 )
 from .reading import Dataset, Pair, StereoDataset, _is_pair_folder, _pair_camera, _read_pair_exr, _read_pair_pfm, load
 from .rectified import MATCH_GRID, match_score, matched_columns, middlebury_mask, write_rectified
+from .resampled import (
+    OVERSAMPLE,
+    ResampledView,
+    fitted_to_scene,
+    is_resampled,
+    render_resampled,
+    resampled_ground_truth,
+    shrunk_draw,
+    source_size,
+    write_resampled,
+)
 from .transaction import (
     COMPLETE_NAME,
     ENTRY_KEYS,
@@ -151,6 +162,19 @@ def _mono8(mask: np.ndarray) -> np.ndarray:
     return np.asarray(mask, dtype=np.uint8)[:, :, None]
 
 
+def _film_camera(cam: LinearCamera, size: tuple[int, int]) -> LinearCamera:
+    """``cam``'s map on a retina of ``size`` pixels (the scene is loaded with the film size its renders have)."""
+    W, H = size
+    return LinearCamera(cam.map, cam.retina_origin, cam.ex * cam.width / W, cam.ey * cam.height / H, W, H)
+
+
+def _ray_field(view: ResampledView) -> dict[str, np.ndarray]:
+    """A resampled view's rays at its pixel centres, as :func:`~.truth.ray_field` gives a camera's."""
+    jj, ii = np.meshgrid(np.arange(view.height) + 0.5, np.arange(view.width) + 0.5, indexing="ij")
+    o, d = view.rays(np.stack([ii.ravel(), jj.ravel()], axis=1))
+    return {"origins": o.reshape(view.height, view.width, 3), "directions": d.reshape(view.height, view.width, 3)}
+
+
 def _matched(sc: Any, cams: tuple) -> tuple:
     """A mixed rectified pair with view 1's columns matched to view 0's in the loaded scene."""
     return matched_columns(cams, sc, MATCH_GRID)
@@ -197,10 +221,17 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     tmp = _pair_tmpdir(outp, pid)
     try:
         rgbs, truth = [], []
-        # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
-        sc = source.load(cam0, spp=spp)[0]
-        adjust = score = None
-        if rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is, and
+        resampled = is_resampled(cams)
+        # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused); a
+        # resampled pair's views are rendered on finer source retinas (one film size for both)
+        sc = source.load(_film_camera(cam0, source_size(width, height)) if resampled else cam0, spp=spp)[0]
+        adjust = score = rebuild = None
+        if resampled:  # the plane and the disparities fitted to the scene's depths
+            adjust = partial(fitted_to_scene, sc)
+            plan = partial(_matched_plan, plan, adjust)
+            rebuild = shrunk_draw
+            cams = adjust(cams)
+        elif rectified and k0 != k1:  # a mixed pair: view 1's columns matched to view 0's where the scene is, and
             adjust = partial(_matched, sc)  # a pair a matcher can use (row scale and disparity span) sought
             score = partial(_match_score, sc)
             plan = partial(_matched_plan, plan, adjust)
@@ -208,20 +239,25 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         # both views' rays must start in free space: else seeded redraws, then smaller retinas (freespace.py)
         cams, entry["free_space"] = cameras_in_free_space(
             sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
-            adjust=adjust, extra_score=score)
+            adjust=adjust, rebuild=rebuild, extra_score=score)
         cam0, cam1, T = cams[:3]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
-            set_camera(sc.sensors()[0], cam)
-            mi.render(sc, spp=spp, seed=render_seed)
-            rgb = film_channels(sc.sensors()[0].film())["rgb"]
+            header = {"camera": json.dumps(cam.to_dict()),
+                      "settings": json.dumps({"spp": spp, "seed": render_seed, "scene": scene})}
+            if resampled:  # the image is not this camera's: it is resampled at the rectified pixels
+                rgb = render_resampled(sc, cams[3], view, spp, render_seed)
+                header["resampled"] = json.dumps({"source": f"cam{view}.json", "map": f"resample.npz source{view}",
+                                                  "oversample": OVERSAMPLE})
+            else:
+                set_camera(sc.sensors()[0], cam)
+                mi.render(sc, spp=spp, seed=render_seed)
+                rgb = film_channels(sc.sensors()[0].film())["rgb"]
             rgbs.append(rgb)
-            write_exr(tmp / f"im{view}.exr", {"rgb": rgb}, {"camera": json.dumps(cam.to_dict()),
-                                                              "settings": json.dumps({"spp": spp, "seed": render_seed,
-                                                                                      "scene": scene})})
+            write_exr(tmp / f"im{view}.exr", {"rgb": rgb}, header)
             write_png(tmp / f"im{view}.png", rgb)
             cameras.save_camera(cam, tmp / f"cam{view}.json")
-            gt = dense_ground_truth(sc, cam, other)
+            gt = resampled_ground_truth(sc, cams[3], view) if resampled else dense_ground_truth(sc, cam, other)
             truth.append(gt)
             planes = {"depth": gt["depth"], **({"zdepth": gt["zdepth"]} if "zdepth" in gt else {}),
                       "points.X": gt["points"][..., 0], "points.Y": gt["points"][..., 1],
@@ -235,26 +271,33 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
             if calib is not None:
                 write_text_atomic(tmp / f"calib{view}.json", json.dumps(calib, indent=1) + "\n")
             if settings.rays:
-                rf = ray_field(cam)
+                rf = _ray_field(ResampledView(cams[3], view)) if resampled else ray_field(cam)
                 np.savez_compressed(tmp / f"rays{view}.npz", **rf)
             if settings.flow:  # the correspondences as optical flow, for pairs no row-searching matcher can use
                 centres = np.stack(np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5), axis=2)
                 write_flo(tmp / f"flow{view}.flo", gt["corr"] - centres)
         del sc  # free the scene before the next pair loads its own (see docs/kernel-reuse.md)
-        m = ground_truth_matches(None, cam0, cam1, stride, truth=truth[0])
-        rev = ground_truth_matches(None, cam1, cam0, stride, truth=truth[1])
+        views = (ResampledView(cams[3], 0), ResampledView(cams[3], 1)) if resampled else (cam0, cam1)
+        m = ground_truth_matches(None, views[0], views[1], stride, truth=truth[0])
+        rev = ground_truth_matches(None, views[1], views[0], stride, truth=truth[1])
         for view in (0, 1):  # one grey channel, 0 / 128 / 255 (invalid / occluded / visible) as MiddEval3
             write_png(tmp / f"mask{view}nocc.png", _mono8(middlebury_mask(truth[view]["status"])), linear=False)
+        extra = {}
+        if resampled:  # the matches' pixels of the cameras themselves (cam{v}.json), for F and E
+            extra = {"cam_px0": cam0.project(m["points"]), "cam_px1": cam1.project(m["points"])}
         savez(tmp / "matches.npz", px0=m["px0"], px1=m["px1"], points=m["points"], view1_px1=rev["px0"],
-              view1_px0=rev["px1"], view1_points=rev["points"])
-        if rectified:  # disp0/disp1, the masks again (epipoles), calib.txt, rows.npz, rectification.json
+              view1_px0=rev["px1"], view1_points=rev["points"], **extra)
+        if resampled:  # disp0/disp1, calib.txt, rectification.json, resample.npz
+            entry["rectification"] = write_resampled(tmp, cams[3], cams[4], truth)
+        elif rectified:  # disp0/disp1, the masks again (epipoles), calib.txt, rows.npz, rectification.json
             b = float(-T[:3, 3] @ cams[3].e_s)  # signed along the rows: view 0's in-plane centres + b e_s = view 1's
             entry["rectification"] = write_rectified(tmp, cams[3], truth, b, cam0.type == "pinhole")
-        ep = _epipolar_json(cam0, cam1, T, m)
+        ep = _epipolar_json(cam0, cam1, T, {"px0": extra["cam_px0"], "px1": extra["cam_px1"]} if resampled else m)
         write_text_atomic(tmp / "epipolar.json", json.dumps(ep, indent=1) + "\n")
         if len(m["px0"]):
             pick = np.random.default_rng([seed, i, 1]).choice(len(m["px0"]), min(6, len(m["px0"])), replace=False)
-            pic = epipolar_picture(rgbs[0], rgbs[1], cam0, cam1, m["px0"][pick], m["px1"][pick])
+            pic = epipolar_picture(rgbs[0], rgbs[1], cam0, cam1, m["px0"][pick], m["px1"][pick],
+                                   rows=resampled)
             write_png(tmp / "epipolar.png", pic, linear=False)
         if not _finalize_pair(tmp, final, dict(entry, matches=int(len(m["px0"]))), settings):
             return dict(entry, skipped=True)  # another worker finished the same pair meanwhile (a retried task)

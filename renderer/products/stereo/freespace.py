@@ -216,6 +216,7 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
                           grid: tuple[int, int] = FREE_SPACE_GRID,
                           shrink: tuple[float, ...] = SHRINK_FACTORS,
                           adjust: Callable[[tuple], tuple] | None = None,
+                          rebuild: Callable[[tuple, float], tuple] | None = None,
                           extra_score: Callable[[tuple], float] | None = None) -> tuple[tuple, dict[str, Any]]:
     """A pair's cameras whose two views are in free space: ``cams`` if they are, else the first redraw that is.
 
@@ -255,6 +256,10 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     adjust : callable, optional
         Applied to each shrunk draw before it is checked (a mixed rectified pair: view 1's columns matched to view
         0's again, ``renderer.products.stereo.rectified.matched_columns``); a draw it refuses is skipped.
+    rebuild : callable, optional
+        ``rebuild(draw, factor)``: the draw with its view scaled by ``factor`` (a resampled oblique pair is planned
+        anew from its smaller view, ``renderer.products.stereo.resampled.shrunk_draw``); by default both retinas
+        are scaled (:func:`shrunk`) and a rectified pair's ``RectifiedPair`` rebuilt.
     extra_score : callable, optional
         A further requirement on a draw in free space, as a score (at most 1 passes; a mixed rectified pair: a
         matcher can use it, ``renderer.products.stereo.rectified.match_score``): redraws and smaller retinas are
@@ -312,7 +317,13 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     scale, fallback = 1.0, None
     for f in shrink if not passes(key) else ():
         a, b = shrunk(draw[0], f), shrunk(draw[1], f)
-        if len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
+        if rebuild is not None:
+            try:
+                trial = rebuild(draw, f)
+                trial = adjust(trial) if adjust is not None else trial
+            except (RendererError, CameraError):
+                continue
+        elif len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
             try:
                 trial = (a, b, draw[2], rectification_of(a, b)) + tuple(draw[4:])
                 trial = adjust(trial) if adjust is not None else trial

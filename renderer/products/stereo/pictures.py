@@ -41,8 +41,11 @@ def _draw_cross(img: np.ndarray, p: np.ndarray, color: tuple[int, int, int], r: 
 
 
 def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1: LinearCamera, px0: np.ndarray,
-                     px1: np.ndarray | None = None, min_width: int = 480) -> np.ndarray:
+                     px1: np.ndarray | None = None, min_width: int = 480, rows: bool = False) -> np.ndarray:
     """Both images side by side (8-bit), a few pixels marked in view 0 and their epipolar curves in view 1.
+
+    With ``rows`` the images are rectified (resampled: not the images of ``cam0``, ``cam1``), and each pixel's
+    epipolar curve is its row.
 
     Each pixel of view 0 gets its own colour, shared by its cross, its epipolar curve in view 1 and (when
     ``px1`` is given) the cross of its true match, which lies on that curve. Images narrower than
@@ -52,12 +55,13 @@ def epipolar_picture(im0: np.ndarray, im1: np.ndarray, cam0: LinearCamera, cam1:
     f = max(1, int(np.ceil(min_width / max(im0.shape[1], 1))))
     a = np.repeat(np.repeat(to_srgb8(im0), f, axis=0), f, axis=1)
     b = np.repeat(np.repeat(to_srgb8(im1), f, axis=0), f, axis=1)
-    F = fundamental_matrix(cam0, cam1)
+    F = None if rows else fundamental_matrix(cam0, cam1)
     colors = [(255, 64, 64), (64, 255, 64), (80, 160, 255), (255, 220, 0), (255, 0, 255), (0, 255, 255)]
     r = max(4, a.shape[1] // 50)
     w = max(1, a.shape[1] // 400)
     for k, p in enumerate(px0):
-        C = epipolar_conic(F, p)
+        # a row y is the "conic" v - y = 0
+        C = np.array([[0.0, 0, 0], [0, 0, 0.5], [0, 0.5, -float(p[1])]]) if rows else epipolar_conic(F, p)
         b[_conic_pixels(C, cam1.width, cam1.height, f, w + 2)] = (0, 0, 0)
         b[_conic_pixels(C, cam1.width, cam1.height, f, w)] = colors[k % len(colors)]
     for k, p in enumerate(px0):

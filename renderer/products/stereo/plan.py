@@ -22,7 +22,8 @@ from cameras import LinearCamera
 from ...errors import RendererError, UnknownSceneError
 from ...pipeline.limits import check_render_size, check_seed
 from ...pipeline.scene import SceneSource, resolve_scene
-from .rectified import check_rectified_kind_pairs, pinhole_rectification, rectified_cameras
+from .rectified import RESAMPLED_KINDS, check_rectified_kind_pairs, pinhole_rectification, rectified_cameras
+from .resampled import ObliquePlan, oblique_draw
 
 __all__ = ["StereoSettings", "DEFAULT_SCENES", "DEFAULT_BASELINE", "VIEWPOINTS", "SPLITS", "pair_plan",
            "scene_split", "pair_cameras", "check_scenes"]
@@ -251,7 +252,10 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     (``cameras.epipolar.stereo_partner``), and both views are then rectified with linear cameras
     (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes); for mixed
     pairs (two of those kinds) view 1 is its kind's camera placed like view 0 and moved to share a line with it
-    (``stereo_partner(..., partner=)``).
+    (``stereo_partner(..., partner=)``); oblique pairs (``rectified``, both oblique) are Pajdla's pair at view 0's
+    orthographic camera, the drawn baseline (as a fraction of the viewing distance) setting the nearest points'
+    disparity as a fraction of the width (:func:`~renderer.products.stereo.resampled.oblique_draw`: a fifth item,
+    the plan, with ``with_rectification``; its depths are nominal until fitted to the loaded scene).
 
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
     ``with_rectification`` (and ``rectified``) a fourth item, the pair's ``cameras.epipolar.RectifiedPair``.
@@ -272,6 +276,11 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     rot = Rotation.from_rotvec(rng.uniform(-1, 1, 3) * np.radians(3.0)).as_matrix()
     Wm = np.eye(4)
     if rectified:
+        if kinds[0] == kinds[1] and kinds[0] in RESAMPLED_KINDS:  # resampled: planned from view 0's orthographic
+            ortho = look_at("orthographic", eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+            frac = float(b / dist)  # the nearest points' disparity as a fraction of the width
+            draw = oblique_draw(ObliquePlan(ortho, frac, near=0.5 * dist, plane=2.0 * dist))  # depths nominal: fitted
+            return draw if with_rectification else draw[:3]  # to the loaded scene (resampled.fitted_to_scene)
         if cam0.type != "pinhole" or kinds[1] != kinds[0]:  # mixed pairs: view 1 placed like view 0, then moved
             partner = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view) \
                 if kinds[1] != kinds[0] else None

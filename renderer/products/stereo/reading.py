@@ -20,6 +20,7 @@ import numpy as np
 import cameras
 from cameras import LinearCamera
 from cameras.camfile import read_data_file
+from cameras.epipolar import QuadricRectification
 from cameras.safeio import MAX_IMAGE_FILE, check_input, load_npz
 
 from ...errors import RendererError
@@ -78,7 +79,24 @@ class Pair:
         W, H = self.cameras[0].width, self.cameras[0].height
         # each array holds at most one row of <= 3 float64 per pixel of a view
         return load_npz(self.path / "matches.npz", "matches file", 24 * W * H, RendererError,
-                        max_file_bytes=6 * (24 * W * H + 4096) + 2**16, follow_symlinks=False)
+                        max_file_bytes=8 * (24 * W * H + 4096) + 2**16, follow_symlinks=False)
+
+    @cached_property
+    def quadric_rectification(self) -> QuadricRectification | None:
+        """The :class:`~cameras.epipolar.QuadricRectification` of a pair rectified by resampling (oblique pairs
+        of ``--rectified``: ``rectification.json`` says ``resampled: true``), None for any other pair. With it,
+        ``depth_from_disparity(pixels, disp0)`` turns view 0's disparities into distances along its rays,
+        ``rays(v, pixels)`` gives the rays of rectified pixels and ``rectified_coordinates(v, X)`` projects."""
+        p = self.path / "rectification.json"
+        if not p.exists():
+            return None
+        d = read_data_file(p, "rectification file", RendererError, follow_symlinks=False)
+        if not isinstance(d, dict) or not d.get("resampled"):
+            return None
+        try:
+            return QuadricRectification.from_dict(d.get("quadrics", {}), *self.cameras)
+        except cameras.CameraError as e:
+            raise RendererError(f"{p}: {e}") from None
 
     @cached_property
     def epipolar(self) -> dict[str, Any]:

@@ -24,12 +24,14 @@ from ...pipeline.imageio import write_pfm, write_png
 from .casting import grid_hits
 from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
 
-__all__ = ["RECTIFIED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
+__all__ = ["RECTIFIED_KINDS", "RESAMPLED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
            "pinhole_rectification", "rectification_of", "disparities", "middlebury_mask", "row_formula",
            "depth_from_rows", "rectified_calib", "write_rectified", "row_scale", "matched_columns", "MATCH_GRID",
            "match_score", "MAX_ROW_SCALE", "MAX_DISPARITY_SPAN",
            "EPIPOLE_MARGIN", "MASK_INVALID", "MASK_OCCLUDED", "MASK_VISIBLE"]
 
+#: Kinds whose same-kind pairs ``--rectified`` makes by resampling (their rectified views are not linear cameras).
+RESAMPLED_KINDS = ("oblique",)
 #: Kinds whose pairs ``--rectified`` makes (same-kind and mixed): view 1 is ``stereo_partner(view 0, baseline)`` (or a
 #: camera of the other kind moved to share a line with view 0) and both are rectified with linear cameras (no
 #: resampling).
@@ -43,9 +45,6 @@ MASK_INVALID, MASK_OCCLUDED, MASK_VISIBLE = 0, 128, 255
 EPIPOLE_MARGIN = 2.0
 
 _WHY_NOT = {
-    "oblique": "an oblique camera has no real line that meets all its rays, so no translation makes a pencil of "
-               "epipolar planes (its compatible partners share doubly ruled quadrics, which no plane retina turns "
-               "into rows; the library's cameras.epipolar.rectify_quadrics resamples such pairs)",
     "orthographic": "a translated orthographic camera has the same rays (no parallax), and with a pinhole it is "
                     "not rectifiable this way",
 }
@@ -68,15 +67,25 @@ def check_rectified_kind_pairs(pairs: list[tuple[str, str]]) -> None:
     Raises
     ------
     RendererError
-        A kind without a planes partner (oblique, orthographic), or a pushbroom with a camera of another kind.
+        A kind without a rectified partner (orthographic), an oblique camera with one of another kind, or a
+        pushbroom with a camera of another kind. Oblique/oblique pairs pass: their epipolar surfaces are doubly
+        ruled quadrics, and they are rectified by resampling (:mod:`~renderer.products.stereo.resampled`).
     """
     for pair in pairs:
+        if pair[0] == pair[1] and pair[0] in RESAMPLED_KINDS:
+            continue  # resampled through a plane (renderer.products.stereo.resampled)
+        if pair[0] != pair[1] and any(k in RESAMPLED_KINDS for k in pair):
+            raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} cannot be rectified: an oblique camera "
+                                "has no line that meets all its rays, so its only rectified partners are oblique "
+                                "cameras sharing its epipolar quadrics (oblique/oblique pairs are made, resampled); "
+                                f"rectified kinds: {', '.join(RECTIFIED_KINDS + RESAMPLED_KINDS)} (oblique with "
+                                "oblique only, a pushbroom with a pushbroom only)")
         for a in pair:
             if a not in RECTIFIED_KINDS:
                 raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} cannot be rectified with linear "
                                     f"cameras: {_WHY_NOT.get(a, a)}; rectified kinds: "
                                     f"{', '.join(RECTIFIED_KINDS)} (any pair of them, but a pushbroom pairs "
-                                    "with a pushbroom only)")
+                                    "with a pushbroom only), and oblique/oblique (resampled)")
         if pair[0] != pair[1] and "pushbroom" in pair:
             other = pair[1] if pair[0] == "pushbroom" else pair[0]
             raise RendererError(f"`rectified`: the kind pair {'/'.join(pair)} is not made: in each epipolar plane "

@@ -28,7 +28,10 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "LOCK_NAME", "COMPLETE_NAME", "PAIR_FILES
            "DatasetLock", "pair_state"]
 
 FORMAT = "lincam-stereo"
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
+#: Versions a run extends: version 5 added oblique pairs rectified by resampling (their own files; every other
+#: pair is written as version 4 wrote it), so a version 4 dataset is a version 5 dataset without them.
+EXTENDED_VERSIONS = (4, 5)
 #: The writer's lock file in a dataset folder (holds the owner's pid, host, start time and command).
 LOCK_NAME = "dataset.lock"
 #: Written last into a pair's temporary folder, before the rename: its manifest entry, the settings that made
@@ -267,9 +270,11 @@ def _resume(outp: Path, settings: StereoSettings, stream: Any) -> dict[str, dict
         if not isinstance(old, dict) or old.get("format") != FORMAT or not isinstance(old.get("settings"), dict):
             raise RendererError(f"{mpath}: not a lincam stereo manifest (expected format {FORMAT!r}); remove it "
                                 "to rebuild it from the pair folders, or use a new --out")
-        if old.get("version") != FORMAT_VERSION:
+        if old.get("version") not in EXTENDED_VERSIONS:
             raise RendererError(f"{outp}: a dataset of format version {old.get('version')}, this lincam writes "
-                                f"version {FORMAT_VERSION} (pairs planned with rays in free space); use a new --out")
+                                f"version {FORMAT_VERSION} and extends versions "
+                                f"{', '.join(map(str, EXTENDED_VERSIONS))} (pairs planned with rays in free space); "
+                                "use a new --out")
         prev = {k: old["settings"].get(k) for k in _SAME_SETTINGS}
         if prev != now:
             diff = {k: prev[k] for k in _SAME_SETTINGS if prev[k] != now[k]}
