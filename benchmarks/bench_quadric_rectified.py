@@ -39,60 +39,6 @@ from pathlib import Path
 
 import numpy as np
 
-S = np.array([[0.0, -1.0], [1.0, 0.0]])
-
-
-def oblique_pair(ortho, W: int, H: int, plane_depth: float, near_depth: float, max_disp_frac: float = 0.12):
-    """The Pajdla-like oblique pair at the default orthographic view ``ortho`` (see the module docstring)."""
-    import cameras
-
-    o, d = ortho.rays(np.array([[0.5 * ortho.width, 0.5 * ortho.height]]))
-    eye, f = o[0], d[0] / np.linalg.norm(d[0])
-    up_img = -ortho.ey / np.linalg.norm(ortho.ey)          # image up
-    right = np.cross(up_img, f)                            # (right, up, f) right-handed: a rotation
-    right /= np.linalg.norm(right)
-    up = np.cross(f, right)
-    E = float(np.linalg.norm(ortho.ex) * ortho.width)
-    r0 = 2.0 * E
-    # world depth step of the twist: the two views' rays drift apart by 2 r0 / k per unit depth; the nearest
-    # point then has a disparity of about max_disp_frac of the width (the depth range taken as at least a quarter
-    # of the plane's depth)
-    k = 2.0 * r0 * max(plane_depth - near_depth, 0.25 * plane_depth) / (max_disp_frac * E)
-    b = 2.0 * r0 * plane_depth / k                        # view 1 sees the same part of the plane
-    J0, J1 = np.zeros((4, 4)), np.zeros((4, 4))
-    J0[:2, :2], J0[2:, 2:] = S, S
-    J1[:2, :2], J1[2:, 2:] = S, -S
-    # local frame: the twist axis is the local z axis; the retina centre at (r0, 0, 0) faces +z; local y is the
-    # direction of the tilt (the image's up)
-    ret0 = cameras.look_at_retina([r0, 0, 0], [r0, 0, 1], [0, 1, 0], E, W, H)
-    ret1 = cameras.look_at_retina([r0, -b, 0], [r0, -b, 1], [0, 1, 0], E, W, H)
-    M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2] = right, up, f * k       # local z stretched by k
-    M[:3, 3] = eye - r0 * right
-    c0 = cameras.from_map(J0, retina=ret0, width=W, height=H).transformed(M)
-    c1 = cameras.from_map(J1, retina=ret1, width=W, height=H).transformed(M)
-    # the tilt makes the pair diverge or converge: view 1 must see the plane where view 0 does
-    oo, dd = c0.rays(np.array([[0.5 * W, 0.5 * H]]))
-    X = oo + plane_depth * dd
-    if not c1.in_image(c1.project(X))[0]:
-        ret1 = cameras.look_at_retina([r0, b, 0], [r0, b, 1], [0, 1, 0], E, W, H)
-        c1 = cameras.from_map(J1, retina=ret1, width=W, height=H).transformed(M)
-    return c0, c1, {"r0": r0, "k": k, "b": b, "extent": E, "tilt_deg": float(np.degrees(np.arctan(r0 / k)))}
-
-
-def source_camera(cam, px: np.ndarray, over: int = 2):
-    """``cam`` on a retina covering the pixels ``px`` (a 2 px border), ``over`` times finer; and the map from
-    ``cam``'s pixel coordinates to the new camera's array indices (for ``cv2.remap``)."""
-    import cameras
-
-    ok = np.isfinite(px).all(1)
-    lo = np.floor(px[ok].min(0)) - 2
-    hi = np.ceil(px[ok].max(0)) + 2
-    Ws, Hs = (int((hi - lo)[0]) * over, int((hi - lo)[1]) * over)
-    src = cameras.LinearCamera(cam.map, cam.retina_origin + lo[0] * cam.ex + lo[1] * cam.ey, cam.ex / over,
-                               cam.ey / over, Ws, Hs)
-    return src, lambda p: (p - lo) * over - 0.5
-
 
 def score(est: np.ndarray, gt: np.ndarray, mask: np.ndarray) -> tuple[float, ...]:
     err = np.abs(est - gt)[mask]
@@ -170,6 +116,7 @@ def main() -> None:
     from renderer.pipeline.scene import resolve_scene
     from renderer.products.stereo import dataset as stereo
     from renderer.products.stereo.freespace import _cast
+    from renderer.products.stereo.resampled import oblique_pair, source_camera, source_size
 
     renderer.set_variant("llvm_ad_rgb")
     W, H = (int(v) for v in a.size.split("x"))
@@ -192,19 +139,19 @@ def main() -> None:
         sc, _ = source.load(ortho, spp=1)
         valid, t, _, _ = _cast(sc, *ortho.rays(g))
         near, far = float(np.percentile(t[valid], 10)), float(np.percentile(t[valid], 99.5))
-        c0, c1, info = oblique_pair(ortho, W, H, far * 1.05, near, a.max_disparity)
+        c0, c1, info = oblique_pair(ortho, far * 1.05, near, a.max_disparity)
         # the oblique view sees other things than the orthographic one: its own depths, then the pair again
         valid, t, _, _ = _cast(sc, *c0.rays(g))
         near, far = float(np.percentile(t[valid], 10)), float(np.percentile(t[valid], 99.5))
         D = far * 1.05
-        c0, c1, info = oblique_pair(ortho, W, H, D, near, a.max_disparity)
+        c0, c1, info = oblique_pair(ortho, D, near, a.max_disparity)
         comp = stereo_compatible(c0, c1)
         rect = rectify_quadrics(c0, c1, depth=D, width=W, height=H)
         # the rectified images: each view rendered on a retina covering its source pixels, resampled
         ims = []
         for v, cam in ((0, c0), (1, c1)):
             sp = rect.source_pixels(v, g)
-            src, to_idx = source_camera(cam, sp)
+            src, to_idx = source_camera(cam, sp, source_size(W, H))
             img = render(source, src, spp=a.spp, progress=False).rgb.astype(np.float32)
             m = to_idx(sp).astype(np.float32).reshape(H, W, 2)
             rs = cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
