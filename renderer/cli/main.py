@@ -232,8 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--variant", default=None, help=VARIANT_HELP)
     st.add_argument("--rectified", action="store_const", const=True, default=None,
                     help="rectified pairs of pinhole, two-slit, pushbroom or pencil cameras, same-kind or mixed "
-                         "(a pushbroom with a pushbroom only; Middlebury layout: disp0/disp1.pfm, masks, calib.txt, "
-                         "rows.npz)")
+                         "(a pushbroom with a pushbroom only), and oblique/oblique pairs (resampled); Middlebury "
+                         "layout: disp0/disp1.pfm, masks, calib.txt, rows.npz or resample.npz")
     st.add_argument("--rays", action="store_const", const=True, default=None,
                     help="also write each view's ray field at pixel centres (rays0.npz, rays1.npz)")
     st.add_argument("--flow", action="store_const", const=True, default=None,

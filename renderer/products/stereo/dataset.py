@@ -310,7 +310,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
 
 
 def dataset_readme(settings: StereoSettings | Mapping[str, Any]) -> str:
-    """The ``README.md`` written into every dataset: files, codes and conventions (format version 4)."""
+    """The ``README.md`` written into every dataset: files, codes and conventions (format version 5)."""
     settings = StereoSettings.of(settings)
     codes = "\n".join(f"| {k} | {v} |" for k, v in STATUS.items())
     rect = ("\n- `disp0.pfm`, `disp1.pfm`: disparities of both views, `x0 - x1` in pixels (MiddEval3: `x_left = "
@@ -324,7 +324,14 @@ def dataset_readme(settings: StereoSettings | Mapping[str, Any]) -> str:
             "its columns matched to view 0's), `g_v = (a_v w_v - s_v) / (-t_v)` with "
             "`Q_v = (s_v, t_v, w_v)` (`rows.npz` `Q0`, `Q1`), `tau = (a0 - a1) / (g1 - g0)`; the masks are 0 "
             "within 2 px of each row's epipole. `rectification.json`: family, case, shared line; the rectified "
-            "views are linear cameras (`linear: true`, `resampled: false`)."
+            "views are linear cameras (`linear: true`, `resampled: false`).\n- Oblique pairs (`resampled: true` in "
+            "`rectification.json`, family `quadrics`): no linear camera is a rectified view, so each image is "
+            "camera `cam{v}.json` rendered 2x finer and resampled bilinearly at the rectified pixels (`resample.npz` "
+            "`source{v}`: the camera's pixel each rectified pixel centre shows); the ground truth, masks, disparities "
+            "and `matches.npz` `px0`/`px1` are in rectified pixels (`cam_px0`/`cam_px1`: the cameras' pixels, those "
+            "of `epipolar.json`); no `rows.npz`; depth from disparity by `QuadricRectification.from_dict("
+            "rectification.json quadrics, cam0, cam1).depth_from_disparity(pixels, disp0)` (Python: "
+            "`pair.quadric_rectification`)."
             if settings.rectified else "")
     rays = ("\n- `rays0.npz`, `rays1.npz`: `origins`, `directions` (H, W, 3), each view's rays at pixel centres."
             if settings.rays else "")
@@ -392,8 +399,9 @@ def generate(out: str | os.PathLike, *, pairs: int = 4, kinds: Sequence[str] | N
     ``scene_names`` (``random``: a new random scene per pair). ``baseline`` = (MIN, MAX) in fractions of the
     viewing distance (``baseline_in="depth"``, default 0.03-0.08) or scene units (``"scene"``);
     ``viewpoints="random"`` draws view 0's eye in the scene's eye region; ``rectified`` makes rectified pairs
-    of the stereo-compatible families (pinhole, two-slit, pushbroom, pencil same-kind pairs) in Middlebury's
-    layout (``disp0.pfm``, ``disp1.pfm``, ``calib.txt``, ``rows.npz``); ``rays`` writes each view's ray field;
+    of the stereo-compatible families (pinhole, two-slit, pushbroom, pencil same-kind and mixed pairs, rendered
+    with linear cameras; oblique pairs, resampled) in Middlebury's layout (``disp0.pfm``, ``disp1.pfm``,
+    ``calib.txt``, ``rows.npz`` or ``resample.npz``); ``rays`` writes each view's ray field;
     ``flow`` each view's correspondences as Middlebury ``.flo`` optical flow; ``split`` = (train, val, test)
     fractions assigns each pair to a split in the manifest, each pair on its own (``split_by="pair"``) or
     every pair of a scene to one split (``"scene"``, :func:`scene_split`).
