@@ -149,9 +149,10 @@ def main() -> None:
         rect = rectify_quadrics(c0, c1, depth=D, width=W, height=H)
         # the rectified images: each view rendered on a retina covering its source pixels, resampled
         ims = []
+        size = source_size(rect)
         for v, cam in ((0, c0), (1, c1)):
             sp = rect.source_pixels(v, g)
-            src, to_idx = source_camera(cam, sp, source_size(W, H))
+            src, to_idx = source_camera(cam, sp, size)
             img = render(source, src, spp=a.spp, progress=False).rgb.astype(np.float32)
             m = to_idx(sp).astype(np.float32).reshape(H, W, 2)
             rs = cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,

@@ -222,9 +222,8 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     try:
         rgbs, truth = [], []
         resampled = is_resampled(cams)
-        # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused); a
-        # resampled pair's views are rendered on finer source retinas (one film size for both)
-        sc = source.load(_film_camera(cam0, source_size(width, height)) if resampled else cam0, spp=spp)[0]
+        # one scene for the pair: the sensor moves from view to view (no second load, the kernel is reused)
+        sc = source.load(cam0, spp=spp)[0]
         adjust = score = rebuild = None
         if resampled:  # the plane and the disparities fitted to the scene's depths
             adjust = partial(fitted_to_scene, sc)
@@ -241,6 +240,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
             sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
             adjust=adjust, rebuild=rebuild, extra_score=score)
         cam0, cam1, T = cams[:3]
+        if resampled:  # the views are rendered on finer source retinas of one film size: the scene loaded again
+            del sc
+            sc = source.load(_film_camera(cam0, source_size(cams[3])), spp=spp)[0]
         for view, (cam, other) in enumerate(((cam0, cam1), (cam1, cam0))):
             render_seed = int(rng.integers(0, 2**31 - 1))
             header = {"camera": json.dumps(cam.to_dict()),

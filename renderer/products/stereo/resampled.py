@@ -205,43 +205,54 @@ def _centres(W: int, H: int) -> np.ndarray:
     return np.stack([ii.ravel(), jj.ravel()], axis=1)
 
 
-def source_size(width: int, height: int) -> tuple[int, int]:
-    """The film size every source render of a ``width`` x ``height`` resampled pair has (one compiled kernel)."""
-    return OVERSAMPLE * int(width), OVERSAMPLE * int(height)
+def _source_box(cam: LinearCamera, px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ok = np.isfinite(px).all(1)
+    if not ok.any():
+        raise RendererError("`rectified`: the resampled view has no source pixel")
+    return np.floor(px[ok].min(0)) - 2, np.ceil(px[ok].max(0)) + 2
+
+
+def source_size(rect: QuadricRectification) -> tuple[int, int]:
+    """The film size (columns, rows) of both views' source renders: the larger of the two views' boxes of source
+    pixels (a 2-pixel border), :data:`OVERSAMPLE` times finer (one film for both, one compiled kernel)."""
+    c = _centres(rect.width, rect.height)
+    sizes = []
+    for v, cam in ((0, rect.cam0), (1, rect.cam1)):
+        lo, hi = _source_box(cam, rect.source_pixels(v, c))
+        sizes.append(OVERSAMPLE * (hi - lo))
+    Ws, Hs = np.max(sizes, axis=0)
+    return int(Ws), int(Hs)
 
 
 def source_camera(cam: LinearCamera, px: np.ndarray, size: tuple[int, int]) -> tuple[LinearCamera, Any]:
-    """``cam`` on a retina of ``size`` (columns, rows) pixels covering its pixel positions ``px`` (N, 2) with a
-    2-pixel border, and the map from ``cam``'s pixel coordinates to the new camera's array indices (col, row).
+    """``cam`` on a retina :data:`OVERSAMPLE` times finer than its own, of ``size`` (columns, rows) pixels, starting
+    2 pixels before its pixel positions ``px`` (N, 2) (it covers them when ``size`` is at least
+    :func:`source_size`); and the map from ``cam``'s pixel coordinates to the new camera's array indices (col, row).
 
     Raises
     ------
     RendererError
         No position of ``px`` is finite (the view shows nothing of camera ``cam``).
     """
-    ok = np.isfinite(px).all(1)
-    if not ok.any():
-        raise RendererError("`rectified`: the resampled view has no source pixel")
-    lo = np.floor(px[ok].min(0)) - 2
-    hi = np.ceil(px[ok].max(0)) + 2
+    lo, _ = _source_box(cam, px)
     Ws, Hs = (int(s) for s in size)
-    step = (hi - lo) / np.array([Ws, Hs], dtype=np.float64)
-    src = LinearCamera(cam.map, cam.retina_origin + lo[0] * cam.ex + lo[1] * cam.ey, cam.ex * step[0],
-                       cam.ey * step[1], Ws, Hs)
-    return src, lambda p: (np.asarray(p) - lo) / step - 0.5
+    src = LinearCamera(cam.map, cam.retina_origin + lo[0] * cam.ex + lo[1] * cam.ey, cam.ex / OVERSAMPLE,
+                       cam.ey / OVERSAMPLE, Ws, Hs)
+    return src, lambda p: (np.asarray(p) - lo) * OVERSAMPLE - 0.5
 
 
 def render_resampled(scene_obj: Any, rect: QuadricRectification, view: int, spp: int, seed: int) -> np.ndarray:
     """View ``view``'s rectified image (H, W, 3) float32 linear RGB: camera ``view`` rendered on its
-    :func:`source_camera` (the scene's first sensor, a ``linear`` sensor of :func:`source_size`, is moved there)
-    and sampled bilinearly at every rectified pixel centre's source position (black where there is none)."""
+    :func:`source_camera` (the scene's first sensor, a ``linear`` sensor whose film is :func:`source_size`, is moved
+    there) and sampled bilinearly at every rectified pixel centre's source position (black where there is none)."""
     from scipy.ndimage import map_coordinates  # heavy: SciPy loads only for resampled pairs
 
     W, H = rect.width, rect.height
     cam = rect.cam0 if view == 0 else rect.cam1
     sp = rect.source_pixels(view, _centres(W, H))
-    src, to_index = source_camera(cam, sp, source_size(W, H))
     sensor = scene_obj.sensors()[0]
+    size = tuple(int(v) for v in sensor.film().size())
+    src, to_index = source_camera(cam, sp, size)
     set_camera(sensor, src)
     mi.render(scene_obj, spp=spp, seed=seed)
     img = np.asarray(film_channels(sensor.film())["rgb"], dtype=np.float32)
