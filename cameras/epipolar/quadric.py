@@ -420,6 +420,8 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     if np.linalg.norm(e_n) <= 1e-12 * np.linalg.norm(grad):
         raise CameraError("the quadric through the plane's centre touches the plane there: choose another `depth`")
     e_n /= np.linalg.norm(e_n)
+    if e_n @ cam0.ey < 0:  # across the rows the way camera 0's rows run (its image's down): the picture upright
+        e_n = -e_n
     e_c = np.cross(normal, e_n)
     # orientation: a point between camera 0 and the plane has positive disparity x0 - x1
     Xn = o + 0.5 * depth * d

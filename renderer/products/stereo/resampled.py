@@ -6,7 +6,7 @@ therefore rendered with lincam's own linear camera on a retina covering what the
 (:data:`OVERSAMPLE` times finer) and resampled bilinearly at the rectified pixels
 (``cameras.epipolar.QuadricRectification.source_pixels``); the ground truth is cast exactly along every rectified
 pixel's ray. The pair is Pajdla's: the left and right Clifford parallels about an axis beside the view (maps
-``diag(S, S)`` and ``diag(S, -S)``, ``S`` the quarter turn), the axis ``2 E`` from the retina centre (``E`` the
+``diag(S, S)`` and ``diag(S, -S)``, ``S`` the quarter turn), the axis ``2 E`` below the retina centre (``E`` the
 width of the view's orthographic camera) and stretched so that the rays tilt by a few degrees; view 1's retina is
 moved across so that both see the same part of the plane ``Pi`` behind the scene on which the views are resampled.
 """
@@ -63,8 +63,8 @@ class ObliquePlan:
     plane: float
 
 
-def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max_disparity: float
-                 ) -> tuple[LinearCamera, LinearCamera, dict[str, float]]:
+def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max_disparity: float,
+                 twist: int = 1) -> tuple[LinearCamera, LinearCamera, dict[str, float]]:
     """Pajdla's oblique pair at the orthographic view ``ortho`` (see the module docstring), and its parameters.
 
     Parameters
@@ -78,6 +78,9 @@ def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max
         is taken as at least a quarter of ``plane_depth``).
     max_disparity : float
         Fraction of the width.
+    twist : {1, -1}
+        -1 swaps the two maps (view 0 the right Clifford parallel): the disparities change sign, so that the
+        rectified images, whose columns run the way disparities are positive, are not mirrored.
 
     Returns
     -------
@@ -101,13 +104,17 @@ def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max
     J0, J1 = np.zeros((4, 4)), np.zeros((4, 4))
     J0[:2, :2], J0[2:, 2:] = _S, _S
     J1[:2, :2], J1[2:, 2:] = _S, -_S
-    # local frame: the twist axis is the local z axis; the retina centre at (r0, 0, 0) faces +z
+    if twist == -1:
+        J0, J1 = J1, J0
+    # local frame: the twist axis is the local z axis, below the view; the retina centre at (r0, 0, 0) faces +z
+    # with the image's up along local x (away from the axis), so that the rows (arcs about the axis) run along
+    # the image's rows and the rectified images look like the views
     M = np.eye(4)
-    M[:3, 0], M[:3, 1], M[:3, 2] = right, up, f * k        # local z stretched by k
-    M[:3, 3] = eye - r0 * right
+    M[:3, 0], M[:3, 1], M[:3, 2] = up, -right, f * k       # right-handed: up x (-right) = f; local z stretched by k
+    M[:3, 3] = eye - r0 * up
 
     def view(J: np.ndarray, shift: float) -> LinearCamera:
-        ret = cameras.look_at_retina([r0, shift, 0], [r0, shift, 1], [0, 1, 0], E, W, H)
+        ret = cameras.look_at_retina([r0, shift, 0], [r0, shift, 1], [1, 0, 0], E, W, H)
         return cameras.from_map(J, retina=ret, width=W, height=H).transformed(M)
 
     c0, c1 = view(J0, 0.0), view(J1, -b)
@@ -119,7 +126,8 @@ def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max
 
 
 def oblique_draw(plan: ObliquePlan) -> tuple:
-    """The draw ``(cam0, cam1, T, rect, plan)`` of an oblique pair: the cameras, ``T`` (view 1's retina centre
+    """The draw ``(cam0, cam1, T, rect, plan)`` of an oblique pair (of the twist whose rectified images are not
+    mirrored against view 0's: their columns run along its ``ex``): the cameras, ``T`` (view 1's retina centre
     against view 0's, as a translation: the two cameras are not one camera moved), the
     :class:`~cameras.epipolar.QuadricRectification` on the plane at ``plan.plane``, and the plan.
 
@@ -128,11 +136,14 @@ def oblique_draw(plan: ObliquePlan) -> tuple:
     RendererError
         No rectification at this viewpoint (the message says why).
     """
-    c0, c1, _ = oblique_pair(plan.ortho, plan.plane, plan.near, plan.max_disparity)
-    try:
-        rect = rectify_quadrics(c0, c1, depth=float(plan.plane))
-    except CameraError as e:
-        raise RendererError(f"`rectified`: an oblique pair cannot be rectified here: {e}") from None
+    for twist in (1, -1):  # the twist whose rectified columns run along view 0's (positive disparities)
+        c0, c1, _ = oblique_pair(plan.ortho, plan.plane, plan.near, plan.max_disparity, twist)
+        try:
+            rect = rectify_quadrics(c0, c1, depth=float(plan.plane))
+        except CameraError as e:
+            raise RendererError(f"`rectified`: an oblique pair cannot be rectified here: {e}") from None
+        if rect.e_c @ c0.ex > 0:
+            break
     T = np.eye(4)
     T[:3, 3] = -(c1.retina_origin - c0.retina_origin)
     return (c0, c1, T, rect, plan)
