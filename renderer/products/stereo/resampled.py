@@ -6,7 +6,8 @@ therefore rendered with lincam's own linear camera on a retina covering what the
 (:data:`OVERSAMPLE` times finer) and resampled bilinearly at the rectified pixels
 (``cameras.epipolar.QuadricRectification.source_pixels``); the ground truth is cast exactly along every rectified
 pixel's ray. The pair is Pajdla's: the left and right Clifford parallels about an axis beside the view (maps
-``diag(S, S)`` and ``diag(S, -S)``, ``S`` the quarter turn), the axis ``2 E`` below the retina centre (``E`` the
+``diag(S, S)`` and ``diag(S, -S)``, ``S`` the quarter turn, or the other twist), the axis ``2 E`` below the retina
+centre (so that the rectified rows run along the image's rows) (``E`` the
 width of the view's orthographic camera) and stretched so that the rays tilt by a few degrees; view 1's retina is
 moved across so that both see the same part of the plane ``Pi`` behind the scene on which the views are resampled.
 """
@@ -40,7 +41,8 @@ __all__ = ["RESAMPLED_KINDS", "OVERSAMPLE", "PLANE_BEYOND", "FIT_GRID", "Oblique
            "oblique_pair", "oblique_draw", "fitted_to_scene", "shrunk_draw", "is_resampled", "source_camera",
            "render_resampled", "resampled_ground_truth", "rows_gap", "write_resampled", "source_size"]
 
-#: Each view is rendered on a retina this many times finer (per axis) than the rectified image, then resampled.
+#: Each view is rendered on a retina of its own camera this many times finer (per axis) than the camera's pixels,
+#: then resampled at the rectified pixels.
 OVERSAMPLE = 2
 #: The resampling plane lies this factor beyond the 99.5th percentile of view 0's hit distances (behind the scene:
 #: disparities ``x0 - x1`` of one sign, as stereo matchers expect).
