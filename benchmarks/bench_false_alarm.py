@@ -183,8 +183,10 @@ def tables(paths: list[str]) -> None:
                 else:
                     power[(r["camera"], r["change"], r["spp"])] = r
     spps = sorted({k[2] for k in far})
-    print("| scene | camera | " + " | ".join(f"{s} spp" for s in spps) + " |")
-    print("|---|---|" + "---|" * len(spps))
+    if far:
+        print("| scene | camera | " + " | ".join(f"{s} spp" for s in spps) + " |")
+        print("|---|---|" + "---|" * len(spps))
+
     def order(k: tuple) -> tuple:
         return (scenes.names().index(k[0]) if k[0] in scenes.names() else 99,
                 cameras.VIEW_KINDS.index(k[1]) if k[1] in cameras.VIEW_KINDS else 99)
@@ -202,15 +204,18 @@ def tables(paths: list[str]) -> None:
         print(f"| {scene} | {cam} | " + " | ".join(cells) + " |")
     if power:
         ps = sorted({k[2] for k in power})
-        print("\n| camera | change | " + " | ".join(f"{s} spp" for s in ps) + " |")
-        print("|---|---|" + "---|" * len(ps))
+        print(("\n" if far else "") + "| camera | small box covers | change | "
+              + " | ".join(f"{s} spp" for s in ps) + " |")
+        print("|---|---|---|" + "---|" * len(ps))
         for cam, change in dict.fromkeys(k[:2] for k in power):
+            cover = next((r.get("small_box_cover") for k, r in power.items() if k[0] == cam), None)
             row = []
             for s in ps:
                 r = power.get((cam, change, s))
                 row.append("-" if r is None else f"**{r['detected']['pooled']}**/{r['seeds']} "
                            f"({r['detected'].get('fwer', '-')}/{r['detected'].get('mitsuba', '-')})")
-            print(f"| {cam} | {change} | " + " | ".join(row) + " |")
+            covers = "-" if cover is None else f"{100 * cover:.1f} %"
+            print(f"| {cam} | {covers} | {change} | " + " | ".join(row) + " |")
 
 
 def main() -> None:
