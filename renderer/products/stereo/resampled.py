@@ -142,8 +142,11 @@ def oblique_draw(plan: ObliquePlan) -> tuple:
         c0, c1, _ = oblique_pair(plan.ortho, plan.plane, plan.near, plan.max_disparity, twist)
         try:
             rect = rectify_quadrics(c0, c1, depth=float(plan.plane))
-        except CameraError as e:
-            raise RendererError(f"`rectified`: an oblique pair cannot be rectified here: {e}") from None
+        except CameraError as e:  # the library's advice (another `depth`) is not an option here
+            reason = str(e).split(": choose another")[0]
+            W, H = plan.ortho.width, plan.ortho.height
+            raise RendererError(f"`rectified`: the oblique pair at this viewpoint cannot be rectified at {W}x{H} "
+                                f"pixels: {reason} (a wider image, `width`, or another viewpoint may be)") from None
         if rect.e_c @ c0.ex > 0:
             break
     T = np.eye(4)
