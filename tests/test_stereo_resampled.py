@@ -215,3 +215,36 @@ def test_the_cast_ground_truth_agrees_with_an_independent_cast(oblique):
     assert ok.sum() > 0.8 * len(px)
     err = np.linalg.norm(X[ok] - pts[ok], axis=1) / np.linalg.norm(X[ok] - o[ok], axis=1)
     assert np.median(err) < 1e-5 and err.max() < 1e-3
+
+
+def test_a_baseline_gives_the_disparity_range_of_a_pinhole_pair():
+    """``fitted_to_scene`` gives the oblique pair the disparity range of the rectified pinhole pair of the same
+    baseline at the same view: measured on a scene of two walls (3 and 6 units from the retina, the nearer one
+    covering the left half of the view) through the pair's own rectification, against the pinhole disparities
+    ``f b / z`` computed here from the field of view (the pinhole's centre 1 unit behind its retina)."""
+    import cameras
+    from renderer.products.stereo.resampled import ObliquePlan, fitted_to_scene, oblique_draw
+
+    def wall(z, x0, x1, half=20.0):  # a rectangle facing the camera at depth z, over x0..x1
+        sx, cx = 0.5 * (x1 - x0), 0.5 * (x1 + x0)
+        return {"type": "rectangle", "to_world": mi.ScalarTransform4f().translate([cx, 0, z]).scale([sx, half, 1])
+                .rotate([0, 1, 0], 180)}
+
+    scene_obj = mi.load_dict({"type": "scene", "near": wall(3.0, -20.0, 0.0), "far": wall(6.0, -20.0, 20.0)})
+    Wd, Hd, fov, b = 320, 240, 40.0, 0.4
+    eye, target = [0.0, 0.0, 0.0], [0.0, 0.0, 4.5]
+    ortho = cameras.look_at("orthographic", eye, target, (0, 1, 0), fov=fov, width=Wd, height=Hd)
+    pin = cameras.look_at("pinhole", eye, target, (0, 1, 0), fov=fov, width=Wd, height=Hd)
+    draw = fitted_to_scene(scene_obj, oblique_draw(ObliquePlan(ortho, 0.05, near=2.0, plane=9.0, pinhole=pin,
+                                                               baseline=b)))
+    rect, plan = draw[3], draw[4]
+    assert plan.near == pytest.approx(3.0, rel=0.02) and plan.plane == pytest.approx(1.05 * 6.0, rel=0.02)
+    f_px = 0.5 * Wd / np.tan(np.radians(0.5 * fov))
+    want = f_px * b * (1 / (3.0 + 1) - 1 / (6.0 + 1))  # pixels: the pinhole pair's range from 3 to 6 units
+    o, d = rect.rays(0, np.array([[0.5 * Wd, 0.5 * Hd]]))
+    X = o[0] + np.array([3.0, 6.0])[:, None] * d[0]
+    disp = rect.rectified_coordinates(0, X)[:, 0] - rect.rectified_coordinates(1, X)[:, 0]
+    got = disp[0] - disp[1]
+    # the oblique pair's disparity is linear in depth and zero on Pi (1.05 x 6 units): 3 of its 3.3 units of
+    # range lie between the walls; the twist's tilt is a few degrees
+    assert 0.88 * want < got < 1.0 * want, (got, want)  # 0.94 when written

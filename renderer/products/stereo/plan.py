@@ -253,8 +253,8 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     (``cameras.epipolar.rectify``: the same maps on new retinas in one plane, rows = epipolar planes); for mixed
     pairs (two of those kinds) view 1 is its kind's camera placed like view 0 and moved to share a line with it
     (``stereo_partner(..., partner=)``); oblique pairs (``rectified``, both oblique) are Pajdla's pair at view 0's
-    orthographic camera, the drawn baseline (as a fraction of the viewing distance) setting the nearest points'
-    disparity as a fraction of the width (:func:`~renderer.products.stereo.resampled.oblique_draw`: a fifth item,
+    orthographic camera, the drawn baseline setting the disparity range a pinhole pair of that baseline would have
+    at this view (:func:`~renderer.products.stereo.resampled.oblique_draw`: a fifth item,
     the plan, with ``with_rectification``; its depths are nominal until fitted to the loaded scene).
 
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
@@ -278,9 +278,11 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     if rectified:
         if kinds[0] == kinds[1] and kinds[0] in RESAMPLED_KINDS:  # resampled: planned from view 0's orthographic
             ortho = look_at("orthographic", eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
-            frac = float(b / dist)  # the nearest points' disparity as a fraction of the width
-            draw = oblique_draw(ObliquePlan(ortho, frac, near=0.5 * dist, plane=2.0 * dist))  # depths nominal: fitted
-            return draw if with_rectification else draw[:3]  # to the loaded scene (resampled.fitted_to_scene)
+            frac = float(b / dist)  # nominal disparity range (a fraction of the width) until fitted to the scene
+            pin = look_at("pinhole", eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
+            draw = oblique_draw(ObliquePlan(ortho, frac, near=0.5 * dist, plane=2.0 * dist,  # depths nominal: fitted
+                                            pinhole=pin, baseline=float(b)))  # to the loaded scene
+            return draw if with_rectification else draw[:3]  # (resampled.fitted_to_scene)
         if cam0.type != "pinhole" or kinds[1] != kinds[0]:  # mixed pairs: view 1 placed like view 0, then moved
             partner = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view) \
                 if kinds[1] != kinds[0] else None

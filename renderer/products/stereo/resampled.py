@@ -38,8 +38,9 @@ from .rectified import RESAMPLED_KINDS
 from .truth import NO_HIT, OCCLUDED, OUTSIDE, SAME_POINT_RTOL, VISIBLE
 
 __all__ = ["RESAMPLED_KINDS", "OVERSAMPLE", "PLANE_BEYOND", "FIT_GRID", "ObliquePlan", "ResampledView",
-           "oblique_pair", "oblique_draw", "fitted_to_scene", "shrunk_draw", "is_resampled", "source_camera",
-           "render_resampled", "resampled_ground_truth", "rows_gap", "write_resampled", "source_size"]
+           "oblique_pair", "oblique_draw", "fitted_to_scene", "pinhole_range", "shrunk_draw", "is_resampled",
+           "source_camera", "render_resampled", "resampled_ground_truth", "rows_gap", "write_resampled",
+           "source_size"]
 
 #: Each view is rendered on a retina of its own camera this many times finer (per axis) than the camera's pixels,
 #: then resampled at the rectified pixels.
@@ -57,12 +58,32 @@ _S = np.array([[0.0, -1.0], [1.0, 0.0]])
 class ObliquePlan:
     """What an oblique pair is made from: the view (an orthographic camera: position, direction, extent, size),
     the disparity of the nearest points as a fraction of the width, and the scene's depths (near: the 10th
-    percentile of view 0's hit distances; ``plane``: the resampling plane's distance)."""
+    percentile of view 0's hit distances; ``plane``: the resampling plane's distance). With ``pinhole`` (view 0's
+    viewpoint seen by a pinhole camera) and ``baseline`` (world units), :func:`fitted_to_scene` sets
+    ``max_disparity`` to the disparity range that the rectified pinhole pair of that baseline has over the scene's
+    depths (:func:`pinhole_range`): a baseline gives an oblique pair the range it gives a pinhole pair at the same
+    view. (An oblique pair's disparity is linear in depth, a pinhole pair's in ``1 / depth``: with equal
+    disparities of the nearest points, the oblique pair's range is 2-5 times wider in the standard scenes.)"""
 
     ortho: LinearCamera
     max_disparity: float
     near: float
     plane: float
+    pinhole: LinearCamera | None = None
+    baseline: float = 0.0
+
+
+def pinhole_range(pinhole: LinearCamera, baseline: float, near: float, far: float) -> float:
+    """The disparity range, as a fraction of the width, of the pinhole pair ``pinhole`` and ``pinhole`` moved by
+    ``baseline`` along its rows: ``(d(near) - d(far)) / W`` for the points of its central ray at distances ``near``
+    and ``far`` from its retina, ``d(X) = x(X) - x(X - baseline * ex / |ex|)`` (its pixels' x, so
+    ``f baseline / z`` for ``z`` the depth from the pinhole's centre)."""
+    W, H = pinhole.width, pinhole.height
+    o, d = pinhole.rays(np.array([[0.5 * W, 0.5 * H]]))
+    X = o[0] + np.array([near, far])[:, None] * (d[0] / np.linalg.norm(d[0]))
+    shift = baseline * pinhole.ex / np.linalg.norm(pinhole.ex)
+    disp = pinhole.project(X)[:, 0] - pinhole.project(X - shift)[:, 0]
+    return float((disp[0] - disp[1]) / W)
 
 
 def oblique_pair(ortho: LinearCamera, plane_depth: float, near_depth: float, max_disparity: float,
@@ -162,7 +183,8 @@ def is_resampled(draw: tuple) -> bool:
 def fitted_to_scene(scene_obj: Any, draw: tuple, grid: tuple[int, int] = FIT_GRID) -> tuple:
     """The oblique ``draw`` made again for the depths of the loaded scene: view 0's rays of a ``grid`` are cast,
     ``near`` is the 10th percentile of their hit distances and the plane lies :data:`PLANE_BEYOND` times beyond
-    the 99.5th (so that the scene is in front of it).
+    the 99.5th (``far``; so that the scene is in front of it); with the plan's ``pinhole``, the disparity range
+    is the pinhole pair's over ``near..far`` (:func:`pinhole_range`, clipped to 1-30 % of the width).
 
     Raises
     ------
@@ -176,7 +198,10 @@ def fitted_to_scene(scene_obj: Any, draw: tuple, grid: tuple[int, int] = FIT_GRI
     if len(t) < 2:
         raise RendererError("`rectified`: view 0 of the oblique pair sees nothing of the scene")
     near, far = (float(v) for v in np.percentile(t, [10, 99.5]))
-    return oblique_draw(replace(plan, near=near, plane=PLANE_BEYOND * far))
+    md = plan.max_disparity
+    if plan.pinhole is not None and far > near > 0:
+        md = float(np.clip(pinhole_range(plan.pinhole, plan.baseline, near, far), 0.01, 0.3))
+    return oblique_draw(replace(plan, near=near, plane=PLANE_BEYOND * far, max_disparity=md))
 
 
 def shrunk_draw(draw: tuple, factor: float) -> tuple:
