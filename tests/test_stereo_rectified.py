@@ -294,3 +294,37 @@ def _epipoles(rows):
     a = E[:, 0] / E[:, 2]
     px0 = a / float(rows["pixel_size"])
     return np.stack([px0, (px0 - float(rows["shift"])) / float(rows["scale1"])], axis=1)
+
+
+def test_checker_room_mixes_with_a_two_slit_camera_get_nearer_slits_and_become_matchable(tmp_path, monkeypatch):
+    """Seen from 2 to 8 units, a two-slit mix's row scale ``Z / (Z - step)`` (step 1.5 units between its slits)
+    spreads too far for any column scale: such a pair is planned again with the slits nearer
+    (``dataset.MIXED_SLIT_RATIOS``). Measured on the ground truth (d corr0.x / dx between visible neighbours: view
+    1's row scale at view 0's pixels, p5 to p95), against the same pairs planned without the fallback."""
+    from renderer.products.stereo import dataset as stereo
+
+    kw = dict(pairs=2, rectified=True, kind_pairs=[("two-slit", "pinhole"), ("pencil", "two-slit")],
+              scene_names=["checker-room"], width=W, height=H, spp=1, seed=0)
+
+    def spreads(out):
+        ds, res = stereo.load(out), []
+        for pr in ds.pairs:
+            gt = pr.truth(0)
+            both = (gt["status"][:, 1:] == VISIBLE) & (gt["status"][:, :-1] == VISIBLE)
+            dx = np.diff(gt["corr"][..., 0], axis=1)[both]
+            y = np.broadcast_to((np.arange(H) + 0.5)[:, None], (H, W))
+            vis = gt["status"] == VISIBLE
+            assert np.abs(gt["corr"][..., 1] - y)[vis].max() <= 1e-4  # rows exact whatever the slits
+            res.append((pr.info["free_space"], np.percentile(dx, 5), np.percentile(dx, 95)))
+        return res
+
+    with monkeypatch.context() as m:
+        m.setattr(stereo, "MIXED_SLIT_RATIOS", ())
+        stereo.generate(tmp_path / "before", stream=open("/dev/null", "w"), **kw)  # noqa: SIM115
+    stereo.generate(tmp_path / "after", stream=open("/dev/null", "w"), **kw)  # noqa: SIM115
+    for (fs0, lo0, hi0), (fs1, lo1, hi1) in zip(spreads(tmp_path / "before"), spreads(tmp_path / "after")):
+        assert fs0["extra_passed"] is False and "slit_ratio" not in fs0
+        assert fs1["extra_passed"] is True and fs1["slit_ratio"] in stereo.MIXED_SLIT_RATIOS
+        # the row scale varies less over the view (dx also holds each surface's disparity gradient, as in any
+        # stereo pair: 0.17-1.55 before, 0.30-1.35 after for the two-slit/pinhole pair when written)
+        assert hi1 / lo1 < 0.8 * hi0 / lo0, (lo0, hi0, lo1, hi1)

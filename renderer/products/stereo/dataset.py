@@ -175,6 +175,11 @@ def _ray_field(view: ResampledView) -> dict[str, np.ndarray]:
     return {"origins": o.reshape(view.height, view.width, 3), "directions": d.reshape(view.height, view.width, 3)}
 
 
+#: A mixed rectified pair with a two-slit camera that no draw makes usable by a matcher is planned again with its
+#: slits this much nearer (ratios of their distances behind the retina; ``cameras.look_at``'s default is 2.5).
+MIXED_SLIT_RATIOS = (1.75, 1.3)
+
+
 def _matched(sc: Any, cams: tuple) -> tuple:
     """A mixed rectified pair with view 1's columns matched to view 0's in the loaded scene."""
     return matched_columns(cams, sc, MATCH_GRID)
@@ -213,9 +218,9 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
     rng = np.random.default_rng([seed, i])
     rectified = settings.rectified
     source = resolve_scene(scene)  # the pair's scene, resolved once: its cameras and its load
-    plan = partial(pair_cameras, source, (k0, k1), width, height, baseline=settings.baseline,
-                   baseline_in=settings.baseline_in, viewpoints=settings.viewpoints, rectified=rectified,
-                   with_rectification=rectified)
+    plan = plan_base = partial(pair_cameras, source, (k0, k1), width, height, baseline=settings.baseline,
+                               baseline_in=settings.baseline_in, viewpoints=settings.viewpoints,
+                               rectified=rectified, with_rectification=rectified)
     cams = plan(rng)
     cam0, cam1, T = cams[:3]
     tmp = _pair_tmpdir(outp, pid)
@@ -239,6 +244,19 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
         cams, entry["free_space"] = cameras_in_free_space(
             sc, cams, lambda k: plan(np.random.default_rng([seed, i, 7, k])), reference=source.viewpoint().eye,
             adjust=adjust, rebuild=rebuild, extra_score=score)
+        if score is not None and "two-slit" in (k0, k1) and not entry["free_space"]["extra_passed"]:
+            # no draw a matcher can use: the two-slit camera's slits brought nearer each other (its row scale
+            # changes with depth Z as Z / (Z - step), step = the distance between the slits)
+            for attempt, ratio in enumerate(MIXED_SLIT_RATIOS, start=1):
+                again = partial(_matched_plan, partial(plan_base, slit_ratio=ratio), adjust)
+                found = cameras_in_free_space(
+                    sc, again(np.random.default_rng([seed, i, 11, attempt])),
+                    lambda k, again=again, attempt=attempt: again(np.random.default_rng([seed, i, 7, k, attempt])),
+                    reference=source.viewpoint().eye, adjust=adjust, extra_score=score)
+                if found[1]["extra_passed"]:
+                    cams, entry["free_space"] = found
+                    entry["free_space"]["slit_ratio"] = ratio
+                    break
         cam0, cam1, T = cams[:3]
         if resampled:  # the views are rendered on finer source retinas of one film size: the scene loaded again
             del sc

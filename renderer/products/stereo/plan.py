@@ -238,8 +238,8 @@ def _viewpoint(sc: scenes.Scene, rng: np.random.Generator, viewpoints: str) -> t
 def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, height: int,
                  rng: np.random.Generator, *,
                  baseline: tuple[float, float] = DEFAULT_BASELINE, baseline_in: str = "depth",
-                 viewpoints: str = "default", rectified: bool = False, with_rectification: bool = False
-                 ) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
+                 viewpoints: str = "default", rectified: bool = False, with_rectification: bool = False,
+                 slit_ratio: float | None = None) -> tuple[LinearCamera, LinearCamera, np.ndarray]:
     """Two overlapping cameras of the given kinds, and their relative pose.
 
     View 0 looks from the scene's viewpoint (``viewpoints="default"``: jittered by 2 % of the viewing
@@ -257,6 +257,9 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     at this view (:func:`~renderer.products.stereo.resampled.oblique_draw`: a fifth item,
     the plan, with ``with_rectification``; its depths are nominal until fitted to the loaded scene).
 
+    ``slit_ratio`` overrides the scene's ratio of a two-slit camera's slit distances (``cameras.look_at``'s, 2.5 by
+    default): a mixed rectified pair's row scale changes with depth by the step between its two slits.
+
     Returns (camera 0, camera 1, T) with ``T`` mapping camera 0's frame to camera 1's (``X1 = T X0``), and with
     ``with_rectification`` (and ``rectified``) a fourth item, the pair's ``cameras.epipolar.RectifiedPair``.
     """
@@ -267,6 +270,8 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
     eye, target = _viewpoint(sc, rng, viewpoints)
     dist = np.linalg.norm(target - eye)
     view = dict(sc.view)
+    if slit_ratio is not None:  # a two-slit camera's second slit nearer its first (mixed rectified pairs)
+        view["slit_ratio"] = float(slit_ratio)
     look_at = scene.look_at  # in the scene's units (a file's: a quarter of |target - eye|, as the standard scenes')
     cam0 = look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
     base_dir = rng.normal(size=3)
