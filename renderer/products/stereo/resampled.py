@@ -35,7 +35,7 @@ from ...plugins import set_camera
 from .casting import _cast, _grid_pixels
 from .freespace import shrunk
 from .rectified import RESAMPLED_KINDS
-from .truth import NO_HIT, OCCLUDED, OUTSIDE, SAME_POINT_RTOL, VISIBLE
+from .truth import NO_HIT, OUTSIDE, VISIBLE, mark_visibility
 
 __all__ = ["RESAMPLED_KINDS", "OVERSAMPLE", "PLANE_BEYOND", "FIT_GRID", "ObliquePlan", "ResampledView",
            "oblique_pair", "oblique_draw", "fitted_to_scene", "pinhole_range", "shrunk_draw", "is_resampled",
@@ -343,17 +343,7 @@ def resampled_ground_truth(scene_obj: Any, rect: QuadricRectification, view: int
     o1, d1 = other.rays(other.project(pts[cand]))
     hv, t1, _, _ = _cast(scene_obj, o1, d1, pad_to=W * H)
     hit = o1 + t1[:, None] * d1
-    scale = np.maximum(np.linalg.norm(pts[cand] - o1, axis=1), 1e-6)
-    with np.errstate(invalid="ignore"):
-        same = hv & (np.linalg.norm(hit - pts[cand], axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
-    n = nrm[cand]
-    sides = np.sum(n * d_[cand], axis=1) * np.sum(n * d1, axis=1) > 0
-    opposite = np.zeros(W * H, dtype=bool)
-    opposite[cand[same & ~sides]] = True
-    same &= sides
-    status[cand[~same]] = OCCLUDED
-    status[cand[same]] = VISIBLE
-    corr[cand[same]] = proj[cand[same]]
+    opposite = mark_visibility(status, corr, cand, pts[cand], o1, hit, hv, nrm[cand], d_[cand], d1, proj[cand])
     return {"depth": depth.reshape(H, W), "points": pts.reshape(H, W, 3), "corr": corr.reshape(H, W, 2),
             "status": status.reshape(H, W), "opposite_side": opposite.reshape(H, W), "proj": proj.reshape(H, W, 2)}
 

@@ -11,8 +11,8 @@ from cameras import LinearCamera
 from ...pipeline.check import cast_film_positions, cast_pixel_centres
 from ...plugins import set_camera
 
-__all__ = ["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "dense_ground_truth", "opencv_calibration",
-           "middlebury_calib", "ray_field", "flow_to_rgb", "flow_wheel"]
+__all__ = ["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "dense_ground_truth", "mark_visibility",
+           "opencv_calibration", "middlebury_calib", "ray_field", "flow_to_rgb", "flow_wheel"]
 
 #: Status codes of ``status{v}.png`` / ``gt{v}.exr`` (uint8; spread out so the PNG is readable by eye).
 NO_HIT, OUTSIDE, OCCLUDED, VISIBLE = 0, 64, 128, 255
@@ -24,6 +24,28 @@ STATUS = {NO_HIT: "no hit: the pixel's ray leaves the scene",
 #: Occlusion test: the other view's hit must lie within this fraction of the distance (+ 1e-5 units).
 SAME_POINT_RTOL = 1e-3
 
+
+
+def mark_visibility(status: np.ndarray, corr: np.ndarray, cand: np.ndarray, pts: np.ndarray, origin: np.ndarray,
+                    hit: np.ndarray, hit_valid: np.ndarray, normals: np.ndarray, dirs: np.ndarray,
+                    dirs_other: np.ndarray, proj: np.ndarray) -> np.ndarray:
+    """Classify the candidate pixels ``cand`` (flat indices) of one view by the other view's cast back to their
+    points ``pts`` (K, 3): VISIBLE where it hits the same point (within :data:`SAME_POINT_RTOL` of the distance from
+    its ray's ``origin``, + 1e-5) on the same side of the surface (``normals . dirs`` and ``normals . dirs_other``
+    of one sign: a back face is not "visible"), ``corr`` there set to ``proj`` (K, 2); OCCLUDED otherwise. Writes
+    ``status`` and ``corr`` (flat) in place; returns the flat mask of pixels whose other view sees the opposite
+    side of their point."""
+    scale = np.maximum(np.linalg.norm(pts - origin, axis=1), 1e-6)
+    with np.errstate(invalid="ignore"):
+        same = hit_valid & (np.linalg.norm(hit - pts, axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
+    sides = np.sum(normals * dirs, axis=1) * np.sum(normals * dirs_other, axis=1) > 0
+    opposite = np.zeros(status.size, dtype=bool)
+    opposite[cand[same & ~sides]] = True
+    same &= sides
+    status[cand[~same]] = OCCLUDED
+    status[cand[same]] = VISIBLE
+    corr[cand[same]] = proj[same]
+    return opposite
 
 def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -> dict[str, np.ndarray]:
     """Exact per-pixel ground truth of view ``cam`` against view ``other``, by casting rays at pixel centres.
@@ -73,17 +95,8 @@ def dense_ground_truth(scene_obj: Any, cam: LinearCamera, other: LinearCamera) -
     set_camera(sensor, other)
     hit, hv, _, dir_other = cast_film_positions(scene_obj, qc / [other.width, other.height],
                                                 pad_to=other.width * other.height, normals=True)
-    scale = np.maximum(np.linalg.norm(pts[cand] - other.retina_points(qc), axis=1), 1e-6)
-    same = hv & (np.linalg.norm(hit - pts[cand], axis=1) <= SAME_POINT_RTOL * scale + 1e-5)
-    # the same side of the surface: n . d of both views' rays of the same sign (a back face is not "visible")
-    n = nrm[cand]
-    sides = np.sum(n * dirs[cand], axis=1) * np.sum(n * dir_other, axis=1) > 0
-    opposite = np.zeros(W * H, dtype=bool)
-    opposite[cand[same & ~sides]] = True
-    same &= sides
-    status[cand[~same]] = OCCLUDED
-    status[cand[same]] = VISIBLE
-    corr[cand[same]] = qc[same]
+    opposite = mark_visibility(status, corr, cand, pts[cand], other.retina_points(qc), hit, hv, nrm[cand],
+                               dirs[cand], dir_other, qc)
     out = {"depth": depth.reshape(H, W), "points": pts.reshape(H, W, 3), "corr": corr.reshape(H, W, 2),
            "status": status.reshape(H, W), "opposite_side": opposite.reshape(H, W)}
     if cam.type == "pinhole":
