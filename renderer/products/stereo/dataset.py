@@ -87,7 +87,7 @@ from .truth import STATUS, VISIBLE, dense_ground_truth, opencv_calibration, ray_
 __all__ = ["FORMAT", "FORMAT_VERSION", "DEFAULT_SCENES", "generate", "generate_pair", "pair_plan", "load",
            "Dataset", "Pair", "pair_cameras", "ground_truth_matches", "pair_state", "DatasetLock", "LOCK_NAME",
            "COMPLETE_NAME", "PAIR_FILES", "StereoSettings", "StereoDataset", "epipolar_picture", "scene_split",
-           "dataset_readme", "SPLITS", "VIEWPOINTS", "DEFAULT_BASELINE", "ENTRY_KEYS", "PAIR_ID"]
+           "dataset_readme", "SPLITS", "VIEWPOINTS", "DEFAULT_BASELINE", "ENTRY_KEYS", "PAIR_ID", "MIXED_SLIT_RATIOS"]
 # the private helpers stay importable from here as before the split (tests and scripts reach some of them)
 _MOVED = (_SAME_SETTINGS, _apportion, _kind_pairs, _viewpoint, _is_pair_folder, _pair_camera, _read_pair_exr,
           _read_pair_pfm, _entry, _finalize_pair, _pair_tmpdir, _remove_leftovers, _resume)
