@@ -328,3 +328,29 @@ def test_checker_room_mixes_with_a_two_slit_camera_get_nearer_slits_and_become_m
         # the row scale varies less over the view (dx also holds each surface's disparity gradient, as in any
         # stereo pair: 0.17-1.55 before, 0.30-1.35 after for the two-slit/pinhole pair when written)
         assert hi1 / lo1 < 0.8 * hi0 / lo0, (lo0, hi0, lo1, hi1)
+
+
+@pytest.mark.parametrize("kinds", [("pinhole", "pencil"), ("pencil", "pinhole"), ("two-slit", "pencil")])
+def test_a_mixed_pair_with_a_pencil_camera_has_one_baseline_down_the_image(kinds):
+    """A pencil's rays of each plane through its axis meet at a point that moves along the axis from row to row;
+    with ``plan.mixed_pencil_twist`` the pair's effective baseline stays within a quarter of the drawn one over
+    the image's rows, and follows the drawn baseline (measured by projecting points 3 and 30 units along view 0's
+    rays of the top, centre and bottom rows into both rectified views)."""
+    from renderer.products.stereo.plan import pair_cameras
+
+    changes = {}
+    for B in (0.05, 0.025):
+        c0, c1, _, _ = pair_cameras("street", kinds, 160, 120, np.random.default_rng(3), baseline=(B, B),
+                                    rectified=True, with_rectification=True)
+        rows = []
+        for row in (5.5, 60.5, 115.5):
+            o, d = c0.rays(np.array([[80.0, row]]))
+            X = o[0] + np.array([3.0, 30.0])[:, None] * d[0] / np.linalg.norm(d[0])
+            disp = c0.project(X)[:, 0] - c1.project(X)[:, 0]
+            assert np.abs(c0.project(X)[:, 1] - c1.project(X)[:, 1]).max() < 1e-6  # rows exact
+            rows.append(disp[0] - disp[1])  # the change of disparity from 3 to 30 units: the baseline's share
+        changes[B] = np.array(rows)
+    for B, ch in changes.items():
+        assert np.all(np.sign(ch) == np.sign(ch[1])), (B, ch)
+        assert np.all(np.abs(ch / ch[1] - 1) <= 0.3), (B, ch)  # 0.23 at most when written
+    np.testing.assert_allclose(changes[0.025] / changes[0.05], 0.5, rtol=0.1)  # it follows the baseline

@@ -26,7 +26,7 @@ from .rectified import RESAMPLED_KINDS, check_rectified_kind_pairs, pinhole_rect
 from .resampled import ObliquePlan, oblique_draw
 
 __all__ = ["StereoSettings", "DEFAULT_SCENES", "DEFAULT_BASELINE", "VIEWPOINTS", "SPLITS", "pair_plan",
-           "scene_split", "pair_cameras", "check_scenes"]
+           "scene_split", "pair_cameras", "check_scenes", "mixed_pencil_twist"]
 
 DEFAULT_SCENES = ("checker-room", "cornell-box", "street")
 #: Baseline defaults: a fraction of the viewing distance (``baseline_in="depth"``).
@@ -235,6 +235,22 @@ def _viewpoint(sc: scenes.Scene, rng: np.random.Generator, viewpoints: str) -> t
     return eye + rng.uniform(-0.02, 0.02, 3) * dist, target
 
 
+def mixed_pencil_twist(view: dict, dist: float, fov: float, width: int, height: int, baseline: float) -> float:
+    """The twist (per scene unit) of a pencil camera in a mixed rectified pair: the larger of ``cameras.look_at``'s
+    (``view["twist"]``, else ``3 / extent``) and ``2 V / baseline``, ``V`` the vertical field of view (radians).
+
+    In each plane through a pencil's axis its rays meet at one point of the axis, and with twist ``k`` that point
+    moves along the axis by ``V / k`` over the image's rows. Beside a camera whose rays of that plane meet at a
+    fixed point (a pinhole's centre, a two-slit's slit), the pair's baseline in a row is ``baseline`` plus that
+    offset: with look_at's twist the offset exceeds the baseline (the effective baseline changes sign down the
+    image and no baseline sets the disparity range); with ``2 V / baseline`` it changes by at most half the
+    baseline over the image (a quarter either way from the centre row's)."""
+    extent = view.get("extent") or 2.0 * np.tan(np.radians(fov) / 2) * dist
+    base = view.get("twist") or 3.0 / extent
+    V = 2.0 * np.arctan(np.tan(np.radians(fov) / 2) * height / width)
+    return float(max(base, 2.0 * V / abs(baseline)))
+
+
 def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, height: int,
                  rng: np.random.Generator, *,
                  baseline: tuple[float, float] = DEFAULT_BASELINE, baseline_in: str = "depth",
@@ -289,6 +305,10 @@ def pair_cameras(scene: str | SceneSource, kinds: tuple[str, str], width: int, h
                                             pinhole=pin, baseline=float(b)))  # to the loaded scene
             return draw if with_rectification else draw[:3]  # (resampled.fitted_to_scene)
         if cam0.type != "pinhole" or kinds[1] != kinds[0]:  # mixed pairs: view 1 placed like view 0, then moved
+            if kinds[0] != kinds[1] and "pencil" in kinds:  # the pencil's in-plane centres within half the baseline
+                view["twist"] = mixed_pencil_twist(view, dist, sc.fov, width, height, b)
+                if kinds[0] == "pencil":
+                    cam0 = look_at(kinds[0], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view)
             partner = look_at(kinds[1], eye, target, sc.up, fov=sc.fov, width=width, height=height, **view) \
                 if kinds[1] != kinds[0] else None
             rp, Wm = rectified_cameras(cam0, b, partner)
