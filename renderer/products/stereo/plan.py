@@ -243,8 +243,8 @@ def mixed_pencil_twist(view: dict, dist: float, fov: float, width: int, height: 
     moves along the axis by ``V / k`` over the image's rows. Beside a camera whose rays of that plane meet at a
     fixed point (a pinhole's centre, a two-slit's slit), the pair's baseline in a row is ``baseline`` plus that
     offset: with look_at's twist the offset exceeds the baseline (the effective baseline changes sign down the
-    image and no baseline sets the disparity range); with ``2 V / baseline`` it changes by at most half the
-    baseline over the image (a quarter either way from the centre row's)."""
+    image and no baseline sets the disparity range); with ``2 V / baseline`` it changes by about half the
+    baseline over the image (about a quarter either way from the centre row's)."""
     extent = view.get("extent") or 2.0 * np.tan(np.radians(fov) / 2) * dist
     base = view.get("twist") or 3.0 / extent
     V = 2.0 * np.arctan(np.tan(np.radians(fov) / 2) * height / width)
