@@ -168,13 +168,6 @@ def _film_camera(cam: LinearCamera, size: tuple[int, int]) -> LinearCamera:
     return LinearCamera(cam.map, cam.retina_origin, cam.ex * cam.width / W, cam.ey * cam.height / H, W, H)
 
 
-def _ray_field(view: ResampledView) -> dict[str, np.ndarray]:
-    """A resampled view's rays at its pixel centres, as :func:`~.truth.ray_field` gives a camera's."""
-    jj, ii = np.meshgrid(np.arange(view.height) + 0.5, np.arange(view.width) + 0.5, indexing="ij")
-    o, d = view.rays(np.stack([ii.ravel(), jj.ravel()], axis=1))
-    return {"origins": o.reshape(view.height, view.width, 3), "directions": d.reshape(view.height, view.width, 3)}
-
-
 #: A mixed rectified pair with a two-slit camera that no draw makes usable by a matcher is planned again with its
 #: slits this much nearer (ratios of their distances behind the retina; ``cameras.look_at``'s default is 2.5).
 MIXED_SLIT_RATIOS = (1.75, 1.3)
@@ -291,7 +284,7 @@ def generate_pair(out: str | os.PathLike, i: int, settings: StereoSettings | Map
             if calib is not None:
                 write_text_atomic(tmp / f"calib{view}.json", json.dumps(calib, indent=1) + "\n")
             if settings.rays:
-                rf = _ray_field(ResampledView(cams[3], view)) if resampled else ray_field(cam)
+                rf = ray_field(ResampledView(cams[3], view) if resampled else cam)
                 np.savez_compressed(tmp / f"rays{view}.npz", **rf)
             if settings.flow:  # the correspondences as optical flow, for pairs no row-searching matcher can use
                 centres = np.stack(np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5), axis=2)

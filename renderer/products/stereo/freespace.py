@@ -316,16 +316,12 @@ def cameras_in_free_space(scene_obj: Any, cams: tuple, redraw: Callable[[int], t
     (key, fs, opp), k, draw = best
     scale, fallback = 1.0, None
     for f in shrink if not passes(key) else ():
-        a, b = shrunk(draw[0], f), shrunk(draw[1], f)
-        if rebuild is not None:
-            try:
-                trial = rebuild(draw, f)
-                trial = adjust(trial) if adjust is not None else trial
-            except (RendererError, CameraError):
-                continue
-        elif len(draw) > 3:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
-            try:
-                trial = (a, b, draw[2], rectification_of(a, b)) + tuple(draw[4:])
+        if rebuild is None:
+            a, b = shrunk(draw[0], f), shrunk(draw[1], f)
+        if rebuild is not None or len(draw) > 3:
+            try:  # a rectified pair: both retinas stay in one plane with shared rows, rebuilt exactly
+                trial = rebuild(draw, f) if rebuild is not None else \
+                    (a, b, draw[2], rectification_of(a, b)) + tuple(draw[4:])
                 trial = adjust(trial) if adjust is not None else trial
             except (RendererError, CameraError):
                 continue

@@ -22,7 +22,7 @@ from cameras.errors import CameraError
 from ...errors import RendererError
 from ...pipeline.imageio import write_pfm, write_png
 from .casting import grid_hits
-from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib
+from .truth import NO_HIT, OCCLUDED, OUTSIDE, VISIBLE, middlebury_calib, middlebury_range
 
 __all__ = ["RECTIFIED_KINDS", "RESAMPLED_KINDS", "MIXED_REFUSED", "check_rectified_kind_pairs", "rectified_cameras",
            "pinhole_rectification", "rectification_of", "disparities", "middlebury_mask", "row_formula",
@@ -345,8 +345,6 @@ def depth_from_rows(rows: dict[str, np.ndarray], pixels: np.ndarray, disparity: 
 def rectified_calib(rp: RectifiedPair, rows: dict[str, np.ndarray], disp: np.ndarray) -> str:
     """``calib.txt`` of a non-pinhole rectified pair: Middlebury's keys that apply (no ``cam0``/``cam1``: the views
     have no intrinsic matrix) and the per-row model's name; ``f`` is written when it is the same for every row."""
-    fin = disp[np.isfinite(disp)]
-    vmin, vmax = (float(np.floor(fin.min())), float(np.ceil(fin.max()))) if fin.size else (0.0, 0.0)
     f = rows["f"]
     const = bool(np.all(np.isfinite(f)) and np.ptp(f) <= 1e-9 * np.abs(f).max())
     kinds = f"{rp.cam0.type}/{rp.cam1.type}"
@@ -354,14 +352,11 @@ def rectified_calib(rp: RectifiedPair, rows: dict[str, np.ndarray], disp: np.nda
         return (f"model={kinds}, planes through a shared line, mixed kinds: depth by the general row formula "
                 f"(rows.npz Q0, Q1; in-row epipoles masked)\nbaseline={float(rows['baseline']):.10g}\n"
                 f"pixel_size={rp.pixel_size:.10g}\nshift={rp.shift:.10g}\nscale1={rp.scale1:.10g}\n"
-                f"width={rp.width}\nheight={rp.height}\n"
-                f"ndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\nvmin={vmin:.10g}\nvmax={vmax:.10g}\n"
-                "dyavg=0\ndymax=0\n")
+                + middlebury_range(rp.width, rp.height, disp))
     return (f"model={kinds}, planes through a shared line, per-row Z = baseline*f/(d+doffs) (rows.npz)\n"
             f"doffs={_clean(float(rows['doffs']))}\nbaseline={float(rows['baseline']):.10g}\n"
             f"pixel_size={rp.pixel_size:.10g}\n" + (f"f={float(f[0]):.10g}\n" if const else "f=rows.npz\n")
-            + f"width={rp.width}\nheight={rp.height}\nndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\n"
-            f"vmin={vmin:.10g}\nvmax={vmax:.10g}\ndyavg=0\ndymax=0\n")
+            + middlebury_range(rp.width, rp.height, disp))
 
 
 def _clean(x: float) -> str:

@@ -35,7 +35,7 @@ from ...plugins import set_camera
 from .casting import _cast, _grid_pixels
 from .freespace import shrunk
 from .rectified import RESAMPLED_KINDS
-from .truth import NO_HIT, OUTSIDE, VISIBLE, mark_visibility
+from .truth import NO_HIT, OUTSIDE, VISIBLE, mark_visibility, middlebury_range
 
 __all__ = ["RESAMPLED_KINDS", "OVERSAMPLE", "PLANE_BEYOND", "FIT_GRID", "ObliquePlan", "ResampledView",
            "oblique_pair", "oblique_draw", "fitted_to_scene", "pinhole_range", "shrunk_draw", "is_resampled",
@@ -374,14 +374,10 @@ def rows_gap(truth: list[dict[str, np.ndarray]]) -> float:
 
 
 def _calib(rect: QuadricRectification, disp: np.ndarray) -> str:
-    fin = disp[np.isfinite(disp)]
-    vmin, vmax = (float(np.floor(fin.min())), float(np.ceil(fin.max()))) if fin.size else (0.0, 0.0)
     kinds = f"{rect.cam0.type}/{rect.cam1.type}"
     return (f"model={kinds}, resampled through a plane (epipolar quadrics): depth by "
             "QuadricRectification.from_dict(rectification.json quadrics).depth_from_disparity\n"
-            f"plane_depth={rect.plane_depth:.10g}\nwidth={rect.width}\nheight={rect.height}\n"
-            f"ndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\nvmin={vmin:.10g}\nvmax={vmax:.10g}\n"
-            "dyavg=0\ndymax=0\n")
+            f"plane_depth={rect.plane_depth:.10g}\n" + middlebury_range(rect.width, rect.height, disp))
 
 
 def write_resampled(folder: Path, rect: QuadricRectification, plan: ObliquePlan,

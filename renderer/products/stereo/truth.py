@@ -12,7 +12,7 @@ from ...pipeline.check import cast_film_positions, cast_pixel_centres
 from ...plugins import set_camera
 
 __all__ = ["STATUS", "NO_HIT", "OUTSIDE", "OCCLUDED", "VISIBLE", "dense_ground_truth", "mark_visibility",
-           "opencv_calibration", "middlebury_calib", "ray_field", "flow_to_rgb", "flow_wheel"]
+           "opencv_calibration", "middlebury_calib", "middlebury_range", "ray_field", "flow_to_rgb", "flow_wheel"]
 
 #: Status codes of ``status{v}.png`` / ``gt{v}.exr`` (uint8; spread out so the PNG is readable by eye).
 NO_HIT, OUTSIDE, OCCLUDED, VISIBLE = 0, 64, 128, 255
@@ -152,14 +152,21 @@ def middlebury_calib(cam0: LinearCamera, cam1: LinearCamera, disp: np.ndarray) -
         raise ValueError("middlebury_calib: both views must be pinholes with the retina in front of the centre")
     K0, K1 = np.array(c0["K"]), np.array(c1["K"])
     B = float(np.linalg.norm(cam1.centre[:3] - cam0.centre[:3]))
-    fin = disp[np.isfinite(disp)]
-    vmin, vmax = (float(np.floor(fin.min())), float(np.ceil(fin.max()))) if fin.size else (0.0, 0.0)
 
     def mat(K: np.ndarray) -> str:
         return "[" + "; ".join(" ".join(f"{v:.10g}" for v in row) for row in K) + "]"
 
     return (f"cam0={mat(K0)}\ncam1={mat(K1)}\ndoffs={_clean(K1[0, 2] - K0[0, 2], K0[0, 2]):.10g}\nbaseline={B:.10g}\n"
-            f"width={cam0.width}\nheight={cam0.height}\nndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\n"
+            + middlebury_range(cam0.width, cam0.height, disp))
+
+
+def middlebury_range(width: int, height: int, disp: np.ndarray) -> str:
+    """The size and disparity-range lines every ``calib.txt`` ends with: ``width``, ``height``, ``ndisp`` (the next
+    multiple of 16 above ``vmax``), ``isint=0``, ``vmin``/``vmax`` (floor/ceil of the finite values of ``disp``),
+    ``dyavg=0``, ``dymax=0`` (the rows are exact)."""
+    fin = disp[np.isfinite(disp)]
+    vmin, vmax = (float(np.floor(fin.min())), float(np.ceil(fin.max()))) if fin.size else (0.0, 0.0)
+    return (f"width={width}\nheight={height}\nndisp={int(16 * (np.ceil(max(vmax, 1) / 16)))}\nisint=0\n"
             f"vmin={vmin:.10g}\nvmax={vmax:.10g}\ndyavg=0\ndymax=0\n")
 
 
@@ -168,7 +175,8 @@ def _clean(x: float, scale: float) -> float:
 
 
 def ray_field(cam: LinearCamera) -> dict[str, np.ndarray]:
-    """The camera's rays at pixel centres (float64): ``origins`` (H, W, 3) on the retina, unit ``directions``."""
+    """The camera's rays at pixel centres (float64): ``origins`` (H, W, 3) on the retina, unit ``directions`` (any
+    view with ``width``, ``height`` and ``rays``: a resampled view's rectified pixels too)."""
     jj, ii = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
     o, d = cam.rays(np.stack([ii.ravel(), jj.ravel()], axis=1))
     return {"origins": o.reshape(cam.height, cam.width, 3), "directions": d.reshape(cam.height, cam.width, 3)}
