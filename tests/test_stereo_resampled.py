@@ -172,6 +172,23 @@ def test_a_version_4_dataset_is_extended(tmp_path):
     assert len(stereo.load(out).pairs) == 2
 
 
+def test_a_version_4_dataset_of_mixed_rectified_pairs_is_not_extended(tmp_path):
+    """Version 5 plans mixed rectified pairs anew (pencil twist, nearer slits): resuming a version 4 dataset of them
+    would plan its next pairs another way than its first, so it is refused in one line, and nothing is written."""
+    from renderer.errors import RendererError
+
+    out = tmp_path / "v4mixed"
+    kw = dict(rectified=True, kind_pairs=[("pinhole", "pencil")], scene_names=["street"], width=16, height=12, spp=1,
+              seed=0, stream=open("/dev/null", "w"))  # noqa: SIM115
+    stereo.generate(out, pairs=1, **kw)
+    man = json.loads((out / "dataset.json").read_text())
+    man["version"] = 4
+    (out / "dataset.json").write_text(json.dumps(man))
+    with pytest.raises(RendererError, match="version 4 with mixed rectified pairs"):
+        stereo.generate(out, pairs=2, **kw)
+    assert sorted(p.name for p in out.glob("pair_*")) == ["pair_0000"]
+
+
 def test_quadric_rectification_round_trips_through_its_dict(oblique):
     from cameras.epipolar import QuadricRectification
     from cameras.errors import CameraError

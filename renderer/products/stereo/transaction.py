@@ -29,8 +29,10 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "LOCK_NAME", "COMPLETE_NAME", "PAIR_FILES
 
 FORMAT = "lincam-stereo"
 FORMAT_VERSION = 5
-#: Versions a run extends: version 5 added oblique pairs rectified by resampling (their own files; every other
-#: pair is written as version 4 wrote it), so a version 4 dataset is a version 5 dataset without them.
+#: Versions a run extends: version 5 added oblique pairs rectified by resampling (their own files) and plans mixed
+#: rectified pairs anew (a pencil camera's twist raised; nearer slits for a two-slit camera no draw makes
+#: matchable); every other pair is written as version 4 wrote it, so a version 4 dataset without mixed rectified
+#: pairs is extended.
 EXTENDED_VERSIONS = (4, 5)
 #: The writer's lock file in a dataset folder (holds the owner's pid, host, start time and command).
 LOCK_NAME = "dataset.lock"
@@ -275,6 +277,10 @@ def _resume(outp: Path, settings: StereoSettings, stream: Any) -> dict[str, dict
                                 f"version {FORMAT_VERSION} and extends versions "
                                 f"{', '.join(map(str, EXTENDED_VERSIONS))} (pairs planned with rays in free space); "
                                 "use a new --out")
+        if old.get("version") != FORMAT_VERSION and settings.rectified and any(a != b for a, b in settings.pair_kinds):
+            raise RendererError(f"{outp}: a dataset of format version {old.get('version')} with mixed rectified "
+                                f"pairs; version {FORMAT_VERSION} plans those anew (a pencil camera's twist, nearer "
+                                "slits), so its next pairs would not be planned as its first; use a new --out")
         prev = {k: old["settings"].get(k) for k in _SAME_SETTINGS}
         if prev != now:
             diff = {k: prev[k] for k in _SAME_SETTINGS if prev[k] != now[k]}
