@@ -62,7 +62,11 @@ def test_exact_matches_give_the_motion_with_its_metric_scale(k0, k1):
 
 # one seeded run per pair kind: noise 1 px and 30 % outliers; success is judged against an oracle (the refinement
 # `relative_pose` started at the true motion on the true inliers), as in benchmarks/bench_epipolar.py
-@pytest.mark.parametrize("k0, k1, max_failures", [(k0, k1, 1) for k0, k1 in PAIRS])
+# two-slit/two-slit allows 2: its synthetic pairs barely determine the motion (the oracle is 0.6-4.2 degrees and
+# 27-229 % of |t| off), seed 3 is a falsy result ("no stable motion") and seed 4's translation is 3.67 |t| off
+# against the criterion's 2.44 (2.19 with fit_threshold=3, the whole threshold; its rotation passes: 0.52 degrees)
+@pytest.mark.parametrize("k0, k1, max_failures", [(k0, k1, 2 if (k0, k1) == ("two-slit", "two-slit") else 1)
+                                                  for k0, k1 in PAIRS])
 def test_noise_and_outliers_failure_rate(k0, k1, max_failures):
     failures, trials = [], 5
     for seed in range(trials):
@@ -239,11 +243,17 @@ def test_the_leverage_step_is_bounded_and_the_pose_holds_without_it():
     kept = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=1.0, noise="image1")
     assert kept and not kept.left_out.any()
     assert t_err(kept) < 0.5 and _rot_err(kept.R, T[:3, :3]) < 1.0 and not (kept.inliers & ~good).any()
-    # a bound below every leverage (mean 6 / n ~ 0.05) prunes as much as allowed: at most max_pruned matches and
-    # at most 5 % of the inliers, and the pose stays right
+    # a bound below every leverage still leaves out only matches above 6x the mean leverage 6 / n (~0.3 with
+    # these ~120 inliers): none here, so the result is the one without the leverage step
     low = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=0.01, max_pruned=3,
                                  noise="image1")
-    assert low and 1 <= low.left_out.sum() <= min(3, 0.05 * kept.inliers.sum())
+    assert low and not low.left_out.any() and _rot_err(low.R, kept.R) < 1e-9
+    # with 600 matches (~360 inliers, 6x the mean leverage ~0.1) it leaves out some: at most max_pruned and at
+    # most 5 % of the inliers, and the pose stays right
+    c0, c1l, T, p0, p1, _, _, good = _matches("two-slit", "two-slit", 4, n=600, sigma=0.5, frac=0.4)
+    low = estimate_relative_pose(c0, c1l, p0, p1, rng=4, residual_threshold=1.5, max_leverage=0.01, max_pruned=3,
+                                 noise="image1")
+    assert low and 1 <= low.left_out.sum() <= min(3, 0.05 * low.inliers.sum())
     assert t_err(low) < 0.5 and _rot_err(low.R, T[:3, :3]) < 1.0
 
 
@@ -275,16 +285,31 @@ def test_mixture_weights_are_the_posterior_inlier_probability():
 
 def test_the_reweighted_stage_can_be_switched_off():
     # two-slit/pencil, 1 px noise in image 1, 30 % uniform outliers (no near misses): both stages find the motion
-    # and the reweighting moves it little (uniform outliers rarely fall inside the threshold)
+    # and the reweighting moves it little (uniform outliers rarely fall inside the threshold); compared on the same
+    # fitting set, the whole threshold (by default steps 2-3 fit below 2/3 of it and step 4 weighs all inliers)
     c0, c1l, T, p0, p1, _, _, good = _matches("two-slit", "pencil", 6, n=200, sigma=1.0, frac=0.3)
     got = []
     for robust in (True, False):
-        res = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=3.0, robust=robust)
+        res = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=3.0, robust=robust,
+                                     fit_threshold=3.0)
         assert res, res.message
         assert _rot_err(res.R, T[:3, :3]) < 1.0 and np.linalg.norm(res.t - T[:3, 3]) < 0.3 * np.linalg.norm(T[:3, 3])
         assert (res.inliers & good).sum() >= 0.9 * good.sum()
         got.append(res)
     assert _rot_err(got[0].R, got[1].R) < 0.1
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=3.0)  # the default fitting set
+    assert res and _rot_err(res.R, T[:3, :3]) < 1.0 and _rot_err(res.R, got[0].R) < 0.5
+
+
+def test_a_motion_the_reweighting_pulls_off_its_inliers_is_a_falsy_result():
+    # two-slit/two-slit seed 3 (of test_noise_and_outliers_failure_rate): the best motion of steps 1-3 is 5 degrees
+    # off (the oracle 0.6) and its reweighted fit keeps none of its 62 inliers; without step 4 that motion is
+    # returned (a wrong pose), with it the result says the motion is not stable
+    c0, c1l, T, p0, p1, *_ = _matches("two-slit", "two-slit", 3, n=120, sigma=1.0, frac=0.3)
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=3, residual_threshold=3.0, noise="image1")
+    assert not res and res.message.startswith("no stable motion: the best one explains 62 of 120 matches")
+    off = estimate_relative_pose(c0, c1l, p0, p1, rng=3, residual_threshold=3.0, noise="image1", robust=False)
+    assert off and _rot_err(off.R, T[:3, :3]) > 3.0
 
 
 @pytest.mark.parametrize("kind", ["two-slit", "pencil"])

@@ -198,3 +198,38 @@ def test_samples_solved_in_one_batch_give_the_roots_of_one_at_a_time():
         assert len(single) == len(batch)
         for R in single:  # the same roots (the batch holds each once; to Newton's tolerance)
             assert np.abs(batch - R).max(axis=(1, 2)).min() < 1e-9
+
+
+@pytest.mark.parametrize("k0, k1, seed", [("oblique", "oblique", 520), ("pushbroom", "pencil", 16)])
+def test_the_fitting_set_leaves_out_the_near_misses_of_the_outer_band(k0, k1, seed):
+    # Two trials of benchmarks/bench_relpose.py on its tuning seeds (`--seed0 0 --fracs 0.4`: trial i of pair p
+    # has seed 100 i + p and sampler seed i), 40 % outliers, half of them near misses. They are among the 9 of 216
+    # tuning trials that the default fitting set (2/3 of the threshold) turned from a failure into a success (1
+    # went the other way): a regression guard for the default, not the evidence for it (that is the benchmark).
+    # The reference is the benchmark's oracle: symmetric Sampson least squares from the truth on the true matches.
+    from cameras.epipolar.refine import refine_sampson
+
+    rng = np.random.default_rng(seed)
+    n, sigma = int(rng.choice([30, 100, 300, 1000, 2000])), float(rng.choice([0.5, 1, 2]))
+    frac = float(rng.choice([0.4]))  # draws as the benchmark does with --fracs 0.4
+    P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=frac)
+    thr, T, good = max(1.5, 3 * sigma), P["T"], P["good"]
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    R, t, _ = refine_sampson(P0, P1, P["px0"][good], P["px1"][good], T[:3, :3], T[:3, 3], symmetric=True,
+                             max_iter=200)
+    o_rot, o_t = _rot_err(R, T[:3, :3]), np.linalg.norm(t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+    ok = []
+    for fit in (None, thr):  # None: the default, 2/3 of the threshold
+        res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], rng=seed // 100,
+                                     residual_threshold=thr, fit_threshold=fit)
+        assert res, res.message
+        rot, terr = _rot_err(res.R, T[:3, :3]), np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+        ok.append(rot <= 2 * o_rot + 0.25 and terr <= 2 * o_t + 0.05)
+    assert ok == [True, False], (o_rot, o_t)
+
+
+def test_a_bad_fitting_threshold_is_refused_with_the_range():
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
+    for bad in (0, -1.0, 2.0, True, "1"):
+        res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], residual_threshold=1.5, fit_threshold=bad)
+        assert not res and "`fit_threshold`" in res.message and "(0, residual_threshold = 1.5]" in res.message

@@ -575,6 +575,20 @@ _POOL_ROUNDS, _POOL_ITER = 2, 30
 #: Levenberg-Marquardt iterations of each.
 _ROBUST_ROUNDS, _ROBUST_ITER = 8, 30
 
+#: Step 2's fitting set by default: the matches below this share of the threshold (2 sigma for a 3-sigma
+#: threshold). On the 216 tuning trials at 40 % outliers of ``benchmarks/bench_relpose.py`` (seeds 0 and 1000)
+#: it passed 170 against 162 with the whole threshold (0.5: 170, 0.6: 172, 0.8: 166; without outliers no
+#: change): the near misses inside the threshold are spread over it, the true matches' residuals fall off as a
+#: Gaussian, so the band from 2 to 3 sigma holds a third of the near misses but 4 % of the true matches.
+_FIT_SHARE = 2.0 / 3.0
+
+#: Step 3 leaves a match out only when its leverage exceeds this multiple of the mean leverage ``k / n`` (``k``
+#: parameters, ``n`` fitted matches) as well as ``max_leverage``: with few matches true ones have high leverage
+#: (30 matches: mean 0.2), and leaving out the one that pins a flat direction wrecked the fit (30-match tuning
+#: trials of ``benchmarks/bench_relpose.py``, seeds 0 and 1000: 150 of 216 passed with the bound 0.5 alone, 158
+#: with this one, the same as without step 3; at 40 % outliers and 30-2000 matches 172 against 170).
+_LEVERAGE_MEAN_MULTIPLE = 6.0
+
 #: Inlier shares over which :func:`_mixture_weights` maximizes the likelihood.
 _EPS_GRID = np.linspace(0.02, 0.98, 25)[:, None]
 
@@ -656,7 +670,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                            max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 24, max_leverage: float = 0.5,
-                           max_pruned: int = 10, final_iter: int = 200,
+                           max_pruned: int = 10, final_iter: int = 200, fit_threshold: float | None = None,
                            noise: str = "both", robust: bool = True) -> RelativePoseEstimate | Any:
     """Relative pose of two calibrated linear cameras from pixel matches with noise and outliers (one call).
 
@@ -678,20 +692,30 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        root is near the best motion when that one is right), the third batch uses all the starts (it finds the
        right motion when the best is not).
        Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
-       motion) is locally optimized (two rounds of Sampson least squares, 8 iterations each, on at most 300 of
-       its inliers drawn at random, re-selected), and the best optimum is kept; so are the 3 best distinct
+       motion or of an optimum kept below) is locally optimized (two rounds of Sampson least squares, 8
+       iterations each, on at most 300 of its inliers drawn at random, re-selected), and the best optimum is
+       kept; so are the 3 best distinct
        optima, each refined briefly by step 2 (2 rounds of 30 iterations; the lowest truncated cost wins and is
        refined to its fixed point: on weakly metric pairs the best optimum of step 1 can lie in a wrong basin
        that step 2 shows to be worse). With ``solver="essential"`` the
        samples are 15-match (``k k' - 1``) calibrated essential matrices instead, and the motion is found by
        :func:`relative_pose` from 8 random starts on their consensus set (slower: many more samples).
-    2. **Refinement to a fixed point**: the inliers (Sampson below the threshold *and* in front) are
-       re-selected at the current motion and Levenberg-Marquardt on the Sampson distances of the inliers
+    2. **Refinement to a fixed point**: the fitting set (Sampson below ``fit_threshold``, by default 2/3 of
+       the threshold, i.e. 2 sigma, *and* in front) is re-selected at the current motion and
+       Levenberg-Marquardt on the Sampson distances of that set
        only (:func:`refine_sampson`, as :func:`relative_pose` with ``ray_stage=False``, up to ``final_iter``
        iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the inlier set
        no longer changes (at most ``max_rounds``, or until two rounds in a row lowered the best MSAC score by
-       less than 1 ppm; that best is kept); outliers never enter a cost.
-    3. **Leverage**: while an inlier has a leverage :func:`sampson_leverage` above ``max_leverage`` (the
+       less than 1 ppm; that best is kept); outliers never enter a cost. The fitting set is narrower than the
+       threshold because the near misses that fall inside the threshold (below) spread over it while the true
+       matches' residuals fall off as a Gaussian: the band from 2 to 3 sigma holds about a third of those near
+       misses and 4 % of the true matches, and with it in the fit a motion along a flat valley that takes in
+       more near misses looked better (tuning trials at 40 % outliers: 170 of 216 against 162 passed). The
+       reported inliers are still those below ``residual_threshold``.
+    3. **Leverage**: while a match of the fitting set has a leverage :func:`sampson_leverage` above
+       ``max_leverage`` and above 6 times the mean leverage ``k / n`` (``k = 6`` parameters, 5 with an
+       orthographic camera; ``n`` matches fitted: with 30 matches true ones reach 0.5, and leaving out the one
+       that pins a flat direction wrecked the fit) (the
        fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
        the true matches stay below 0.3), the most influential one is left out of the fit for good
@@ -704,7 +728,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        rate of the matches paired at random): Sampson least squares on the matches in front weighted by each
        one's posterior probability of being an inlier (:func:`_mixture_weights`), the weights re-computed
        from each result, until the rotation moves by less than 1e-4 degrees (at most 8 rounds of 30
-       iterations). With few outliers the weights are near 1: it ends where step 2 did.
+       iterations). It weighs every inlier below the threshold, so with few outliers (weights near 1) it
+       ends near the least squares on all of them, about where step 2 ends with ``fit_threshold`` equal to the
+       threshold. A fit that keeps fewer than 80 % of the inliers it started from is a falsy result.
     5. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
        front by the *strict* test (no tolerance, below), steps 1-4 run again with the strict test.
@@ -763,11 +789,15 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
     max_leverage : float
-        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: nothing is left out).
+        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: nothing is left out); the bound
+        used is at least 6 times the mean leverage ``k / n``.
     max_pruned : int
         At most this many matches left out for their leverage.
     final_iter : int
         Iterations of each Levenberg-Marquardt run of step 2.
+    fit_threshold : float, optional
+        Step 2's (and step 3's) fitting set: the matches with a Sampson distance below it (default
+        ``2/3 * residual_threshold``: 2 sigma for a 3-sigma threshold; at most ``residual_threshold``).
     noise : {"both", "image1"}
         Which images carry the pixel noise (see above).
     robust : bool
@@ -781,7 +811,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         stopping rule held for the inlier ratio it found (``no confident motion``), or the best motion
         explains hardly more matches than it does of the same pixels paired at random (``no motion stands
         out``: ``count < c + 4 sqrt(c) + k``, ``c`` the mean count over 3 fixed random pairings, ``k`` the
-        sample size).
+        sample size), or step 4's reweighted fit keeps fewer than 80 % of the inliers of the motion it started
+        from (``no stable motion``: the matches do not hold that motion in place).
 
     Examples
     --------
@@ -822,6 +853,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     if not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
+    number = (int, float, np.floating, np.integer)
+    if fit_threshold is not None and (isinstance(fit_threshold, bool) or not (
+            isinstance(fit_threshold, number) and 0 < fit_threshold <= residual_threshold)):
+        return EstimationFailure(f"`fit_threshold`: expected a number of pixels in (0, residual_threshold = "
+                                 f"{residual_threshold!r}], or None for 2/3 of it, got {fit_threshold!r}")
     p0, p1 = _check_pixels("px0", px0), _check_pixels("px1", px1)
     for p in (p0, p1):
         if isinstance(p, str):
@@ -844,6 +880,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     P0 = cam0_local.inverse_projection_matrix()
     P1 = cam1_local.inverse_projection_matrix()
     thr = float(residual_threshold)
+    fit = thr * _FIT_SHARE if fit_threshold is None else float(fit_threshold)
     # cheirality tolerance: the angle by which half the threshold (~1.5 sigma) turns the rays of both images
     tol = np.hypot(_pixel_angle(cam0_local, p0, d0, thr / 2), _pixel_angle(cam1_local, p1, d1, thr / 2))
     if rotations is None:
@@ -891,7 +928,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 j = cand[np.argmin(cost[cand])]
                 model, mask, sc = Model(Rs[j], ts[j], P0, P1), r[j] < thr, -float(cost[j])
                 lo_done = False
-                if (len(raw_top) < local_top or sc > raw_top[0]) and not _same_motion(model, best_model):
+                # (a sample within 1 degree of a motion already optimized would end there: skipped, as with the
+                # best one; on the tuning trials this kept every result and saved 7-9 % of the time)
+                if (len(raw_top) < local_top or sc > raw_top[0]) and not _same_motion(model, best_model) and \
+                        not any(_same_motion(model, m) for _, m in pool):
                     # LO-RANSAC: optimize every sample among the `local_top` best samples so far
                     heapq.heappush(raw_top, sc)
                     if len(raw_top) > local_top:
@@ -923,13 +963,15 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         return best_model, [m for _, m in pool if m is not best_model]
 
     def msac_of(model: GeneralizedEpipolarModel, tol: np.ndarray,
-                excluded: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-        """Inlier mask (Sampson below the threshold, in front, not excluded) and the truncated cost."""
+                excluded: np.ndarray | None = None, level: float | None = None) -> tuple[np.ndarray, float]:
+        """Inlier mask (Sampson below ``level``, default the threshold, in front, not excluded) and the truncated
+        cost ``sum(min(r, level)^2)``."""
+        lv = thr if level is None else level
         r = residuals_of(model.R[None], np.asarray(model.t, dtype=np.float64)[None], tol)[0]
-        inl = r < thr
+        inl = r < lv
         if excluded is not None:
             inl &= ~excluded
-        return inl, float(np.sum(np.where(inl, r, thr) ** 2))
+        return inl, float(np.sum(np.where(inl, r, lv) ** 2))
 
     def attempt(tol: np.ndarray) -> RelativePoseEstimate | EstimationFailure:
         """RANSAC and refinement with the cheirality tolerance ``tol`` (per match, radians)."""
@@ -943,9 +985,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
         excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
 
-        def msac(model: GeneralizedEpipolarModel) -> tuple[np.ndarray, float]:
-            """Inlier mask (Sampson below the threshold, in front) and the truncated cost sum(min(r^2, thr^2))."""
-            return msac_of(model, tol, excluded)
+        def msac(model: GeneralizedEpipolarModel, level: float | None = None) -> tuple[np.ndarray, float]:
+            """Inlier mask (Sampson below ``level``, default the threshold, in front) and the truncated cost
+            sum(min(r, level)^2)."""
+            return msac_of(model, tol, excluded, level)
 
         def local(model: GeneralizedEpipolarModel) -> Any:
             """LO step: two rounds of Sampson least squares on the inliers (in front) re-selected each time, on
@@ -1017,14 +1060,14 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                         ) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
             """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept), or
             until two rounds in a row did not lower that cost (an inlier set that oscillates)."""
-            inl, cost = msac(model)
+            inl, cost = msac(model, fit)
             best = (cost, model, inl)
             rounds, stale = 0, 0
             for rounds in range(1, rounds_at_most + 1):  # noqa: B007 - reported in the result
                 if inl.sum() < 6:
                     break
                 cand = polish(model, inl, iters)
-                new, c = msac(cand)
+                new, c = msac(cand, fit)
                 stale = 0 if c < best[0] * (1 - 1e-6) else stale + 1
                 if c <= best[0]:
                     best = (c, cand, new)
@@ -1041,18 +1084,27 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         model, inl, rounds = fixed_point(model)
         # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
         # confirms it: refine without it (it stays out), until no inlier has such leverage
-        # at most 5 % of the inliers (with few matches, leverages are high for true matches too: mean 6 / n)
+        # at most 5 % of the inliers, and only above 6x the mean leverage k / n (with few matches, leverages are
+        # high for true matches too)
         for _ in range(min(max_pruned, int(inl.sum()) // 20)):
             if inl.sum() <= 12:
                 break
             lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
-            if lev.max() <= max_leverage:
+            if lev.max() <= max(max_leverage, _LEVERAGE_MEAN_MULTIPLE * Model.min_samples / int(inl.sum())):
                 break
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
             model, inl, more = fixed_point(model)
             rounds += more
+        inl = msac(model)[0]  # the inliers (below the threshold), not the fitting set
         if robust and inl.sum() > 12:
-            model, inl = reweighted(model)
+            em, em_inl = reweighted(model)
+            # the reweighting moves a motion that the matches determine little; one that it pulls away from
+            # most of its inliers (seen on a two-slit pair whose motion was 5 degrees off) is not determined
+            if em_inl.sum() < 0.8 * inl.sum():
+                return EstimationFailure(
+                    f"no stable motion: the best one explains {int(inl.sum())} of {len(p0)} matches, but its "
+                    f"reweighted fit (step 4) keeps only {int(em_inl.sum())} of them")
+            model, inl = em, em_inl
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
