@@ -25,8 +25,9 @@ Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 
 * **ceiling** (not an estimator): the oracle's least squares from the true motion on the matches whose
   symmetric Sampson distance *there* is below the threshold, near misses inside it included (no thresholded
-  estimator can tell those from true matches). Its success rate bounds what a thresholded estimator reaches
-  with that criterion: with near misses, below 100 % (the oracle knows which matches are wrong).
+  estimator can tell those from true matches). Its success rate roughly bounds what a thresholded estimator
+  reaches with that criterion: with near misses, below 100 % (the oracle knows which matches are wrong); not a
+  strict bound (``estimate_relative_pose`` fits the matches below 2/3 of the threshold, and can beat it).
 
 Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation error <= 2x the oracle's + 0.05
 (with an orthographic camera, the translation error is measured orthogonal to the unobservable direction, and

@@ -5,8 +5,8 @@ Run: ``nice -n 10 .venv/bin/python benchmarks/relpose_failures.py [--trials 6] [
 [--fracs 0.4]`` (the options of ``bench_relpose.py``: the same seeds give the same problems; develop on seeds
 below 2000, never on the held-out 10000+ and 20000+). For each trial that misses the success criterion of
 ``bench_relpose.py``, the estimator's own final stage is run from the *true* motion (the fixed point of Sampson
-least squares on the re-selected inliers, then the reweighting of step 4, as in ``estimate_relative_pose``;
-the leverage step is left out) and the failure gets one class:
+least squares on the re-selected matches below 2/3 of the threshold, then the reweighting of step 4, as in
+``estimate_relative_pose``; the leverage step is left out) and the failure gets one class:
 
 * **falsy**: a falsy result (its message is printed);
 * **ceiling**: least squares from the truth on the matches inside the threshold at the truth (near misses
@@ -52,13 +52,14 @@ def final_stage(c0, c1, px0, px1, R, t, thr, tol):
     """The estimator's steps 2 and 4 from ``(R, t)``: returns ``(R, t, truncated cost)``."""
     P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
     gauge = (rp._ortho_direction(c0), rp._ortho_direction(c1))
-    inl = residuals(c0, c1, px0, px1, R, t, tol) < thr
+    fit = thr * rp._FIT_SHARE  # the estimator's default fitting set (fit_threshold)
+    inl = residuals(c0, c1, px0, px1, R, t, tol) < fit
     for _ in range(10):
         if inl.sum() < 6:
             break
         R, t, _ = refine_sampson(P0, P1, px0[inl], px1[inl], R, t, t_floor=0.1, max_iter=200, symmetric=True,
                                  gauge=gauge)
-        new = residuals(c0, c1, px0, px1, R, t, tol) < thr
+        new = residuals(c0, c1, px0, px1, R, t, tol) < fit
         if np.array_equal(new, inl):
             break
         inl = new
