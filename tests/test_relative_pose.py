@@ -173,6 +173,10 @@ def test_bad_options_are_refused_with_the_choices():
     c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 1, n=40)
     assert "'6pt', 'essential'" in estimate_relative_pose(c0, c1l, p0, p1, solver="7pt").message
     assert "residual_threshold" in estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=-1).message
+    for bad in ("3", None, True, [3.0]):  # not numbers: a falsy result naming the argument, no TypeError
+        res = estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=bad)
+        assert not res and res.message.startswith("`residual_threshold`: expected a positive number") and \
+            repr(bad) in res.message
     assert "cam1_local" in estimate_relative_pose(c0, "cam", p0, p1).message
     assert "max_leverage" in estimate_relative_pose(c0, c1l, p0, p1, max_leverage=0).message
     assert "final_iter" in estimate_relative_pose(c0, c1l, p0, p1, final_iter=0).message

@@ -704,7 +704,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        the threshold, i.e. 2 sigma, *and* in front) is re-selected at the current motion and
        Levenberg-Marquardt on the Sampson distances of that set
        only (:func:`refine_sampson`, as :func:`relative_pose` with ``ray_stage=False``, up to ``final_iter``
-       iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the inlier set
+       iterations: the valleys of weakly metric pairs are flat) is restarted from it, until the fitting set
        no longer changes (at most ``max_rounds``, or until two rounds in a row lowered the best MSAC score by
        less than 1 ppm; that best is kept); outliers never enter a cost. The fitting set is narrower than the
        threshold because the near misses that fall inside the threshold (below) spread over it while the true
@@ -715,11 +715,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     3. **Leverage**: while a match of the fitting set has a leverage :func:`sampson_leverage` above
        ``max_leverage`` and above 6 times the mean leverage ``k / n`` (``k = 6`` parameters, 5 with an
        orthographic camera; ``n`` matches fitted: with 30 matches true ones reach 0.5, and leaving out the one
-       that pins a flat direction wrecked the fit) (the
+       that pins a flat direction wrecked the fit; so below about 72 fitted matches ``max_leverage`` has no
+       effect, and with 36 or fewer nothing is left out) (the
        fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
        the true matches stay below 0.3), the most influential one is left out of the fit for good
-       (``left_out``) and step 2 runs again (at most ``max_pruned`` times).
+       (``left_out``) and step 2 runs again (at most ``max_pruned`` times and 5 % of the fitting set).
     4. **Reweighting** (``robust=True``): the hard threshold keeps the near misses that fall inside it (wrong
        matches a few pixels off: 3-27 % of the matches inside the threshold at the true motion in the 1-2 px /
        40 % outlier failures of ``benchmarks/bench_relpose.py`` on tuning seeds), and their residuals of
@@ -741,7 +742,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     the symmetric Sampson distance ``|q| / sqrt(|grad_u0 q|^2 + |grad_u1 q|^2)`` of a match, its first-order
     distance in pixels to the epipolar variety in the joint image space (``q = lift(u0) F lift(u1)``), the
     first-order maximum-likelihood criterion for isotropic Gaussian noise of the same sigma in both images; so
-    the final stage (step 2's last Levenberg-Marquardt run on the inliers) minimizes that criterion. It costs
+    the final stage (step 4's weighted least squares, or step 2's last run with ``robust=False``) minimizes
+    that criterion. It costs
     one more conic per match than the one-sided distance (1.7-2.2x its time per evaluation). ``noise="image1"`` keeps
     the distance of ``px1`` to the epipolar conic of ``px0`` (the maximum-likelihood criterion when image 0's
     pixels are exact). With matches from images of different resolutions, the symmetric distance is smaller
@@ -850,14 +852,16 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     for name, value in (("max_pruned", max_pruned), ("final_iter", final_iter)):
         if not isinstance(value, (int, np.integer)) or value < (name == "final_iter"):
             return EstimationFailure(f"`{name}`: expected an integer >= {int(name == 'final_iter')}, got {value!r}")
-    if not (np.isfinite(residual_threshold) and residual_threshold > 0):
+    if isinstance(residual_threshold, bool) or not isinstance(residual_threshold, (int, float, np.floating,
+                                                                                  np.integer)) \
+            or not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
     number = (int, float, np.floating, np.integer)
     if fit_threshold is not None and (isinstance(fit_threshold, bool) or not (
             isinstance(fit_threshold, number) and 0 < fit_threshold <= residual_threshold)):
         return EstimationFailure(f"`fit_threshold`: expected a number of pixels in (0, residual_threshold = "
-                                 f"{residual_threshold!r}], or None for 2/3 of it, got {fit_threshold!r}")
+                                 f"{float(residual_threshold):g}], or None for 2/3 of it, got {fit_threshold!r}")
     p0, p1 = _check_pixels("px0", px0), _check_pixels("px1", px1)
     for p in (p0, p1):
         if isinstance(p, str):
