@@ -692,8 +692,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        root is near the best motion when that one is right), the third batch uses all the starts (it finds the
        right motion when the best is not).
        Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
-       motion or of an optimum kept below, and not one whose inliers, all but 1 %, are those of a motion already
-       optimized) is locally optimized (two rounds of Sampson least squares, 8
+       motion or of an optimum kept below) is locally optimized (two rounds of Sampson least squares, 8
        iterations each, on at most 300 of its inliers drawn at random, re-selected), and the best optimum is
        kept; so are the 3 best distinct
        optima, each refined briefly by step 2 (2 rounds of 30 iterations; the lowest truncated cost wins and is
@@ -909,7 +908,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         """LO-RANSAC of step 1 (the protocol of :func:`cameras.epipolar.ransac` with ``score="msac"``), the
         samples solved ``batch`` at a time: every Newton start of every sample of a batch in one array."""
         k, n = Model.min_samples, len(p0)
-        best_sc, best_model, raw_top, pool, lo_masks = -np.inf, None, [], [], []
+        best_sc, best_model, raw_top, pool = -np.inf, None, [], []
         trials, needed = 0, max_trials
         while True:
             limit = min(max_trials, max(needed, min(min_trials, max_trials)))
@@ -933,13 +932,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 j = cand[np.argmin(cost[cand])]
                 model, mask, sc = Model(Rs[j], ts[j], P0, P1), r[j] < thr, -float(cost[j])
                 lo_done = False
-                # a sample within 1 degree of a motion already optimized would end there, and so would one whose
-                # inliers (all but 1 %) are inliers of an optimum already found: skipped, as with the best one (on
-                # the tuning trials: 7-9 % and another 7 % less time at 0-20 % outliers, results kept but 2 + 2
-                # of 216 at 40 % outliers that changed both ways and 1 of 216 with 30 matches that was lost)
-                covered = any(int(np.sum(mask & ~lm)) <= 0.01 * int(mask.sum()) for lm in lo_masks)
+                # (a sample within 1 degree of a motion already optimized would end there: skipped, as with the
+                # best one; on the tuning trials this kept every result and saved 7-9 % of the time)
                 if (len(raw_top) < local_top or sc > raw_top[0]) and not _same_motion(model, best_model) and \
-                        not any(_same_motion(model, m) for _, m in pool) and not covered:
+                        not any(_same_motion(model, m) for _, m in pool):
                     # LO-RANSAC: optimize every sample among the `local_top` best samples so far
                     heapq.heappush(raw_top, sc)
                     if len(raw_top) > local_top:
@@ -947,7 +943,6 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                     lo = local(model)
                     lo_done = True
                     lo_mask, lo_cost = msac_of(lo, tol)
-                    lo_masks.append(lo_mask)
                     if -lo_cost >= sc:
                         model, mask, sc = lo, lo_mask, -lo_cost
                 if lo_done:
