@@ -667,7 +667,7 @@ def _check_pixels(name: str, px: Any) -> np.ndarray | str:
 
 def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike,
                            *, rng: Any = 0, residual_threshold: float = 1.5, solver: str = "6pt",
-                           max_trials: int = 5000, stop_probability: float = 0.999, max_rounds: int = 10,
+                           max_trials: int = 500, stop_probability: float = 0.999, max_rounds: int = 10,
                            rotations: tuple[np.ndarray, ...] | None = None,
                            local_top: int = 3, min_trials: int = 24, max_leverage: float = 0.5,
                            max_pruned: int = 10, final_iter: int = 200, fit_threshold: float | None = None,
@@ -774,7 +774,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         Inlier threshold in pixels (about 3 sigma of the pixel noise, at least 1).
     solver : {"6pt", "essential"}
     max_trials : int
-        At most this many RANSAC samples.
+        At most this many RANSAC samples (default 500: the stopping rule asks for 145 of them at 40 % outliers
+        and 439 at 50 %; with fewer inliers the result is ``no confident motion`` unless the stopping rule held,
+        so raise it for harder data. 5000, the default before, let the slowest call take 27x the median, 5.4 s,
+        on a held-out range of ``benchmarks/bench_relpose.py``; on its tuning trials 500 kept every success
+        but 1 of 540 and bounded the slowest call at 1.5 s).
     stop_probability : float
         Adaptive stopping: confidence that one all-inlier sample was drawn.
     max_rounds : int
