@@ -8,7 +8,12 @@ import numpy as np
 
 from .errors import CameraError
 
-__all__ = ["as_float_array", "as_vector", "as_positive_int", "describe"]
+__all__ = ["as_float_array", "as_vector", "as_positive_int", "describe", "is_number"]
+
+
+def is_number(value: Any) -> bool:
+    """Whether ``value`` is one real scalar (Python or NumPy int or float; ``bool`` and strings are not)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 def describe(value: Any) -> str:
@@ -52,7 +57,7 @@ def as_vector(name: str, value: Any, n: int = 3, *, nonzero: bool = False,
 
 def as_positive_int(name: str, value: Any, error: type[Exception] = CameraError) -> int:
     """A strictly positive integer (image sizes)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
+    if not is_number(value):
         raise error(f"`{name}`: expected a positive integer, got {describe(value)}")
     if not np.isfinite(value) or value != int(value) or int(value) <= 0:
         raise error(f"`{name}`: expected a positive integer, got {value!r}")

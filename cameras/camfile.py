@@ -15,6 +15,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser from PyPI (pyproject
     import tomli as tomllib
 
 from . import constructors as c
+from ._validate import is_number
 from .admissible import classify
 from .atomic import write_text_atomic
 from .camera import CAMERA_TYPES, LinearCamera
@@ -108,7 +109,7 @@ def _is_numeric(x: Any) -> bool:
         return all(_is_numeric(v) for v in x)
     if isinstance(x, np.ndarray):
         return x.dtype.kind in "iuf"
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+    return is_number(x)
 
 
 #: Largest image side of a camera file (Mitsuba's film sizes are 32-bit).

@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validate import is_number
 from ..camera import LinearCamera
 from ..errors import CameraError
 from .stereo import stereo_compatible
@@ -360,8 +361,7 @@ def rectify_quadrics(cam0: LinearCamera, cam1: LinearCamera, *, depth: float, wi
     """
     cam0 = _check_camera("cam0", cam0)
     cam1 = _check_camera("cam1", cam1)
-    if isinstance(depth, bool) or not isinstance(depth, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(depth) or depth <= 0:
+    if not is_number(depth) or not np.isfinite(depth) or depth <= 0:
         raise CameraError(f"`depth`: expected a positive distance in world units, got {depth!r}")
     W = cam0.width if width is None else width
     H = cam0.height if height is None else height

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validate import is_number
 from ..camera import LinearCamera
 from ..projection import lift
 from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
@@ -856,14 +857,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     for name, value in (("max_pruned", max_pruned), ("final_iter", final_iter)):
         if not isinstance(value, (int, np.integer)) or value < (name == "final_iter"):
             return EstimationFailure(f"`{name}`: expected an integer >= {int(name == 'final_iter')}, got {value!r}")
-    if isinstance(residual_threshold, bool) or not isinstance(residual_threshold, (int, float, np.floating,
-                                                                                  np.integer)) \
-            or not (np.isfinite(residual_threshold) and residual_threshold > 0):
+    if not is_number(residual_threshold) or not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
-    number = (int, float, np.floating, np.integer)
-    if fit_threshold is not None and (isinstance(fit_threshold, bool) or not (
-            isinstance(fit_threshold, number) and 0 < fit_threshold <= residual_threshold)):
+    if fit_threshold is not None and not (is_number(fit_threshold) and 0 < fit_threshold <= residual_threshold):
         return EstimationFailure(f"`fit_threshold`: expected a number of pixels in (0, residual_threshold = "
                                  f"{float(residual_threshold):g}], or None for 2/3 of it, got {fit_threshold!r}")
     p0, p1 = _check_pixels("px0", px0), _check_pixels("px1", px1)
@@ -1066,8 +1063,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
         def fixed_point(model: GeneralizedEpipolarModel, rounds_at_most: int = max_rounds, iters: int = final_iter,
                         ) -> tuple[GeneralizedEpipolarModel, np.ndarray, int]:
-            """Refinement on re-selected inliers until the set stops changing (the best truncated cost is kept), or
-            until two rounds in a row did not lower that cost (an inlier set that oscillates)."""
+            """Refinement on the re-selected fitting set (below ``fit``) until it stops changing (the best truncated
+            cost is kept), or until two rounds in a row did not lower that cost (a set that oscillates)."""
             inl, cost = msac(model, fit)
             best = (cost, model, inl)
             rounds, stale = 0, 0
@@ -1092,8 +1089,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         model, inl, rounds = fixed_point(model)
         # a match that the fit depends on alone (leverage above max_leverage) fits whatever its pixels, so nothing
         # confirms it: refine without it (it stays out), until no inlier has such leverage
-        # at most 5 % of the inliers, and only above 6x the mean leverage k / n (with few matches, leverages are
-        # high for true matches too)
+        # at most 5 % of the fitting set, and only above 6x the mean leverage k / n (with few matches, leverages
+        # are high for true matches too)
         for _ in range(min(max_pruned, int(inl.sum()) // 20)):
             if inl.sum() <= 12:
                 break

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validate import is_number
 from ..camera import LinearCamera
 from ..errors import CameraError
 from ..lines import join
@@ -91,7 +92,7 @@ def _check_camera(name: str, cam: Any) -> LinearCamera:
 
 
 def _check_rtol(rtol: Any) -> float:
-    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.integer, np.floating)):
+    if not is_number(rtol):
         raise TypeError(f"`rtol`: expected a float in (0, 0.1), got {type(rtol).__name__} {rtol!r}")
     if not np.isfinite(rtol) or not 0 < rtol < 0.1:
         raise CameraError(f"`rtol`: expected a relative tolerance in (0, 0.1), got {rtol!r}")
@@ -662,7 +663,7 @@ class RectifiedPair:
             ``scale1`` not a positive finite number or ``shift`` not finite.
         """
         for nm, v in (("scale1", scale1), ("shift", shift)):
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            if not is_number(v) or not np.isfinite(v):
                 raise CameraError(f"`{nm}`: expected a finite number, got {v!r}")
         if scale1 <= 0:
             raise CameraError(f"`scale1`: expected a positive column scale, got {scale1!r}")
@@ -984,7 +985,7 @@ def stereo_partner(cam: LinearCamera, baseline: float, *, direction: ArrayLike |
         outside :data:`MIXED_PARTNER_KINDS`, two pinholes, lines that are not parallel, or a ``direction``.
     """
     cam = _check_camera("cam", cam)
-    if isinstance(baseline, bool) or not isinstance(baseline, (int, float, np.integer, np.floating)):
+    if not is_number(baseline):
         raise TypeError(f"`baseline`: expected a number of world units, got {type(baseline).__name__} {baseline!r}")
     if not np.isfinite(baseline) or baseline == 0:
         raise CameraError(f"`baseline`: expected a finite non-zero length, got {baseline!r}")
