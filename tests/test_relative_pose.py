@@ -173,6 +173,12 @@ def test_bad_options_are_refused_with_the_choices():
     c0, c1l, T, p0, p1, *_ = _matches("two-slit", "pencil", 1, n=40)
     assert "'6pt', 'essential'" in estimate_relative_pose(c0, c1l, p0, p1, solver="7pt").message
     assert "residual_threshold" in estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=-1).message
+    for name, bad, want in (("max_leverage", "x", "a positive number"), ("stop_probability", "a", "in (0, 1)"),
+                            ("stop_probability", 1.0, "in (0, 1)"), ("max_trials", "5", "an integer >= 1"),
+                            ("min_trials", None, "an integer >= 0"), ("max_rounds", "3", "an integer >= 0"),
+                            ("local_top", 0, "an integer >= 1"), ("max_pruned", True, "an integer >= 0")):
+        res = estimate_relative_pose(c0, c1l, p0, p1, **{name: bad})  # each raised a TypeError or was taken
+        assert not res and res.message.startswith(f"`{name}`: expected") and want in res.message, (name, res)
     for bad in ("3", None, True, [3.0]):  # not numbers: a falsy result naming the argument, no TypeError
         res = estimate_relative_pose(c0, c1l, p0, p1, residual_threshold=bad)
         assert not res and res.message.startswith("`residual_threshold`: expected a positive number") and \

@@ -851,12 +851,16 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         return EstimationFailure(f"`robust`: expected True or False, got {robust!r}")
     if solver not in ("6pt", "essential"):
         return EstimationFailure(f"`solver`: expected one of '6pt', 'essential', got {solver!r}")
-    if not (np.isfinite(max_leverage) and max_leverage > 0):
+    if not (is_number(max_leverage) and np.isfinite(max_leverage) and max_leverage > 0):
         return EstimationFailure(f"`max_leverage`: expected a positive number (1 or more: no match left out), got "
                                  f"{max_leverage!r}")
-    for name, value in (("max_pruned", max_pruned), ("final_iter", final_iter)):
-        if not isinstance(value, (int, np.integer)) or value < (name == "final_iter"):
-            return EstimationFailure(f"`{name}`: expected an integer >= {int(name == 'final_iter')}, got {value!r}")
+    if not (is_number(stop_probability) and 0 < stop_probability < 1):
+        return EstimationFailure(f"`stop_probability`: expected a number in (0, 1), got {stop_probability!r}")
+    for name, value, least in (("max_pruned", max_pruned, 0), ("final_iter", final_iter, 1),
+                               ("max_trials", max_trials, 1), ("min_trials", min_trials, 0),
+                               ("max_rounds", max_rounds, 0), ("local_top", local_top, 1)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
+            return EstimationFailure(f"`{name}`: expected an integer >= {least}, got {value!r}")
     if not is_number(residual_threshold) or not (np.isfinite(residual_threshold) and residual_threshold > 0):
         return EstimationFailure(f"`residual_threshold`: expected a positive number of pixels, got "
                                  f"{residual_threshold!r}")
