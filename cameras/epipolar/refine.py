@@ -44,6 +44,11 @@ def _rotation(r: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
 
 
+#: The forward-difference step of :func:`refine_sampson`'s Jacobian and its six rotations (the identity for the
+#: three translation steps), computed once: Rodrigues' formula per iterate cost a tenth of a refinement.
+_JAC_STEP = 1e-7
+_JAC_ROTATIONS = np.stack([_rotation(st[:3]) for st in np.eye(6) * _JAC_STEP])
+
 def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
                   starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
                   refine: bool = True, robust_scale: float | None = None, ray_stage: bool = True,
@@ -348,7 +353,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         Half the sum of squared residuals.
     """
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
-    h = 1e-7
+    h = _JAC_STEP
     eye = np.eye(6) * h
     sw = None if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64))
     if symmetric:
@@ -373,8 +378,9 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         g = np.broadcast_to(g1, ts.shape) if g1 is not None else Rs @ g0
         return ts - np.einsum("ki,ki->k", ts, g)[:, None] * g
 
-    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
+    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray,
+              rotations: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        Rs = np.stack([_rotation(st[:3]) for st in steps]) @ R if rotations is None else rotations @ R
         return Rs, canonical(Rs, t + steps[:, 3:])
 
     t = canonical(R[None], t[None])[0]
@@ -383,7 +389,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(max_iter):
-        Rs, ts = poses(R, t, eye)
+        Rs, ts = poses(R, t, eye, _JAC_ROTATIONS)
         J = ((residuals(_pose_fundamentals(P0, P1, Rs, ts)) - r) / h).T  # (N, 6)
         A, g = J.T @ J, J.T @ r
         improved = False
