@@ -49,6 +49,7 @@ def _rotation(r: np.ndarray) -> np.ndarray:
 _JAC_STEP = 1e-7
 _JAC_ROTATIONS = np.stack([_rotation(st[:3]) for st in np.eye(6) * _JAC_STEP])
 
+
 def relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, px0: ArrayLike, px1: ArrayLike, *,
                   starts: int = 24, rng: Any = 0, init: RelativePose | None = None,
                   refine: bool = True, robust_scale: float | None = None, ray_stage: bool = True,
