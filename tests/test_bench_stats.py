@@ -1,0 +1,61 @@
+"""benchmarks/relpose_stats.py: the verdicts and tests it reports on issue 23's targets."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+import relpose_stats  # noqa: E402
+
+
+def _row(pair, sigma, frac, ok_lc, ok_pl, cpu_lc=0.2, cpu_pl=0.2, **kw):
+    return dict(pair=pair, n=100, sigma=sigma, frac=frac, ok_lc=ok_lc, ok_pl=ok_pl, ok_ceil=True, cpu_lc=cpu_lc,
+                cpu_pl=cpu_pl, back=kw.get("back", False), msg=kw.get("msg", ""))
+
+
+def test_wilson_interval_matches_the_closed_form():
+    # Wilson's score interval, z = 1.959964: (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)
+    k, n, z = 18, 20, 1.959964
+    p = k / n
+    centre, half = p + z * z / (2 * n), z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    lo, hi = relpose_stats.wilson(k, n)
+    assert lo == pytest.approx((centre - half) / (1 + z * z / n), abs=1e-6)
+    assert hi == pytest.approx((centre + half) / (1 + z * z / n), abs=1e-6)
+
+
+@pytest.mark.parametrize("k, n, expected", [
+    (20, 20, "met"),    # 100 % >= 95 %
+    (18, 20, "open"),   # 90 %, interval [70 %, 97 %]: not told apart from 95 %
+    (60, 80, "miss"),   # 75 %, interval [65 %, 83 %]: below 95 % as a whole
+])
+def test_verdict_reads_a_miss_only_when_the_whole_interval_is_below(k, n, expected):
+    rows = [_row("a/b", 1.0, 0.4, i < k, False) for i in range(n)]
+    assert relpose_stats.verdict(rows, 0.95) == expected
+
+
+def test_report_on_pooled_files(tmp_path):
+    # pair a/b: lincam alone passes 6 trials, PoseLib+S alone none: exact two-sided binomial p = 2 / 2^6 = 0.03125
+    a = [_row("a/b", 0.5, 0.0, True, i >= 6, cpu_lc=0.1, cpu_pl=0.2) for i in range(10)]
+    # pair c/d: PoseLib+S alone passes 2, lincam alone none (p = 0.5), and one slow call
+    b = [_row("c/d", 2.0, 0.4, i >= 2, True, cpu_lc=2.0 if i == 9 else 0.1, cpu_pl=0.2) for i in range(10)]
+    fa, fb = tmp_path / "a.json", tmp_path / "b.json"
+    fa.write_text(json.dumps(a))
+    fb.write_text(json.dumps(b))
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "relpose_stats.py"), str(fa), str(fb)],
+                         capture_output=True, text=True, check=True).stdout
+    assert "20 trials from 2 file(s)" in out
+    assert "a/b                          6 /   0   p = 0.0312" in out
+    assert "c/d                          0 /   2   p = 0.5  PoseLib+S ahead" in out
+    # the median time ratio on the 10 trials at 0 % outliers: 0.1 s / 0.2 s
+    assert "0.100 s / 0.200 s = 0.50" in out
+    # b.json's slowest call: 2.0 s over its median of 0.1 s
+    assert "b.json: 20.0x (2.00 s, c/d n=100 out=40%)" in out
+    # 2 px / 40 %: 8 of 10 against 85 %, interval [49 %, 94 %]: open
+    assert "2 px / 40 %, all pairs:   8/10   80% [ 49%,  94%] ceiling 100%, 85 %: open" in out
