@@ -35,8 +35,9 @@ relative to the true ``t``'s part there). A pose is **backwards** when fewer tha
 triangulate in front of both retinas. A falsy result counts as a failure (not backwards). Per pair: success
 rate of lincam and PoseLib+S, backwards count, median / max CPU time (s, ``time.process_time``: the machine this
 was measured on was shared, wall clock ran 3-5x the CPU time); then success by noise, outlier rate and match count
-over all pairs, and the totals (with wall-clock medians). A problem whose two views share no scene (two narrow
-views) is redrawn with another seed (counted).
+over all pairs, and the totals (with wall-clock medians). ``--json`` writes the rows; ``benchmarks/relpose_stats.py``
+checks one or more such files against issue 23's targets with their uncertainty. A problem whose two views share
+no scene (two narrow views) is redrawn with another seed (counted).
 """
 
 from __future__ import annotations
