@@ -252,21 +252,17 @@ def _symmetric_sampson_batch(F: np.ndarray, lift0: np.ndarray, px0: np.ndarray, 
     4D space of ``(px0, px1)``, so this is the first-order distance of the match to it: the maximum-likelihood
     criterion (to first order) for isotropic Gaussian noise of the same sigma in both images.
     """
-    K, n = len(F), len(px0)
-    c1 = (lift0 @ F).reshape(-1, 6)  # conic in u1 of each u0 (matrix products: many times faster than einsum)
-    c0 = (lift1 @ np.swapaxes(F, 1, 2)).reshape(-1, 6)  # conic in u0 of each u1
-    u0 = np.broadcast_to(px0, (K,) + px0.shape).reshape(-1, 2)
-    u1 = np.broadcast_to(px1, (K,) + px1.shape).reshape(-1, 2)
-    q, g1x, g1y = _conic_terms(c1, u1)
-    _, g0x, g0y = _conic_terms(c0, u0)
-    return (q / np.maximum(np.sqrt(g0x * g0x + g0y * g0y + g1x * g1x + g1y * g1y), 1e-300)).reshape(K, n)
-
-
-def _conic_terms(c: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Value and gradient at pixels ``p`` (M, 2) of conics ``c . lift(x, y, 1)`` (M, 6)."""
-    x, y = p[:, 0], p[:, 1]
-    q = c[:, 0] * x * x + c[:, 1] * x * y + c[:, 2] * x + c[:, 3] * y * y + c[:, 4] * y + c[:, 5]
-    return q, 2 * c[:, 0] * x + c[:, 1] * y + c[:, 2], c[:, 1] * x + 2 * c[:, 3] * y + c[:, 4]
+    # the conics as (K, 6, N) rows: each coefficient over the matches is contiguous (a third less time than
+    # (K * N, 6) rows, whose columns are strided)
+    c1 = np.swapaxes(F, 1, 2) @ lift0.T  # conic in u1 of each u0
+    c0 = F @ lift1.T  # conic in u0 of each u1
+    x1, y1, x0, y0 = px1[:, 0], px1[:, 1], px0[:, 0], px0[:, 1]
+    q = (c1[:, 0] * x1 + c1[:, 1] * y1 + c1[:, 2]) * x1 + (c1[:, 3] * y1 + c1[:, 4]) * y1 + c1[:, 5]
+    g1x = 2 * c1[:, 0] * x1 + c1[:, 1] * y1 + c1[:, 2]
+    g1y = c1[:, 1] * x1 + 2 * c1[:, 3] * y1 + c1[:, 4]
+    g0x = 2 * c0[:, 0] * x0 + c0[:, 1] * y0 + c0[:, 2]
+    g0y = c0[:, 1] * x0 + 2 * c0[:, 3] * y0 + c0[:, 4]
+    return q / np.maximum(np.sqrt(g0x * g0x + g0y * g0y + g1x * g1x + g1y * g1y), 1e-300)
 
 
 def sampson_distances(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike,
