@@ -3,16 +3,20 @@
 Run: ``nice -n 10 .venv/bin/python benchmarks/bench_relpose.py --trials 12 --seed0 S --json rS.json`` for each
 held-out range ``S`` (10000, 20000, 30000), then ``.venv/bin/python benchmarks/relpose_stats.py r10000.json
 r20000.json r30000.json``. The trials of all files are pooled (each range is a sample of the same distribution);
-a success rate is given with its 95 % Wilson interval, so a rate below a target reads as a miss only when the
-whole interval lies below it (``miss``), and as not told apart from it otherwise (``open``). The comparisons:
+a success rate is given with its 95 % Wilson interval and a verdict against its target: ``met`` (the rate is at
+least the target; not a test: the interval may reach below it), ``open`` (below the target, but the interval reaches
+it: not told apart from it) or ``miss`` (the whole interval lies below the target). The comparisons:
 
 * **success**: per noise and outlier cell, and per kind pair over the cells up to 1 px / 40 %, lincam's rate
   against 95 % (up to 1 px / 40 %) or 85 % (2 px / 40 %); the ceiling's rate beside it (see ``bench_relpose.py``:
   a thresholded estimator roughly cannot pass where it does not);
 * **against PoseLib+S**, per kind pair: the trials only lincam passes and those only PoseLib+S passes, and the
-  exact two-sided binomial (McNemar) p-value of that split (small: the difference is not chance);
+  exact two-sided binomial (McNemar) p-value of that split (small: a split this uneven is unlikely by chance;
+  trials without a PoseLib+S run are left out);
 * **time**: per outlier rate, lincam's median CPU time over PoseLib+S's on the same trials, with a 95 % bootstrap
-  interval (2000 resamples of the trials); and per file the slowest call over that file's median.
+  interval (2000 paired resamples of the trials), over all pairs and without the pairs with an orthographic
+  camera (PoseLib+S's 6-ray solver finds no motion there and spends its 200 samples: its time there says little);
+  and per file the slowest call over that file's median.
 """
 
 from __future__ import annotations
@@ -43,12 +47,40 @@ def verdict(rows: list[dict], target: float) -> str:
     return "miss" if wilson(k, n)[1] < target else "open"
 
 
+def ratio_ci(lc: np.ndarray, pl: np.ndarray, rng: np.random.Generator, resamples: int = 2000,
+             ) -> tuple[float, float, float]:
+    """``median(lc) / median(pl)`` and its 95 % bootstrap interval (the trials resampled in pairs)."""
+    idx = rng.integers(0, len(lc), (resamples, len(lc)))
+    boot = np.median(lc[idx], axis=1) / np.median(pl[idx], axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return float(np.median(lc) / np.median(pl)), float(lo), float(hi)
+
+
+KEYS = ("pair", "n", "sigma", "frac", "ok_lc", "ok_pl", "ok_ceil", "cpu_lc", "cpu_pl", "back", "msg")
+
+
+def load(path: str, ap: argparse.ArgumentParser) -> list[dict]:
+    try:
+        with open(path) as fh:
+            rows = json.load(fh)
+    except (OSError, ValueError) as e:
+        ap.error(f"{path}: cannot read a JSON file ({e})")
+    if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
+        ap.error(f"{path}: expected a non-empty JSON list of rows written by bench_relpose.py --json")
+    missing = [k for k in KEYS if k not in rows[0]]
+    if missing:
+        ap.error(f"{path}: its rows lack {', '.join(missing)} (not written by bench_relpose.py --json?)")
+    for r in rows:
+        r["cpu_pl"] = float("nan") if r["cpu_pl"] is None else float(r["cpu_pl"])
+    return rows
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("json", nargs="+", help="row files written by bench_relpose.py --json")
     ap.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resampling; default 0")
     args = ap.parse_args()
-    files = [json.load(open(f)) for f in args.json]
+    files = [load(f, ap) for f in args.json]
     rows = [r for f in files for r in f]
     print(f"{len(rows)} trials from {len(files)} file(s): {', '.join(args.json)}\n")
 
@@ -63,7 +95,7 @@ def main() -> None:
             print(f"  sigma={s:<4} out={f:<4.0%} lincam {rate(sel)}   ceiling "
                   f"{np.mean([r['ok_ceil'] for r in sel]):4.0%}   {tail}")
 
-    pairs = sorted({r["pair"] for r in rows}, key=lambda p: [r["pair"] for r in rows].index(p))
+    pairs = list(dict.fromkeys(r["pair"] for r in rows))
     easy = [r for r in rows if r["sigma"] <= 1]
     print("\nper kind pair, up to 1 px / 40 %: lincam k/n rate [95 % interval], ceiling, 95 %: verdict")
     for p in pairs:
@@ -73,15 +105,20 @@ def main() -> None:
                   f"{verdict(sel, 0.95)}")
     hard = [r for r in rows if r["sigma"] > 1 and r["frac"] >= 0.4]
     if hard:
-        print(f"  2 px / 40 %, all pairs: {rate(hard)} ceiling {np.mean([r['ok_ceil'] for r in hard]):.0%}, "
+        label = "/".join(f"{s:g}" for s in sorted({r["sigma"] for r in hard}))
+        print(f"  {label} px / 40 %, all pairs: {rate(hard)} ceiling {np.mean([r['ok_ceil'] for r in hard]):.0%}, "
               f"85 %: {verdict(hard, 0.85)}")
 
-    have_pl = any(np.isfinite(r["cpu_pl"]) for r in rows)
-    if have_pl:
-        print("\nagainst PoseLib+S per kind pair (all trials): only lincam passes / only PoseLib+S passes, "
+    ran = [r for r in rows if np.isfinite(r["cpu_pl"])]
+    if not ran:
+        print("\nno PoseLib+S columns (bench_relpose.py --no-poselib, or poselib missing): comparisons skipped")
+    else:
+        print("\nagainst PoseLib+S per kind pair (the trials it ran on): only lincam passes / only PoseLib+S passes, "
               "McNemar p")
         for p in pairs:
-            sel = [r for r in rows if r["pair"] == p]
+            sel = [r for r in ran if r["pair"] == p]
+            if not sel:
+                continue
             a = sum(r["ok_lc"] and not r["ok_pl"] for r in sel)
             b = sum(r["ok_pl"] and not r["ok_lc"] for r in sel)
             pv = binomtest(a, a + b).pvalue if a + b else 1.0
@@ -89,15 +126,17 @@ def main() -> None:
             print(f"  {p:26s} {a:3d} / {b:3d}   p = {pv:.3g}{flag}")
 
         rng = np.random.default_rng(args.seed)
-        print("\nmedian CPU time, lincam / PoseLib+S on the same trials [95 % bootstrap interval]")
-        for f in sorted({r["frac"] for r in rows}):
-            sel = [r for r in rows if r["frac"] == f and np.isfinite(r["cpu_pl"])]
-            lc, pl = np.array([r["cpu_lc"] for r in sel]), np.array([r["cpu_pl"] for r in sel])
-            idx = rng.integers(0, len(sel), (2000, len(sel)))
-            boot = np.median(lc[idx], axis=1) / np.median(pl[idx], axis=1)
-            lo, hi = np.percentile(boot, [2.5, 97.5])
-            print(f"  out={f:<4.0%} {len(sel):4d} trials  {np.median(lc):.3f} s / {np.median(pl):.3f} s = "
-                  f"{np.median(lc) / np.median(pl):.2f} [{lo:.2f}, {hi:.2f}]  (target <= 1)")
+        print("\nmedian CPU time, lincam / PoseLib+S on the same trials [95 % bootstrap interval] (target <= 1)")
+        for label, keep in (("all pairs", lambda r: True),
+                            ("no orthographic camera", lambda r: "orthographic" not in r["pair"])):
+            for f in sorted({r["frac"] for r in ran}):
+                sel = [r for r in ran if r["frac"] == f and keep(r)]
+                if not sel:
+                    continue
+                lc, pl = np.array([r["cpu_lc"] for r in sel]), np.array([r["cpu_pl"] for r in sel])
+                q, lo, hi = ratio_ci(lc, pl, rng)
+                print(f"  {label:22s} out={f:<4.0%} {len(sel):4d} trials  {np.median(lc):.3f} s / "
+                      f"{np.median(pl):.3f} s = {q:.2f} [{lo:.2f}, {hi:.2f}]")
     print("\nslowest call over its file's median (target <= 10), backwards poses (target 0), falsy results")
     for name, f in zip(args.json, files):
         t = np.array([r["cpu_lc"] for r in f])

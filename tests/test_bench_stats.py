@@ -32,6 +32,7 @@ def test_wilson_interval_matches_the_closed_form():
 
 @pytest.mark.parametrize("k, n, expected", [
     (20, 20, "met"),    # 100 % >= 95 %
+    (19, 20, "met"),    # exactly 95 %: met (the target is "at least")
     (18, 20, "open"),   # 90 %, interval [70 %, 97 %]: not told apart from 95 %
     (60, 80, "miss"),   # 75 %, interval [65 %, 83 %]: below 95 % as a whole
 ])
@@ -40,22 +41,53 @@ def test_verdict_reads_a_miss_only_when_the_whole_interval_is_below(k, n, expect
     assert relpose_stats.verdict(rows, 0.95) == expected
 
 
+def test_ratio_interval_resamples_the_trials_in_pairs():
+    # lincam exactly half of PoseLib+S's time on every trial, the times themselves spread over 100x: a paired
+    # resampling keeps the ratio at 0.5 in every resample, an unpaired one would not
+    pl = np.geomspace(0.01, 1.0, 41)
+    q, lo, hi = relpose_stats.ratio_ci(0.5 * pl, pl, np.random.default_rng(0))
+    assert q == lo == hi == pytest.approx(0.5, rel=1e-12)
+    # and an interval that holds the ratio of medians when the trials differ
+    rng = np.random.default_rng(1)
+    lc, pl = rng.lognormal(0, 0.5, 200), rng.lognormal(0.2, 0.5, 200)
+    q, lo, hi = relpose_stats.ratio_ci(lc, pl, np.random.default_rng(0))
+    assert lo < q < hi and q == pytest.approx(np.median(lc) / np.median(pl))
+
+
+def test_bad_row_files_are_refused_with_the_file_named(tmp_path):
+    script = os.path.join(ROOT, "benchmarks", "relpose_stats.py")
+    empty, other = tmp_path / "empty.json", tmp_path / "other.json"
+    empty.write_text("[]")
+    other.write_text(json.dumps([{"pair": "a/b"}]))
+    for path, words in ((tmp_path / "missing.json", "cannot read"), (empty, "non-empty JSON list"),
+                        (other, "lack n, sigma")):
+        run = subprocess.run([sys.executable, script, str(path)], capture_output=True, text=True)
+        assert run.returncode == 2 and str(path) in run.stderr and words in run.stderr, run.stderr
+
+
 def test_report_on_pooled_files(tmp_path):
     # pair a/b: lincam alone passes 6 trials, PoseLib+S alone none: exact two-sided binomial p = 2 / 2^6 = 0.03125
     a = [_row("a/b", 0.5, 0.0, True, i >= 6, cpu_lc=0.1, cpu_pl=0.2) for i in range(10)]
     # pair c/d: PoseLib+S alone passes 2, lincam alone none (p = 0.5), and one slow call
     b = [_row("c/d", 2.0, 0.4, i >= 2, True, cpu_lc=2.0 if i == 9 else 0.1, cpu_pl=0.2) for i in range(10)]
+    b[3].update(back=True, msg="no motion stands out")
+    # a trial of c/d without a PoseLib+S run (NaN): left out of the comparison, not counted as its failure
+    b.append(_row("c/d", 2.0, 0.4, True, False, cpu_pl=float("nan")))
     fa, fb = tmp_path / "a.json", tmp_path / "b.json"
     fa.write_text(json.dumps(a))
     fb.write_text(json.dumps(b))
     out = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "relpose_stats.py"), str(fa), str(fb)],
                          capture_output=True, text=True, check=True).stdout
-    assert "20 trials from 2 file(s)" in out
+    assert "21 trials from 2 file(s)" in out
     assert "a/b                          6 /   0   p = 0.0312" in out
     assert "c/d                          0 /   2   p = 0.5  PoseLib+S ahead" in out
     # the median time ratio on the 10 trials at 0 % outliers: 0.1 s / 0.2 s
-    assert "0.100 s / 0.200 s = 0.50" in out
-    # b.json's slowest call: 2.0 s over its median of 0.1 s
-    assert "b.json: 20.0x (2.00 s, c/d n=100 out=40%)" in out
-    # 2 px / 40 %: 8 of 10 against 85 %, interval [49 %, 94 %]: open
-    assert "2 px / 40 %, all pairs:   8/10   80% [ 49%,  94%] ceiling 100%, 85 %: open" in out
+    assert "all pairs              out=0%     10 trials  0.100 s / 0.200 s = 0.50 [0.50, 0.50]" in out
+    # b.json's slowest call: 2.0 s over its median of 0.1 s, its backwards pose and falsy result
+    assert "b.json: 20.0x (2.00 s, c/d n=100 out=40%), backwards 1, falsy 1" in out
+    # 2 px / 40 %: 9 of 11 against 85 %, interval [52 %, 95 %]: open
+    assert "2 px / 40 %, all pairs:   9/11   82% [ 52%,  95%] ceiling 100%, 85 %: open" in out
+    # the cells: 0.5 px / 0 % (a/b) 10 of 10 against 95 %; 2 px / 40 % (c/d) against 85 %; per pair up to 1 px
+    assert "sigma=0.5  out=0%   lincam  10/10  100% [ 72%, 100%]   ceiling 100%   95%: met" in out
+    assert "sigma=2.0  out=40%  lincam   9/11   82% [ 52%,  95%]   ceiling 100%   85%: open" in out
+    assert "  a/b                         10/10  100% [ 72%, 100%]  ceiling 100%  met" in out
