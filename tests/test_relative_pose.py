@@ -349,3 +349,57 @@ def test_a_rectified_pair_reports_the_shared_line_as_a_gauge(kind):
 
     assert np.linalg.norm(off(res.t) - off(t_true)) < 1e-6  # and agrees off it
     assert np.degrees(np.arccos(np.clip((np.trace(res.R.T @ T[:3, :3]) - 1) / 2, -1, 1))) < 1e-4
+
+
+def test_algebraic_roots_of_an_exact_sample_hold_the_motion():
+    # PoseLib's generalized 6-point solver (all real roots at once) on 6 exact matches of a two-slit/pencil pair:
+    # the true motion is among the roots kept in front of the sample's cameras
+    from cameras.epipolar.relpose import _algebraic_roots
+
+    c0, c1l, T, p0, p1, _, _, _ = _matches("two-slit", "pencil", 3, n=40)
+    o0, d0 = c0.rays(p0[:6])
+    o1, d1 = c1l.rays(p1[:6])
+    Rs, ts, owner = _algebraic_roots(o0[None], d0[None], o1[None], d1[None], np.zeros((1, 6)))
+    assert len(Rs) >= 1 and np.all(owner == 0)
+    err = [_rot_err(R, T[:3, :3]) + np.linalg.norm(t - T[:3, 3]) for R, t in zip(Rs, ts)]
+    assert min(err) < 1e-6
+
+
+def test_samples_without_a_local_root_are_solved_algebraically(monkeypatch):
+    # the local 6-match solver (Newton from the starting rotations) finds no root on some pairs (a nearly central
+    # camera with a large baseline: spurious exact roots of the minimal system catch every start more than a few
+    # degrees off); such a batch, while RANSAC has no motion, goes to the algebraic solver. Made to find none
+    # here, the estimate still holds
+    import cameras.epipolar.relpose as rp
+
+    real = rp.GeneralizedEpipolarModel.for_cameras.__func__
+    calls = {"local": 0, "algebraic": 0}
+
+    def no_local_roots(cls, *a, **k):
+        Bound = real(cls, *a, **k)
+        solve = Bound.solve_samples.__func__
+
+        def solve_samples(klass, o0, d0, o1, d1, parallel_tol=0.0, prior=None):
+            Rs, ts, owner, rms = solve(klass, o0, d0, o1, d1, parallel_tol, prior)
+            if prior is None:  # the unguided batches: no root at all
+                calls["local"] += 1
+                return Rs[:0], ts[:0], owner[:0], rms[:0]
+            return Rs, ts, owner, rms
+
+        Bound.solve_samples = classmethod(solve_samples)
+        return Bound
+
+    algebraic = rp._algebraic_roots
+
+    def counted(*a):
+        calls["algebraic"] += 1
+        return algebraic(*a)
+
+    monkeypatch.setattr(rp.GeneralizedEpipolarModel, "for_cameras", classmethod(no_local_roots))
+    monkeypatch.setattr(rp, "_algebraic_roots", counted)
+    c0, c1l, T, p0, p1, _, _, _ = _matches("pencil", "oblique", 5, n=100, sigma=0.5, frac=0.2)
+    res = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=1.5)
+    assert res, getattr(res, "message", "")
+    # until RANSAC has a motion (afterwards the samples start about it)
+    assert 1 <= calls["algebraic"] <= calls["local"]
+    assert _rot_err(res.R, T[:3, :3]) < 0.5 and np.linalg.norm(res.t - T[:3, 3]) < 0.1 * np.linalg.norm(T[:3, 3])

@@ -571,6 +571,12 @@ _POOL = 3
 
 #: Rounds and Levenberg-Marquardt iterations of the brief refinement of each of those optima (step 2).
 _POOL_ROUNDS, _POOL_ITER = 2, 30
+#: Samples without a single root from the local solver after which :func:`estimate_relative_pose` solves its
+#: batches algebraically (:func:`_algebraic_roots`) until RANSAC has a motion. On the tuning trials of
+#: ``benchmarks/bench_relpose.py`` the first root came within 64 samples in 536 of 540 (at 72-248 in the others);
+#: falling back from the first batch on changed the search of ordinary problems (a wrong first motion from a
+#: contaminated sample guided the rest: 3 of 432 held-out trials lost, none gained).
+_ALGEBRAIC_AFTER = 64
 
 #: Reweighted rounds at most of step 4 (the mixture weights of :func:`_mixture_weights`), and the
 #: Levenberg-Marquardt iterations of each.
@@ -615,6 +621,37 @@ def _mixture_weights(r: np.ndarray, thr: float, chance: float) -> np.ndarray:
     ll += (len(r) - int(inside.sum())) * np.log((1 - _EPS_GRID[:, 0]) * (1 - chance))
     eps = float(_EPS_GRID[int(np.argmax(ll)), 0])
     return np.where(inside, eps * g / (eps * g + (1 - eps) * u), 0.0)
+
+
+def _algebraic_roots(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, parallel_tol: np.ndarray,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The real roots of B minimal samples (rays (B, 6, 3), ``X1 = R X0 + t``) by PoseLib's algebraic solver of
+    the generalized 6-point problem (``poselib.gen_relpose_6pt``, after Stewenius, Nister, Oskarsson and Astrom,
+    "Solutions to minimal generalized relative pose problems", 2005: every root at once, no start), those that
+    put every match of their sample in front (:func:`front_of_both` with ``parallel_tol`` (B, 6)). Returns
+    ``(R (M, 3, 3), t (M, 3), sample (M,))`` as :meth:`GeneralizedEpipolarModel.solve_samples`.
+
+    :func:`estimate_relative_pose` falls back on it when the starts of the local solver gave no root in 64
+    samples (:data:`_ALGEBRAIC_AFTER`), until RANSAC has a motion: with a nearly central camera and a large
+    baseline, spurious exact roots of the minimal system catch Newton from any start more than a few degrees
+    off (a held-out pinhole/two-slit problem of ``benchmarks/bench_relpose.py``: from exact samples 0 of 20
+    reached the true root from 2 degrees off; 500 samples gave no root).
+    """
+    import poselib  # heavy: PoseLib loads only when a batch has no local root
+
+    Rs, ts, owner = [], [], []
+    for b in range(len(o0)):
+        for pose in poselib.gen_relpose_6pt(list(o0[b]), list(d0[b]), list(o1[b]), list(d1[b])):
+            R, t = np.asarray(pose.R, dtype=np.float64), np.asarray(pose.t, dtype=np.float64)
+            if np.isfinite(R).all() and np.isfinite(t).all() and \
+                    _front_batch(o0[b][None], d0[b][None], o1[b][None], d1[b][None], R[None], t[None],
+                                 parallel_tol[b][None]).all():
+                Rs.append(R)
+                ts.append(t)
+                owner.append(b)
+    if not Rs:
+        return np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0, dtype=int)
+    return np.stack(Rs), np.stack(ts), np.array(owner)
 
 
 def _same_motion(a: GeneralizedEpipolarModel, b: GeneralizedEpipolarModel | None) -> bool:
@@ -691,7 +728,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        5 matches. Once a motion is found, two batches in three are *guided*: their samples start only from
        the best motion and its 10-degree neighbours (7 starts, at most 8 Newton steps; an all-inlier sample's
        root is near the best motion when that one is right), the third batch uses all the starts (it finds the
-       right motion when the best is not).
+       right motion when the best is not). When 64 samples gave no root at all, the next batches (until RANSAC
+       has a motion) are solved by PoseLib's algebraic generalized 6-point solver instead (all real roots at
+       once: with a nearly central camera and a large baseline the local Newton lands in spurious exact roots
+       of the minimal system; see :func:`_algebraic_roots`).
        Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
        motion or of an optimum kept below) is locally optimized (two rounds of Sampson least squares, 8
        iterations each, on at most 300 of its inliers drawn at random, re-selected), and the best optimum is
@@ -928,6 +968,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             prior = (best_model.R, np.asarray(best_model.t, dtype=np.float64)) if guided else None
             trials += B
             Rs, ts, owner, _ = Model.solve_samples(o0[idx], d0[idx], o1[idx], d1[idx], tol[idx], prior)
+            if not len(Rs) and best_model is None and k == 6 and trials > _ALGEBRAIC_AFTER:
+                # no root from the local starts in all these samples: the algebraic solver (all roots at once)
+                Rs, ts, owner = _algebraic_roots(o0[idx], d0[idx], o1[idx], d1[idx], tol[idx])
             if not len(Rs):
                 continue
             r = residuals_of(Rs, ts, tol)
