@@ -403,3 +403,29 @@ def test_samples_without_a_local_root_are_solved_algebraically(monkeypatch):
     # until RANSAC has a motion (afterwards the samples start about it)
     assert 1 <= calls["algebraic"] <= calls["local"]
     assert _rot_err(res.R, T[:3, :3]) < 0.5 and np.linalg.norm(res.t - T[:3, 3]) < 0.1 * np.linalg.norm(T[:3, 3])
+
+
+def test_identical_matches_count_once():
+    # every match three times, shuffled: the same motion, and the per-match arrays cover all 3N matches (copies
+    # agree); without the deduplication copies would count thrice in every score
+    c0, c1l, T, p0, p1, _, _, _ = _matches("two-slit", "pencil", 4, n=80, sigma=0.5, frac=0.2)
+    once = estimate_relative_pose(c0, c1l, p0, p1, rng=0, residual_threshold=1.5)
+    idx = np.random.default_rng(2).permutation(np.repeat(np.arange(len(p0)), 3))
+    thrice = estimate_relative_pose(c0, c1l, p0[idx], p1[idx], rng=0, residual_threshold=1.5)
+    assert once and thrice
+    assert _rot_err(thrice.R, once.R) < 0.05 and np.linalg.norm(thrice.t - once.t) < 0.01 * np.linalg.norm(once.t)
+    assert thrice.inliers.shape == thrice.residuals.shape == thrice.in_front.shape == (3 * len(p0),)
+    for j in range(len(p0)):  # the three copies of match j share their flags and residual
+        copies = np.flatnonzero(idx == j)
+        assert len(set(thrice.inliers[copies])) == 1 and np.ptp(thrice.residuals[copies]) == 0
+
+
+def test_copies_of_a_few_matches_are_no_evidence():
+    # 10 random (unrelated) matches and 90 copies of 2 of them: a 6-match root fits its sample exactly and the
+    # copies of its matches looked like 96 inliers; counted once, nothing beyond the sample confirms it
+    c0, c1l, _, _, _, _, _, _ = _matches("two-slit", "pencil", 4, n=10)
+    rng = np.random.default_rng(3)
+    q0, q1 = rng.uniform(0, [640, 480], (10, 2)), rng.uniform(0, [640, 480], (10, 2))
+    h0, h1 = np.concatenate([q0, np.repeat(q0[:2], 45, 0)]), np.concatenate([q1, np.repeat(q1[:2], 45, 0)])
+    res = estimate_relative_pose(c0, c1l, h0, h1, rng=0)
+    assert not res and "the 10 distinct matches of the 100 given" in res.message, getattr(res, "message", "")

@@ -4,7 +4,7 @@ refinement on re-selected inliers (re-exported by :mod:`cameras.epipolar`)."""
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -728,10 +728,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        5 matches. Once a motion is found, two batches in three are *guided*: their samples start only from
        the best motion and its 10-degree neighbours (7 starts, at most 8 Newton steps; an all-inlier sample's
        root is near the best motion when that one is right), the third batch uses all the starts (it finds the
-       right motion when the best is not). When 64 samples gave no root at all, the next batches (until RANSAC
-       has a motion) are solved by PoseLib's algebraic generalized 6-point solver instead (all real roots at
-       once: with a nearly central camera and a large baseline the local Newton lands in spurious exact roots
-       of the minimal system; see :func:`_algebraic_roots`).
+       right motion when the best is not). When 64 samples gave no root at all, each later batch that the local
+       solver gives none for (until RANSAC has a motion) is also solved by PoseLib's algebraic generalized
+       6-point solver (all real roots at once: with a nearly central camera and a large baseline the local
+       Newton lands in spurious exact roots of the minimal system; see :func:`_algebraic_roots`); not for
+       5-match samples (an orthographic camera) or ``solver="essential"``, and never with ``max_trials <= 64``.
        Every sample among the ``local_top`` best so far (and not within 1 degree and 5 % of ``t`` of the best
        motion or of an optimum kept below) is locally optimized (two rounds of Sampson least squares, 8
        iterations each, on at most 300 of its inliers drawn at random, re-selected), and the best optimum is
@@ -858,8 +859,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         stopping rule held for the inlier ratio it found (``no confident motion``), or the best motion
         explains hardly more matches than it does of the same pixels paired at random (``no motion stands
         out``: ``count < c + 4 sqrt(c) + k``, ``c`` the mean count over 3 fixed random pairings, ``k`` the
-        sample size), or step 4's reweighted fit keeps fewer than 80 % of the inliers of the motion it started
-        from (``no stable motion``: the matches do not hold that motion in place).
+        sample size, or no match beyond the sample: ``count <= k``), or step 4's reweighted fit keeps fewer
+        than 80 % of the inliers of the motion it started from (``no stable motion``: the matches do not hold
+        that motion in place). Identical matches count once (the estimate runs on one copy of each).
 
     Examples
     --------
@@ -917,10 +919,28 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     if len(p0) < need:
         return EstimationFailure(f"`px0`, `px1`: need at least {need} matches for the {solver} solver, got "
                                  f"{len(p0)}")
-    distinct = len(np.unique(np.round(np.concatenate([p0, p1], axis=1), 9), axis=0))
+    _, first, copy_of = np.unique(np.round(np.concatenate([p0, p1], axis=1), 9), axis=0, return_index=True,
+                                  return_inverse=True)
+    distinct = len(first)
     if distinct < need:
         return EstimationFailure(f"`px0`, `px1`: only {distinct} distinct matches of {len(p0)} (need {need}); "
                                  f"identical matches carry no motion")
+    if distinct < len(p0):
+        # identical matches are one observation: the estimate runs on one copy of each (copies would count
+        # again in every score, and copies of a few matches that one wrong motion fits would pass the chance
+        # test as evidence of it), and the result's per-match arrays cover every match
+        keep = np.sort(first)
+        res = estimate_relative_pose(
+            cam0_local, cam1_local, p0[keep], p1[keep], rng=rng, residual_threshold=residual_threshold,
+            solver=solver, max_trials=max_trials, stop_probability=stop_probability, max_rounds=max_rounds,
+            rotations=rotations, local_top=local_top, min_trials=min_trials, max_leverage=max_leverage,
+            max_pruned=max_pruned, final_iter=final_iter, fit_threshold=fit_threshold, noise=noise, robust=robust)
+        if not res:
+            return EstimationFailure(f"{res.message} (the {distinct} distinct matches of the {len(p0)} given)")
+        at = np.searchsorted(keep, first[np.asarray(copy_of).reshape(-1)])
+        return replace(res, inliers=res.inliers[at], residuals=res.residuals[at],
+                                   in_front=res.in_front[at],
+                                   left_out=None if res.left_out is None else res.left_out[at])
     o0, d0 = cam0_local.rays(p0)
     o1, d1 = cam1_local.rays(p1)
     if not (np.isfinite(d0).all() and np.isfinite(d1).all()):
@@ -1011,7 +1031,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                         needed = trials
         trials_box[0] = trials
         if best_model is None:
-            return EstimationFailure(f"no sample of {k} gave a model in {trials} trials"), []
+            algebraic = k == 6 and trials > _ALGEBRAIC_AFTER
+            tried = " (the local solver; the algebraic one too after 64)" if algebraic else ""
+            return EstimationFailure(f"no sample of {k} gave a model in {trials} trials{tried}"), []
         return best_model, [m for _, m in pool if m is not best_model]
 
     def msac_of(model: GeneralizedEpipolarModel, tol: np.ndarray,
@@ -1178,7 +1200,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                 f"(raise `max_trials`, or the cameras share too few true matches)")
         # chance: the motion must explain far more matches than it does of the same pixels paired at random
         c = chance_count(model)
-        if count < c + 4 * np.sqrt(c) + k:  # a wrong motion fits its own sample (k) and what chance gives
+        # a wrong motion fits its own sample (k) and what chance gives; one that explains no match beyond its
+        # own sample is confirmed by none (with no chance inliers the first test alone lets it pass)
+        if count < c + 4 * np.sqrt(c) + k or count <= k:
             return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
                                      f"and {c:.0f} of them when image 1's pixels are paired at random")
         g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
