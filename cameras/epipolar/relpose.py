@@ -925,22 +925,14 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
     if distinct < need:
         return EstimationFailure(f"`px0`, `px1`: only {distinct} distinct matches of {len(p0)} (need {need}); "
                                  f"identical matches carry no motion")
-    if distinct < len(p0):
+    given, copies_at = len(p0), None
+    if distinct < given:
         # identical matches are one observation: the estimate runs on one copy of each (copies would count
         # again in every score, and copies of a few matches that one wrong motion fits would pass the chance
-        # test as evidence of it), and the result's per-match arrays cover every match
+        # test as evidence of it); the result's per-match arrays cover every match (below)
         keep = np.sort(first)
-        res = estimate_relative_pose(
-            cam0_local, cam1_local, p0[keep], p1[keep], rng=rng, residual_threshold=residual_threshold,
-            solver=solver, max_trials=max_trials, stop_probability=stop_probability, max_rounds=max_rounds,
-            rotations=rotations, local_top=local_top, min_trials=min_trials, max_leverage=max_leverage,
-            max_pruned=max_pruned, final_iter=final_iter, fit_threshold=fit_threshold, noise=noise, robust=robust)
-        if not res:
-            return EstimationFailure(f"{res.message} (the {distinct} distinct matches of the {len(p0)} given)")
-        at = np.searchsorted(keep, first[np.asarray(copy_of).reshape(-1)])
-        return replace(res, inliers=res.inliers[at], residuals=res.residuals[at],
-                                   in_front=res.in_front[at],
-                                   left_out=None if res.left_out is None else res.left_out[at])
+        copies_at = np.searchsorted(keep, first[np.asarray(copy_of).reshape(-1)])
+        p0, p1 = p0[keep], p1[keep]
     o0, d0 = cam0_local.rays(p0)
     o1, d1 = cam1_local.rays(p1)
     if not (np.isfinite(d0).all() and np.isfinite(d1).all()):
@@ -1032,7 +1024,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         trials_box[0] = trials
         if best_model is None:
             algebraic = k == 6 and trials > _ALGEBRAIC_AFTER
-            tried = " (the local solver; the algebraic one too after 64)" if algebraic else ""
+            tried = f" (the local solver; the algebraic one too after {_ALGEBRAIC_AFTER})" if algebraic else ""
             return EstimationFailure(f"no sample of {k} gave a model in {trials} trials{tried}"), []
         return best_model, [m for _, m in pool if m is not best_model]
 
@@ -1228,4 +1220,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         strict = front_of_both(o0, d0, o1, d1, res.R, res.t)
         if strict[res.inliers].mean() < 0.5:
             res = attempt(np.zeros(len(p0)))
-    return res
+    if copies_at is None:
+        return res
+    if not res:
+        return EstimationFailure(f"{res.message} (the {distinct} distinct matches of the {given} given)")
+    return replace(res, inliers=res.inliers[copies_at], residuals=res.residuals[copies_at],
+                   in_front=res.in_front[copies_at], left_out=res.left_out[copies_at])
