@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 
 import numpy as np
 from scipy.stats import binomtest
@@ -60,6 +61,8 @@ KEYS = ("pair", "n", "sigma", "frac", "ok_lc", "ok_pl", "ok_ceil", "cpu_lc", "cp
 
 
 def load(path: str, ap: argparse.ArgumentParser) -> list[dict]:
+    if os.path.exists(path) and not os.path.isfile(path):  # a FIFO or /dev/zero would block or never end
+        ap.error(f"{path}: not a regular file (expected a row file written by bench_relpose.py --json)")
     try:
         with open(path) as fh:
             rows = json.load(fh)

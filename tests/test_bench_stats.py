@@ -59,9 +59,11 @@ def test_bad_row_files_are_refused_with_the_file_named(tmp_path):
     empty, other = tmp_path / "empty.json", tmp_path / "other.json"
     empty.write_text("[]")
     other.write_text(json.dumps([{"pair": "a/b"}]))
+    fifo = tmp_path / "rows.fifo"
+    os.mkfifo(fifo)
     for path, words in ((tmp_path / "missing.json", "cannot read"), (empty, "non-empty JSON list"),
-                        (other, "lack n, sigma")):
-        run = subprocess.run([sys.executable, script, str(path)], capture_output=True, text=True)
+                        (other, "lack n, sigma"), (fifo, "not a regular file"), ("/dev/zero", "not a regular file")):
+        run = subprocess.run([sys.executable, script, str(path)], capture_output=True, text=True, timeout=60)
         assert run.returncode == 2 and str(path) in run.stderr and words in run.stderr, run.stderr
 
 
