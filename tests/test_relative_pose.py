@@ -429,3 +429,60 @@ def test_copies_of_a_few_matches_are_no_evidence():
     h0, h1 = np.concatenate([q0, np.repeat(q0[:2], 45, 0)]), np.concatenate([q1, np.repeat(q1[:2], 45, 0)])
     res = estimate_relative_pose(c0, c1l, h0, h1, rng=0)
     assert not res and "the 10 distinct matches of the 100 given" in res.message, getattr(res, "message", "")
+
+
+@pytest.mark.parametrize("k0, k1, seed, n, sigma", [
+    ("pinhole", "two-slit", 3, 300, 1.0), ("two-slit", "pencil", 5, 200, 0.5), ("orthographic", "pencil", 2, 300, 1.0)])
+def test_the_reported_uncertainty_matches_the_scatter_over_noise_draws(k0, k1, seed, n, sigma):
+    # one geometry (random_relpose_problem, exact pixels), 16 draws of Gaussian noise in both images: the rms
+    # rotation and translation errors of the estimates against the rms the estimate predicts (its first-order
+    # covariance). An rms over 16 draws is within 10-20 % of its expectation (3 dof, or 1 when one direction
+    # dominates); measured with 30 draws (another noise seed): predicted / actual 1.10, 1.06, 1.11 (rotation) and
+    # 1.13, 1.06, 1.00 (translation); with these 16: 1.07, 1.26, 0.95 and 1.02, 1.47, 0.89. A covariance off by
+    # sigma instead of sigma^2, or in degrees, would be far out.
+    from conftest import random_relpose_problem
+
+    P = random_relpose_problem(k0, k1, np.random.default_rng(seed), n, sigma=0.0)
+    R0, t0 = P["T"][:3, :3], P["T"][:3, 3]
+    g = np.random.default_rng(1)
+    er, et, pr, pt, sg = [], [], [], [], []
+    for _ in range(16):
+        px0 = P["px0"] + g.normal(0, sigma, P["px0"].shape)
+        px1 = P["px1"] + g.normal(0, sigma, P["px1"].shape)
+        res = estimate_relative_pose(P["c0"], P["c1"], px0, px1, residual_threshold=max(1.5, 3 * sigma))
+        assert res, res.message
+        e = res.t - t0
+        if res.gauge is not None:  # the orthographic camera's rays: no variance along them, none measured
+            assert np.abs(res.covariance[3:, 3:] @ res.gauge).max() < 1e-12 * np.abs(res.covariance).max()
+            e = e - (e @ res.gauge) * res.gauge
+        er.append(_rot_err(res.R, R0))
+        et.append(np.linalg.norm(e))
+        pr.append(res.rotation_std_deg)
+        pt.append(res.translation_std)
+        sg.append(res.sigma)
+    assert (k0 == "orthographic") == (res.gauge is not None)
+    rms_r, rms_t = np.sqrt(np.mean(np.square(er))), np.sqrt(np.mean(np.square(et)))
+    assert 0.6 < np.median(pr) / rms_r < 1.6, (np.median(pr), rms_r)
+    assert 0.6 < np.median(pt) / rms_t < 1.6, (np.median(pt), rms_t)
+    assert abs(np.median(sg) / sigma - 1) < 0.1, np.median(sg)
+
+
+def test_exact_matches_report_no_uncertainty_and_the_covariance_is_symmetric():
+    c0, c1l, T, p0, p1, _, _, _ = _matches("two-slit", "pencil", 4, n=80)
+    res = estimate_relative_pose(c0, c1l, p0, p1)
+    assert res and res.sigma < 1e-6 and res.rotation_std_deg < 1e-6 and res.translation_std < 1e-6
+    noisy = estimate_relative_pose(c0, c1l, p0 + np.random.default_rng(0).normal(0, 0.5, p0.shape), p1)
+    C = noisy.covariance
+    assert C.shape == (6, 6) and np.allclose(C, C.T) and np.linalg.eigvalsh(C).min() > 0
+    assert 0 < noisy.rotation_std_deg < 5 and 0 < noisy.translation_std < np.linalg.norm(T[:3, 3])
+
+
+def test_noise_sigma_of_residuals_cut_at_the_threshold():
+    from cameras.epipolar.relpose import _noise_sigma
+
+    rng = np.random.default_rng(0)
+    for s, thr in ((1.0, 3.0), (1.0, 2.0), (0.5, 1.5), (2.0, np.inf)):
+        r = np.abs(rng.normal(0, s, 20000))
+        assert abs(_noise_sigma(r[r < thr], thr) / s - 1) < 0.03, (s, thr)
+    assert _noise_sigma(np.zeros(10), 1.5) == 0.0
+    assert _noise_sigma(rng.uniform(0.5, 1.5, 100), 1.5) == 1.5  # no cut Gaussian has this median: the widest

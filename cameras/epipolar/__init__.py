@@ -34,6 +34,7 @@ from .quadric import QuadricRectification, rectify_quadrics
 from .refine import (
     RelativePose,
     front_of_both,
+    pose_covariance,
     refine_sampson,
     relative_pose,
     sampson_distances,
@@ -52,7 +53,7 @@ __all__ = [
     "CalibratedEssentialModel", "DEFAULT_ROTATIONS", "EssentialModel", "EssentialSetup", "EstimationFailure",
     "FundamentalModel", "GeneralizedEpipolarModel", "OMEGA", "RelativePose", "RelativePoseEstimate",
     "algebraic_residuals", "epipolar_conic", "epipolar_curve", "essential_matrix", "estimate_relative_pose",
-    "fundamental_matrix", "front_of_both", "lift_matrix", "plucker_primal", "ransac", "ray_distances",
+    "fundamental_matrix", "front_of_both", "lift_matrix", "plucker_primal", "pose_covariance", "ransac", "ray_distances",
     "QuadricRectification", "RectifiedPair", "StereoCompatibility", "rectify", "rectify_quadrics",
     "stereo_compatible", "stereo_partner",
     "refine_sampson", "relative_pose", "sampson_distances", "sampson_leverage", "sampson_residuals",

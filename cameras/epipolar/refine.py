@@ -15,7 +15,8 @@ from ..lines import line_map, reciprocal_product
 from ..projection import lift
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
-__all__ = ["RelativePose", "front_of_both", "refine_sampson", "relative_pose", "sampson_distances", "sampson_leverage"]
+__all__ = ["RelativePose", "front_of_both", "pose_covariance", "refine_sampson", "relative_pose", "sampson_distances",
+           "sampson_leverage"]
 
 @dataclass
 class RelativePose:
@@ -454,3 +455,90 @@ def sampson_leverage(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayL
     U, sv, _ = np.linalg.svd(J, full_matrices=False)
     U = U[:, sv > rcond * sv.max()]
     return np.einsum("ij,ij->i", U, U)
+
+
+def _sampson_jacobian(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike,
+                      symmetric: bool) -> np.ndarray:
+    """Jacobian (N, 6) of the signed Sampson distances over ``(w, dt)`` (``R <- exp([w]x) R``, ``t <- t + dt``) at
+    the motion, by central differences of step 1e-6 (radians and world units)."""
+    u1, L0, R, t = _pose_inputs(px0, px1, R, t)
+    h = 1e-6
+    steps = np.vstack([np.eye(6) * h, -np.eye(6) * h])
+    F = _pose_fundamentals(P0, P1, np.stack([_rotation(st[:3]) @ R for st in steps]), t + steps[:, 3:])
+    if symmetric:
+        u0 = np.asarray(px0, dtype=np.float64)
+        r = _symmetric_sampson_batch(F, L0, u0, lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1)), u1)
+    else:
+        r = _sampson_batch(F, L0, u1)
+    return ((r[:6] - r[6:]) / (2 * h)).T
+
+
+def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
+                    sigma: float, symmetric: bool = True, gauge: ArrayLike | None = None) -> np.ndarray:
+    r"""First-order covariance (6, 6) of the Sampson least-squares motion fitted to the matches.
+
+    With ``J`` (N, 6) the Jacobian of the Sampson distances over ``(w, dt)`` at the motion (``R <- exp([w]x) R``,
+    ``w`` in radians, ``t <- t + dt`` in world units, as :func:`refine_sampson`) and pixel noise of standard
+    deviation ``sigma`` (each Sampson distance then has variance ``sigma^2`` to first order: it is the
+    distance normalized by its gradient over the noisy pixels),
+
+    .. math:: C = \sigma^2 (J^\top J)^{-1},
+
+    the Gauss-Newton covariance of the least-squares estimate, equal to the Cramer-Rao bound of an unbiased
+    estimate when the matches are true ones and the noise Gaussian (evaluated at the true motion, this is the
+    bound itself). ``sqrt(trace C[:3, :3])`` is then the rms rotation error (radians) and ``sqrt(trace C[3:, 3:])``
+    the rms translation error. Directions of ``t`` in ``gauge`` (unobservable: an orthographic camera's rays, a
+    rectified pair's common line) are left out: ``C`` has no variance along them. A motion the matches leave
+    undetermined in some other direction (a singular ``J^T J``) has infinite entries there.
+
+    Parameters
+    ----------
+    P0, P1 : (6, 6) ndarray
+        ``inverse_projection_matrix()`` of the cameras in their local frames.
+    px0, px1 : (N, 2) array_like
+        The matches the motion was fitted to (``N >= 6``).
+    R, t : the motion.
+    sigma : float
+        Pixel noise standard deviation (in both images with ``symmetric=True``, in image 1 otherwise).
+    symmetric : bool
+        The symmetric Sampson distances (noise in both images) or those of image 1 (see :func:`refine_sampson`).
+    gauge : (M, 3) array_like, optional
+        Unit directions (camera 1's frame) along which ``t`` is unobservable.
+
+    Returns
+    -------
+    (6, 6) ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cameras import look_at
+    >>> from cameras.epipolar import pose_covariance
+    >>> c0 = look_at("two-slit", [0, 0, 0], [0, 0, 5], width=64, height=48)
+    >>> c1 = look_at("pencil", [0, 0, 0], [0, 0, 5], width=64, height=48)
+    >>> R, t = np.eye(3), np.array([0.3, 0.1, 0.0])
+    >>> X = np.random.default_rng(1).uniform([-1, -1, 4], [1, 1, 6], (80, 3))
+    >>> C = pose_covariance(c0.inverse_projection_matrix(), c1.inverse_projection_matrix(),
+    ...                     c0.project(X), c1.project(X @ R.T + t), R, t, sigma=0.5)
+    >>> C.shape, bool(np.all(np.linalg.eigvalsh(C) > 0))
+    ((6, 6), True)
+    """
+    J = _sampson_jacobian(P0, P1, px0, px1, R, t, symmetric)
+    B = np.eye(6)
+    if gauge is not None:
+        G = np.atleast_2d(np.asarray(gauge, dtype=np.float64))
+        _, _, vt = np.linalg.svd(G)
+        B = np.zeros((6, 6 - len(G)))
+        B[:3, :3] = np.eye(3)
+        B[3:, 3:] = vt[len(G):].T  # t orthogonal to the gauge directions
+    JB = J @ B
+    scale = 1.0 / np.maximum(np.linalg.norm(JB, axis=0), 1e-300)  # unit columns: radians and metres differ
+    A = (JB * scale).T @ (JB * scale)
+    sv = np.linalg.svd(A, compute_uv=False)
+    if not np.all(np.isfinite(A)) or sv[-1] <= 1e-13 * sv[0]:
+        C = np.full((6, 6), np.inf)
+        if gauge is not None:
+            C[3:, 3:] = np.where(np.outer(B[3:, 3:].any(1), B[3:, 3:].any(1)), np.inf, 0.0)
+        return C
+    Ai = np.linalg.inv(A) * np.outer(scale, scale)
+    return float(sigma) ** 2 * (B @ Ai @ B.T)

@@ -22,6 +22,7 @@ from .refine import (
     _sampson_batch,
     _symmetric_sampson_batch,
     front_of_both,
+    pose_covariance,
     refine_sampson,
     relative_pose,
     sampson_leverage,
@@ -525,6 +526,16 @@ class RelativePoseEstimate:
         :meth:`GeneralizedEpipolarModel.flat_direction`), and ``t`` is the estimate's point of that line (only
         its part orthogonal to ``gauge`` is measured). None when ``t`` is fully observable. An estimate with no
         translation at all (the cameras would have the same rays) is a falsy result saying so.
+    sigma : float
+        The pixel noise standard deviation estimated from the inliers' residuals (:func:`_noise_sigma`: their
+        median absolute residual, corrected for the cut at the threshold).
+    covariance : (6, 6) ndarray
+        First-order covariance of ``(w, t)`` (``R = exp([w]x) R_true``, ``w`` in radians; ``t`` in world units),
+        :func:`pose_covariance` on the inliers with ``sigma``: how well the matches determine the motion (the
+        Cramer-Rao bound's estimate at the result, assuming the inliers are true matches). No variance along
+        ``gauge``; ``inf`` where the matches leave a direction undetermined. A small rotation or baseline
+        with few matches or a narrow field of view can be truthy and still loosely determined: check
+        :attr:`rotation_std_deg` and :attr:`translation_std`.
     """
 
     R: np.ndarray
@@ -536,6 +547,20 @@ class RelativePoseEstimate:
     iterations: int
     left_out: np.ndarray | None = None
     gauge: np.ndarray | None = None
+    sigma: float = float("nan")
+    covariance: np.ndarray | None = None
+
+    @property
+    def rotation_std_deg(self) -> float:
+        """Rms rotation error (degrees) predicted by :attr:`covariance`: ``sqrt(trace C[:3, :3])``."""
+        return float("nan") if self.covariance is None else float(np.degrees(np.sqrt(np.trace(self.covariance[:3, :3]))))
+
+    @property
+    def translation_std(self) -> float:
+        """Rms translation error (world units, orthogonal to :attr:`gauge`) predicted by :attr:`covariance`:
+        ``sqrt(trace C[3:, 3:])``; divide by the norm of ``t`` (less its part along :attr:`gauge`) for a
+        relative one."""
+        return float("nan") if self.covariance is None else float(np.sqrt(np.trace(self.covariance[3:, 3:])))
 
     @property
     def matrix(self) -> np.ndarray:
@@ -598,6 +623,31 @@ _LEVERAGE_MEAN_MULTIPLE = 6.0
 
 #: Inlier shares over which :func:`_mixture_weights` maximizes the likelihood.
 _EPS_GRID = np.linspace(0.02, 0.98, 25)[:, None]
+
+
+def _noise_sigma(r: np.ndarray, thr: float) -> float:
+    """Gaussian noise sigma (px) from residuals ``r`` (absolute, all below ``thr``) of true matches.
+
+    The half-normal's median ``m`` is ``0.6745 sigma``; of one cut at ``thr`` it is the ``m`` with
+    ``erf(m / (sigma sqrt 2)) = erf(thr / (sigma sqrt 2)) / 2``, solved for ``sigma`` by bisection (without the
+    cut, ``thr = inf``, ``sigma = m / 0.6745``). Near misses inside the threshold make it larger (a conservative
+    covariance). 0 for exact matches.
+    """
+    from scipy.special import erf
+
+    m = float(np.median(r)) if len(r) else float("nan")
+    if not np.isfinite(m) or m <= 0:
+        return 0.0 if m == 0 else float("nan")
+    if m >= thr / 2:  # a uniform spread over the threshold or wider: no Gaussian with this cut, say the widest
+        return float(thr)
+    lo, hi = m / 0.6745 * 0.5, m / 0.6745 * 1e4  # the cut only raises sigma for a given median
+    for _ in range(80):  # geometric bisection
+        s = np.sqrt(lo * hi)
+        if erf(m / (s * np.sqrt(2))) > 0.5 * erf(thr / (s * np.sqrt(2))):
+            lo = s
+        else:
+            hi = s
+    return float(np.sqrt(lo * hi))
 
 
 def _mixture_weights(r: np.ndarray, thr: float, chance: float) -> np.ndarray:
@@ -1210,8 +1260,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             v = model.flat_direction(p0[epi & front], p1[epi & front], thr)
             if v is not None:  # said; t stays the estimate's point of its line (its cheirality was checked there)
                 g = v[None]
-        return RelativePoseEstimate(model.R, t_out, epi & front, r, front, trials_box[0], rounds, excluded,
-                                    None if g is None else g[0].copy())
+        keep = epi & front
+        sigma = _noise_sigma(r[keep], thr)
+        cov = pose_covariance(P0, P1, p0[keep], p1[keep], model.R, t_out, sigma=sigma, symmetric=sym,
+                              gauge=None if g is None else g[0])
+        return RelativePoseEstimate(model.R, t_out, keep, r, front, trials_box[0], rounds, excluded,
+                                    None if g is None else g[0].copy(), sigma, cov)
 
     res = attempt(tol)
     if res:
