@@ -438,7 +438,7 @@ def test_the_reported_uncertainty_matches_the_scatter_over_noise_draws(k0, k1, s
     # rotation and translation errors of the estimates against the rms the estimate predicts (its first-order
     # covariance). An rms over 16 draws is within 10-20 % of its expectation (3 dof, or 1 when one direction
     # dominates); measured with 30 draws (another noise seed): predicted / actual 1.10, 1.06, 1.11 (rotation) and
-    # 1.13, 1.06, 1.00 (translation); with these 16: 1.07, 1.26, 0.95 and 1.02, 1.47, 0.89. A covariance off by
+    # 1.13, 1.06, 1.00 (translation); with these 16: 1.11, 1.20, 1.04 and 1.26, 1.47, 0.89. A covariance off by
     # sigma instead of sigma^2, or in degrees, would be far out.
     from conftest import random_relpose_problem
 
