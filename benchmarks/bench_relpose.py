@@ -32,7 +32,17 @@ Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 Success: rotation error <= 2x the oracle's + 0.25 deg and relative translation error <= 2x the oracle's + 0.05
 (with an orthographic camera, the translation error is measured orthogonal to the unobservable direction, and
 relative to the true ``t``'s part there). A pose is **backwards** when fewer than half of 40 exact held-out matches
-triangulate in front of both retinas. A falsy result counts as a failure (not backwards). Per pair: success
+triangulate in front of both retinas. A falsy result counts as a failure (not backwards).
+
+**How well posed** a trial is: the first-order (Cramer-Rao) bound at the truth on the true inliers, ``sigma^2
+(J^T J)^-1`` over the motion with ``J`` the Jacobian of the symmetric Sampson distances (:func:`crlb`, written
+here), as the rms rotation error (deg) and the rms translation error relative to ``|t|`` that noise alone leaves
+to any unbiased estimate, the oracle included. A trial is **well posed** when both lie within the criterion's
+slack (0.25 deg, 0.05): there the criterion tells a found motion from a wrong one; where the bound exceeds it,
+the oracle's own error is mostly noise and two good estimates from different inlier sets (a thresholded one
+fits the near misses inside its threshold and misses some true matches) often differ by more than the
+criterion allows. The rows keep the bound (``crlb``) and lincam's own predicted rms (``std_lc``:
+``rotation_std_deg`` and ``translation_std`` relative to ``|t|``) for ``relpose_stats.py``. Per pair: success
 rate of lincam and PoseLib+S, backwards count, median / max CPU time (s, ``time.process_time``: the machine this
 was measured on was shared, wall clock ran 3-5x the CPU time); then success by noise, outlier rate and match count
 over all pairs, and the totals (with wall-clock medians). ``--json`` writes the rows; ``benchmarks/relpose_stats.py``
@@ -137,6 +147,35 @@ def errors(P, est, gauge):
     return rot_err(R, T[:3, :3]), float(np.linalg.norm(e) / max(np.linalg.norm(tt), 1e-12))
 
 
+def crlb(P, sigma, gauge):
+    """First-order bound at the truth on the true inliers: rms rotation error (deg) and rms translation error
+    relative to ``|t|`` (orthogonal to ``gauge``) of an unbiased estimate, ``sigma^2 (J^T J)^-1``, ``J`` the
+    Jacobian of the symmetric Sampson distances (each of variance ``sigma^2``) over the motion; written here, from
+    :func:`sym_sampson` (not lincam's)."""
+    c0, c1, good = P["c0"], P["c1"], P["good"]
+    P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
+    R, t = P["T"][:3, :3], P["T"][:3, 3]
+    u0, u1 = P["px0"][good], P["px1"][good]
+
+    def res(q):
+        return sym_sampson(pose_F(P0, P1, Rotation.from_rotvec(q[:3]).as_matrix() @ R, t + q[3:]), u0, u1)
+
+    h = np.r_[np.full(3, 1e-6), np.full(3, 1e-6 * max(np.linalg.norm(t), 1e-3))]
+    J = np.stack([(res(np.eye(6)[k] * h[k]) - res(-np.eye(6)[k] * h[k])) / (2 * h[k]) for k in range(6)], 1)
+    B, tt = np.eye(6), t
+    if gauge is not None:  # t orthogonal to the gauge
+        B = np.zeros((6, 5))
+        B[:3, :3] = np.eye(3)
+        B[3:, 3:] = np.linalg.svd(gauge[None])[2][1:].T
+        tt = t - (t @ gauge) * gauge
+    try:
+        C = sigma ** 2 * B @ np.linalg.inv(B.T @ J.T @ J @ B) @ B.T
+    except np.linalg.LinAlgError:
+        return float("inf"), float("inf")
+    return (float(np.degrees(np.sqrt(max(np.trace(C[:3, :3]), 0.0)))),
+            float(np.sqrt(max(np.trace(C[3:, 3:]), 0.0)) / np.linalg.norm(tt)))
+
+
 def ortho_gauge(P):
     """The unobservable translation direction in camera 1's frame (independent of lincam's)."""
     for k, cam in ((0, P["c0"]), (1, P["c1"])):
@@ -234,7 +273,10 @@ def main() -> None:
                        baseline=P["baseline"], ok_lc=False, back=False, ok_pl=False, t_pl=np.nan,
                        msg="" if res else res.message)
             row["trials"] = res.trials if res else -1
+            row["crlb"] = crlb(P, sigma, g)
             if res:
+                tt = P["T"][:3, 3] if g is None else P["T"][:3, 3] - (P["T"][:3, 3] @ g) * g
+                row["std_lc"] = (res.rotation_std_deg, res.translation_std / np.linalg.norm(tt))
                 e = errors(P, (res.R, res.t), g)
                 row["ok_lc"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
                 row["back"] = front_fraction(c0, c1, res.R, res.t, P["held0"], P["held1"]) < 0.5
@@ -254,6 +296,7 @@ def main() -> None:
             rows.append(row)
             if not row["ok_lc"]:
                 print(f"    miss: n={n} sigma={sigma} out={frac} turn={P['theta_deg']:.1f} b={P['baseline']:.3f} "
+                      f"bound={row['crlb'][0]:.3f}deg/{row['crlb'][1]:.3f} "
                       f"oracle={orc[0]:.3f}deg/{orc[1]:.3f} lincam={row.get('err_lc')} samples={row['trials']} "
                       f"{t_lc:.1f}s {row['msg'][:70]}")
         lc = np.mean([r["ok_lc"] for r in cell])
@@ -280,6 +323,14 @@ def main() -> None:
             cells.append(f"{f:.0%}: " + (" / ".join(f"{np.mean([r[k] for r in sel]):.0%}" for k in
                                                     ("ok_lc", "ok_pl", "ok_ceil")) + f", {len(sel)}" if sel else "-"))
         print(f"  sigma={v:<4}  " + "   ".join(cells))
+    print("by how well the matches determine the motion (the bound at the truth: rms rotation, relative t; "
+          "'well posed' = within the criterion's slack 0.25 deg / 0.05):")
+    for lo, hi in ((0, 1), (1, 4), (4, np.inf)):  # the bound in units of the slack
+        sel = [r for r in rows if lo <= max(r["crlb"][0] / 0.25, r["crlb"][1] / 0.05) < hi]
+        if sel:
+            print(f"  bound {lo:g}-{hi:g}x the slack: trials {len(sel):3d}  lincam "
+                  f"{np.mean([r['ok_lc'] for r in sel]):5.0%}  PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
+                  f"ceiling {np.mean([r['ok_ceil'] for r in sel]):5.0%}")
     print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
           f"{np.mean([r['ok_pl'] for r in rows]):.0%}, ceiling {np.mean([r['ok_ceil'] for r in rows]):.0%}, "
           f"backwards {sum(r['back'] for r in rows)}, falsy "

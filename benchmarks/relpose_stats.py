@@ -13,6 +13,13 @@ it: not told apart from it) or ``miss`` (the whole interval lies below the targe
 * **against PoseLib+S**, per kind pair: the trials only lincam passes and those only PoseLib+S passes, and the
   exact two-sided binomial (McNemar) p-value of that split (small: a split this uneven is unlikely by chance;
   trials without a PoseLib+S run are left out);
+* **well posed** (rows with the bound ``crlb`` of ``bench_relpose.py``): the same success tables on the trials whose
+  first-order bound at the truth lies within the criterion's slack (rms rotation <= 0.25 deg, relative
+  translation <= 0.05; issue 23 asks for its rates "in every kind pair with a well-posed problem"), and how the
+  rates fall as the bound grows (a table by its size in units of that slack: the definition's sensitivity);
+* **uncertainty**: how often lincam's error lies within 3x the rms it predicts (``std_lc``, its first-order
+  covariance) in rotation and in translation, beside the oracle's error against the bound (what an estimate
+  that reaches the bound gives);
 * **time**: per outlier rate, lincam's median CPU time over PoseLib+S's on the same trials, with a 95 % bootstrap
   interval (2000 paired resamples of the trials), over all pairs and without the pairs with an orthographic
   camera (PoseLib+S's 6-ray solver finds no motion there and spends its 200 samples: its time there says little);
@@ -78,15 +85,25 @@ def load(path: str, ap: argparse.ArgumentParser) -> list[dict]:
     return rows
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("json", nargs="+", help="row files written by bench_relpose.py --json")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resampling; default 0")
-    args = ap.parse_args()
-    files = [load(f, ap) for f in args.json]
-    rows = [r for f in files for r in f]
-    print(f"{len(rows)} trials from {len(files)} file(s): {', '.join(args.json)}\n")
+#: The success criterion's additive slack (rotation, deg; relative translation): a trial is well posed when its
+#: bound at the truth lies within it.
+SLACK = (0.25, 0.05)
 
+
+def posedness(r: dict) -> float:
+    """The bound at the truth in units of :data:`SLACK` (the larger of rotation and translation)."""
+    return max(r["crlb"][0] / SLACK[0], r["crlb"][1] / SLACK[1])
+
+
+def within(err: list | None, scale: list | None, k: float = 3.0) -> bool:
+    """Both errors (rotation, relative translation) at most ``k`` times their predicted rms."""
+    if err is None or scale is None:
+        return False
+    return bool(err[0] <= k * scale[0] and err[1] <= k * scale[1])
+
+
+def success_tables(rows: list[dict], pairs: list[str]) -> None:
+    """The success rates per noise and outlier cell and per kind pair, against issue 23's targets."""
     print("success by noise and outlier rate: lincam k/n rate [95 % interval]   ceiling rate   target: verdict")
     for s in sorted({r["sigma"] for r in rows}):
         for f in sorted({r["frac"] for r in rows}):
@@ -97,10 +114,11 @@ def main() -> None:
             tail = f"{target:.0%}: {verdict(sel, target)}" if target else "-"
             print(f"  sigma={s:<4} out={f:<4.0%} lincam {rate(sel)}   ceiling "
                   f"{np.mean([r['ok_ceil'] for r in sel]):4.0%}   {tail}")
-
-    pairs = list(dict.fromkeys(r["pair"] for r in rows))
     easy = [r for r in rows if r["sigma"] <= 1]
-    print("\nper kind pair, up to 1 px / 40 %: lincam k/n rate [95 % interval], ceiling, 95 %: verdict")
+    if easy:
+        print(f"  up to 1 px / 40 %, all pairs: lincam {rate(easy)}   ceiling "
+              f"{np.mean([r['ok_ceil'] for r in easy]):4.0%}   95 %: {verdict(easy, 0.95)}")
+    print("per kind pair, up to 1 px / 40 %: lincam k/n rate [95 % interval], ceiling, 95 %: verdict")
     for p in pairs:
         sel = [r for r in easy if r["pair"] == p]
         if sel:
@@ -111,6 +129,48 @@ def main() -> None:
         label = "/".join(f"{s:g}" for s in sorted({r["sigma"] for r in hard}))
         print(f"  {label} px / 40 %, all pairs: {rate(hard)} ceiling {np.mean([r['ok_ceil'] for r in hard]):.0%}, "
               f"85 %: {verdict(hard, 0.85)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("json", nargs="+", help="row files written by bench_relpose.py --json")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resampling; default 0")
+    args = ap.parse_args()
+    files = [load(f, ap) for f in args.json]
+    rows = [r for f in files for r in f]
+    print(f"{len(rows)} trials from {len(files)} file(s): {', '.join(args.json)}\n")
+
+    pairs = list(dict.fromkeys(r["pair"] for r in rows))
+    print("ALL TRIALS")
+    success_tables(rows, pairs)
+    if all("crlb" in r for r in rows):
+        good = [r for r in rows if posedness(r) <= 1]
+        print(f"\nWELL-POSED TRIALS ({len(good)} of {len(rows)}: the bound at the truth within the criterion's slack, "
+              f"rms rotation <= {SLACK[0]:g} deg and relative translation <= {SLACK[1]:g})")
+        if good:
+            success_tables(good, pairs)
+        print("\nby the bound in units of the slack: trials, success up to 1 px / 40 % (lincam / PoseLib+S / ceiling) "
+              "and at 2 px / 40 %")
+        for lo, hi in ((0, 1), (1, 2), (2, 4), (4, 16), (16, np.inf)):
+            sel = [r for r in rows if lo < posedness(r) <= hi or (lo == 0 and posedness(r) == 0)]
+            e = [r for r in sel if r["sigma"] <= 1]
+            h = [r for r in sel if r["sigma"] > 1 and r["frac"] >= 0.4]
+            cells = " / ".join(f"{np.mean([r[k] for r in e]):4.0%}" for k in ("ok_lc", "ok_pl", "ok_ceil")) if e \
+                else "-"
+            hc = f"{np.mean([r['ok_lc'] for r in h]):4.0%} of {len(h)}" if h else "-"
+            print(f"  ({lo:g}, {hi:g}]x: {len(sel):4d} trials   {cells} of {len(e)}   2 px / 40 %: {hc}")
+        lc = [r for r in rows if r.get("std_lc") is not None]
+        if lc:
+            print("\nuncertainty: errors within 3x the predicted rms (rotation and translation), by the bound in units "
+                  "of the slack")
+            for lo, hi in ((0, 1), (1, np.inf)):
+                sel = [r for r in lc if (lo < posedness(r) <= hi) or (lo == 0 and posedness(r) == 0)]
+                if sel:
+                    a = np.mean([within(r.get("err_lc"), r["std_lc"]) for r in sel])
+                    o = np.mean([within(r["orc"], r["crlb"]) for r in sel])
+                    print(f"  ({lo:g}, {hi:g}]x: {len(sel):4d} truthy lincam results: lincam within its own "
+                          f"predicted rms {a:4.0%}; the oracle within the bound {o:4.0%}")
+    print()
 
     ran = [r for r in rows if np.isfinite(r["cpu_pl"])]
     if not ran:

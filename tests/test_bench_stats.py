@@ -93,3 +93,60 @@ def test_report_on_pooled_files(tmp_path):
     assert "sigma=0.5  out=0%   lincam  10/10  100% [ 72%, 100%]   ceiling 100%   95%: met" in out
     assert "sigma=2.0  out=40%  lincam   9/11   82% [ 52%,  95%]   ceiling 100%   85%: open" in out
     assert "  a/b                         10/10  100% [ 72%, 100%]  ceiling 100%  met" in out
+
+
+def test_well_posed_trials_and_the_uncertainty_check(tmp_path):
+    # the slack is 0.25 deg / 0.05: a bound of (0.2 deg, 0.04) is 0.8x it (well posed), (0.2 deg, 0.1) is 2x
+    # (the translation decides), (2 deg, 0.01) 8x
+    assert relpose_stats.posedness({"crlb": [0.2, 0.04]}) == pytest.approx(0.8)
+    assert relpose_stats.posedness({"crlb": [0.2, 0.1]}) == pytest.approx(2.0)
+    assert relpose_stats.posedness({"crlb": [2.0, 0.01]}) == pytest.approx(8.0)
+    assert relpose_stats.within([0.3, 0.03], [0.1, 0.01]) and not relpose_stats.within([0.31, 0.03], [0.1, 0.01])
+    assert not relpose_stats.within([0.3, 0.031], [0.1, 0.01]) and not relpose_stats.within(None, [0.1, 0.01])
+    # 10 well-posed trials, all passed, lincam's error within 3x its prediction in 9; 10 loosely posed (8x), 5
+    # passed, a falsy one without a prediction
+    rows = []
+    for i in range(10):
+        rows.append(dict(_row("a/b", 1.0, 0.4, True, False), crlb=[0.1, 0.01], orc=[0.1, 0.01],
+                         err_lc=[0.2 if i else 0.5, 0.01], std_lc=[0.1, 0.01]))
+    for i in range(10):
+        r = dict(_row("a/b", 1.0, 0.4, i < 5, False), crlb=[2.0, 0.01], orc=[7.0, 0.01])
+        if i < 9:
+            r.update(err_lc=[1.0, 0.01], std_lc=[1.0, 0.01])
+        rows.append(r)
+    path = tmp_path / "rows.json"
+    path.write_text(json.dumps(rows))
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "relpose_stats.py"), str(path)],
+                         capture_output=True, text=True, check=True).stdout
+    assert "WELL-POSED TRIALS (10 of 20" in out
+    well = out[out.index("WELL-POSED"):]
+    assert "up to 1 px / 40 %, all pairs: lincam  10/10  100% [ 72%, 100%]   ceiling 100%   95 %: met" in well
+    assert "up to 1 px / 40 %, all pairs: lincam  15/20   75% [ 53%,  89%]" in out  # all trials, before it
+    assert "(0, 1]x:   10 trials   100% /   0% / 100% of 10" in out
+    assert "(4, 16]x:   10 trials    50% /   0% / 100% of 10" in out
+    # lincam within 3x its own prediction in 9 of the 10 well-posed trials; the oracle (0.1 / 0.1) in all; loosely
+    # posed: lincam in all 9 truthy ones, the oracle (7 deg against a bound of 2) in none
+    assert "(0, 1]x:   10 truthy lincam results: lincam within its own predicted rms  90%; the oracle within the " \
+           "bound 100%" in out
+    assert "(1, inf]x:    9 truthy lincam results: lincam within its own predicted rms 100%; the oracle within the " \
+           "bound   0%" in out
+
+
+def test_the_benchmarks_bound_agrees_with_the_estimators_covariance():
+    # two implementations of the first-order covariance at the truth: the benchmark's (its own symmetric Sampson,
+    # SciPy rotations, pinned gauge) and lincam's pose_covariance (refine.py's batches): they must agree
+    import bench_relpose
+    from conftest import random_relpose_problem
+
+    from cameras.epipolar import pose_covariance
+
+    for k0, k1, seed in (("pinhole", "two-slit", 3), ("orthographic", "pencil", 2), ("pushbroom", "oblique", 7)):
+        P = random_relpose_problem(k0, k1, np.random.default_rng(seed), 200, sigma=1.0, frac=0.2)
+        g = bench_relpose.ortho_gauge(P)
+        rot, rel = bench_relpose.crlb(P, 1.0, g)
+        R, t = P["T"][:3, :3], P["T"][:3, 3]
+        C = pose_covariance(P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix(),
+                            P["px0"][P["good"]], P["px1"][P["good"]], R, t, sigma=1.0, gauge=g)
+        tt = t if g is None else t - (t @ g) * g
+        assert rot == pytest.approx(np.degrees(np.sqrt(np.trace(C[:3, :3]))), rel=1e-3)
+        assert rel == pytest.approx(np.sqrt(np.trace(C[3:, 3:])) / np.linalg.norm(tt), rel=1e-3)

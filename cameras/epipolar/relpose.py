@@ -553,7 +553,9 @@ class RelativePoseEstimate:
     @property
     def rotation_std_deg(self) -> float:
         """Rms rotation error (degrees) predicted by :attr:`covariance`: ``sqrt(trace C[:3, :3])``."""
-        return float("nan") if self.covariance is None else float(np.degrees(np.sqrt(np.trace(self.covariance[:3, :3]))))
+        if self.covariance is None:
+            return float("nan")
+        return float(np.degrees(np.sqrt(np.trace(self.covariance[:3, :3]))))
 
     @property
     def translation_std(self) -> float:
