@@ -3,7 +3,8 @@
 Run: ``.venv/bin/python examples/relative_pose_from_dataset.py [--out data/pose-demo] [--noise 0.5]``.
 ``StereoDataset.local_pair`` gives both cameras in their own rigid frames and the true relative pose between
 them; ``estimate_relative_pose`` recovers it from pixel matches (here the dataset's exact matches with Gaussian
-noise in both images and 20 % of them replaced by wrong ones).
+noise in both images and 20 % of them replaced by wrong ones), and says how well the matches determine it
+(``rotation_std_deg``, ``translation_std``: the rms errors its first-order covariance predicts).
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ def main() -> None:
     angle = np.degrees(np.arccos(np.clip((np.trace(est.R.T @ R_true) - 1) / 2, -1, 1)))
     t_err = np.linalg.norm(est.t - t_true) / np.linalg.norm(t_true)
     print(f"{len(pick)} matches ({int(wrong.sum())} wrong), noise {args.noise} px in both images")
+    print(f"the estimate's own uncertainty (first-order, noise sigma {est.sigma:.2f} px estimated from its "
+          f"{int(est.inliers.sum())} inliers): rms {est.rotation_std_deg:.3f} deg, "
+          f"{est.translation_std / np.linalg.norm(est.t):.2%} of |t|")
     print(f"rotation error {angle:.3f} deg, translation error {t_err:.2%} of |t| = {np.linalg.norm(t_true):.4g} "
           f"scene units, {int(est.inliers.sum())} inliers")
 

@@ -63,6 +63,11 @@ def test_relative_pose_from_dataset(tmp_path):
     angle = float(last.split("rotation error ")[1].split(" deg")[0])
     t_err = float(last.split("translation error ")[1].split("%")[0]) / 100
     assert angle < 2.0 and t_err < 0.25, out  # 0.5 px in both images, 20 % wrong: measured 0.3 deg, 3 % at 160x120
+    own = out.split("own uncertainty")[1]
+    sigma = float(own.split("noise sigma ")[1].split(" px")[0])
+    rms = float(own.split("rms ")[1].split(" deg")[0])
+    assert 0.35 < sigma < 0.7, out  # the noise added: 0.5 px (measured 0.52 at 96x72, 0.60 at 160x120)
+    assert angle < 4 * rms, out  # the error within a few predicted rms (measured: 0.35 deg against 0.31 at 96x72)
 
 
 #: example -> its test here (a new example without a test fails the check below)
