@@ -19,7 +19,7 @@ it: not told apart from it) or ``miss`` (the whole interval lies below the targe
   rates fall as the bound grows (a table by its size in units of that slack: the definition's sensitivity);
 * **uncertainty**: how often lincam's error lies within 3x the rms it predicts (``std_lc``, its first-order
   covariance) in rotation and in translation, beside the oracle's error against the bound (what an estimate
-  that reaches the bound gives);
+  that reaches the bound gives), and the success rate by lincam's own predicted rms (known without the truth);
 * **time**: per outlier rate, lincam's median CPU time over PoseLib+S's on the same trials, with a 95 % bootstrap
   interval (2000 paired resamples of the trials), over all pairs and without the pairs with an orthographic
   camera (PoseLib+S's 6-ray solver finds no motion there and spends its 200 samples: its time there says little);
@@ -170,6 +170,13 @@ def main() -> None:
                     o = np.mean([within(r["orc"], r["crlb"]) for r in sel])
                     print(f"  ({lo:g}, {hi:g}]x: {len(sel):4d} truthy lincam results: lincam within its own "
                           f"predicted rms {a:4.0%}; the oracle within the bound {o:4.0%}")
+            print("by lincam's own predicted rms in units of the slack (what a user sees, without the truth): truthy "
+                  "results, success")
+            for lo, hi in ((0, 1), (1, 4), (4, np.inf)):
+                sel = [r for r in lc if lo < posedness({"crlb": r["std_lc"]}) <= hi
+                       or (lo == 0 and posedness({"crlb": r["std_lc"]}) == 0)]
+                if sel:
+                    print(f"  ({lo:g}, {hi:g}]x: {rate(sel)}")
     print()
 
     ran = [r for r in rows if np.isfinite(r["cpu_pl"])]

@@ -130,6 +130,9 @@ def test_well_posed_trials_and_the_uncertainty_check(tmp_path):
            "bound 100%" in out
     assert "(1, inf]x:    9 truthy lincam results: lincam within its own predicted rms 100%; the oracle within the " \
            "bound   0%" in out
+    # by lincam's own prediction: (0.1, 0.01) is 0.4x the slack (10 results, all passed), (1.0, 0.01) 4x (9, 5 passed)
+    own = out[out.index("by lincam's own predicted rms"):]
+    assert "(0, 1]x:  10/10  100% [ 72%, 100%]" in own and "(1, 4]x:   5/9    56% [ 27%,  81%]" in own
 
 
 def test_the_benchmarks_bound_agrees_with_the_estimators_covariance():
