@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, replace
+from math import erf
 from typing import Any
 
 import numpy as np
@@ -635,8 +636,6 @@ def _noise_sigma(r: np.ndarray, thr: float) -> float:
     cut, ``thr = inf``, ``sigma = m / 0.6745``). Near misses inside the threshold make it larger (a conservative
     covariance). 0 for exact matches.
     """
-    from scipy.special import erf
-
     m = float(np.median(r)) if len(r) else float("nan")
     if not np.isfinite(m) or m <= 0:
         return 0.0 if m == 0 else float("nan")
