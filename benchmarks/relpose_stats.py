@@ -50,9 +50,11 @@ def rate(rows: list[dict], key: str = "ok_lc") -> str:
 
 def verdict(rows: list[dict], target: float) -> str:
     k, n = sum(bool(r["ok_lc"]) for r in rows), len(rows)
-    if k / n >= target:
-        return "met"
-    return "miss" if wilson(k, n)[1] < target else "open"
+    lo, hi = wilson(k, n)
+    if hi < target:
+        return "miss"
+    v = "met" if k / n >= target else "open"
+    return v + (" (few trials: the interval reaches below 80 %)" if lo < 0.8 else "")
 
 
 def ratio_ci(lc: np.ndarray, pl: np.ndarray, rng: np.random.Generator, resamples: int = 2000,
@@ -149,8 +151,8 @@ def main() -> None:
               f"rms rotation <= {SLACK[0]:g} deg and relative translation <= {SLACK[1]:g})")
         if good:
             success_tables(good, pairs)
-        print("\nby the bound in units of the slack: trials, success up to 1 px / 40 % (lincam / PoseLib+S / ceiling) "
-              "and at 2 px / 40 %")
+        print("\nby the bound in units of the slack: trials; success up to 1 px / 40 %: lincam / PoseLib+S / ceiling "
+              "of that many; lincam's at 2 px / 40 %")
         for lo, hi in ((0, 1), (1, 2), (2, 4), (4, 16), (16, np.inf)):
             sel = [r for r in rows if lo < posedness(r) <= hi or (lo == 0 and posedness(r) == 0)]
             e = [r for r in sel if r["sigma"] <= 1]
@@ -162,14 +164,14 @@ def main() -> None:
         lc = [r for r in rows if r.get("std_lc") is not None]
         if lc:
             print("\nuncertainty: errors within 3x the predicted rms (rotation and translation), by the bound in units "
-                  "of the slack")
+                  "of the slack (an unbiased estimate whose error had that rms would nearly always be)")
             for lo, hi in ((0, 1), (1, np.inf)):
                 sel = [r for r in lc if (lo < posedness(r) <= hi) or (lo == 0 and posedness(r) == 0)]
                 if sel:
                     a = np.mean([within(r.get("err_lc"), r["std_lc"]) for r in sel])
                     o = np.mean([within(r["orc"], r["crlb"]) for r in sel])
-                    print(f"  ({lo:g}, {hi:g}]x: {len(sel):4d} truthy lincam results: lincam within its own "
-                          f"predicted rms {a:4.0%}; the oracle within the bound {o:4.0%}")
+                    print(f"  ({lo:g}, {hi:g}]x: {len(sel):4d} truthy lincam results: lincam within 3x its own "
+                          f"predicted rms {a:4.0%}; the oracle within 3x the bound {o:4.0%}")
             print("by lincam's own predicted rms in units of the slack (what a user sees, without the truth): truthy "
                   "results, success")
             for lo, hi in ((0, 1), (1, 4), (4, np.inf)):

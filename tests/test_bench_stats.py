@@ -31,9 +31,10 @@ def test_wilson_interval_matches_the_closed_form():
 
 
 @pytest.mark.parametrize("k, n, expected", [
-    (20, 20, "met"),    # 100 % >= 95 %
-    (19, 20, "met"),    # exactly 95 %: met (the target is "at least")
-    (18, 20, "open"),   # 90 %, interval [70 %, 97 %]: not told apart from 95 %
+    (20, 20, "met"),    # 100 % >= 95 %, interval [84 %, 100 %]
+    (19, 20, "met (few trials: the interval reaches below 80 %)"),    # exactly 95 %, [76 %, 99 %]: "at least"
+    (18, 20, "open (few trials: the interval reaches below 80 %)"),   # 90 %, [70 %, 97 %]: not told from 95 %
+    (90, 95, "open"),   # 94.7 %, [88 %, 98 %]
     (60, 80, "miss"),   # 75 %, interval [65 %, 83 %]: below 95 % as a whole
 ])
 def test_verdict_reads_a_miss_only_when_the_whole_interval_is_below(k, n, expected):
@@ -126,10 +127,10 @@ def test_well_posed_trials_and_the_uncertainty_check(tmp_path):
     assert "(4, 16]x:   10 trials    50% /   0% / 100% of 10" in out
     # lincam within 3x its own prediction in 9 of the 10 well-posed trials; the oracle (0.1 / 0.1) in all; loosely
     # posed: lincam in all 9 truthy ones, the oracle (7 deg against a bound of 2) in none
-    assert "(0, 1]x:   10 truthy lincam results: lincam within its own predicted rms  90%; the oracle within the " \
-           "bound 100%" in out
-    assert "(1, inf]x:    9 truthy lincam results: lincam within its own predicted rms 100%; the oracle within the " \
-           "bound   0%" in out
+    assert "(0, 1]x:   10 truthy lincam results: lincam within 3x its own predicted rms  90%; the oracle within 3x " \
+           "the bound 100%" in out
+    assert "(1, inf]x:    9 truthy lincam results: lincam within 3x its own predicted rms 100%; the oracle within 3x " \
+           "the bound   0%" in out
     # by lincam's own prediction: (0.1, 0.01) is 0.4x the slack (10 results, all passed), (1.0, 0.01) 4x (9, 5 passed)
     own = out[out.index("by lincam's own predicted rms"):]
     assert "(0, 1]x:  10/10  100% [ 72%, 100%]" in own and "(1, 4]x:   5/9    56% [ 27%,  81%]" in own

@@ -474,22 +474,35 @@ def _sampson_jacobian(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: Array
 
 
 def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLike, R: ArrayLike, t: ArrayLike, *,
-                    sigma: float, symmetric: bool = True, gauge: ArrayLike | None = None) -> np.ndarray:
+                    sigma: float | None = None, symmetric: bool = True,
+                    gauge: ArrayLike | None = None) -> np.ndarray:
     r"""First-order covariance (6, 6) of the Sampson least-squares motion fitted to the matches.
 
-    With ``J`` (N, 6) the Jacobian of the Sampson distances over ``(w, dt)`` at the motion (``R <- exp([w]x) R``,
-    ``w`` in radians, ``t <- t + dt`` in world units, as :func:`refine_sampson`) and pixel noise of standard
-    deviation ``sigma`` (each Sampson distance then has variance ``sigma^2`` to first order: it is the
-    distance normalized by its gradient over the noisy pixels),
+    With ``J`` (N, 6) the Jacobian of the Sampson distances ``r`` over ``(w, dt)`` at the motion
+    (``R <- exp([w]x) R``, ``w`` in radians, ``t <- t + dt`` in world units, as :func:`refine_sampson`):
 
-    .. math:: C = \sigma^2 (J^\top J)^{-1},
+    * given the pixel noise ``sigma`` (each Sampson distance then has variance ``sigma^2`` to first order: it is
+      the distance normalized by its gradient over the noisy pixels), the Gauss-Newton covariance
 
-    the Gauss-Newton covariance of the least-squares estimate, equal to the Cramer-Rao bound of an unbiased
-    estimate when the matches are true ones and the noise Gaussian (evaluated at the true motion, this is the
-    bound itself). ``sqrt(trace C[:3, :3])`` is then the rms rotation error (radians) and ``sqrt(trace C[3:, 3:])``
-    the rms translation error. Directions of ``t`` in ``gauge`` (unobservable: an orthographic camera's rays, a
-    rectified pair's common line) are left out: ``C`` has no variance along them. A motion the matches leave
-    undetermined in some other direction (a singular ``J^T J``) has infinite entries there.
+      .. math:: C = \sigma^2 (J^\top J)^{-1},
+
+      the Cramer-Rao bound of an unbiased estimate when the matches are true ones and the noise Gaussian
+      (evaluated at the true motion on the true matches, it is the bound itself);
+    * without ``sigma``, the sandwich (Huber-White, HC3) covariance from the matches' own residuals at the motion,
+
+      .. math:: C = (J^\top J)^{-1} \Big(\sum_i \frac{r_i^2}{(1 - h_i)^2} J_i^\top J_i\Big) (J^\top J)^{-1},
+
+      ``h_i`` the leverage of match ``i`` (:func:`sampson_leverage`): no noise model needed, and matches that fit
+      worse than the rest (near misses among the inliers, a noise that differs across the image) weigh in by
+      their residuals; the leverage term undoes the fit's pull towards each match (with few matches the plain
+      residuals are too small).
+
+    ``sqrt(trace C[:3, :3])`` is the rms rotation error (radians) and ``sqrt(trace C[3:, 3:])`` the rms
+    translation error. Both are first order: where the cost valley is curved on the scale of the noise (weakly
+    determined motions) the true scatter can be larger, and an estimate in a wrong basin is not covered. Directions
+    of ``t`` in ``gauge`` (unobservable: an orthographic camera's rays, a rectified pair's common line) are left
+    out: ``C`` has no variance along them. A motion that the matches leave undetermined in some other direction
+    (a singular ``J^T J``) has infinite entries.
 
     Parameters
     ----------
@@ -498,8 +511,9 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
     px0, px1 : (N, 2) array_like
         The matches the motion was fitted to (``N >= 6``).
     R, t : the motion.
-    sigma : float
-        Pixel noise standard deviation (in both images with ``symmetric=True``, in image 1 otherwise).
+    sigma : float, optional
+        Pixel noise standard deviation (in both images with ``symmetric=True``, in image 1 otherwise); None: the
+        sandwich estimate from the residuals.
     symmetric : bool
         The symmetric Sampson distances (noise in both images) or those of image 1 (see :func:`refine_sampson`).
     gauge : (M, 3) array_like, optional
@@ -508,6 +522,11 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
     Returns
     -------
     (6, 6) ndarray
+
+    Raises
+    ------
+    ValueError
+        ``sigma`` negative or not finite, fewer than 6 matches, or ``px0`` and ``px1`` of different lengths.
 
     Examples
     --------
@@ -523,6 +542,12 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
     >>> C.shape, bool(np.all(np.linalg.eigvalsh(C) > 0))
     ((6, 6), True)
     """
+    if sigma is not None and not (isinstance(sigma, (int, float, np.floating, np.integer)) and np.isfinite(sigma)
+                                  and sigma >= 0):
+        raise ValueError(f"`sigma`: expected a finite number >= 0 (pixels) or None, got {sigma!r}")
+    n0, n1 = len(np.asarray(px0)), len(np.asarray(px1))
+    if n0 != n1 or n0 < 6:
+        raise ValueError(f"`px0`, `px1`: expected two (N, 2) arrays of the same N >= 6, got {n0} and {n1} matches")
     J = _sampson_jacobian(P0, P1, px0, px1, R, t, symmetric)
     B = np.eye(6)
     if gauge is not None:
@@ -533,12 +558,27 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
         B[3:, 3:] = vt[len(G):].T  # t orthogonal to the gauge directions
     JB = J @ B
     scale = 1.0 / np.maximum(np.linalg.norm(JB, axis=0), 1e-300)  # unit columns: radians and metres differ
-    A = (JB * scale).T @ (JB * scale)
+    Js = JB * scale
+    A = Js.T @ Js
     sv = np.linalg.svd(A, compute_uv=False)
     if not np.all(np.isfinite(A)) or sv[-1] <= 1e-13 * sv[0]:
         C = np.full((6, 6), np.inf)
         if gauge is not None:
             C[3:, 3:] = np.where(np.outer(B[3:, 3:].any(1), B[3:, 3:].any(1)), np.inf, 0.0)
         return C
-    Ai = np.linalg.inv(A) * np.outer(scale, scale)
-    return float(sigma) ** 2 * (B @ Ai @ B.T)
+    Ai = np.linalg.inv(A)
+    if sigma is None:
+        u1, L0, R_, t_ = _pose_inputs(px0, px1, R, t)
+        F = _pose_fundamentals(P0, P1, R_[None], t_[None])
+        if symmetric:
+            u0 = np.asarray(px0, dtype=np.float64)
+            r = _symmetric_sampson_batch(F, L0, u0, lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1)),
+                                         u1)[0]
+        else:
+            r = _sampson_batch(F, L0, u1)[0]
+        h = np.einsum("ij,jk,ik->i", Js, Ai, Js)  # leverages
+        e = r / np.maximum(1 - h, 1e-3)
+        Ai = Ai @ ((Js * e[:, None]).T @ (Js * e[:, None])) @ Ai
+    else:
+        Ai = float(sigma) ** 2 * Ai
+    return B @ (Ai * np.outer(scale, scale)) @ B.T

@@ -528,15 +528,21 @@ class RelativePoseEstimate:
         its part orthogonal to ``gauge`` is measured). None when ``t`` is fully observable. An estimate with no
         translation at all (the cameras would have the same rays) is a falsy result saying so.
     sigma : float
-        The pixel noise standard deviation estimated from the inliers' residuals (:func:`_noise_sigma`: their
-        median absolute residual, corrected for the cut at the threshold).
+        The pixel noise standard deviation estimated from the fitted inliers' residuals (:func:`_noise_sigma`:
+        their median, corrected for the cut at the threshold and for the 6 (5) fitted parameters). Above about a
+        third of the threshold the threshold cuts into the true matches: the fit then keeps those that agree
+        with it and the covariance is optimistic (2 px noise with a 1.5 px threshold: 0.97 degrees predicted,
+        3.45 actual); use a threshold of 3 sigma. ``inf`` when the residuals spread over the threshold as evenly
+        as uniform ones.
     covariance : (6, 6) ndarray
-        First-order covariance of ``(w, t)`` (``R = exp([w]x) R_true``, ``w`` in radians; ``t`` in world units),
-        :func:`pose_covariance` on the inliers with ``sigma``: how well the matches determine the motion (the
-        Cramer-Rao bound's estimate at the result, assuming the inliers are true matches). No variance along
-        ``gauge``; ``inf`` where the matches leave a direction undetermined. A small rotation or baseline
-        with few matches or a narrow field of view can be truthy and still loosely determined: check
-        :attr:`rotation_std_deg` and :attr:`translation_std`.
+        First-order covariance of ``(w, t)`` (``R = exp([w]x) R_true``, ``w`` in radians; ``t`` in world units):
+        the sandwich covariance of :func:`pose_covariance` on the fitted inliers (from their own residuals, so
+        near misses among them widen it). How well the matches determine the motion: a small rotation or
+        baseline, few matches or a narrow field of view can give a truthy result that is loosely determined.
+        No variance along ``gauge``; ``inf`` where the matches leave a direction undetermined. First order and
+        local: it does not cover a wrong basin, nor the bias that near misses inside the threshold give, and
+        where the cost valley curves on the scale of the noise the true scatter is larger (see the README's
+        "How well the matches determine the motion" for measurements).
     """
 
     R: np.ndarray
@@ -633,14 +639,15 @@ def _noise_sigma(r: np.ndarray, thr: float) -> float:
 
     The half-normal's median ``m`` is ``0.6745 sigma``; of one cut at ``thr`` it is the ``m`` with
     ``erf(m / (sigma sqrt 2)) = erf(thr / (sigma sqrt 2)) / 2``, solved for ``sigma`` by bisection (without the
-    cut, ``thr = inf``, ``sigma = m / 0.6745``). Near misses inside the threshold make it larger (a conservative
-    covariance). 0 for exact matches.
+    cut, ``thr = inf``, ``sigma = m / 0.6745``). It grows without bound as ``m`` nears ``thr / 2`` (residuals
+    spread as evenly as uniform ones over the threshold: a threshold far below the noise), and is ``inf`` from
+    there on. Near misses inside the threshold make it somewhat larger; 0 for exact matches.
     """
     m = float(np.median(r)) if len(r) else float("nan")
     if not np.isfinite(m) or m <= 0:
         return 0.0 if m == 0 else float("nan")
-    if m >= thr / 2:  # a uniform spread over the threshold or wider: no Gaussian with this cut, say the widest
-        return float(thr)
+    if m >= thr / 2:  # as spread as uniform residuals over the threshold or more: no cut Gaussian has them
+        return float("inf")
     lo, hi = m / 0.6745 * 0.5, m / 0.6745 * 1e4  # the cut only raises sigma for a given median
     for _ in range(80):  # geometric bisection
         s = np.sqrt(lo * hi)
@@ -1262,8 +1269,13 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             if v is not None:  # said; t stays the estimate's point of its line (its cheirality was checked there)
                 g = v[None]
         keep = epi & front
-        sigma = _noise_sigma(r[keep], thr)
-        cov = pose_covariance(P0, P1, p0[keep], p1[keep], model.R, t_out, sigma=sigma, symmetric=sym,
+        # the uncertainty from the matches fitted (inliers, less those left out for their leverage)
+        fitted = keep & ~excluded
+        if fitted.sum() < 12:
+            fitted = keep
+        nf, dof = int(fitted.sum()), 6 if g is None else 5  # the residuals of a fit of dof parameters
+        sigma = _noise_sigma(r[fitted], thr) * np.sqrt(nf / (nf - dof))
+        cov = pose_covariance(P0, P1, p0[fitted], p1[fitted], model.R, t_out, symmetric=sym,
                               gauge=None if g is None else g[0])
         return RelativePoseEstimate(model.R, t_out, keep, r, front, trials_box[0], rounds, excluded,
                                     None if g is None else g[0].copy(), sigma, cov)
