@@ -541,8 +541,10 @@ class RelativePoseEstimate:
         baseline, few matches or a narrow field of view can give a truthy result that is loosely determined.
         No variance along ``gauge``; ``inf`` where the matches leave a direction undetermined. First order and
         local: it does not cover a wrong basin, nor the bias that near misses inside the threshold give, and
-        where the cost valley curves on the scale of the noise the true scatter is larger (see the README's
-        "How well the matches determine the motion" for measurements).
+        where the cost valley curves on the scale of the noise the true scatter is larger. Measured by
+        ``benchmarks/relpose_uncertainty.py`` (8 kind pairs, 30-1000 matches, 0.5 / 2 px): the errors were within
+        3x the predicted rms in a median of 100 % of the draws without outliers (mean 94 % rotation, 89 %
+        translation) and 96 % with 40 % outliers (mean 86 %, 79 %); the misses are weakly metric pairs at 2 px.
     """
 
     R: np.ndarray
