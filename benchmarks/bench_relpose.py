@@ -205,6 +205,10 @@ def main() -> None:
     ap.add_argument("--pairs", default="all", metavar="K0:K1[,K0:K1...]",
                     help="kind pairs to run, e.g. 'two-slit:pencil,oblique:oblique' (kinds: " + ", ".join(KINDS)
                          + "); default: all 21 pairs (the 3 central/central ones only checked for the refusal)")
+    ap.add_argument("--well-posed-only", action="store_true",
+                    help="run the estimators only on the trials whose bound at the truth lies within the criterion's "
+                         "slack (the others are drawn, counted and skipped: the same seeds, about a quarter of the "
+                         "time); for more well-posed trials a pair")
     ap.add_argument("--no-poselib", action="store_true",
                     help="skip the PoseLib+S columns (also skipped when poselib is not installed)")
     ap.add_argument("--json", metavar="PATH", default=None,
@@ -224,7 +228,7 @@ def main() -> None:
     pairs = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]]
     if args.pairs != "all":
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
-    rows, redraws = [], [0]
+    rows, redraws, skipped = [], [0], [0]
     print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")
     print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max cpu s':>17s} "
           f"{'PL+S med/max cpu s':>19s}")
@@ -258,6 +262,10 @@ def main() -> None:
                 raise RuntimeError(f"{k0}/{k1}: no problem with a common view in 5 seeds")
             thr = max(1.5, 3 * sigma)
             g = ortho_gauge(P)
+            bound = crlb(P, sigma, g)
+            if args.well_posed_only and (bound[0] > 0.25 or bound[1] > 0.05):
+                skipped[0] += 1
+                continue
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
             P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
             orc = errors(P, sampson_ls(P0, P1, px0[good], px1[good], P["T"][:3, :3], P["T"][:3, 3]), g)
@@ -273,7 +281,7 @@ def main() -> None:
                        baseline=P["baseline"], ok_lc=False, back=False, ok_pl=False, t_pl=np.nan,
                        msg="" if res else res.message)
             row["trials"] = res.trials if res else -1
-            row["crlb"] = crlb(P, sigma, g)
+            row["crlb"] = bound
             if res:
                 tt = P["T"][:3, 3] if g is None else P["T"][:3, 3] - (P["T"][:3, 3] @ g) * g
                 row["std_lc"] = (res.rotation_std_deg, res.translation_std / np.linalg.norm(tt))
@@ -299,12 +307,18 @@ def main() -> None:
                       f"bound={row['crlb'][0]:.3f}deg/{row['crlb'][1]:.3f} "
                       f"oracle={orc[0]:.3f}deg/{orc[1]:.3f} lincam={row.get('err_lc')} samples={row['trials']} "
                       f"{t_lc:.1f}s {row['msg'][:70]}")
+        if not cell:
+            print(f"{k0 + '/' + k1:26s} no well-posed trial")
+            continue
         lc = np.mean([r["ok_lc"] for r in cell])
         pl = np.mean([r["ok_pl"] for r in cell]) if have_poselib else np.nan
         tl = [r["cpu_lc"] for r in cell]
         tp = [r["cpu_pl"] for r in cell]
         print(f"{k0 + '/' + k1:26s} {lc:7.0%} {pl:7.0%} {sum(r['back'] for r in cell):5d} "
               f"{np.median(tl):10.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):11.2f}/{np.nanmax(tp):6.1f}", flush=True)
+    if not rows:
+        print(f"\nno trial ran (trials skipped as not well posed: {skipped[0]})")
+        return
     print("\nby condition (all pairs):")
     for key, vals in (("sigma", sigmas), ("frac", fracs), ("n", ns)):
         for v in vals:
@@ -334,7 +348,8 @@ def main() -> None:
     print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
           f"{np.mean([r['ok_pl'] for r in rows]):.0%}, ceiling {np.mean([r['ok_ceil'] for r in rows]):.0%}, "
           f"backwards {sum(r['back'] for r in rows)}, falsy "
-          f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}\n"
+          f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}"
+          + (f", trials skipped as not well posed {skipped[0]}" if args.well_posed_only else "") + "\n"
           f"CPU s: lincam median {np.median([r['cpu_lc'] for r in rows]):.2f} (max "
           f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median "
           f"{np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
