@@ -9,7 +9,7 @@ image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
 condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of sigma in {0.5, 1, 2} px on *both*
 images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px from the right pixel), the rest
 uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default ``seed0 = 10000`` is a held-out
-range, and so is 20000 (the code was developed on seeds below 2000 and the tests' seeds; 10000+ was run, never tuned
+range, and so are 20000, 30000 and 40000 (the code was developed on seeds below 2000 and the tests' seeds; 10000+ was run, never tuned
 on, in an earlier session, 20000+ first for issue 23's second round).
 
 Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
@@ -188,7 +188,8 @@ def ortho_gauge(P):
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
-        epilog="Seed ranges: 10000 (default) and 20000 are held out (never tuned on); develop on seeds below 2000.")
+        epilog="Seed ranges: 10000 (default), 20000 and 30000 (12 trials a pair) and 40000 (60 trials a pair, "
+               "--well-posed-only) are held out (never tuned on); develop on seeds below 2000.")
     ap.add_argument("--trials", type=int, default=4, metavar="N",
                     help="problems per kind pair (each with its own randomly drawn condition: match count, noise, "
                          "outlier rate); default %(default)s")
@@ -207,8 +208,8 @@ def main() -> None:
                          + "); default: all 21 pairs (the 3 central/central ones only checked for the refusal)")
     ap.add_argument("--well-posed-only", action="store_true",
                     help="run the estimators only on the trials whose bound at the truth lies within the criterion's "
-                         "slack (the others are drawn, counted and skipped: the same seeds, about a quarter of the "
-                         "time); for more well-posed trials a pair")
+                         "slack (the others are drawn with the same seeds, counted and skipped; about a quarter of "
+                         "the time): more well-posed trials a pair for the same time")
     ap.add_argument("--no-poselib", action="store_true",
                     help="skip the PoseLib+S columns (also skipped when poselib is not installed)")
     ap.add_argument("--json", metavar="PATH", default=None,

@@ -65,7 +65,7 @@ def condition(k0, k1, seed, n, sigma, frac, draws):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--draws", type=int, default=24, help="noise draws a condition; default %(default)s")
     ap.add_argument("--fracs", default="0,0.4", help="outlier fractions (comma-separated); default %(default)s")
     args = ap.parse_args()

@@ -505,7 +505,7 @@ def test_pose_covariance_sandwich_agrees_with_the_noise_model_and_refuses_bad_in
     assert np.trace(sandwich[:3, :3]) / np.trace(model[:3, :3]) == pytest.approx(1.0, abs=0.2)
     assert np.trace(sandwich[3:, 3:]) / np.trace(model[3:, 3:]) == pytest.approx(1.0, abs=0.2)
     assert np.allclose(pose_covariance(P0, P1, P["px0"], P["px1"], R, t, sigma=0.35), model / 4)
-    for bad in (-1.0, np.nan, np.inf, "1"):
+    for bad in (-1.0, np.nan, np.inf, "1", True):
         with pytest.raises(ValueError, match="`sigma`: expected a finite number >= 0"):
             pose_covariance(P0, P1, P["px0"], P["px1"], R, t, sigma=bad)
     with pytest.raises(ValueError, match="N >= 6, got 5 and 5"):

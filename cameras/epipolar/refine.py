@@ -542,8 +542,9 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
     >>> C.shape, bool(np.all(np.linalg.eigvalsh(C) > 0))
     ((6, 6), True)
     """
-    if sigma is not None and not (isinstance(sigma, (int, float, np.floating, np.integer)) and np.isfinite(sigma)
-                                  and sigma >= 0):
+    if sigma is not None and (isinstance(sigma, (bool, np.bool_))
+                              or not (isinstance(sigma, (int, float, np.floating, np.integer)) and np.isfinite(sigma)
+                                      and sigma >= 0)):
         raise ValueError(f"`sigma`: expected a finite number >= 0 (pixels) or None, got {sigma!r}")
     n0, n1 = len(np.asarray(px0)), len(np.asarray(px1))
     if n0 != n1 or n0 < 6:
