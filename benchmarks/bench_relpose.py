@@ -9,8 +9,9 @@ image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
 condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of sigma in {0.5, 1, 2} px on *both*
 images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px from the right pixel), the rest
 uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default ``seed0 = 10000`` is a held-out
-range, and so are 20000, 30000 and 40000 (the code was developed on seeds below 2000 and the tests' seeds; 10000+ was run, never tuned
-on, in an earlier session, 20000+ first for issue 23's second round).
+range, and so are 20000, 30000 and 40000 (the code was developed on seeds below 2000 and the tests' seeds;
+10000+ was run, never tuned on, in an earlier round, 20000+ and 30000+ first in later ones, 40000+ with
+``--well-posed-only``).
 
 Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 
