@@ -510,3 +510,22 @@ def test_pose_covariance_sandwich_agrees_with_the_noise_model_and_refuses_bad_in
             pose_covariance(P0, P1, P["px0"], P["px1"], R, t, sigma=bad)
     with pytest.raises(ValueError, match="N >= 6, got 5 and 5"):
         pose_covariance(P0, P1, P["px0"][:5], P["px1"][:5], R, t, sigma=1.0)
+
+
+def test_wild_pixels_far_outside_the_image_are_outliers_not_the_scale():
+    # 10 % of image-1 pixels at +-1e12 (a broken matcher): they are outliers; the check for a motion without
+    # translation measured the retinas' extent over all matches, so their ray origins set the scale and the call
+    # was a falsy "no translation" (a review); over the inliers it holds the motion
+    from conftest import random_relpose_problem
+
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(12), 300, sigma=0.5)
+    p1 = P["px1"].copy()
+    rng = np.random.default_rng(0)
+    bad = rng.random(300) < 0.1
+    p1[bad] = rng.choice([-1e12, 1e12], (int(bad.sum()), 2))
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], p1)
+    clean = estimate_relative_pose(P["c0"], P["c1"], P["px0"][~bad], P["px1"][~bad])
+    assert res and clean, getattr(res, "message", "")
+    assert not res.inliers[bad].any()
+    assert _rot_err(res.R, P["T"][:3, :3]) < 3 * res.rotation_std_deg + 0.05
+    assert _rot_err(res.R, clean.R) < 0.01 and np.linalg.norm(res.t - clean.t) < 0.01 * np.linalg.norm(clean.t)

@@ -1260,7 +1260,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
         t_out = model.t
         if g is None:
-            size = float(max(np.ptp(o0, axis=0).max(), np.ptp(o1, axis=0).max()))  # the retinas' extent
+            keep = epi & front  # the retinas' extent over the inliers (a wild pixel far outside would set the scale)
+            size = float(max(np.ptp(o0[keep], axis=0).max(), np.ptp(o1[keep], axis=0).max()))
             if np.linalg.norm(model.t) <= 1e-6 * size:
                 return EstimationFailure(
                     "the best motion has no translation (the two cameras would then have the same rays: no "
