@@ -92,9 +92,15 @@ def load(path: str, ap: argparse.ArgumentParser) -> list[dict]:
 SLACK = (0.25, 0.05)
 
 
-def posedness(r: dict) -> float:
-    """The bound at the truth in units of :data:`SLACK` (the larger of rotation and translation)."""
-    return max(r["crlb"][0] / SLACK[0], r["crlb"][1] / SLACK[1])
+def posedness(bound: list) -> float:
+    """A (rotation deg, relative translation) rms pair, e.g. a row's bound at the truth ``crlb`` or lincam's own
+    prediction ``std_lc``, in units of :data:`SLACK` (the larger of the two)."""
+    return max(bound[0] / SLACK[0], bound[1] / SLACK[1])
+
+
+def in_band(x: float, lo: float, hi: float) -> bool:
+    """``x`` in ``(lo, hi]``, the first band ``[0, hi]``."""
+    return (x > lo or lo == 0) and x <= hi
 
 
 def within(err: list | None, scale: list | None, k: float = 3.0) -> bool:
@@ -146,7 +152,7 @@ def main() -> None:
     print("ALL TRIALS")
     success_tables(rows, pairs)
     if all("crlb" in r for r in rows):
-        good = [r for r in rows if posedness(r) <= 1]
+        good = [r for r in rows if posedness(r["crlb"]) <= 1]
         print(f"\nWELL-POSED TRIALS ({len(good)} of {len(rows)}: the bound at the truth within the criterion's slack, "
               f"rms rotation <= {SLACK[0]:g} deg and relative translation <= {SLACK[1]:g})")
         if good:
@@ -154,7 +160,7 @@ def main() -> None:
         print("\nby the bound in units of the slack: trials; success up to 1 px / 40 %: lincam / PoseLib+S / ceiling "
               "of that many; lincam's at 2 px / 40 %")
         for lo, hi in ((0, 1), (1, 2), (2, 4), (4, 16), (16, np.inf)):
-            sel = [r for r in rows if lo < posedness(r) <= hi or (lo == 0 and posedness(r) == 0)]
+            sel = [r for r in rows if in_band(posedness(r["crlb"]), lo, hi)]
             e = [r for r in sel if r["sigma"] <= 1]
             h = [r for r in sel if r["sigma"] > 1 and r["frac"] >= 0.4]
             cells = " / ".join(f"{np.mean([r[k] for r in e]):4.0%}" for k in ("ok_lc", "ok_pl", "ok_ceil")) if e \
@@ -166,7 +172,7 @@ def main() -> None:
             print("\nuncertainty: errors within 3x the predicted rms (rotation and translation), by the bound in units "
                   "of the slack (an unbiased estimate whose error had that rms would nearly always be)")
             for lo, hi in ((0, 1), (1, np.inf)):
-                sel = [r for r in lc if (lo < posedness(r) <= hi) or (lo == 0 and posedness(r) == 0)]
+                sel = [r for r in lc if in_band(posedness(r["crlb"]), lo, hi)]
                 if sel:
                     a = np.mean([within(r.get("err_lc"), r["std_lc"]) for r in sel])
                     o = np.mean([within(r["orc"], r["crlb"]) for r in sel])
@@ -175,8 +181,7 @@ def main() -> None:
             print("by lincam's own predicted rms in units of the slack (what a user sees, without the truth): truthy "
                   "results, success")
             for lo, hi in ((0, 1), (1, 4), (4, np.inf)):
-                sel = [r for r in lc if lo < posedness({"crlb": r["std_lc"]}) <= hi
-                       or (lo == 0 and posedness({"crlb": r["std_lc"]}) == 0)]
+                sel = [r for r in lc if in_band(posedness(r["std_lc"]), lo, hi)]
                 if sel:
                     print(f"  ({lo:g}, {hi:g}]x: {rate(sel)}")
     print()

@@ -99,9 +99,9 @@ def test_report_on_pooled_files(tmp_path):
 def test_well_posed_trials_and_the_uncertainty_check(tmp_path):
     # the slack is 0.25 deg / 0.05: a bound of (0.2 deg, 0.04) is 0.8x it (well posed), (0.2 deg, 0.1) is 2x
     # (the translation decides), (2 deg, 0.01) 8x
-    assert relpose_stats.posedness({"crlb": [0.2, 0.04]}) == pytest.approx(0.8)
-    assert relpose_stats.posedness({"crlb": [0.2, 0.1]}) == pytest.approx(2.0)
-    assert relpose_stats.posedness({"crlb": [2.0, 0.01]}) == pytest.approx(8.0)
+    assert relpose_stats.posedness([0.2, 0.04]) == pytest.approx(0.8)
+    assert relpose_stats.posedness([0.2, 0.1]) == pytest.approx(2.0)
+    assert relpose_stats.posedness([2.0, 0.01]) == pytest.approx(8.0)
     assert relpose_stats.within([0.3, 0.03], [0.1, 0.01]) and not relpose_stats.within([0.31, 0.03], [0.1, 0.01])
     assert not relpose_stats.within([0.3, 0.031], [0.1, 0.01]) and not relpose_stats.within(None, [0.1, 0.01])
     # 10 well-posed trials, all passed, lincam's error within 3x its prediction in 9; 10 loosely posed (8x), 5

@@ -445,12 +445,7 @@ def sampson_leverage(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayL
     -------
     (N,) ndarray
     """
-    u1, L0, R, t = _pose_inputs(px0, px1, R, t)
-    h = 1e-6
-    steps = np.vstack([np.eye(6) * h, -np.eye(6) * h])
-    Rs = np.stack([_rotation(st[:3]) @ R for st in steps])
-    r = _sampson_batch(_pose_fundamentals(P0, P1, Rs, t + steps[:, 3:]), L0, u1)
-    J = ((r[:6] - r[6:]) / (2 * h)).T  # (N, 6), central differences
+    J = _sampson_jacobian(P0, P1, px0, px1, R, t, symmetric=False)  # (N, 6), central differences
     J = J / np.maximum(np.linalg.norm(J, axis=0), 1e-300)
     U, sv, _ = np.linalg.svd(J, full_matrices=False)
     U = U[:, sv > rcond * sv.max()]
@@ -569,14 +564,7 @@ def pose_covariance(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLi
         return C
     Ai = np.linalg.inv(A)
     if sigma is None:
-        u1, L0, R_, t_ = _pose_inputs(px0, px1, R, t)
-        F = _pose_fundamentals(P0, P1, R_[None], t_[None])
-        if symmetric:
-            u0 = np.asarray(px0, dtype=np.float64)
-            r = _symmetric_sampson_batch(F, L0, u0, lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1)),
-                                         u1)[0]
-        else:
-            r = _sampson_batch(F, L0, u1)[0]
+        r = sampson_distances(P0, P1, px0, px1, R, t, symmetric=symmetric)  # their signs square away below
         h = np.einsum("ij,jk,ik->i", Js, Ai, Js)  # leverages
         e = r / np.maximum(1 - h, 1e-3)
         Ai = Ai @ ((Js * e[:, None]).T @ (Js * e[:, None])) @ Ai

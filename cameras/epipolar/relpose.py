@@ -1257,30 +1257,30 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         if count < c + 4 * np.sqrt(c) + k or count <= k:
             return EstimationFailure(f"no motion stands out: the best one explains {count} of {len(p0)} matches, "
                                      f"and {c:.0f} of them when image 1's pixels are paired at random")
+        accepted = epi & front  # the result's inliers
         g = _gauge_dirs(gauge[0], gauge[1], model.R[None])
         t_out = model.t
         if g is None:
-            keep = epi & front  # the retinas' extent over the inliers (a wild pixel far outside would set the scale)
-            size = float(max(np.ptp(o0[keep], axis=0).max(), np.ptp(o1[keep], axis=0).max()))
+            # the retinas' extent over the inliers (a wild pixel far outside would set the scale)
+            size = float(max(np.ptp(o0[accepted], axis=0).max(), np.ptp(o1[accepted], axis=0).max()))
             if np.linalg.norm(model.t) <= 1e-6 * size:
                 return EstimationFailure(
                     "the best motion has no translation (the two cameras would then have the same rays: no "
                     "parallax), so the matches do not determine it; a pair whose rays all meet one line, moved "
                     "along it (a rectified stereo pair), looks like this")
             # a pair sharing a line (rectified): the translation along it is not seen
-            v = model.flat_direction(p0[epi & front], p1[epi & front], thr)
+            v = model.flat_direction(p0[accepted], p1[accepted], thr)
             if v is not None:  # said; t stays the estimate's point of its line (its cheirality was checked there)
                 g = v[None]
-        keep = epi & front
         # the uncertainty from the matches fitted (inliers, less those left out for their leverage)
-        fitted = keep & ~excluded
+        fitted = accepted & ~excluded
         if fitted.sum() < 12:
-            fitted = keep
+            fitted = accepted
         nf, dof = int(fitted.sum()), 6 if g is None else 5  # the residuals of a fit of dof parameters
         sigma = _noise_sigma(r[fitted], thr) * np.sqrt(nf / (nf - dof))
         cov = pose_covariance(P0, P1, p0[fitted], p1[fitted], model.R, t_out, symmetric=sym,
                               gauge=None if g is None else g[0])
-        return RelativePoseEstimate(model.R, t_out, keep, r, front, trials_box[0], rounds, excluded,
+        return RelativePoseEstimate(model.R, t_out, accepted, r, front, trials_box[0], rounds, excluded,
                                     None if g is None else g[0].copy(), sigma, cov)
 
     res = attempt(tol)
