@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-from bench_relpose import CENTRAL, errors, ortho_gauge, pose_F, sampson_ls, sym_sampson  # noqa: E402
+from bench_relpose import CENTRAL, crlb, errors, ortho_gauge, pose_F, sampson_ls, sym_sampson  # noqa: E402
 from conftest import KINDS, random_relpose_problem  # noqa: E402
 
 from cameras.epipolar import estimate_relative_pose, front_of_both  # noqa: E402
@@ -87,6 +87,9 @@ def main() -> None:
     ap.add_argument("--ns", default="30,100,300,1000,2000", metavar="LIST", help="match counts; default %(default)s")
     ap.add_argument("--sigmas", default="1,2", metavar="LIST", help="noise sigmas (px); default %(default)s")
     ap.add_argument("--fracs", default="0.4", metavar="LIST", help="outlier fractions; default %(default)s")
+    ap.add_argument("--well-posed-only", action="store_true",
+                    help="only the trials whose bound at the truth lies within the criterion's slack (as "
+                         "bench_relpose.py --well-posed-only)")
     args = ap.parse_args()
     ns = [int(v) for v in args.ns.split(",")]
     sigmas = [float(v) for v in args.sigmas.split(",")]
@@ -108,8 +111,12 @@ def main() -> None:
                     continue
             else:
                 raise RuntimeError(f"{k0}/{k1}: no problem with a common view in 5 seeds")
-            total += 1
             thr, g = max(1.5, 3 * sigma), ortho_gauge(P)
+            if args.well_posed_only:
+                bound = crlb(P, sigma, g)
+                if bound[0] > 0.25 or bound[1] > 0.05:
+                    continue
+            total += 1
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
             P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
             Rt, tt = P["T"][:3, :3], P["T"][:3, 3]

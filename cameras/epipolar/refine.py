@@ -13,6 +13,7 @@ from ..camera import LinearCamera
 from ..errors import CameraError
 from ..lines import line_map, reciprocal_product
 from ..projection import lift
+from ._lm import lm_sampson
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
 __all__ = ["RelativePose", "front_of_both", "pose_covariance", "refine_sampson", "relative_pose", "sampson_distances",
@@ -317,7 +318,9 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     epipolar variety in the 4D joint image space, i.e. the first-order maximum-likelihood criterion for isotropic
     Gaussian noise of one sigma in both images; the cost is one more conic per match: 1.7-2.2x the time of a
     one-sided evaluation, measured for 1-35 motions and 200-2000 matches). ``R <- exp([w]x) R``,
-    ``t <- t + dt``; the Jacobian is a forward difference, its seven poses evaluated in one batch. Steps are
+    ``t <- t + dt``; the Jacobian is a forward difference (six more poses an iterate). The loop is compiled
+    (:mod:`cameras.epipolar._lm`, Numba: a third of the NumPy loop's time; the first call on a machine compiles
+    it, about 5 s, and the machine code is cached for later processes). Steps are
     shortened so that ``|t|`` stays below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs
     (two-slit cameras with a short baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a
     local refinement must stop in the minimum near its start instead of sliding down it.
@@ -351,73 +354,22 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         Half the sum of squared residuals.
     """
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
-    h = _JAC_STEP
-    eye = np.eye(6) * h
-    sw = None if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64))
-    if symmetric:
-        u0 = np.asarray(px0, dtype=np.float64)
-        L1 = lift(np.concatenate([u1, np.ones((len(u1), 1))], axis=1))
-
-        def distances(F: np.ndarray) -> np.ndarray:
-            return _symmetric_sampson_batch(F, L0, u0, L1, u1)
-    else:
-        def distances(F: np.ndarray) -> np.ndarray:
-            return _sampson_batch(F, L0, u1)
-
-    def residuals(F: np.ndarray) -> np.ndarray:
-        return distances(F) if sw is None else distances(F) * sw
-
+    n = len(u1)
+    u0 = np.ascontiguousarray(px0, dtype=np.float64).reshape(n, 2)
+    L1 = lift(np.concatenate([u1, np.ones((n, 1))], axis=1)) if symmetric else np.zeros((n, 6))
+    sw = np.ones(n) if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64)).reshape(n)
     g0, g1 = gauge
-
-    def canonical(Rs: np.ndarray, ts: np.ndarray) -> np.ndarray:
-        """``t`` less its unobservable component (an orthographic camera's rays)."""
-        if g0 is None and g1 is None:
-            return ts
-        g = np.broadcast_to(g1, ts.shape) if g1 is not None else Rs @ g0
-        return ts - np.einsum("ki,ki->k", ts, g)[:, None] * g
-
-    def poses(R: np.ndarray, t: np.ndarray, steps: np.ndarray,
-              rotations: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        Rs = np.stack([_rotation(st[:3]) for st in steps]) @ R if rotations is None else rotations @ R
-        return Rs, canonical(Rs, t + steps[:, 3:])
-
-    t = canonical(R[None], t[None])[0]
+    # t less its unobservable component: along g1 (camera 1's frame), or along R g0 (camera 0's, moved)
+    gmode, gvec = (0, np.zeros(3)) if g0 is None and g1 is None else \
+        (1, np.asarray(g1, dtype=np.float64)) if g1 is not None else (2, np.asarray(g0, dtype=np.float64))
+    if gmode:
+        g = gvec if gmode == 1 else R @ gvec
+        t = t - (t @ g) * g
     t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
-    r = residuals(_pose_fundamentals(P0, P1, R[None], t[None]))[0]
-    cost = float(r @ r)
-    lam = 1e-3
-    for _ in range(max_iter):
-        Rs, ts = poses(R, t, eye, _JAC_ROTATIONS)
-        J = ((residuals(_pose_fundamentals(P0, P1, Rs, ts)) - r) / h).T  # (N, 6)
-        A, g = J.T @ J, J.T @ r
-        improved = False
-        for _inner in range(10):
-            try:
-                step = np.linalg.solve(A + lam * np.diag(np.maximum(np.diag(A), 1e-12)), -g)
-            except np.linalg.LinAlgError:
-                lam *= 10
-                continue
-            tnew = np.linalg.norm(t + step[3:])
-            if tnew > t_cap:  # shorten the step: stay in the nearest minimum, off the scale valley
-                dt = step[3:]
-                # largest a in (0, 1] with |t + a dt| <= t_cap
-                qa, qb, qc = dt @ dt, 2 * t @ dt, t @ t - t_cap**2
-                a = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
-                step = step * min(max(a, 0.0), 1.0)
-            Rn, tn = poses(R, t, step[None])
-            rn = residuals(_pose_fundamentals(P0, P1, Rn, tn))[0]
-            cn = float(rn @ rn)
-            if np.isfinite(cn) and cn < cost:
-                improved = True
-                break
-            lam *= 10
-        if not improved:
-            break
-        done = cost - cn <= tol * cost
-        R, t, r, cost = Rn[0], tn[0], rn, cn
-        lam = max(lam / 10, 1e-9)
-        if done:
-            break
+    c = np.ascontiguousarray
+    R, t, cost = lm_sampson(c(P0, dtype=np.float64), c(P1, dtype=np.float64), c(L0), u0, c(L1), c(u1), c(sw),
+                            bool(symmetric), c(R), c(t), gmode, c(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap),
+                            int(max_iter), float(tol))
     return R, t, 0.5 * cost
 
 

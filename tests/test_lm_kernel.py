@@ -1,0 +1,90 @@
+"""The compiled Levenberg-Marquardt loop of refine_sampson (cameras/epipolar/_lm.py) against the NumPy code that
+scores RANSAC's motions: the same fundamental matrices and Sampson distances, and a refinement that reaches the
+truth from a perturbed start on exact matches of every non-central kind pair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import KINDS, random_relpose_problem
+from scipy.spatial.transform import Rotation
+
+from cameras.epipolar import _lm
+from cameras.epipolar.refine import (
+    _pose_fundamentals,
+    _sampson_batch,
+    _symmetric_sampson_batch,
+    refine_sampson,
+    sampson_distances,
+)
+from cameras.projection import lift
+
+PAIRS = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]
+         if not (a in ("pinhole", "orthographic") and b in ("pinhole", "orthographic"))]
+
+
+def _lifted(px: np.ndarray) -> np.ndarray:
+    return lift(np.concatenate([px, np.ones((len(px), 1))], axis=1))
+
+
+def test_the_kernel_fundamental_is_the_numpy_one():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        P0, P1 = rng.normal(size=(6, 6)), rng.normal(size=(6, 6))
+        R, t = Rotation.random(random_state=rng.integers(1 << 31)).as_matrix(), rng.normal(size=3)
+        F = np.empty((6, 6))
+        _lm._fundamental(P0, P1, R, t, F)
+        ref = _pose_fundamentals(P0, P1, R[None], t[None])[0]
+        assert np.abs(F - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_the_kernel_sampson_distances_are_the_numpy_ones(symmetric):
+    P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(2), 300, sigma=1.0, frac=0.3)
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    px0, px1 = np.ascontiguousarray(P["px0"]), np.ascontiguousarray(P["px1"])
+    R, t = np.ascontiguousarray(P["T"][:3, :3]), np.ascontiguousarray(P["T"][:3, 3])
+    F = _pose_fundamentals(P0, P1, R[None], t[None])
+    L0, L1 = _lifted(px0), _lifted(px1)
+    ref = (_symmetric_sampson_batch(F, L0, px0, L1, px1) if symmetric else _sampson_batch(F, L0, px1))[0]
+    w = np.random.default_rng(0).random(len(px0))
+    got = np.empty(len(px0))
+    _lm._residuals(np.ascontiguousarray(F[0]), L0, px0, L1, px1, np.sqrt(w), symmetric, got)
+    # outliers have residuals of hundreds of pixels: agreement relative to the largest one
+    assert np.abs(got - ref * np.sqrt(w)).max() <= 1e-9 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize("k0, k1", PAIRS)
+def test_refinement_reaches_the_truth_on_exact_matches(k0, k1):
+    rng = np.random.default_rng(PAIRS.index((k0, k1)))
+    P = random_relpose_problem(k0, k1, rng, 200)  # exact matches, no outliers
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    T = P["T"]
+    gauge = tuple(c.centre[:3] / np.linalg.norm(c.centre[:3]) if c.type == "orthographic" else None
+                  for c in (P["c0"], P["c1"]))
+    R0 = Rotation.from_rotvec(np.radians(0.5) * rng.normal(size=3) / np.sqrt(3)).as_matrix() @ T[:3, :3]
+    t0 = T[:3, 3] + 0.02 * np.linalg.norm(T[:3, 3]) * rng.normal(size=3)
+    R, t, cost = refine_sampson(P0, P1, P["px0"], P["px1"], R0, t0, symmetric=True, max_iter=200, gauge=gauge)
+    before = sampson_distances(P0, P1, P["px0"], P["px1"], R0, t0)
+    after = sampson_distances(P0, P1, P["px0"], P["px1"], R, t)
+    assert np.isclose(cost, 0.5 * float(after @ after), rtol=1e-9)
+    # exact data: the cost falls by orders of magnitude, to near zero pixels
+    assert after.max() < 1e-3 * max(before.max(), 1.0) and after.max() < 1e-4, (before.max(), after.max())
+    angle = np.degrees(np.linalg.norm(Rotation.from_matrix(R @ T[:3, :3].T).as_rotvec()))
+    assert angle < 1e-3
+    if gauge[1] is not None:  # t has no component along the unobservable direction
+        assert abs(t @ gauge[1]) < 1e-12
+    if gauge[0] is not None:
+        assert abs(t @ (R @ gauge[0])) < 1e-12
+
+
+def test_weights_of_zero_leave_a_match_out():
+    P = random_relpose_problem("pushbroom", "oblique", np.random.default_rng(4), 100)
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    px1 = P["px1"].copy()
+    px1[:10] += 40.0  # ten wrong matches, weighted 0: the fit is that of the other 90
+    w = np.r_[np.zeros(10), np.ones(90)]
+    T = P["T"]
+    a = refine_sampson(P0, P1, P["px0"], px1, T[:3, :3], T[:3, 3] * 1.01, symmetric=True, weights=w, max_iter=200)
+    b = refine_sampson(P0, P1, P["px0"][10:], px1[10:], T[:3, :3], T[:3, 3] * 1.01, symmetric=True, max_iter=200)
+    assert np.abs(a[0] - b[0]).max() < 1e-9 and np.abs(a[1] - b[1]).max() < 1e-9 * np.linalg.norm(b[1])
