@@ -232,6 +232,9 @@ def main() -> None:
     if args.pairs != "all":
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     rows, redraws, skipped = [], [0], [0]
+    # the first call on a machine compiles the refinement's loop (Numba, ~5 s, then cached): not a call's time
+    warm = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
+    estimate_relative_pose(warm["c0"], warm["c1"], warm["px0"], warm["px1"])
     print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")
     print(f"{'pair':26s} {'lincam':>7s} {'PL+S':>7s} {'back':>5s} {'lc med/max cpu s':>17s} "
           f"{'PL+S med/max cpu s':>19s}")

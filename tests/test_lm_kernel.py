@@ -9,7 +9,7 @@ import pytest
 from conftest import KINDS, random_relpose_problem
 from scipy.spatial.transform import Rotation
 
-from cameras.epipolar import _lm
+from cameras.epipolar import _lm, _newton
 from cameras.epipolar.refine import (
     _pose_fundamentals,
     _sampson_batch,
@@ -88,3 +88,63 @@ def test_weights_of_zero_leave_a_match_out():
     a = refine_sampson(P0, P1, P["px0"], px1, T[:3, :3], T[:3, 3] * 1.01, symmetric=True, weights=w, max_iter=200)
     b = refine_sampson(P0, P1, P["px0"][10:], px1[10:], T[:3, :3], T[:3, 3] * 1.01, symmetric=True, max_iter=200)
     assert np.abs(a[0] - b[0]).max() < 1e-9 and np.abs(a[1] - b[1]).max() < 1e-9 * np.linalg.norm(b[1])
+
+
+def _gec_numpy(o0, d0, o1, d1, R, t):
+    """``f = (R o0 + t - o1) . (R d0 x d1)`` written out in NumPy (the constraint the Newton solvers zero)."""
+    return np.einsum("ni,ni->n", o0 @ R.T + t - o1, np.cross(d0 @ R.T, d1))
+
+
+def test_the_newton_residuals_and_jacobian_are_those_of_the_constraint():
+    rng = np.random.default_rng(8)
+    o0, d0, o1, d1 = (np.ascontiguousarray(rng.normal(size=(7, 3))) for _ in range(4))
+    R, t = Rotation.random(random_state=3).as_matrix(), rng.normal(size=3)
+    f, J = np.empty(7), np.empty((7, 6))
+    _newton._gec(o0, d0, o1, d1, R, t, f, J)
+    assert np.allclose(f, _gec_numpy(o0, d0, o1, d1, R, t), atol=1e-12)
+    h = 1e-6  # central differences in (dw, dt) for R <- exp([dw]x) R, t <- t + dt
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = h
+        Rp, Rm = (Rotation.from_rotvec(s * e[:3]).as_matrix() @ R for s in (1, -1))
+        num = (_gec_numpy(o0, d0, o1, d1, Rp, t + e[3:]) - _gec_numpy(o0, d0, o1, d1, Rm, t - e[3:])) / (2 * h)
+        assert np.allclose(J[:, k], num, atol=1e-7), k
+
+
+@pytest.mark.parametrize("k0, k1", PAIRS)
+def test_the_newton_solvers_reach_the_motion_of_an_exact_sample(k0, k1):
+    rng = np.random.default_rng(100 + PAIRS.index((k0, k1)))
+    for _ in range(5):  # two narrow views may share no scene: draw again
+        try:
+            P = random_relpose_problem(k0, k1, rng, 60)  # exact matches
+            break
+        except RuntimeError:
+            continue
+    T = P["T"]
+    o0, d0 = P["c0"].rays(P["px0"])
+    o1, d1 = P["c1"].rays(P["px1"])
+    gauge = [c.centre[:3] / np.linalg.norm(c.centre[:3]) if c.type == "orthographic" else None
+             for c in (P["c0"], P["c1"])]
+    gmode, gvec = (1, gauge[1]) if gauge[1] is not None else (2, gauge[0]) if gauge[0] is not None else (0, np.zeros(3))
+    k = 5 if gmode else 6  # a minimal sample
+    idx = np.stack([rng.choice(60, k, replace=False) for _ in range(4)])
+    rays = [np.ascontiguousarray(x[idx]) for x in (o0, d0, o1, d1)]
+    turn = np.stack([Rotation.from_rotvec(np.radians(0.2) * v / np.linalg.norm(v)).as_matrix() @ T[:3, :3]
+                     for v in rng.normal(size=(4, 3))])  # starts 0.2 degrees off
+    t_true = T[:3, 3] if not gmode else T[:3, 3] - (T[:3, 3] @ (g := gvec if gmode == 1 else T[:3, :3] @ gvec)) * g
+    for R, t, rms, _ in (_newton.newton_starts(*rays, turn, np.tile(t_true, (4, 1)) * 0.99, 30, 1e-12, gmode,
+                                               np.ascontiguousarray(gvec, dtype=np.float64)),
+                         _newton.varpro_starts(*rays, turn, 30, 1e-12, gmode,
+                                               np.ascontiguousarray(gvec, dtype=np.float64))):
+        for j in range(4):
+            # where a start ends at a root, the sample's own equations hold there (a start may also end in a local
+            # minimum of |f|^2 above 0, which RANSAC drops by its rms; a minimal sample has other roots too)
+            f = _gec_numpy(rays[0][j], rays[1][j], rays[2][j], rays[3][j], R[j], t[j])
+            assert np.isclose(rms[j], np.sqrt(np.mean(f**2)), rtol=1e-6, atol=1e-14)
+            if gmode:
+                g = gvec if gmode == 1 else R[j] @ gvec
+                assert abs(t[j] @ g) < 1e-12
+        # from 0.2 degrees off, the starts reach the true motion (its basin)
+        hit = [np.degrees(np.linalg.norm(Rotation.from_matrix(R[j] @ T[:3, :3].T).as_rotvec())) < 1e-5 and
+               np.linalg.norm(t[j] - t_true) < 1e-6 * (1 + np.linalg.norm(t_true)) for j in range(4)]
+        assert sum(hit) >= 3, hit

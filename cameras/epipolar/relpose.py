@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 from .._validate import is_number
 from ..camera import LinearCamera
 from ..projection import lift
+from ._newton import newton_starts, varpro_starts
 from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
 from .refine import (
     RelativePose,
@@ -165,6 +166,23 @@ def _best_t(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: n
     return _project_gauge(t, g)
 
 
+def _own_rays(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, K: int) -> tuple[np.ndarray, ...]:
+    """The rays as (K, N, 3) float64 C arrays, one set a start (rays (N, 3) shared by the K starts are repeated)."""
+    return tuple(np.ascontiguousarray(np.broadcast_to(x, (K,) + x.shape[-2:]) if x.ndim == 2 else x,
+                                      dtype=np.float64) for x in (o0, d0, o1, d1))
+
+
+def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int, np.ndarray]:
+    """The compiled solvers' gauge: ``(1, g1)`` (camera 1 orthographic), ``(2, g0)`` (camera 0: ``R g0``) or
+    ``(0, 0)`` (as :func:`_gauge_dirs`)."""
+    g0, g1 = gauge
+    if g1 is not None:
+        return 1, np.ascontiguousarray(g1, dtype=np.float64)
+    if g0 is not None:
+        return 2, np.ascontiguousarray(g0, dtype=np.float64)
+    return 0, np.zeros(3)
+
+
 def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
                  max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -174,51 +192,9 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
     orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
     plane (a rank-5 problem: 5 equations determine it). The rays are (N, 3), shared by the K starts, or
     (K, N, 3): start k solves its own matches (many samples in one batch)."""
-    R, t = R.copy(), _project_gauge(t.copy(), _gauge_dirs(*gauge, R))
-    K, n = len(R), o0.shape[-2]
-    own = o0.ndim == 3
-
-    def rays(sel: np.ndarray) -> tuple[np.ndarray, ...]:
-        return (o0[sel], d0[sel], o1[sel], d1[sel]) if own else (o0, d0, o1, d1)
-
-    f, J = _gec(o0, d0, o1, d1, R, t)
-    cost = (f * f).sum(axis=1)
-    mu = np.full(K, 1e-6)
-    converged = np.zeros(K, bool)
-    idx = np.arange(K)  # the starts still iterating
-    for _ in range(max_iter):
-        if not len(idx):
-            break
-        Ra, ta, fa, Ja, ca, ma = R[idx], t[idx], f[idx], J[idx], cost[idx], mu[idx]
-        g = _gauge_dirs(*gauge, Ra)
-        if g is not None:  # t steps orthogonal to the gauge: project the t columns of J
-            Ja = Ja.copy()
-            Ja[..., 3:] -= np.einsum("kni,ki->kn", Ja[..., 3:], g)[..., None] * g[:, None, :]
-        JT = np.swapaxes(Ja, 1, 2)
-        M = JT @ Ja
-        gr = JT @ fa[..., None]
-        dg = M[:, _DIAG, _DIAG]
-        D = np.maximum(dg, 1e-12 * np.max(dg, axis=1, keepdims=True) + 1e-300)
-        M[:, _DIAG, _DIAG] += ma[:, None] * D
-        try:
-            step = np.linalg.solve(M, -gr)[..., 0]
-        except np.linalg.LinAlgError:
-            step = np.stack([np.linalg.lstsq(m, -v[:, 0], rcond=None)[0] for m, v in zip(M, gr)])
-        Rn = _rotations(step[:, :3]) @ Ra
-        tn = _project_gauge(ta + step[:, 3:], _gauge_dirs(*gauge, Rn))
-        fn, Jn = _gec(*rays(idx), Rn, tn)
-        cn = (fn * fn).sum(axis=1)
-        ok = np.isfinite(cn) & (cn <= ca)
-        small = ok & ((np.linalg.norm(step, axis=1) <= tol * (1.0 + np.linalg.norm(tn, axis=1)))
-                      | (ca - cn <= 1e-12 * ca) | (cn <= 1e-30 * n))
-        upd = idx[ok]
-        R[upd], t[upd], f[upd], J[upd], cost[upd] = Rn[ok], tn[ok], fn[ok], Jn[ok], cn[ok]
-        mu[idx] = np.where(ok, np.maximum(ma / 10, 1e-12), ma * 10)
-        # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
-        done = small | (~ok & (mu[idx] > 1e3)) | (cost[idx] == 0)
-        converged[idx[done]] = True
-        idx = idx[~done]
-    return R, t, np.sqrt(cost / max(n, 1)), converged
+    return newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), np.ascontiguousarray(R, dtype=np.float64),
+                         np.ascontiguousarray(np.broadcast_to(t, (len(R), 3)), dtype=np.float64), int(max_iter),
+                         float(tol), *_gauge_mode(gauge))
 
 
 def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
@@ -230,56 +206,8 @@ def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.n
     over the rotation alone, on the Jacobian projected orthogonally to the ``t`` columns (Kaufman's
     approximation). Its basins are wider than those of the joint Newton from ``t = 0`` when the baseline is
     large. Returns ``(R, t, rms, converged)`` of the K starts."""
-    R = R.copy()
-    K, n = len(R), o0.shape[-2]
-    own = o0.ndim == 3
-
-    def rays(sel: np.ndarray) -> tuple[np.ndarray, ...]:
-        return (o0[sel], d0[sel], o1[sel], d1[sel]) if own else (o0, d0, o1, d1)
-
-    def evaluate(sel: np.ndarray, Rs: np.ndarray) -> tuple[np.ndarray, ...]:
-        ry = rays(sel)
-        ts = _best_t(*ry, Rs, gauge)
-        f, J = _gec(*ry, Rs, ts)
-        return ts, f, J
-
-    t, f, J = evaluate(np.arange(K), R)
-    cost = (f * f).sum(axis=1)
-    mu = np.full(K, 1e-6)
-    converged = np.zeros(K, bool)
-    idx = np.arange(K)
-    for _ in range(max_iter):
-        if not len(idx):
-            break
-        Ra, fa, Ja, ca, ma = R[idx], f[idx], J[idx], cost[idx], mu[idx]
-        Bm = Ja[..., 3:]
-        g = _gauge_dirs(*gauge, Ra)
-        if g is not None:
-            Bm = Bm - (Bm * g[:, None, :]).sum(axis=-1)[..., None] * g[:, None, :]
-        BT = np.swapaxes(Bm, 1, 2)
-        BB = _gauge_fill(BT @ Bm, g)
-        Jw = Ja[..., :3]
-        Jp = Jw - Bm @ _solve3(BB, BT @ Jw)
-        JT = np.swapaxes(Jp, 1, 2)
-        M = JT @ Jp
-        gr = JT @ fa[..., None]
-        dg = M[:, _DIAG[:3], _DIAG[:3]]
-        D = np.maximum(dg, 1e-12 * np.max(dg, axis=1, keepdims=True) + 1e-300)
-        M[:, _DIAG[:3], _DIAG[:3]] += ma[:, None] * D
-        step = -_solve3(M, gr)[..., 0]
-        step[~np.isfinite(step).all(axis=1)] = 0.0  # a singular system: no step (the start stops below)
-        Rn = _rotations(step) @ Ra
-        tn, fn, Jn = evaluate(idx, Rn)
-        cn = (fn * fn).sum(axis=1)
-        ok = np.isfinite(cn) & (cn <= ca)
-        small = ok & ((np.linalg.norm(step, axis=1) <= tol) | (ca - cn <= 1e-12 * ca) | (cn <= 1e-30 * n))
-        upd = idx[ok]
-        R[upd], t[upd], f[upd], J[upd], cost[upd] = Rn[ok], tn[ok], fn[ok], Jn[ok], cn[ok]
-        mu[idx] = np.where(ok, np.maximum(ma / 10, 1e-12), ma * 10)
-        done = small | (~ok & (mu[idx] > 1e3)) | (cost[idx] == 0)
-        converged[idx[done]] = True
-        idx = idx[~done]
-    return R, t, np.sqrt(cost / max(n, 1)), converged
+    return varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), np.ascontiguousarray(R, dtype=np.float64),
+                         int(max_iter), float(tol), *_gauge_mode(gauge))
 
 
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
@@ -922,6 +850,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         sample size, or no match beyond the sample: ``count <= k``), or step 4's reweighted fit keeps fewer
         than 80 % of the inliers of the motion it started from (``no stable motion``: the matches do not hold
         that motion in place). Identical matches count once (the estimate runs on one copy of each).
+
+    Notes
+    -----
+    Every Levenberg-Marquardt run above is :func:`refine_sampson`, whose loop is compiled (Numba): the first call
+    on a machine compiles it, about 5 s once, and later processes load the cached machine code.
 
     Examples
     --------
