@@ -319,7 +319,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     Gaussian noise of one sigma in both images; the cost is one more conic per match: 1.7-2.2x the time of a
     one-sided evaluation, measured for 1-35 motions and 200-2000 matches). ``R <- exp([w]x) R``,
     ``t <- t + dt``; the Jacobian is a forward difference (six more poses an iterate). The loop is compiled
-    (:mod:`cameras.epipolar._lm`, Numba: a third of the NumPy loop's time; the first call on a machine compiles
+    (``cameras/epipolar/_lm.py``, Numba: a third of the NumPy loop's time; the first call on a machine compiles
     it, about 5 s, and the machine code is cached for later processes). Steps are
     shortened so that ``|t|`` stays below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs
     (two-slit cameras with a short baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a

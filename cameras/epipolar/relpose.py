@@ -39,26 +39,6 @@ __all__ = [
 ]
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over the last axis of (..., 3) arrays (``np.cross`` costs ~50 us of overhead per call)."""
-    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _rotations(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for rotation vectors (K, 3) -> (K, 3, 3)."""
-    th = np.linalg.norm(w, axis=1)
-    k = w / np.maximum(th, 1e-300)[:, None]
-    Kx = np.zeros((len(w), 3, 3))
-    Kx[:, 0, 1], Kx[:, 0, 2], Kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    Kx[:, 1, 0], Kx[:, 2, 0], Kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
-    s, c = np.sin(th)[:, None, None], (1 - np.cos(th))[:, None, None]
-    return np.eye(3) + s * Kx + c * (Kx @ Kx)
-
-
 def _spread_rotations(angles_deg: tuple[float, ...]) -> tuple[np.ndarray, ...]:
     """The identity and turns by each angle about the 6 face axes (10 degrees and less) or the 14 face and corner
     axes of a cube (more): starting rotations spread over the part of SO(3) within the largest angle."""
@@ -88,24 +68,6 @@ _NEAR = np.stack(_spread_rotations((10.0,)))
 VARPRO_STARTS = 21
 
 
-def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
-         t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Generalized epipolar residuals ``f = (R o0 + t - o1) . (R d0 x d1)`` (K, N) of K motions (K, 3, 3),
-    (K, 3) and their Jacobians (K, N, 6) in ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``. The rays are
-    (N, 3), shared by the K motions, or (K, N, 3): K samples of N matches, one motion each."""
-    n = o0.shape[-2]
-    pq = np.concatenate([o0, d0], axis=-2) @ np.swapaxes(R, 1, 2)  # (K, 2N, 3): R o0 and R d0 in one product
-    p, q = pq[:, :n], pq[:, n:]
-    a = p + (t[:, None, :] - o1)
-    b = _cross(q, d1)
-    f = (a * b).sum(axis=-1)
-    J = np.empty(f.shape + (6,))
-    # q x (d1 x a) = d1 (q . a) - a (q . d1)
-    J[..., :3] = _cross(p, b) + d1 * (q * a).sum(axis=-1)[..., None] - a * (q * d1).sum(axis=-1)[..., None]
-    J[..., 3:] = b
-    return f, J
-
-
 def _gauge_dirs(g0: np.ndarray | None, g1: np.ndarray | None, R: np.ndarray) -> np.ndarray | None:
     """Unit directions (K, 3) in camera 1's frame along which ``t`` is unobservable at the rotations ``R``
     (K, 3, 3): ``R g0`` for an orthographic camera 0 with ray direction ``g0``, ``g1`` for camera 1."""
@@ -114,56 +76,6 @@ def _gauge_dirs(g0: np.ndarray | None, g1: np.ndarray | None, R: np.ndarray) -> 
     if g0 is not None:
         return R @ g0
     return None
-
-
-def _project_gauge(t: np.ndarray, g: np.ndarray | None) -> np.ndarray:
-    """``t`` less its components along the gauge directions ``g`` (K, 3): the canonical representative."""
-    if g is None:
-        return t
-    return t - np.einsum("ki,ki->k", t, g)[:, None] * g
-
-
-_DIAG = np.arange(6)
-
-
-def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``A^-1 b`` of K 3x3 systems (K, 3, 3), (K, 3, M) by the adjugate (cofactors as cross products of the
-    columns): elementwise, several times faster than ``np.linalg.solve`` on many tiny systems. A singular ``A``
-    gives non-finite values."""
-    c0, c1, c2 = A[:, :, 0], A[:, :, 1], A[:, :, 2]
-    adj = np.stack([_cross(c1, c2), _cross(c2, c0), _cross(c0, c1)], axis=1)  # rows: the inverse times det
-    det = (c0 * adj[:, 0]).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return (adj @ b) / det[:, None, None]
-
-
-def _gauge_fill(A: np.ndarray, g: np.ndarray | None) -> np.ndarray:
-    """``A`` (K, 3, 3), the normal matrix of the ``t`` columns, made invertible: plus ``trace(A) g g^T`` along
-    the gauge directions ``g`` (their columns are projected off ``g``, so the solution keeps no component
-    along it), and a ridge of ``1e-13 trace(A)`` (nearly dependent columns)."""
-    tr = np.trace(A, axis1=1, axis2=2)
-    if g is not None:
-        A = A + tr[:, None, None] * (g[:, :, None] * g[:, None, :])
-    A[:, _DIAG[:3], _DIAG[:3]] += 1e-13 * tr[:, None] + 1e-300
-    return A
-
-
-def _best_t(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
-            gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None)) -> np.ndarray:
-    """The translations (K, 3) that minimize ``|f|^2`` at the rotations ``R`` (K, 3, 3): ``f`` is linear in ``t``
-    (``f = (R o0 - o1) . b + b . t``, ``b = R d0 x d1``), so each is a 3x3 least squares (orthogonal to the gauge,
-    if any; slightly damped where the ``b`` of the matches are nearly dependent). Rays as in :func:`_gec`."""
-    n = o0.shape[-2]
-    pq = np.concatenate([o0, d0], axis=-2) @ np.swapaxes(R, 1, 2)
-    b = _cross(pq[:, n:], d1)  # (K, N, 3)
-    c = ((pq[:, :n] - o1) * b).sum(axis=-1)  # (K, N)
-    g = _gauge_dirs(*gauge, R)
-    if g is not None:
-        b = b - (b * g[:, None, :]).sum(axis=-1)[..., None] * g[:, None, :]
-    bT = np.swapaxes(b, 1, 2)
-    A = _gauge_fill(bT @ b, g)
-    t = -_solve3(A, bT @ c[..., None])[..., 0]
-    return _project_gauge(t, g)
 
 
 def _own_rays(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, K: int) -> tuple[np.ndarray, ...]:
@@ -186,9 +98,10 @@ def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int
 def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
                  max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts at once.
-
-    Only the starts still iterating are computed (most stop after a few steps). With a gauge direction (an
+    """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts (compiled:
+    ``cameras/epipolar/_newton.py``, one start after another, each until its step is negligible or no damping
+    lowers ``|f|^2``, at most ``max_iter`` steps). ``f = (R o0 + t - o1) . (R d0 x d1)``, the Jacobian in
+    ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``. With a gauge direction (an
     orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
     plane (a rank-5 problem: 5 equations determine it). The rays are (N, 3), shared by the K starts, or
     (K, N, 3): start k solves its own matches (many samples in one batch)."""
@@ -202,10 +115,10 @@ def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.n
                         gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """As :func:`_solve_batch`, with ``t`` eliminated (variable projection): ``f`` is linear in ``t``, so each
-    iterate keeps the best ``t`` of its rotation (:func:`_best_t`) and the Levenberg-damped Gauss-Newton step is
-    over the rotation alone, on the Jacobian projected orthogonally to the ``t`` columns (Kaufman's
-    approximation). Its basins are wider than those of the joint Newton from ``t = 0`` when the baseline is
-    large. Returns ``(R, t, rms, converged)`` of the K starts."""
+    iterate keeps the best ``t`` of its rotation (a 3x3 least squares, orthogonal to the gauge, if any) and the
+    Levenberg-damped Gauss-Newton step is over the rotation alone, on the Jacobian projected orthogonally to the
+    ``t`` columns (Kaufman's approximation). Its basins are wider than those of the joint Newton from ``t = 0``
+    when the baseline is large. Returns ``(R, t, rms, converged)`` of the K starts."""
     return varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), np.ascontiguousarray(R, dtype=np.float64),
                          int(max_iter), float(tol), *_gauge_mode(gauge))
 
