@@ -232,7 +232,8 @@ def main() -> None:
     if args.pairs != "all":
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     rows, redraws, skipped = [], [0], [0]
-    # the first call on a machine compiles the refinement's loop (Numba, ~5 s, then cached): not a call's time
+    # the first call on a machine compiles the Newton and Levenberg-Marquardt loops (Numba, ~15 s, then cached): not
+    # a call's time
     warm = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
     estimate_relative_pose(warm["c0"], warm["c1"], warm["px0"], warm["px1"])
     print(f"seeds {args.seed0}+100i+p, {args.trials} trials a pair")

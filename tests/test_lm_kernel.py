@@ -148,3 +148,24 @@ def test_the_newton_solvers_reach_the_motion_of_an_exact_sample(k0, k1):
         hit = [np.degrees(np.linalg.norm(Rotation.from_matrix(R[j] @ T[:3, :3].T).as_rotvec())) < 1e-5 and
                np.linalg.norm(t[j] - t_true) < 1e-6 * (1 + np.linalg.norm(t_true)) for j in range(4)]
         assert sum(hit) >= 3, hit
+
+
+def test_no_writable_cache_location_compiles_in_memory(monkeypatch):
+    # a read-only install without a home: Numba's cache=True raises "no locator available" at decoration; the
+    # kernels then compile in memory (each process) instead of failing the import
+    import numba
+
+    real = numba.njit
+
+    def njit(*args, **kwargs):
+        if kwargs.get("cache"):
+            def deco(func):
+                raise RuntimeError(f"cannot cache function {func.__name__!r}: no locator available for file 'x'")
+            return deco
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(numba, "njit", njit)
+    jitted = _lm._jit(lambda x: 2 * x)
+    assert jitted(21) == 42
+    assert type(jitted._cache).__name__ == "NullCache"  # compiled, not cached
+    assert type(_lm.lm_sampson._cache).__name__ == "FunctionCache"  # the module's kernels are cached here

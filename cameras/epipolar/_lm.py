@@ -3,15 +3,25 @@
 from __future__ import annotations
 
 from math import cos, isfinite, sin, sqrt
+from typing import Any
 
 import numba
 import numpy as np
 
 __all__ = ["lm_sampson"]
 
-# every array argument is float64 and C-contiguous (refine_sampson makes it so); `cache=True` keeps the machine
-# code in __pycache__, so only the first call on a machine compiles (a few seconds)
-_jit = numba.njit(cache=True, nogil=True)
+
+def _jit(func: Any) -> Any:
+    """``numba.njit`` with the machine code cached (``__pycache__`` beside the source, else Numba's user-wide cache
+    or ``NUMBA_CACHE_DIR``): only the first call on a machine compiles. Where no cache location is writable (a
+    read-only install without a home), it compiles in memory in each process instead of failing the import."""
+    try:
+        return numba.njit(cache=True, nogil=True)(func)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return numba.njit(nogil=True)(func)
+
+
+# every array argument is float64 and C-contiguous (refine_sampson makes it so)
 
 
 @_jit

@@ -5,15 +5,13 @@ from __future__ import annotations
 
 from math import cos, isfinite, sin, sqrt
 
-import numba
 import numpy as np
 
-from ._lm import _solve
+from ._lm import _jit, _solve
 
 __all__ = ["newton_starts", "varpro_starts"]
 
-# every array argument is float64 and C-contiguous (relpose makes it so); the machine code is cached
-_jit = numba.njit(cache=True, nogil=True)
+# every array argument is float64 and C-contiguous (relpose makes it so); the machine code is cached (see _jit)
 
 
 @_jit

@@ -766,8 +766,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
 
     Notes
     -----
-    Every Levenberg-Marquardt run above is :func:`refine_sampson`, whose loop is compiled (Numba): the first call
-    on a machine compiles it, about 5 s once, and later processes load the cached machine code.
+    The Newton loops of the samples and every Levenberg-Marquardt run above (:func:`refine_sampson`) are compiled
+    with Numba: the first call on a machine compiles them, about 15 s once on a 2-core machine, and later
+    processes load the cached machine code (about 0.3 s).
 
     Examples
     --------
