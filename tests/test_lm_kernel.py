@@ -169,3 +169,21 @@ def test_no_writable_cache_location_compiles_in_memory(monkeypatch):
     assert jitted(21) == 42
     assert type(jitted._cache).__name__ == "NullCache"  # compiled, not cached
     assert type(_lm.lm_sampson._cache).__name__ == "FunctionCache"  # the module's kernels are cached here
+
+
+def test_read_only_or_strided_inputs_compile_no_second_machine_code():
+    # Numba compiles one machine code per argument type; a read-only or Fortran-ordered array is another type and
+    # would compile again (seconds) in the middle of a call: the wrappers hand the kernels one type only
+    from cameras.epipolar import estimate_relative_pose
+
+    P = random_relpose_problem("orthographic", "pencil", np.random.default_rng(1), 100, sigma=1.0, frac=0.2)
+    px0 = P["px0"].copy()
+    px0.setflags(write=False)
+    px1 = np.asfortranarray(P["px1"])
+    for c0, c1, a, b in ((P["c0"], P["c1"], px0, px1), (P["c1"], P["c0"], px1, px0)):
+        assert estimate_relative_pose(c0, c1, a, b, residual_threshold=3.0)
+    T = P["T"][:3]
+    refine_sampson(P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix(), px0, px1, T[:, :3],
+                   T[:, 3], weights=np.ones(200)[::2])
+    for kernel in (_lm.lm_sampson, _newton.newton_starts, _newton.varpro_starts):
+        assert len(kernel.signatures) == 1, kernel.signatures

@@ -8,7 +8,7 @@ from typing import Any
 import numba
 import numpy as np
 
-__all__ = ["lm_sampson"]
+__all__ = ["as_kernel_array", "lm_sampson"]
 
 
 def _jit(func: Any) -> Any:
@@ -21,7 +21,14 @@ def _jit(func: Any) -> Any:
         return numba.njit(nogil=True)(func)
 
 
-# every array argument is float64 and C-contiguous (refine_sampson makes it so)
+def as_kernel_array(x: Any) -> np.ndarray:
+    """``x`` as the kernels take every array: float64, C-contiguous and writable (a copy only where it is not).
+    Numba compiles one machine code per argument type, and a read-only or strided array is another type: it would
+    compile again (seconds) in the middle of a call."""
+    return np.require(x, dtype=np.float64, requirements=["C", "W"])
+
+
+# every array argument is as_kernel_array makes it (refine_sampson and relpose do)
 
 
 @_jit

@@ -13,7 +13,7 @@ from ..camera import LinearCamera
 from ..errors import CameraError
 from ..lines import line_map, reciprocal_product
 from ..projection import lift
-from ._lm import lm_sampson
+from ._lm import as_kernel_array, lm_sampson
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
 __all__ = ["RelativePose", "front_of_both", "pose_covariance", "refine_sampson", "relative_pose", "sampson_distances",
@@ -355,7 +355,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     """
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
     n = len(u1)
-    u0 = np.ascontiguousarray(px0, dtype=np.float64).reshape(n, 2)
+    u0 = np.asarray(px0, dtype=np.float64).reshape(n, 2)
     L1 = lift(np.concatenate([u1, np.ones((n, 1))], axis=1)) if symmetric else np.zeros((n, 6))
     sw = np.ones(n) if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64)).reshape(n)
     g0, g1 = gauge
@@ -366,10 +366,9 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         g = gvec if gmode == 1 else R @ gvec
         t = t - (t @ g) * g
     t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
-    c = np.ascontiguousarray
-    R, t, cost = lm_sampson(c(P0, dtype=np.float64), c(P1, dtype=np.float64), c(L0), u0, c(L1), c(u1), c(sw),
-                            bool(symmetric), c(R), c(t), gmode, c(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap),
-                            int(max_iter), float(tol))
+    k = as_kernel_array
+    R, t, cost = lm_sampson(k(P0), k(P1), k(L0), k(u0), k(L1), k(u1), k(sw), bool(symmetric), k(R), k(t), gmode,
+                            k(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap), int(max_iter), float(tol))
     return R, t, 0.5 * cost
 
 

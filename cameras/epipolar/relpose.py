@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 from .._validate import is_number
 from ..camera import LinearCamera
 from ..projection import lift
+from ._lm import as_kernel_array
 from ._newton import newton_starts, varpro_starts
 from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
 from .refine import (
@@ -80,8 +81,8 @@ def _gauge_dirs(g0: np.ndarray | None, g1: np.ndarray | None, R: np.ndarray) -> 
 
 def _own_rays(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, K: int) -> tuple[np.ndarray, ...]:
     """The rays as (K, N, 3) float64 C arrays, one set a start (rays (N, 3) shared by the K starts are repeated)."""
-    return tuple(np.ascontiguousarray(np.broadcast_to(x, (K,) + x.shape[-2:]) if x.ndim == 2 else x,
-                                      dtype=np.float64) for x in (o0, d0, o1, d1))
+    return tuple(as_kernel_array(np.broadcast_to(x, (K,) + x.shape[-2:]) if x.ndim == 2 else x)
+                 for x in (o0, d0, o1, d1))
 
 
 def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int, np.ndarray]:
@@ -89,9 +90,9 @@ def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int
     ``(0, 0)`` (as :func:`_gauge_dirs`)."""
     g0, g1 = gauge
     if g1 is not None:
-        return 1, np.ascontiguousarray(g1, dtype=np.float64)
+        return 1, as_kernel_array(g1)
     if g0 is not None:
-        return 2, np.ascontiguousarray(g0, dtype=np.float64)
+        return 2, as_kernel_array(g0)
     return 0, np.zeros(3)
 
 
@@ -105,9 +106,9 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
     orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
     plane (a rank-5 problem: 5 equations determine it). The rays are (N, 3), shared by the K starts, or
     (K, N, 3): start k solves its own matches (many samples in one batch)."""
-    return newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), np.ascontiguousarray(R, dtype=np.float64),
-                         np.ascontiguousarray(np.broadcast_to(t, (len(R), 3)), dtype=np.float64), int(max_iter),
-                         float(tol), *_gauge_mode(gauge))
+    return newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), as_kernel_array(R),
+                         as_kernel_array(np.broadcast_to(t, (len(R), 3))), int(max_iter), float(tol),
+                         *_gauge_mode(gauge))
 
 
 def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
@@ -119,8 +120,8 @@ def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.n
     Levenberg-damped Gauss-Newton step is over the rotation alone, on the Jacobian projected orthogonally to the
     ``t`` columns (Kaufman's approximation). Its basins are wider than those of the joint Newton from ``t = 0``
     when the baseline is large. Returns ``(R, t, rms, converged)`` of the K starts."""
-    return varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), np.ascontiguousarray(R, dtype=np.float64),
-                         int(max_iter), float(tol), *_gauge_mode(gauge))
+    return varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), as_kernel_array(R), int(max_iter), float(tol),
+                         *_gauge_mode(gauge))
 
 
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
