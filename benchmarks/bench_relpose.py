@@ -9,9 +9,9 @@ image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
 condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of sigma in {0.5, 1, 2} px on *both*
 images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px from the right pixel), the rest
 uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default ``seed0 = 10000`` is a held-out
-range, and so are 20000, 30000, 40000, 50000 and 60000 (the code was developed on seeds below 2000 and the
-tests' seeds; 10000+ was run, never tuned on, in an earlier round, 20000+ and 30000+ first in later ones,
-40000+, 50000+ and 60000+ (2 px / 40 % only) with ``--well-posed-only``).
+range, and so are 20000, 30000, 40000, 50000, 60000 and 70000 (the code was developed on seeds below 2000 and
+the tests' seeds; 10000+ was run, never tuned on, in an earlier round, 20000+ and 30000+ first in later ones,
+40000+, 50000+, 60000+ and 70000+ (the last two 2 px / 40 % only) with ``--well-posed-only``).
 
 Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 
@@ -190,8 +190,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
         epilog="Seed ranges: 10000 (default), 20000 and 30000 (12 trials a pair), 40000, 50000 and 60000 (60 "
-               "trials a pair, --well-posed-only; 60000 at 2 px / 40 %) are held out (never tuned on); develop on "
-               "seeds below 2000.")
+               "trials a pair, --well-posed-only; 60000 at 2 px / 40 %) and 70000 (120 trials a pair, "
+               "--well-posed-only, 2 px / 40 %) are held out (never tuned on); develop on seeds below 2000 (or, "
+               "for the 2 px / 40 % cell, --trials 60 --seed0 0 --sigmas 2 --fracs 0.4).")
     ap.add_argument("--trials", type=int, default=4, metavar="N",
                     help="problems per kind pair (each with its own randomly drawn condition: match count, noise, "
                          "outlier rate); default %(default)s")
