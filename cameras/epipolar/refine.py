@@ -3,6 +3,7 @@ two-stage :func:`relative_pose` (the local step of :func:`cameras.epipolar.estim
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,7 +14,7 @@ from ..camera import LinearCamera
 from ..errors import CameraError
 from ..lines import line_map, reciprocal_product
 from ..projection import lift
-from ._lm import as_kernel_array, lm_sampson
+from . import _kernels
 from .geometry import OMEGA, _conic_coeffs, _signed_sampson
 
 __all__ = ["RelativePose", "front_of_both", "pose_covariance", "refine_sampson", "relative_pose", "sampson_distances",
@@ -319,7 +320,7 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     Gaussian noise of one sigma in both images; the cost is one more conic per match: 1.7-2.2x the time of a
     one-sided evaluation, measured for 1-35 motions and 200-2000 matches). ``R <- exp([w]x) R``,
     ``t <- t + dt``; the Jacobian is a forward difference (six more poses an iterate). The loop is compiled
-    (``cameras/epipolar/_lm.py``, Numba: a third of the NumPy loop's time; the first call on a machine compiles
+    (``cameras/epipolar/_kernels.py``, Numba: a third of the NumPy loop's time; the first call on a machine compiles
     it, about 5 s, and the machine code is cached for later processes). Steps are
     shortened so that ``|t|`` stays below ``max_growth * max(|t_start|, t_floor)``: weakly metric pairs
     (two-slit cameras with a short baseline) have a valley of decreasing cost towards ``|t| -> inf``, and a
@@ -354,10 +355,13 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         Half the sum of squared residuals.
     """
     u1, L0, R, t = _pose_inputs(px0, px1, R, t)
+    if R.shape != (3, 3) or t.shape != (3,):
+        raise ValueError(f"`R`, `t`: expected shapes (3, 3) and (3,), got {R.shape} and {t.shape}")
+    max_iter = operator.index(max_iter)  # an integer (a float is a TypeError, as range() would raise)
     n = len(u1)
     u0 = np.asarray(px0, dtype=np.float64).reshape(n, 2)
     L1 = lift(np.concatenate([u1, np.ones((n, 1))], axis=1)) if symmetric else np.zeros((n, 6))
-    sw = np.ones(n) if weights is None else np.sqrt(np.asarray(weights, dtype=np.float64)).reshape(n)
+    sw = np.ones(n) if weights is None else np.sqrt(np.broadcast_to(np.asarray(weights, dtype=np.float64), (n,)))
     g0, g1 = gauge
     # t less its unobservable component: along g1 (camera 1's frame), or along R g0 (camera 0's, moved)
     gmode, gvec = (0, np.zeros(3)) if g0 is None and g1 is None else \
@@ -366,9 +370,10 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
         g = gvec if gmode == 1 else R @ gvec
         t = t - (t @ g) * g
     t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
-    k = as_kernel_array
-    R, t, cost = lm_sampson(k(P0), k(P1), k(L0), k(u0), k(L1), k(u1), k(sw), bool(symmetric), k(R), k(t), gmode,
-                            k(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap), int(max_iter), float(tol))
+    k = _kernels.as_kernel_array
+    R, t, cost = _kernels.jitted().lm_sampson(k(P0), k(P1), k(L0), k(u0), k(L1), k(u1), k(sw), bool(symmetric), k(R),
+                                              k(t), gmode, k(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap), max_iter,
+                                              float(tol))
     return R, t, 0.5 * cost
 
 

@@ -14,8 +14,7 @@ from numpy.typing import ArrayLike
 from .._validate import is_number
 from ..camera import LinearCamera
 from ..projection import lift
-from ._lm import as_kernel_array
-from ._newton import newton_starts, varpro_starts
+from . import _kernels
 from .geometry import CalibratedEssentialModel, EstimationFailure, _trials_needed, ransac
 from .refine import (
     RelativePose,
@@ -81,7 +80,7 @@ def _gauge_dirs(g0: np.ndarray | None, g1: np.ndarray | None, R: np.ndarray) -> 
 
 def _own_rays(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, K: int) -> tuple[np.ndarray, ...]:
     """The rays as (K, N, 3) float64 C arrays, one set a start (rays (N, 3) shared by the K starts are repeated)."""
-    return tuple(as_kernel_array(np.broadcast_to(x, (K,) + x.shape[-2:]) if x.ndim == 2 else x)
+    return tuple(_kernels.as_kernel_array(np.broadcast_to(x, (K,) + x.shape[-2:]) if x.ndim == 2 else x)
                  for x in (o0, d0, o1, d1))
 
 
@@ -90,9 +89,9 @@ def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int
     ``(0, 0)`` (as :func:`_gauge_dirs`)."""
     g0, g1 = gauge
     if g1 is not None:
-        return 1, as_kernel_array(g1)
+        return 1, _kernels.as_kernel_array(g1)
     if g0 is not None:
-        return 2, as_kernel_array(g0)
+        return 2, _kernels.as_kernel_array(g0)
     return 0, np.zeros(3)
 
 
@@ -100,15 +99,15 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
                  max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Levenberg-damped Newton of :func:`solve_generalized_epipolar` from K starts (compiled:
-    ``cameras/epipolar/_newton.py``, one start after another, each until its step is negligible or no damping
+    ``cameras/epipolar/_kernels.py``, one start after another, each until its step is negligible or no damping
     lowers ``|f|^2``, at most ``max_iter`` steps). ``f = (R o0 + t - o1) . (R d0 x d1)``, the Jacobian in
     ``(dw, dt)`` for ``R <- exp([dw]x) R``, ``t <- t + dt``. With a gauge direction (an
     orthographic camera), ``t`` keeps no component along it and the ``t`` step is restricted to its orthogonal
     plane (a rank-5 problem: 5 equations determine it). The rays are (N, 3), shared by the K starts, or
     (K, N, 3): start k solves its own matches (many samples in one batch)."""
-    return newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), as_kernel_array(R),
-                         as_kernel_array(np.broadcast_to(t, (len(R), 3))), int(max_iter), float(tol),
-                         *_gauge_mode(gauge))
+    k = _kernels.as_kernel_array
+    return _kernels.jitted().newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), k(R), k(np.broadcast_to(t, (len(R), 3))),
+                                           int(max_iter), float(tol), *_gauge_mode(gauge))
 
 
 def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
@@ -120,8 +119,8 @@ def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.n
     Levenberg-damped Gauss-Newton step is over the rotation alone, on the Jacobian projected orthogonally to the
     ``t`` columns (Kaufman's approximation). Its basins are wider than those of the joint Newton from ``t = 0``
     when the baseline is large. Returns ``(R, t, rms, converged)`` of the K starts."""
-    return varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), as_kernel_array(R), int(max_iter), float(tol),
-                         *_gauge_mode(gauge))
+    return _kernels.jitted().varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), _kernels.as_kernel_array(R),
+                                           int(max_iter), float(tol), *_gauge_mode(gauge))
 
 
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
@@ -623,11 +622,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        (joint Newton from ``t = 0``) and, from the first :data:`VARPRO_STARTS` of them, by variable projection
        (``t`` eliminated: each iterate keeps the best ``t`` of its rotation, which reaches the roots of large
        baselines that the joint Newton from ``t = 0`` misses). The samples are solved 8 at a time, every start
-       of every sample in one NumPy batch. The root kept is the one with the lowest MSAC score: the truncated
-       sum ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels (see *noise* below), where a match
-       whose rays meet behind either retina counts as an outlier (:func:`front_of_both`: cheirality in every
-       score; a root behind its own sample's cameras is dropped). With an orthographic camera the samples have
-       5 matches. Once a motion is found, two batches in three are *guided*: their samples start only from
+       of every sample in one call of the compiled solvers. The root kept is the one with the lowest MSAC
+       score: the truncated sum ``sum(min(r, thr)^2)`` of the Sampson distances ``r`` in pixels (see *noise*
+       below), where a match whose rays meet behind either retina counts as an outlier
+       (:func:`front_of_both`: cheirality in every score; a root behind its own sample's cameras is dropped).
+       With an orthographic camera the samples have 5 matches. Once a motion is found, two batches in three are
+       *guided*: their samples start only from
        the best motion and its 10-degree neighbours (7 starts, at most 8 Newton steps; an all-inlier sample's
        root is near the best motion when that one is right), the third batch uses all the starts (it finds the
        right motion when the best is not). When 64 samples gave no root at all, each later batch that the local
