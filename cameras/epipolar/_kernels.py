@@ -221,9 +221,7 @@ def lm_sampson(P0: np.ndarray, P1: np.ndarray, L0: np.ndarray, u0: np.ndarray, L
     J = np.empty((n, 6))
     _fundamental(P0, P1, R, t, F)
     _residuals(F, L0, u0, L1, u1, sw, symmetric, r)
-    cost = 0.0
-    for i in range(n):
-        cost += r[i] * r[i]
+    cost = _sumsq(r)
     lam = 1e-3
     for _ in range(max_iter):
         for k in range(6):  # the Jacobian's six poses: rotation steps, then translation steps
@@ -271,9 +269,7 @@ def lm_sampson(P0: np.ndarray, P1: np.ndarray, L0: np.ndarray, u0: np.ndarray, L
             tn = _canonical(Rn, t + step[3:], gmode, gvec)
             _fundamental(P0, P1, Rn, tn, F)
             _residuals(F, L0, u0, L1, u1, sw, symmetric, rn)
-            cn = 0.0
-            for i in range(n):
-                cn += rn[i] * rn[i]
+            cn = _sumsq(rn)
             if isfinite(cn) and cn < cost:
                 improved = True
                 break
@@ -339,6 +335,25 @@ def _project(t: np.ndarray, g: np.ndarray) -> np.ndarray:
     """``t`` less its component along ``g`` (``g = 0``: ``t``)."""
     d = t[0] * g[0] + t[1] * g[1] + t[2] * g[2]
     return t - d * g
+
+
+@_kernel
+def _sumsq(f: np.ndarray) -> float:
+    """``sum(f^2)`` of a vector."""
+    c = 0.0
+    for i in range(f.shape[0]):
+        c += f[i] * f[i]
+    return c
+
+
+@_kernel
+def _project_rows(A: np.ndarray, g: np.ndarray) -> None:
+    """Each row of the (n, 3) ``A`` less its component along the unit ``g``, in place."""
+    for i in range(A.shape[0]):
+        d = A[i, 0] * g[0] + A[i, 1] * g[1] + A[i, 2] * g[2]
+        A[i, 0] -= d * g[0]
+        A[i, 1] -= d * g[1]
+        A[i, 2] -= d * g[2]
 
 
 @_kernel
@@ -438,19 +453,12 @@ def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
         R = R0[k].copy()
         t = _project(t0[k].copy(), _gauge(R, gmode, gvec))
         _gec(o0[k], d0[k], o1[k], d1[k], R, t, f, J)
-        cost = 0.0
-        for i in range(n):
-            cost += f[i] * f[i]
+        cost = _sumsq(f)
         mu = 1e-6
         for _ in range(max_iter):
             Ja = J.copy()
             if gmode != 0:  # t steps orthogonal to the gauge: project the t columns of J
-                g = _gauge(R, gmode, gvec)
-                for i in range(n):
-                    d = Ja[i, 3] * g[0] + Ja[i, 4] * g[1] + Ja[i, 5] * g[2]
-                    Ja[i, 3] -= d * g[0]
-                    Ja[i, 4] -= d * g[1]
-                    Ja[i, 5] -= d * g[2]
+                _project_rows(Ja[:, 3:], _gauge(R, gmode, gvec))
             M = _mm(Ja.T, Ja)
             gr = _mm(Ja.T, f.reshape(n, 1))[:, 0]
             dmax = max(M[0, 0], M[1, 1], M[2, 2], M[3, 3], M[4, 4], M[5, 5])
@@ -462,9 +470,7 @@ def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
             Rn = _matmul3(_rotation_nb(step[:3]), R)
             tn = _project(t + step[3:], _gauge(Rn, gmode, gvec))
             _gec(o0[k], d0[k], o1[k], d1[k], Rn, tn, fn, Jn)
-            cn = 0.0
-            for i in range(n):
-                cn += fn[i] * fn[i]
+            cn = _sumsq(fn)
             ok = isfinite(cn) and cn <= cost
             small = False
             if ok:
@@ -497,19 +503,13 @@ def varpro_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
         R = R0[k].copy()
         t = _best_t(o0[k], d0[k], o1[k], d1[k], R, gmode, gvec)
         _gec(o0[k], d0[k], o1[k], d1[k], R, t, f, J)
-        cost = 0.0
-        for i in range(n):
-            cost += f[i] * f[i]
+        cost = _sumsq(f)
         mu = 1e-6
         for _ in range(max_iter):
             g = _gauge(R, gmode, gvec)
             Bm = J[:, 3:].copy()
             if gmode != 0:
-                for i in range(n):
-                    d = Bm[i, 0] * g[0] + Bm[i, 1] * g[1] + Bm[i, 2] * g[2]
-                    Bm[i, 0] -= d * g[0]
-                    Bm[i, 1] -= d * g[1]
-                    Bm[i, 2] -= d * g[2]
+                _project_rows(Bm, g)
             BT = Bm.T.copy()
             BB = _fill(_mm(BT, Bm), g, gmode)
             Jw = J[:, :3].copy()
@@ -525,9 +525,7 @@ def varpro_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
             Rn = _matmul3(_rotation_nb(step), R)
             tn = _best_t(o0[k], d0[k], o1[k], d1[k], Rn, gmode, gvec)
             _gec(o0[k], d0[k], o1[k], d1[k], Rn, tn, fn, Jn)
-            cn = 0.0
-            for i in range(n):
-                cn += fn[i] * fn[i]
+            cn = _sumsq(fn)
             ok = isfinite(cn) and cn <= cost
             small = False
             if ok:
