@@ -174,7 +174,7 @@ def test_no_writable_cache_location_compiles_in_memory(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(numba, "njit", njit)
-    monkeypatch.setattr(_kernels, "_NO_CACHE_WARNED", [])
+    monkeypatch.setattr(_kernels, "_NO_CACHE_WARNED", False)
     with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
         jitted = _kernels._njit(lambda x: 2 * x)
     assert jitted(21) == 42

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["as_kernel_array", "jitted", "lm_sampson", "newton_starts", "varpro_starts"]
+__all__ = ["as_kernel_array", "gauge_mode", "jitted", "lm_sampson", "newton_starts", "varpro_starts"]
 
 
 #: The functions the kernels are made of, in definition order (``_kernel`` registers them; ``jitted`` compiles them).
@@ -35,29 +35,31 @@ def _njit(func: Any) -> Any:
     try:
         return numba.njit(cache=True, nogil=True, error_model="numpy")(func)
     except RuntimeError:  # "cannot cache function ...: no locator available"
+        global _NO_CACHE_WARNED
         if not _NO_CACHE_WARNED:
-            _NO_CACHE_WARNED.append(True)
+            _NO_CACHE_WARNED = True
             warnings.warn("no writable cache folder for Numba: lincam's relative-pose kernels compile in every process "
                           "(about 15 s on its first call); set NUMBA_CACHE_DIR to a writable folder", RuntimeWarning,
                           stacklevel=2)
         return numba.njit(nogil=True, error_model="numpy")(func)
 
 
-_NO_CACHE_WARNED: list[bool] = []
+_NO_CACHE_WARNED = False
 
 
 def jitted() -> Any:
     """This module with every kernel replaced by its Numba dispatcher (done once; the machine code itself compiles
     on each kernel's first call, or loads from the cache): ``jitted().lm_sampson(...)``."""
+    global _JITTED
     module = sys.modules[__name__]
     if not _JITTED:
         for name in _KERNELS:  # globals first: a kernel's callees resolve to dispatchers when it compiles
             setattr(module, name, _njit(getattr(module, name)))
-        _JITTED.append(True)
+        _JITTED = True
     return module
 
 
-_JITTED: list[bool] = []
+_JITTED = False
 
 
 def as_kernel_array(x: Any) -> np.ndarray:
@@ -65,6 +67,18 @@ def as_kernel_array(x: Any) -> np.ndarray:
     Numba compiles one machine code per argument type, and a read-only or strided array is another type: it would
     compile again (seconds) in the middle of a call."""
     return np.require(x, dtype=np.float64, requirements=["C", "W"])
+
+
+def gauge_mode(gauge: tuple[Any, Any]) -> tuple[int, np.ndarray]:
+    """The kernels' form of the unobservable direction of ``t`` given as ``(g0, g1)`` (an orthographic camera's ray
+    direction, camera 0's or 1's frame, else None): ``(1, g1)`` (``t`` has no component along ``g1``), ``(2, g0)``
+    (none along ``R g0``) or ``(0, zeros)`` (no gauge)."""
+    g0, g1 = gauge
+    if g1 is not None:
+        return 1, as_kernel_array(g1)
+    if g0 is not None:
+        return 2, as_kernel_array(g0)
+    return 0, np.zeros(3)
 
 
 # every array argument is as as_kernel_array makes it (refine_sampson and relpose's solvers make it so)
@@ -180,144 +194,6 @@ def _residuals(F: np.ndarray, L0: np.ndarray, u0: np.ndarray, L1: np.ndarray, u1
 
 
 @_kernel
-def _canonical(R: np.ndarray, t: np.ndarray, gmode: int, gvec: np.ndarray) -> np.ndarray:
-    """``t`` less its component along the gauge: none (0), ``gvec`` (1) or ``R gvec`` (2)."""
-    if gmode == 0:
-        return t
-    g = gvec.copy()
-    if gmode == 2:
-        for i in range(3):
-            g[i] = R[i, 0] * gvec[0] + R[i, 1] * gvec[1] + R[i, 2] * gvec[2]
-    return t - (t[0] * g[0] + t[1] * g[1] + t[2] * g[2]) * g
-
-
-@_kernel
-def _rotation(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula (as ``refine._rotation``)."""
-    th = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    if th < 1e-12:
-        return np.eye(3)
-    k0, k1, k2 = w[0] / th, w[1] / th, w[2] / th
-    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-    return np.eye(3) + sin(th) * K + (1 - cos(th)) * _matmul3(K, K)
-
-
-@_kernel
-def lm_sampson(P0: np.ndarray, P1: np.ndarray, L0: np.ndarray, u0: np.ndarray, L1: np.ndarray, u1: np.ndarray,
-               sw: np.ndarray, symmetric: bool, R: np.ndarray, t: np.ndarray, gmode: int, gvec: np.ndarray,
-               jac_rotations: np.ndarray, h: float, t_cap: float, max_iter: int, tol: float,
-               ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Levenberg-Marquardt on the Sampson distances over the motion: ``(R, t, sum of squares)``.
-
-    The loop of :func:`cameras.epipolar.refine_sampson` step for step (forward-difference Jacobian, damping
-    ``lam`` from 1e-3, ten times up on a rejected step and down on an accepted one, steps shortened to keep
-    ``|t| <= t_cap``); ``t`` is already canonical (no component along the gauge).
-    """
-    n = L0.shape[0]
-    F = np.empty((6, 6))
-    r = np.empty(n)
-    rn = np.empty(n)
-    rk = np.empty(n)
-    J = np.empty((n, 6))
-    _fundamental(P0, P1, R, t, F)
-    _residuals(F, L0, u0, L1, u1, sw, symmetric, r)
-    cost = _sumsq(r)
-    lam = 1e-3
-    for _ in range(max_iter):
-        for k in range(6):  # the Jacobian's six poses: rotation steps, then translation steps
-            Rk = _matmul3(jac_rotations[k], R)
-            tk = t.copy()
-            if k >= 3:
-                tk[k - 3] += h
-            tk = _canonical(Rk, tk, gmode, gvec)
-            _fundamental(P0, P1, Rk, tk, F)
-            _residuals(F, L0, u0, L1, u1, sw, symmetric, rk)
-            for i in range(n):
-                J[i, k] = (rk[i] - r[i]) / h
-        A = np.zeros((6, 6))
-        g = np.zeros(6)
-        for i in range(n):
-            for a in range(6):
-                ja = J[i, a]
-                g[a] += ja * r[i]
-                for b in range(a, 6):
-                    A[a, b] += ja * J[i, b]
-        for a in range(6):
-            for b in range(a):
-                A[a, b] = A[b, a]
-        improved = False
-        cn = np.inf
-        Rn, tn = R, t
-        for _inner in range(10):
-            M = A.copy()
-            for d in range(6):
-                M[d, d] += lam * max(A[d, d], 1e-12)
-            step, ok = _solve(M, -g)
-            if not ok:  # singular, or not finite: a larger damping
-                lam *= 10
-                continue
-            tnew = t + step[3:]
-            # shorten the step: stay in the nearest minimum, off the scale valley
-            if sqrt(tnew[0] ** 2 + tnew[1] ** 2 + tnew[2] ** 2) > t_cap:
-                dt = step[3:]
-                qa = dt[0] * dt[0] + dt[1] * dt[1] + dt[2] * dt[2]
-                qb = 2 * (t[0] * dt[0] + t[1] * dt[1] + t[2] * dt[2])
-                qc = t[0] * t[0] + t[1] * t[1] + t[2] * t[2] - t_cap * t_cap
-                a = (-qb + sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
-                step = step * min(max(a, 0.0), 1.0)
-            Rn = _matmul3(_rotation(step[:3]), R)
-            tn = _canonical(Rn, t + step[3:], gmode, gvec)
-            _fundamental(P0, P1, Rn, tn, F)
-            _residuals(F, L0, u0, L1, u1, sw, symmetric, rn)
-            cn = _sumsq(rn)
-            if isfinite(cn) and cn < cost:
-                improved = True
-                break
-            lam *= 10
-        if not improved:
-            break
-        done = cost - cn <= tol * cost
-        R, t, cost = Rn, tn, cn
-        r, rn = rn, r
-        lam = max(lam / 10, 1e-9)
-        if done:
-            break
-    return R, t, cost
-
-
-# The Newton solvers of the generalized epipolar constraint: the loops of relpose._solve_batch and
-# relpose._solve_varpro_batch, one start after another.
-
-
-@_kernel
-def _rotation_nb(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula without a small-angle branch (``w = 0`` gives the identity): the Newton solvers'."""
-    th = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    s = max(th, 1e-300)
-    k0, k1, k2 = w[0] / s, w[1] / s, w[2] / s
-    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-    a, c = sin(th), 1 - cos(th)
-    R = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            KK = K[i, 0] * K[0, j] + K[i, 1] * K[1, j] + K[i, 2] * K[2, j]
-            R[i, j] = (1.0 if i == j else 0.0) + a * K[i, j] + c * KK
-    return R
-
-
-@_kernel
-def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A @ B`` by loops (a matrix product's BLAS binding compiles for seconds; these are tiny)."""
-    C = np.zeros((A.shape[0], B.shape[1]))
-    for i in range(A.shape[0]):
-        for k in range(A.shape[1]):
-            a = A[i, k]
-            for j in range(B.shape[1]):
-                C[i, j] += a * B[k, j]
-    return C
-
-
-@_kernel
 def _gauge(R: np.ndarray, gmode: int, gvec: np.ndarray) -> np.ndarray:
     """The unobservable direction of ``t`` at ``R``: ``gvec`` (1) or ``R gvec`` (2); zeros for none (0)."""
     if gmode == 0:
@@ -357,9 +233,130 @@ def _project_rows(A: np.ndarray, g: np.ndarray) -> None:
 
 
 @_kernel
+def _rotation(w: np.ndarray, small: float) -> np.ndarray:
+    """Rodrigues' formula; the identity below ``|w| = small`` (the refinement's 1e-12, as ``refine._rotation``;
+    the Newton solvers pass 0: their ``w = 0`` gives the identity through ``K = 0``)."""
+    th = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    if th < small:
+        return np.eye(3)
+    s = max(th, 1e-300)
+    k0, k1, k2 = w[0] / s, w[1] / s, w[2] / s
+    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+    a, c = sin(th), 1 - cos(th)
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            KK = K[i, 0] * K[0, j] + K[i, 1] * K[1, j] + K[i, 2] * K[2, j]
+            R[i, j] = (1.0 if i == j else 0.0) + a * K[i, j] + c * KK
+    return R
+
+
+@_kernel
+def lm_sampson(P0: np.ndarray, P1: np.ndarray, L0: np.ndarray, u0: np.ndarray, L1: np.ndarray, u1: np.ndarray,
+               sw: np.ndarray, symmetric: bool, R: np.ndarray, t: np.ndarray, gmode: int, gvec: np.ndarray,
+               jac_rotations: np.ndarray, h: float, max_growth: float, t_floor: float, max_iter: int, tol: float,
+               ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Levenberg-Marquardt on the Sampson distances over the motion: ``(R, t, sum of squares)``.
+
+    The loop of :func:`cameras.epipolar.refine_sampson` step for step (forward-difference Jacobian, damping
+    ``lam`` from 1e-3, ten times up on a rejected step and down on an accepted one, steps shortened to keep
+    ``|t| <= max_growth * max(|t_start|, t_floor)``, ``t`` kept without a component along the gauge).
+    """
+    t = _project(t, _gauge(R, gmode, gvec))
+    t_cap = max_growth * max(sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), t_floor)
+    n = L0.shape[0]
+    F = np.empty((6, 6))
+    r = np.empty(n)
+    rn = np.empty(n)
+    rk = np.empty(n)
+    J = np.empty((n, 6))
+    _fundamental(P0, P1, R, t, F)
+    _residuals(F, L0, u0, L1, u1, sw, symmetric, r)
+    cost = _sumsq(r)
+    lam = 1e-3
+    for _ in range(max_iter):
+        for k in range(6):  # the Jacobian's six poses: rotation steps, then translation steps
+            Rk = _matmul3(jac_rotations[k], R)
+            tk = t.copy()
+            if k >= 3:
+                tk[k - 3] += h
+            tk = _project(tk, _gauge(Rk, gmode, gvec))
+            _fundamental(P0, P1, Rk, tk, F)
+            _residuals(F, L0, u0, L1, u1, sw, symmetric, rk)
+            for i in range(n):
+                J[i, k] = (rk[i] - r[i]) / h
+        A = np.zeros((6, 6))
+        g = np.zeros(6)
+        for i in range(n):
+            for a in range(6):
+                ja = J[i, a]
+                g[a] += ja * r[i]
+                for b in range(a, 6):
+                    A[a, b] += ja * J[i, b]
+        for a in range(6):
+            for b in range(a):
+                A[a, b] = A[b, a]
+        improved = False
+        cn = np.inf
+        Rn, tn = R, t
+        for _inner in range(10):
+            M = A.copy()
+            for d in range(6):
+                M[d, d] += lam * max(A[d, d], 1e-12)
+            step, ok = _solve(M, -g)
+            if not ok:  # singular, or not finite: a larger damping
+                lam *= 10
+                continue
+            tnew = t + step[3:]
+            # shorten the step: stay in the nearest minimum, off the scale valley
+            if sqrt(tnew[0] ** 2 + tnew[1] ** 2 + tnew[2] ** 2) > t_cap:
+                dt = step[3:]
+                qa = dt[0] * dt[0] + dt[1] * dt[1] + dt[2] * dt[2]
+                qb = 2 * (t[0] * dt[0] + t[1] * dt[1] + t[2] * dt[2])
+                qc = t[0] * t[0] + t[1] * t[1] + t[2] * t[2] - t_cap * t_cap
+                a = (-qb + sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
+                step = step * min(max(a, 0.0), 1.0)
+            Rn = _matmul3(_rotation(step[:3], 1e-12), R)
+            tn = _project(t + step[3:], _gauge(Rn, gmode, gvec))
+            _fundamental(P0, P1, Rn, tn, F)
+            _residuals(F, L0, u0, L1, u1, sw, symmetric, rn)
+            cn = _sumsq(rn)
+            if isfinite(cn) and cn < cost:
+                improved = True
+                break
+            lam *= 10
+        if not improved:
+            break
+        done = cost - cn <= tol * cost
+        R, t, cost = Rn, tn, cn
+        r, rn = rn, r
+        lam = max(lam / 10, 1e-9)
+        if done:
+            break
+    return R, t, cost
+
+
+# The Newton solvers of the generalized epipolar constraint: the loops of relpose._solve_batch and
+# relpose._solve_varpro_batch, one start after another.
+
+
+@_kernel
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` by loops (a matrix product's BLAS binding compiles for seconds; these are tiny)."""
+    C = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                C[i, j] += a * B[k, j]
+    return C
+
+
+@_kernel
 def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
          f: np.ndarray, J: np.ndarray) -> None:
-    """``f = (R o0 + t - o1) . (R d0 x d1)`` (n,) and its Jacobian (n, 6) in ``(dw, dt)`` (as ``relpose._gec``)."""
+    """The generalized epipolar constraint ``f = (R o0 + t - o1) . (R d0 x d1)`` (n,) and its Jacobian (n, 6) in
+    ``(dw, dt)``."""
     for i in range(o0.shape[0]):
         p0 = R[0, 0] * o0[i, 0] + R[0, 1] * o0[i, 1] + R[0, 2] * o0[i, 2]
         p1 = R[1, 0] * o0[i, 0] + R[1, 1] * o0[i, 1] + R[1, 2] * o0[i, 2]
@@ -381,7 +378,7 @@ def _gec(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.n
 
 @_kernel
 def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``A^-1 b`` of a 3 x 3 system, (3, m), by the adjugate (as ``relpose._solve3``: singular gives inf / nan)."""
+    """``A^-1 b`` of a 3 x 3 system, (3, m), by the adjugate (singular: inf / nan)."""
     adj = np.empty((3, 3))  # rows: the cross products of the columns (1, 2), (2, 0), (0, 1)
     for r in range(3):
         u, v = (r + 1) % 3, (r + 2) % 3
@@ -399,7 +396,7 @@ def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @_kernel
 def _fill(A: np.ndarray, g: np.ndarray, gmode: int) -> np.ndarray:
-    """``A`` plus ``trace(A) g g^T`` along the gauge and a ridge of ``1e-13 trace(A)`` (``relpose._gauge_fill``)."""
+    """``A`` plus ``trace(A) g g^T`` along the gauge and a ridge of ``1e-13 trace(A)`` (invertible)."""
     tr = A[0, 0] + A[1, 1] + A[2, 2]
     B = A.copy()
     if gmode != 0:
@@ -414,7 +411,7 @@ def _fill(A: np.ndarray, g: np.ndarray, gmode: int) -> np.ndarray:
 @_kernel
 def _best_t(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, gmode: int,
             gvec: np.ndarray) -> np.ndarray:
-    """The ``t`` that minimizes ``|f|^2`` at ``R`` (a 3 x 3 least squares; as ``relpose._best_t``)."""
+    """The ``t`` that minimizes ``|f|^2`` at ``R`` (a 3 x 3 least squares: ``f`` is linear in ``t``)."""
     n = o0.shape[0]
     g = _gauge(R, gmode, gvec)
     bT = np.empty((3, n))
@@ -439,11 +436,24 @@ def _best_t(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: n
 
 
 @_kernel
+def _judge(cost: float, cn: float, negligible: bool, n: int, mu: float) -> tuple[bool, float, bool]:
+    """The Newton solvers' rule for a step to ``|f|^2 = cn`` from ``cost``: ``(taken, damping, stop)``. Taken when
+    finite and not higher; the damping ``mu`` ten times down then (at least 1e-12), ten times up otherwise; stop
+    where the step became negligible (``negligible``, or the cost changed by < 1e-12 of itself, or it is
+    <= 1e-30 n) or where no damping lowers the cost (``mu > 1e3``: a stationary point), or at a zero cost."""
+    ok = isfinite(cn) and cn <= cost
+    if ok:
+        small = negligible or cost - cn <= 1e-12 * cost or cn <= 1e-30 * n
+        return True, max(mu / 10, 1e-12), small or cn == 0
+    return False, mu * 10, mu * 10 > 1e3 or cost == 0
+
+
+@_kernel
 def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R0: np.ndarray, t0: np.ndarray,
                   max_iter: int, tol: float, gmode: int, gvec: np.ndarray,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Levenberg-damped Newton from K starts ``(R0, t0)`` (K, 3, 3), (K, 3), start k on its own rays (K, n, 3):
-    ``(R, t, rms, converged)``, the steps of ``relpose._solve_batch``."""
+    ``(R, t, rms, converged)``."""
     K, n = o0.shape[0], o0.shape[1]
     Rs, ts = np.empty((K, 3, 3)), np.empty((K, 3))
     rms, conv = np.empty(K), np.zeros(K, dtype=np.bool_)
@@ -467,22 +477,17 @@ def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
             step, good = _solve(M, -gr)
             if not good:  # singular or not finite: no step that lowers the cost
                 step = np.full(6, np.nan)
-            Rn = _matmul3(_rotation_nb(step[:3]), R)
+            Rn = _matmul3(_rotation(step[:3], 0.0), R)
             tn = _project(t + step[3:], _gauge(Rn, gmode, gvec))
             _gec(o0[k], d0[k], o1[k], d1[k], Rn, tn, fn, Jn)
+            sn = sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2 + step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
             cn = _sumsq(fn)
-            ok = isfinite(cn) and cn <= cost
-            small = False
-            if ok:
-                sn = sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2 + step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
-                tnorm = sqrt(tn[0] ** 2 + tn[1] ** 2 + tn[2] ** 2)
-                small = sn <= tol * (1.0 + tnorm) or cost - cn <= 1e-12 * cost or cn <= 1e-30 * n
+            taken, mu, stop = _judge(cost, cn, sn <= tol * (1.0 + sqrt(tn[0] ** 2 + tn[1] ** 2 + tn[2] ** 2)), n, mu)
+            if taken:
                 R, t, cost = Rn, tn, cn
                 f, fn = fn, f
                 J, Jn = Jn, J
-            mu = max(mu / 10, 1e-12) if ok else mu * 10
-            # stop where the step became negligible, or where no damping decreases |f|^2 (a stationary point)
-            if small or (not ok and mu > 1e3) or cost == 0:
+            if stop:
                 conv[k] = True
                 break
         Rs[k], ts[k], rms[k] = R, t, sqrt(cost / max(n, 1))
@@ -493,7 +498,7 @@ def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
 def varpro_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R0: np.ndarray, max_iter: int,
                   tol: float, gmode: int, gvec: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Variable projection from K starting rotations (K, 3, 3), start k on its own rays (K, n, 3): ``(R, t, rms,
-    converged)``, the steps of ``relpose._solve_varpro_batch``."""
+    converged)``."""
     K, n = o0.shape[0], o0.shape[1]
     Rs, ts = np.empty((K, 3, 3)), np.empty((K, 3))
     rms, conv = np.empty(K), np.zeros(K, dtype=np.bool_)
@@ -522,20 +527,16 @@ def varpro_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
             step = -_solve3(M, gr)[:, 0]
             if not (isfinite(step[0]) and isfinite(step[1]) and isfinite(step[2])):
                 step[:] = 0.0  # a singular system: no step (the start stops below)
-            Rn = _matmul3(_rotation_nb(step), R)
+            Rn = _matmul3(_rotation(step, 0.0), R)
             tn = _best_t(o0[k], d0[k], o1[k], d1[k], Rn, gmode, gvec)
             _gec(o0[k], d0[k], o1[k], d1[k], Rn, tn, fn, Jn)
             cn = _sumsq(fn)
-            ok = isfinite(cn) and cn <= cost
-            small = False
-            if ok:
-                sn = sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
-                small = sn <= tol or cost - cn <= 1e-12 * cost or cn <= 1e-30 * n
+            taken, mu, stop = _judge(cost, cn, sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) <= tol, n, mu)
+            if taken:
                 R, t, cost = Rn, tn, cn
                 f, fn = fn, f
                 J, Jn = Jn, J
-            mu = max(mu / 10, 1e-12) if ok else mu * 10
-            if small or (not ok and mu > 1e3) or cost == 0:
+            if stop:
                 conv[k] = True
                 break
         Rs[k], ts[k], rms[k] = R, t, sqrt(cost / max(n, 1))

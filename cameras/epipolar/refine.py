@@ -362,18 +362,10 @@ def refine_sampson(P0: np.ndarray, P1: np.ndarray, px0: ArrayLike, px1: ArrayLik
     u0 = np.asarray(px0, dtype=np.float64).reshape(n, 2)
     L1 = lift(np.concatenate([u1, np.ones((n, 1))], axis=1)) if symmetric else np.zeros((n, 6))
     sw = np.ones(n) if weights is None else np.sqrt(np.broadcast_to(np.asarray(weights, dtype=np.float64), (n,)))
-    g0, g1 = gauge
-    # t less its unobservable component: along g1 (camera 1's frame), or along R g0 (camera 0's, moved)
-    gmode, gvec = (0, np.zeros(3)) if g0 is None and g1 is None else \
-        (1, np.asarray(g1, dtype=np.float64)) if g1 is not None else (2, np.asarray(g0, dtype=np.float64))
-    if gmode:
-        g = gvec if gmode == 1 else R @ gvec
-        t = t - (t @ g) * g
-    t_cap = max_growth * max(float(np.linalg.norm(t)), t_floor)
     k = _kernels.as_kernel_array
     R, t, cost = _kernels.jitted().lm_sampson(k(P0), k(P1), k(L0), k(u0), k(L1), k(u1), k(sw), bool(symmetric), k(R),
-                                              k(t), gmode, k(gvec), _JAC_ROTATIONS, _JAC_STEP, float(t_cap), max_iter,
-                                              float(tol))
+                                              k(t), *_kernels.gauge_mode(gauge), _JAC_ROTATIONS, _JAC_STEP,
+                                              float(max_growth), float(t_floor), max_iter, float(tol))
     return R, t, 0.5 * cost
 
 

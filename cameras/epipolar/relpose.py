@@ -84,17 +84,6 @@ def _own_rays(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, K:
                  for x in (o0, d0, o1, d1))
 
 
-def _gauge_mode(gauge: tuple[np.ndarray | None, np.ndarray | None]) -> tuple[int, np.ndarray]:
-    """The compiled solvers' gauge: ``(1, g1)`` (camera 1 orthographic), ``(2, g0)`` (camera 0: ``R g0``) or
-    ``(0, 0)`` (as :func:`_gauge_dirs`)."""
-    g0, g1 = gauge
-    if g1 is not None:
-        return 1, _kernels.as_kernel_array(g1)
-    if g0 is not None:
-        return 2, _kernels.as_kernel_array(g0)
-    return 0, np.zeros(3)
-
-
 def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray, t: np.ndarray,
                  max_iter: int, tol: float, gauge: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -107,7 +96,7 @@ def _solve_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray,
     (K, N, 3): start k solves its own matches (many samples in one batch)."""
     k = _kernels.as_kernel_array
     return _kernels.jitted().newton_starts(*_own_rays(o0, d0, o1, d1, len(R)), k(R), k(np.broadcast_to(t, (len(R), 3))),
-                                           int(max_iter), float(tol), *_gauge_mode(gauge))
+                                           int(max_iter), float(tol), *_kernels.gauge_mode(gauge))
 
 
 def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R: np.ndarray,
@@ -120,7 +109,7 @@ def _solve_varpro_batch(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.n
     ``t`` columns (Kaufman's approximation). Its basins are wider than those of the joint Newton from ``t = 0``
     when the baseline is large. Returns ``(R, t, rms, converged)`` of the K starts."""
     return _kernels.jitted().varpro_starts(*_own_rays(o0, d0, o1, d1, len(R)), _kernels.as_kernel_array(R),
-                                           int(max_iter), float(tol), *_gauge_mode(gauge))
+                                           int(max_iter), float(tol), *_kernels.gauge_mode(gauge))
 
 
 def solve_generalized_epipolar(o0: ArrayLike, d0: ArrayLike, o1: ArrayLike, d1: ArrayLike, *,
