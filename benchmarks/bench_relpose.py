@@ -177,6 +177,11 @@ def crlb(P, sigma, gauge):
             float(np.sqrt(max(np.trace(C[3:, 3:]), 0.0)) / np.linalg.norm(tt)))
 
 
+def well_posed(bound) -> bool:  # noqa: ANN001 - the (rotation deg, relative t) pair of crlb
+    """Whether the bound at the truth lies within the success criterion's slack (0.25 deg and 0.05)."""
+    return not (bound[0] > 0.25 or bound[1] > 0.05)
+
+
 def ortho_gauge(P):
     """The unobservable translation direction in camera 1's frame (independent of lincam's)."""
     for k, cam in ((0, P["c0"]), (1, P["c1"])):
@@ -271,7 +276,7 @@ def main() -> None:
             thr = max(1.5, 3 * sigma)
             g = ortho_gauge(P)
             bound = crlb(P, sigma, g)
-            if args.well_posed_only and (bound[0] > 0.25 or bound[1] > 0.05):
+            if args.well_posed_only and not well_posed(bound):
                 skipped[0] += 1
                 continue
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]

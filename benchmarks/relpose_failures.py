@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-from bench_relpose import CENTRAL, crlb, errors, ortho_gauge, pose_F, sampson_ls, sym_sampson  # noqa: E402
+from bench_relpose import CENTRAL, crlb, errors, ortho_gauge, pose_F, sampson_ls, sym_sampson, well_posed  # noqa: E402
 from conftest import KINDS, random_relpose_problem  # noqa: E402
 
 from cameras.epipolar import estimate_relative_pose, front_of_both  # noqa: E402
@@ -112,10 +112,8 @@ def main() -> None:
             else:
                 raise RuntimeError(f"{k0}/{k1}: no problem with a common view in 5 seeds")
             thr, g = max(1.5, 3 * sigma), ortho_gauge(P)
-            if args.well_posed_only:
-                bound = crlb(P, sigma, g)
-                if bound[0] > 0.25 or bound[1] > 0.05:
-                    continue
+            if args.well_posed_only and not well_posed(crlb(P, sigma, g)):
+                continue
             total += 1
             c0, c1, px0, px1, good = P["c0"], P["c1"], P["px0"], P["px1"], P["good"]
             P0, P1 = c0.inverse_projection_matrix(), c1.inverse_projection_matrix()
