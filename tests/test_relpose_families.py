@@ -200,12 +200,13 @@ def test_samples_solved_in_one_batch_give_the_roots_of_one_at_a_time():
             assert np.abs(batch - R).max(axis=(1, 2)).min() < 1e-9
 
 
-@pytest.mark.parametrize("k0, k1, seed", [("oblique", "oblique", 520), ("pushbroom", "pencil", 16)])
+@pytest.mark.parametrize("k0, k1, seed", [("pinhole", "pushbroom", 503), ("two-slit", "pushbroom", 1112)])
 def test_the_fitting_set_leaves_out_the_near_misses_of_the_outer_band(k0, k1, seed):
     # Two trials of benchmarks/bench_relpose.py on its tuning seeds (`--seed0 0 --fracs 0.4`: trial i of pair p
-    # has seed 100 i + p and sampler seed i), 40 % outliers, half of them near misses. They are among the 9 of 216
-    # tuning trials that the default fitting set (2/3 of the threshold) turned from a failure into a success (1
-    # went the other way): a regression guard for the default, not the evidence for it (that is the benchmark).
+    # has seed 100 i + p and sampler seed i), 40 % outliers, half of them near misses, 100 matches. They are among
+    # the 9 of 216 tuning trials that the default fitting set (2/3 of the threshold) turns from a failure into a
+    # success (2 go the other way; with step 3's confirmation of high-leverage matches, whose level is the fitting
+    # threshold too): a regression guard for the default, not the evidence for it (that is the benchmark).
     # The reference is the benchmark's oracle: symmetric Sampson least squares from the truth on the true matches.
     from cameras.epipolar.refine import refine_sampson
 

@@ -462,6 +462,15 @@ _FIT_SHARE = 2.0 / 3.0
 #: with this one, the same as without step 3; at 40 % outliers and 30-2000 matches 172 against 170).
 _LEVERAGE_MEAN_MULTIPLE = 6.0
 
+#: Step 3's confirmation: the matches of the fitting set whose leverage exceeds this multiple of the mean leverage
+#: ``k / n`` are refitted out together, and each one that the fit of the others does not put back in the fitting
+#: set is left out; at most this many rounds. On the 2 px / 40 % development trials of ``benchmarks/bench_relpose.py``
+#: (``relpose_failures.py --trials 60 --seed0 0 --sigmas 2 --fracs 0.4 --well-posed-only``) 117 of 124 passed
+#: against 107 without it (multiples 2, 3, 6: 116, 118, 112); on the 216 tuning trials of seeds 0 and 1000 195 / 191
+#: against 188 / 191. In the failures it mends, 4-25 near misses with leverage 0.05-0.5 (the true matches' largest
+#: 0.02-0.08 of ~1300) had bent the fit 0.3-1.7 degrees to take them in.
+_CONFIRM_LEVERAGE, _CONFIRM_ROUNDS = 4.0, 3
+
 #: Inlier shares over which :func:`_mixture_weights` maximizes the likelihood.
 _EPS_GRID = np.linspace(0.02, 0.98, 25)[:, None]
 
@@ -1056,6 +1065,26 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             if lev.max() <= max(max_leverage, _LEVERAGE_MEAN_MULTIPLE * Model.min_samples / int(inl.sum())):
                 break
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
+            model, inl, more = fixed_point(model)
+            rounds += more
+        # high-leverage matches confirmed by the others: refitted without all of them at once (near misses that
+        # the fit bent to mask one another when left out one at a time), each must fall in the fitting set again
+        for _ in range(_CONFIRM_ROUNDS):
+            if inl.sum() <= 24:
+                break
+            fitted_at = np.flatnonzero(inl)
+            lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
+            suspects = fitted_at[lev > _CONFIRM_LEVERAGE * Model.min_samples / len(fitted_at)]
+            if not len(suspects):
+                break
+            others = inl.copy()
+            others[suspects] = False
+            without = polish(model, others, final_iter)
+            r = residuals_of(without.R[None], np.asarray(without.t, dtype=np.float64)[None], tol)[0]
+            unconfirmed = suspects[r[suspects] >= fit]
+            if not len(unconfirmed):
+                break
+            excluded[unconfirmed] = True
             model, inl, more = fixed_point(model)
             rounds += more
         inl = msac(model)[0]  # the inliers (below the threshold), not the fitting set
