@@ -238,6 +238,14 @@ def main() -> None:
     if args.pairs != "all":
         pairs = [tuple(p.split(":")) for p in args.pairs.split(",")]
     rows, redraws, skipped = [], [0], [0]
+
+    def rate(sel, key):  # noqa: ANN001, ANN202 - a success rate of the rows, "-" for PoseLib+S when it did not run
+        return "-" if key == "ok_pl" and not have_poselib else f"{np.mean([r[key] for r in sel]):.0%}"
+
+    def stat(values, f=np.median, fmt=".2f"):  # noqa: ANN001, ANN202 - of the times that were measured, else "-"
+        got = [v for v in values if np.isfinite(v)]
+        return format(f(got), fmt) if got else "-"
+
     # the first call on a machine compiles the Newton and Levenberg-Marquardt loops (Numba, ~15 s, then cached): not
     # a call's time
     warm = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
@@ -323,12 +331,11 @@ def main() -> None:
         if not cell:
             print(f"{k0 + '/' + k1:26s} no well-posed trial")
             continue
-        lc = np.mean([r["ok_lc"] for r in cell])
-        pl = np.mean([r["ok_pl"] for r in cell]) if have_poselib else np.nan
         tl = [r["cpu_lc"] for r in cell]
         tp = [r["cpu_pl"] for r in cell]
-        print(f"{k0 + '/' + k1:26s} {lc:7.0%} {pl:7.0%} {sum(r['back'] for r in cell):5d} "
-              f"{np.median(tl):10.2f}/{np.max(tl):5.1f} {np.nanmedian(tp):11.2f}/{np.nanmax(tp):6.1f}", flush=True)
+        print(f"{k0 + '/' + k1:26s} {rate(cell, 'ok_lc'):>7s} {rate(cell, 'ok_pl'):>7s} "
+              f"{sum(r['back'] for r in cell):5d} {stat(tl):>10s}/{stat(tl, np.max, '.1f'):>5s} "
+              f"{stat(tp):>11s}/{stat(tp, np.max, '.1f'):>6s}", flush=True)
     if not rows:
         print(f"\nno trial ran (trials skipped as not well posed: {skipped[0]})")
         return
@@ -337,37 +344,35 @@ def main() -> None:
         for v in vals:
             sel = [r for r in rows if r[key] == v]
             if sel:
-                print(f"  {key}={v:<6} trials {len(sel):3d}  lincam {np.mean([r['ok_lc'] for r in sel]):5.0%}  "
-                      f"PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
-                      f"ceiling {np.mean([r['ok_ceil'] for r in sel]):5.0%}  "
-                      f"median cpu s lincam {np.median([r['cpu_lc'] for r in sel]):.2f} "
-                      f"PoseLib+S {np.nanmedian([r['cpu_pl'] for r in sel]):.2f}")
+                print(f"  {key}={v:<6} trials {len(sel):3d}  lincam {rate(sel, 'ok_lc'):>5s}  "
+                      f"PoseLib+S {rate(sel, 'ok_pl'):>5s}  ceiling {rate(sel, 'ok_ceil'):>5s}  "
+                      f"median cpu s lincam {stat([r['cpu_lc'] for r in sel])} "
+                      f"PoseLib+S {stat([r['cpu_pl'] for r in sel])}")
     print("by noise and outlier rate (all pairs): lincam / PoseLib+S / ceiling, trials")
     for v in sigmas:
         cells = []
         for f in fracs:
             sel = [r for r in rows if r["sigma"] == v and r["frac"] == f]
-            cells.append(f"{f:.0%}: " + (" / ".join(f"{np.mean([r[k] for r in sel]):.0%}" for k in
-                                                    ("ok_lc", "ok_pl", "ok_ceil")) + f", {len(sel)}" if sel else "-"))
+            cells.append(f"{f:.0%}: " + (" / ".join(rate(sel, k) for k in ("ok_lc", "ok_pl", "ok_ceil"))
+                                         + f", {len(sel)}" if sel else "-"))
         print(f"  sigma={v:<4}  " + "   ".join(cells))
     print("by how well the matches determine the motion (the bound at the truth: rms rotation, relative t; "
           "'well posed' = within the criterion's slack 0.25 deg / 0.05):")
     for lo, hi in ((0, 1), (1, 4), (4, np.inf)):  # the bound in units of the slack
         sel = [r for r in rows if lo <= max(r["crlb"][0] / 0.25, r["crlb"][1] / 0.05) < hi]
         if sel:
-            print(f"  bound {lo:g}-{hi:g}x the slack: trials {len(sel):3d}  lincam "
-                  f"{np.mean([r['ok_lc'] for r in sel]):5.0%}  PoseLib+S {np.mean([r['ok_pl'] for r in sel]):5.0%}  "
-                  f"ceiling {np.mean([r['ok_ceil'] for r in sel]):5.0%}")
-    print(f"\nall: {len(rows)} trials, lincam {np.mean([r['ok_lc'] for r in rows]):.0%}, PoseLib+S "
-          f"{np.mean([r['ok_pl'] for r in rows]):.0%}, ceiling {np.mean([r['ok_ceil'] for r in rows]):.0%}, "
+            print(f"  bound {lo:g}-{hi:g}x the slack: trials {len(sel):3d}  lincam {rate(sel, 'ok_lc'):>5s}  "
+                  f"PoseLib+S {rate(sel, 'ok_pl'):>5s}  ceiling {rate(sel, 'ok_ceil'):>5s}")
+    print(f"\nall: {len(rows)} trials, lincam {rate(rows, 'ok_lc')}, PoseLib+S {rate(rows, 'ok_pl')}, "
+          f"ceiling {rate(rows, 'ok_ceil')}, "
           f"backwards {sum(r['back'] for r in rows)}, falsy "
           f"{sum(bool(r['msg']) for r in rows)}, redrawn problems {redraws[0]}"
           + (f", trials skipped as not well posed {skipped[0]}" if args.well_posed_only else "") + "\n"
           f"CPU s: lincam median {np.median([r['cpu_lc'] for r in rows]):.2f} (max "
           f"{np.max([r['cpu_lc'] for r in rows]):.1f}), PoseLib+S median "
-          f"{np.nanmedian([r['cpu_pl'] for r in rows]):.2f}"
+          f"{stat([r['cpu_pl'] for r in rows])}"
           f"; wall s: lincam median {np.median([r['t_lc'] for r in rows]):.2f}, PoseLib+S "
-          f"{np.nanmedian([r['t_pl'] for r in rows]):.2f}")
+          f"{stat([r['t_pl'] for r in rows])}")
     if args.json:
         import json
 
