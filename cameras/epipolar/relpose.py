@@ -346,8 +346,8 @@ class RelativePoseEstimate:
     iterations : int
         Refinement rounds until the inlier set stopped changing.
     left_out : (N,) bool ndarray
-        Matches left out of the final fit for their leverage (the fit depended on each alone; they may
-        still be ``inliers`` of the final motion).
+        Matches left out of the final fit for their leverage (step 3: the fit depended on each alone, or the
+        fit of the others did not confirm it; they may still be ``inliers`` of the final motion).
     gauge : (3,) ndarray or None
         The unit direction (camera 1's frame) along which ``t`` is unobservable: every ``t + s * gauge`` fits
         the matches equally. With an orthographic camera, its rays' direction (a shift along them moves none
@@ -662,7 +662,15 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
        the true matches stay below 0.3), the most influential one is left out of the fit for good
-       (``left_out``) and step 2 runs again (at most ``max_pruned`` times and 5 % of the fitting set).
+       (``left_out``) and step 2 runs again (at most ``max_pruned`` times and 5 % of the fitting set). Then the
+       matches whose leverage exceeds 4 times the mean are *confirmed by the others*: the fit without all of
+       them at once (to convergence, from the motion) must put each one back below ``fit_threshold``; those it
+       does not are left out for good and step 2 runs again (at most 3 rounds). With many matches, a few near
+       misses at the edge of the view (leverage 0.05-0.5 among ~1300 matches whose true ones stay below
+       0.02-0.08) bend the fit 0.3-1.7 degrees along a flat valley until their residuals are small; left out
+       one at a time they mask one another, so the suspects are refitted out together (a true match of high
+       leverage agrees with the others' fit). On the 2 px / 40 % development trials of
+       ``benchmarks/bench_relpose.py`` 117 of 124 passed against 107 without it.
     4. **Reweighting** (``robust=True``): the hard threshold keeps the near misses that fall inside it (wrong
        matches a few pixels off: 3-27 % of the matches inside the threshold at the true motion in the 1-2 px /
        40 % outlier failures of ``benchmarks/bench_relpose.py`` on tuning seeds), and their residuals of
