@@ -229,6 +229,47 @@ def test_the_fitting_set_leaves_out_the_near_misses_of_the_outer_band(k0, k1, se
     assert ok == [True, False], (o_rot, o_t)
 
 
+@pytest.mark.parametrize("k0, k1, seed", [("oblique", "oblique", 4620), ("pinhole", "pencil", 3304)])
+def test_high_leverage_near_misses_are_left_out_when_the_others_do_not_confirm_them(k0, k1, seed, monkeypatch):
+    # Two trials of the 2 px / 40 % development set of benchmarks/bench_relpose.py (`relpose_failures.py --trials
+    # 60 --seed0 0 --sigmas 2 --fracs 0.4 --well-posed-only`: seed 100 i + p, sampler seed i; 1000-2000 matches).
+    # Without step 3's confirmation a handful of near misses with leverage far above the true matches' bend the
+    # fit 0.4-0.9 deg off (oracle 0.03-0.11 deg); with it they are left out and the estimate passes. A regression
+    # guard of the step, not the evidence for it (that is the benchmark). Reference: the benchmark's oracle.
+    from cameras.epipolar import relpose
+    from cameras.epipolar.refine import refine_sampson
+
+    rng = np.random.default_rng(seed)
+    n, sigma = int(rng.choice([30, 100, 300, 1000, 2000])), float(rng.choice([2.0]))
+    P = random_relpose_problem(k0, k1, rng, n, sigma=sigma, frac=float(rng.choice([0.4])))
+    thr, T, good = 3 * sigma, P["T"], P["good"]
+    P0, P1 = P["c0"].inverse_projection_matrix(), P["c1"].inverse_projection_matrix()
+    R, t, _ = refine_sampson(P0, P1, P["px0"][good], P["px1"][good], T[:3, :3], T[:3, 3], symmetric=True,
+                             max_iter=200)
+    o_rot, o_t = _rot_err(R, T[:3, :3]), np.linalg.norm(t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+    got = {}
+    for rounds in (relpose._CONFIRM_ROUNDS, 0):
+        monkeypatch.setattr(relpose, "_CONFIRM_ROUNDS", rounds)
+        res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"], rng=seed // 100, residual_threshold=thr)
+        assert res, res.message
+        rot, terr = _rot_err(res.R, T[:3, :3]), np.linalg.norm(res.t - T[:3, 3]) / np.linalg.norm(T[:3, 3])
+        got[rounds] = (rot <= 2 * o_rot + 0.25 and terr <= 2 * o_t + 0.05, res.left_out)
+    (ok, left_out), (ok_without, left_out_without) = got.values()
+    assert ok and not ok_without, (o_rot, o_t)
+    assert left_out.sum() >= left_out_without.sum() + 8  # the step left out 10 and 12 more here
+    assert (left_out & ~good).sum() >= 0.9 * left_out.sum()  # nearly all of them wrong matches
+
+
+@pytest.mark.parametrize("k0, k1", [("two-slit", "pencil"), ("pinhole", "pushbroom"), ("oblique", "oblique")])
+def test_the_confirmation_leaves_no_exact_match_out(k0, k1):
+    # exact matches lie on the epipolar variety of every fit of the others: whatever their leverage, the fit
+    # without them puts them back (a true match of high leverage agrees with the others)
+    P = random_relpose_problem(k0, k1, np.random.default_rng(7), 1000)
+    res = estimate_relative_pose(P["c0"], P["c1"], P["px0"], P["px1"])
+    assert res, res.message
+    assert not res.left_out.any() and res.inliers.all()
+
+
 def test_a_bad_fitting_threshold_is_refused_with_the_range():
     P = random_relpose_problem("two-slit", "pencil", np.random.default_rng(0), 30)
     for bad in (0, -1.0, 2.0, True, "1"):
