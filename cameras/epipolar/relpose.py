@@ -466,9 +466,10 @@ _LEVERAGE_MEAN_MULTIPLE = 6.0
 #: ``k / n`` are refitted out together, and each one that the fit of the others does not put back in the fitting
 #: set is left out; at most this many rounds. On the 2 px / 40 % development trials of ``benchmarks/bench_relpose.py``
 #: (``relpose_failures.py --trials 60 --seed0 0 --sigmas 2 --fracs 0.4 --well-posed-only``) 117 of 124 passed
-#: against 107 without it (multiples 2, 3, 6: 116, 118, 112); on the 216 tuning trials of seeds 0 and 1000 195 / 191
-#: against 188 / 191. In the failures it mends, 4-25 near misses with leverage 0.05-0.5 (the true matches' largest
-#: 0.02-0.08 of ~1300) had bent the fit 0.3-1.7 degrees to take them in.
+#: against 107 without it (multiples 2, 3, 6: 116, 118, 112; 4 kept, the middle of the plateau); on the tuning
+#: trials of seeds 0 and 1000 (216 each) 195 / 191 against 188 / 191. In the failures it mends, 4-25 near misses
+#: with leverage 0.05-0.5 (the true matches' largest 0.02-0.08 of ~1300) had bent the fit 0.3-1.7 degrees to take
+#: them in.
 _CONFIRM_LEVERAGE, _CONFIRM_ROUNDS = 4.0, 3
 
 #: Inlier shares over which :func:`_mixture_weights` maximizes the likelihood.
@@ -658,14 +659,15 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        ``max_leverage`` and above 6 times the mean leverage ``k / n`` (``k = 6`` parameters, 5 with an
        orthographic camera; ``n`` matches fitted: with 30 matches true ones reach 0.5, and leaving out the one
        that pins a flat direction wrecked the fit; so below about 72 fitted matches ``max_leverage`` has no
-       effect, and with 36 or fewer nothing is left out) (the
+       effect, and with 36 or fewer this bound leaves nothing out) (the
        fit depends on it alone, so its residual is small whatever its pixels: on two-slit pairs with a short
        baseline, the outliers that fall inside the threshold are mostly such matches, leverage 0.8-1, while
        the true matches stay below 0.3), the most influential one is left out of the fit for good
        (``left_out``) and step 2 runs again (at most ``max_pruned`` times and 5 % of the fitting set). Then the
        matches whose leverage exceeds 4 times the mean are *confirmed by the others*: the fit without all of
        them at once (to convergence, from the motion) must put each one back below ``fit_threshold``; those it
-       does not are left out for good and step 2 runs again (at most 3 rounds). With many matches, a few near
+       does not are left out for good and step 2 runs again (at most 3 rounds; only with more than 24 matches
+       in the fitting set). With many matches, a few near
        misses at the edge of the view (leverage 0.05-0.5 among ~1300 matches whose true ones stay below
        0.02-0.08) bend the fit 0.3-1.7 degrees along a flat valley until their residuals are small; left out
        one at a time they mask one another, so the suspects are refitted out together (a true match of high
@@ -745,10 +747,12 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
         LO-RANSAC optimizes every sample that scores among the ``local_top`` best samples so far (noisy
         6-match samples of weakly conditioned pairs are rough: optimizing several finds the best basin).
     max_leverage : float
-        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: nothing is left out); the bound
-        used is at least 6 times the mean leverage ``k / n``.
+        Step 3's bound on an inlier's leverage (in ``(0, 1]``; 1 or more: no match is left out for this
+        bound); the bound used is at least 6 times the mean leverage ``k / n``. Step 3's confirmation of the
+        matches above 4 times the mean does not depend on it.
     max_pruned : int
-        At most this many matches left out for their leverage.
+        At most this many matches left out for this bound (the confirmation leaves out those the others'
+        fit does not confirm, in at most 3 rounds).
     final_iter : int
         Iterations of each Levenberg-Marquardt run of step 2.
     fit_threshold : float, optional
@@ -963,7 +967,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                                      symmetric=sym, gauge=gauge)
             return Model(R, t, P0, P1)
 
-        excluded = np.zeros(len(p0), bool)  # matches the fit depended on alone (leverage): never fitted again
+        excluded = np.zeros(len(p0), bool)  # left out for their leverage (step 3): never fitted again
 
         def msac(model: GeneralizedEpipolarModel, level: float | None = None) -> tuple[np.ndarray, float]:
             """Inlier mask (Sampson below ``level``, default the threshold, in front) and the truncated cost
@@ -1085,9 +1089,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             suspects = fitted_at[lev > _CONFIRM_LEVERAGE * Model.min_samples / len(fitted_at)]
             if not len(suspects):
                 break
-            others = inl.copy()
-            others[suspects] = False
-            without = polish(model, others, final_iter)
+            rest = inl.copy()
+            rest[suspects] = False
+            without = polish(model, rest, final_iter)
             r = residuals_of(without.R[None], np.asarray(without.t, dtype=np.float64)[None], tol)[0]
             unconfirmed = suspects[r[suspects] >= fit]
             if not len(unconfirmed):
