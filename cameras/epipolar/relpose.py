@@ -1024,6 +1024,26 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                     break
             return model, msac(model)[0]
 
+        def confirm(model: GeneralizedEpipolarModel, inl: np.ndarray) -> bool:
+            """Step 3's confirmation: the matches of the set ``inl`` whose leverage exceeds
+            :data:`_CONFIRM_LEVERAGE` times the mean are refitted out together (near misses that the fit bent to
+            mask one another when left out one at a time); each one that the fit of the others does not put back
+            below the fitting threshold is left out for good. Whether any was (only with more than 24 in ``inl``)."""
+            if inl.sum() <= 24:
+                return False
+            fitted_at = np.flatnonzero(inl)
+            lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
+            suspects = fitted_at[lev > _CONFIRM_LEVERAGE * Model.min_samples / len(fitted_at)]
+            if not len(suspects):
+                return False
+            rest = inl.copy()
+            rest[suspects] = False
+            without = polish(model, rest, final_iter)
+            r = residuals_of(without.R[None], np.asarray(without.t, dtype=np.float64)[None], tol)[0]
+            unconfirmed = suspects[r[suspects] >= fit]
+            excluded[unconfirmed] = True
+            return len(unconfirmed) > 0
+
         if solver == "6pt":
             model, others = lo_ransac(tol, local)
         else:
@@ -1079,24 +1099,9 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             excluded[np.flatnonzero(inl)[np.argmax(lev)]] = True
             model, inl, more = fixed_point(model)
             rounds += more
-        # high-leverage matches confirmed by the others: refitted without all of them at once (near misses that
-        # the fit bent to mask one another when left out one at a time), each must fall in the fitting set again
         for _ in range(_CONFIRM_ROUNDS):
-            if inl.sum() <= 24:
+            if not confirm(model, inl):
                 break
-            fitted_at = np.flatnonzero(inl)
-            lev = sampson_leverage(P0, P1, p0[inl], p1[inl], model.R, model.t)
-            suspects = fitted_at[lev > _CONFIRM_LEVERAGE * Model.min_samples / len(fitted_at)]
-            if not len(suspects):
-                break
-            rest = inl.copy()
-            rest[suspects] = False
-            without = polish(model, rest, final_iter)
-            r = residuals_of(without.R[None], np.asarray(without.t, dtype=np.float64)[None], tol)[0]
-            unconfirmed = suspects[r[suspects] >= fit]
-            if not len(unconfirmed):
-                break
-            excluded[unconfirmed] = True
             model, inl, more = fixed_point(model)
             rounds += more
         inl = msac(model)[0]  # the inliers (below the threshold), not the fitting set
@@ -1109,6 +1114,11 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                     f"no stable motion: the best one explains {int(inl.sum())} of {len(p0)} matches, but its "
                     f"reweighted fit (step 4) keeps only {int(em_inl.sum())} of them")
             model, inl = em, em_inl
+            # the reweighting takes in the matches up to the threshold: its own high-leverage ones confirmed too
+            for _ in range(_CONFIRM_ROUNDS):
+                if not confirm(model, msac(model, fit)[0]):
+                    break
+                model, inl = reweighted(model)
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
