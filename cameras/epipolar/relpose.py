@@ -346,8 +346,8 @@ class RelativePoseEstimate:
     iterations : int
         Refinement rounds until the inlier set stopped changing.
     left_out : (N,) bool ndarray
-        Matches left out of the final fit for their leverage (step 3: the fit depended on each alone, or the
-        fit of the others did not confirm it; they may still be ``inliers`` of the final motion).
+        Matches left out of the final fit for their leverage (steps 3 and 4: the fit depended on each alone,
+        or the fit of the others did not confirm it; they may still be ``inliers`` of the final motion).
     gauge : (3,) ndarray or None
         The unit direction (camera 1's frame) along which ``t`` is unobservable: every ``t + s * gauge`` fits
         the matches equally. With an orthographic camera, its rays' direction (a shift along them moves none
@@ -665,7 +665,8 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        the true matches stay below 0.3), the most influential one is left out of the fit for good
        (``left_out``) and step 2 runs again (at most ``max_pruned`` times and 5 % of the fitting set). Then the
        matches whose leverage exceeds 4 times the mean are *confirmed by the others*: the fit without all of
-       them at once (to convergence, from the motion) must put each one back below ``fit_threshold``; those it
+       them at once (one Levenberg-Marquardt run of ``final_iter`` iterations from the motion) must put each
+       one back below ``fit_threshold``; those it
        does not are left out for good and step 2 runs again (at most 3 rounds; only with more than 24 matches
        in the fitting set). With many matches, a few near
        misses at the edge of the view (leverage 0.05-0.5 among ~1300 matches whose true ones stay below
@@ -683,10 +684,10 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
        from each result, until the rotation moves by less than 1e-4 degrees (at most 8 rounds of 30
        iterations). It weighs every inlier below the threshold, so with few outliers (weights near 1) it
        ends near the least squares on all of them, about where step 2 ends with ``fit_threshold`` equal to the
-       threshold. A fit that keeps fewer than 80 % of the inliers it started from is a falsy result. The
-       reweighting takes in the matches up to the threshold, so step 3's confirmation runs again on the
-       fitting set of its result, and the reweighting again after any match it leaves out (at most 3 rounds;
-       tuning trials of seeds 0 and 1000: 4 more of 432 passed, none fewer).
+       threshold. The reweighting takes in the matches up to the threshold, so step 3's confirmation runs
+       again on the fitting set of its result, and the reweighting again after any match it leaves out (at
+       most 3 rounds; tuning trials of seeds 0 and 1000: 4 more of 432 passed, none fewer). A reweighted fit
+       that keeps fewer than 80 % of the inliers step 4 started from is a falsy result.
     5. **Cheirality check**: a motion with fewer than half of its epipolar inliers (Sampson below the
        threshold) in front of both retinas is never returned; when fewer than half of its inliers are in
        front by the *strict* test (no tolerance, below), steps 1-4 run again with the strict test.
@@ -1109,19 +1110,19 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
             rounds += more
         inl = msac(model)[0]  # the inliers (below the threshold), not the fitting set
         if robust and inl.sum() > 12:
-            em, em_inl = reweighted(model)
-            # the reweighting moves a motion that the matches determine little; one that it pulls away from
-            # most of its inliers (seen on a two-slit pair whose motion was 5 degrees off) is not determined
-            if em_inl.sum() < 0.8 * inl.sum():
-                return EstimationFailure(
-                    f"no stable motion: the best one explains {int(inl.sum())} of {len(p0)} matches, but its "
-                    f"reweighted fit (step 4) keeps only {int(em_inl.sum())} of them")
-            model, inl = em, em_inl
-            # the reweighting takes in the matches up to the threshold: its own high-leverage ones confirmed too
-            for _ in range(_CONFIRM_ROUNDS):
-                if not confirm(model, msac(model, fit)[0]):
-                    break
+            started = int(inl.sum())
+            for confirmations in range(_CONFIRM_ROUNDS + 1):
                 model, inl = reweighted(model)
+                # the reweighting moves a motion that the matches determine little; one that it pulls away from
+                # most of its inliers (seen on a two-slit pair whose motion was 5 degrees off) is not determined
+                if inl.sum() < 0.8 * started:
+                    return EstimationFailure(
+                        f"no stable motion: the best one explains {started} of {len(p0)} matches, but its "
+                        f"reweighted fit (step 4) keeps only {int(inl.sum())} of them")
+                # the reweighting takes in matches up to the threshold: the high-leverage ones of its fitting set
+                # confirmed by the others too (then reweighted again)
+                if confirmations == _CONFIRM_ROUNDS or not confirm(model, msac(model, fit)[0]):
+                    break
         count = int(inl.sum())
         r = model.sampson(p0, p1)
         front = front_of_both(o0, d0, o1, d1, model.R, model.t, tol)
