@@ -9,9 +9,9 @@ image 320x240 to 1024x768), a turn of 0-30 degrees, a baseline of 1-100 % of the
 condition drawn from: matches in {30, 100, 300, 1000, 2000}, Gaussian noise of sigma in {0.5, 1, 2} px on *both*
 images, outliers in {0, 20, 40} %, half of them near misses (3-8 sigma + 3-10 px from the right pixel), the rest
 uniform. Trial ``i`` of pair ``p`` uses seed ``seed0 + 100 i + p``; the default ``seed0 = 10000`` is a held-out
-range, and so are 20000, 30000, 40000, 50000, 60000 and 70000 (the code was developed on seeds below 2000 and
-the tests' seeds; 10000+ was run, never tuned on, in an earlier round, 20000+ and 30000+ first in later ones,
-40000+, 50000+, 60000+ and 70000+ (the last two 2 px / 40 % only) with ``--well-posed-only``).
+range, and so are 20000, 30000, 40000, 50000, 60000, 70000, 80000 and 90000 (the code was developed on seeds
+below 2000 and the tests' seeds; 10000+ was run, never tuned on, in an earlier round, 20000+ and 30000+ first in
+later ones, 40000+ to 90000+ (from 60000+ on 2 px / 40 % only) with ``--well-posed-only``).
 
 Estimates from the *same* matches, threshold ``max(1.5, 3 sigma)`` px:
 
@@ -177,9 +177,18 @@ def crlb(P, sigma, gauge):
             float(np.sqrt(max(np.trace(C[3:, 3:]), 0.0)) / np.linalg.norm(tt)))
 
 
+#: The success criterion's slack: rotation (deg) and relative translation beyond twice the oracle's errors.
+SLACK = (0.25, 0.05)
+
+
+def passes(err, orc) -> bool:  # noqa: ANN001 - (rotation deg, relative t) pairs of errors()
+    """The success criterion: an estimate's errors within twice the oracle's plus :data:`SLACK`."""
+    return bool(err[0] <= 2 * orc[0] + SLACK[0] and err[1] <= 2 * orc[1] + SLACK[1])
+
+
 def well_posed(bound) -> bool:  # noqa: ANN001 - the (rotation deg, relative t) pair of crlb
-    """Whether the bound at the truth lies within the success criterion's slack (0.25 deg and 0.05)."""
-    return not (bound[0] > 0.25 or bound[1] > 0.05)
+    """Whether the bound at the truth lies within the success criterion's slack (:data:`SLACK`)."""
+    return not (bound[0] > SLACK[0] or bound[1] > SLACK[1])
 
 
 def ortho_gauge(P):
@@ -195,9 +204,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
         epilog="Seed ranges: 10000 (default), 20000 and 30000 (12 trials a pair), 40000, 50000 and 60000 (60 "
-               "trials a pair, --well-posed-only; 60000 at 2 px / 40 %) and 70000 (120 trials a pair, "
-               "--well-posed-only, 2 px / 40 %) are held out (never tuned on); develop on seeds below 2000 (or, "
-               "for the 2 px / 40 % cell, --trials 60 --seed0 0 --sigmas 2 --fracs 0.4).")
+               "trials a pair, --well-posed-only; 60000 at 2 px / 40 %) and 70000, 80000 and 90000 (120 "
+               "trials a pair, --well-posed-only, 2 px / 40 %) are held out (never tuned on); develop on seeds "
+               "below 2000 (or, for the 2 px / 40 % cell, --trials 60 --seed0 0 --sigmas 2 --fracs 0.4).")
     ap.add_argument("--trials", type=int, default=4, metavar="N",
                     help="problems per kind pair (each with its own randomly drawn condition: match count, noise, "
                          "outlier rate); default %(default)s")
@@ -307,7 +316,7 @@ def main() -> None:
                 tt = P["T"][:3, 3] if g is None else P["T"][:3, 3] - (P["T"][:3, 3] @ g) * g
                 row["std_lc"] = (res.rotation_std_deg, res.translation_std / np.linalg.norm(tt))
                 e = errors(P, (res.R, res.t), g)
-                row["ok_lc"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
+                row["ok_lc"] = passes(e, orc)
                 row["back"] = front_fraction(c0, c1, res.R, res.t, P["held0"], P["held1"]) < 0.5
                 row["err_lc"] = tuple(round(x, 3) for x in e)
             if have_poselib:
@@ -318,9 +327,9 @@ def main() -> None:
                 row["t_pl"], row["cpu_pl"] = time.perf_counter() - t0, time.process_time() - c0_
                 if est is not None:
                     e = errors(P, est, g)
-                    row["ok_pl"] = e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
+                    row["ok_pl"] = passes(e, orc)
             row["orc"] = orc
-            row["ok_ceil"] = bool(cei[0] <= 2 * orc[0] + 0.25 and cei[1] <= 2 * orc[1] + 0.05)
+            row["ok_ceil"] = passes(cei, orc)
             cell.append(row)
             rows.append(row)
             if not row["ok_lc"]:
@@ -359,7 +368,7 @@ def main() -> None:
     print("by how well the matches determine the motion (the bound at the truth: rms rotation, relative t; "
           "'well posed' = within the criterion's slack 0.25 deg / 0.05):")
     for lo, hi in ((0, 1), (1, 4), (4, np.inf)):  # the bound in units of the slack
-        sel = [r for r in rows if lo <= max(r["crlb"][0] / 0.25, r["crlb"][1] / 0.05) < hi]
+        sel = [r for r in rows if lo <= max(r["crlb"][0] / SLACK[0], r["crlb"][1] / SLACK[1]) < hi]
         if sel:
             print(f"  bound {lo:g}-{hi:g}x the slack: trials {len(sel):3d}  lincam {rate(sel, 'ok_lc'):>5s}  "
                   f"PoseLib+S {rate(sel, 'ok_pl'):>5s}  ceiling {rate(sel, 'ok_ceil'):>5s}")

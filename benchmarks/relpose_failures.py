@@ -31,7 +31,17 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
-from bench_relpose import CENTRAL, crlb, errors, ortho_gauge, pose_F, sampson_ls, sym_sampson, well_posed  # noqa: E402
+from bench_relpose import (  # noqa: E402
+    CENTRAL,
+    crlb,
+    errors,
+    ortho_gauge,
+    passes,
+    pose_F,
+    sampson_ls,
+    sym_sampson,
+    well_posed,
+)
 from conftest import KINDS, random_relpose_problem  # noqa: E402
 
 from cameras.epipolar import estimate_relative_pose, front_of_both  # noqa: E402
@@ -120,12 +130,11 @@ def main() -> None:
             Rt, tt = P["T"][:3, :3], P["T"][:3, 3]
             orc = errors(P, sampson_ls(P0, P1, px0[good], px1[good], Rt, tt), g)
 
-            def passes(est, orc=orc, P=P, g=g):
-                e = errors(P, est, g)
-                return e[0] <= 2 * orc[0] + 0.25 and e[1] <= 2 * orc[1] + 0.05
+            def succeeds(est, orc=orc, P=P, g=g):  # the benchmark's success criterion
+                return passes(errors(P, est, g), orc)
 
             res = estimate_relative_pose(c0, c1, px0, px1, rng=i, residual_threshold=thr)
-            if res and passes((res.R, res.t)):
+            if res and succeeds((res.R, res.t)):
                 continue
             o0, d0 = c0.rays(px0)
             o1, d1 = c1.rays(px1)
@@ -134,9 +143,9 @@ def main() -> None:
             RT, tT, cT = final_stage(c0, c1, px0, px1, Rt, tt, thr, tol)
             if not res:
                 cls = "falsy"
-            elif not passes(sampson_ls(P0, P1, px0[near], px1[near], Rt, tt)):
+            elif not succeeds(sampson_ls(P0, P1, px0[near], px1[near], Rt, tt)):
                 cls = "ceiling"
-            elif not passes((RT, tT)):
+            elif not succeeds((RT, tT)):
                 cls = "final stage"
             else:
                 cL = float(np.sum(np.minimum(residuals(c0, c1, px0, px1, res.R, res.t, tol), thr) ** 2))
