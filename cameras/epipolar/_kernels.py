@@ -449,6 +449,18 @@ def _judge(cost: float, cn: float, negligible: bool, n: int, mu: float) -> tuple
 
 
 @_kernel
+def _damp(M: np.ndarray, mu: float) -> None:
+    """The Newton solvers' Levenberg-Marquardt damping of the normal matrix ``M`` (m, m) in place: each diagonal
+    entry grows by ``mu`` times itself, at least ``mu`` times 1e-12 of the largest (and 1e-300)."""
+    dmax = M[0, 0]
+    for d in range(1, M.shape[0]):
+        if M[d, d] > dmax:
+            dmax = M[d, d]
+    for d in range(M.shape[0]):
+        M[d, d] += mu * max(M[d, d], 1e-12 * dmax + 1e-300)
+
+
+@_kernel
 def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray, R0: np.ndarray, t0: np.ndarray,
                   max_iter: int, tol: float, gmode: int, gvec: np.ndarray,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -471,9 +483,7 @@ def newton_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
                 _project_rows(Ja[:, 3:], _gauge(R, gmode, gvec))
             M = _mm(Ja.T, Ja)
             gr = _mm(Ja.T, f.reshape(n, 1))[:, 0]
-            dmax = max(M[0, 0], M[1, 1], M[2, 2], M[3, 3], M[4, 4], M[5, 5])
-            for d in range(6):
-                M[d, d] += mu * max(M[d, d], 1e-12 * dmax + 1e-300)
+            _damp(M, mu)
             step, good = _solve(M, -gr)
             if not good:  # singular or not finite: no step that lowers the cost
                 step = np.full(6, np.nan)
@@ -521,9 +531,7 @@ def varpro_starts(o0: np.ndarray, d0: np.ndarray, o1: np.ndarray, d1: np.ndarray
             Jp = Jw - _mm(Bm, _solve3(BB, _mm(BT, Jw)))
             M = _mm(Jp.T, Jp)
             gr = _mm(Jp.T, f.reshape(n, 1))
-            dmax = max(M[0, 0], M[1, 1], M[2, 2])
-            for d in range(3):
-                M[d, d] += mu * max(M[d, d], 1e-12 * dmax + 1e-300)
+            _damp(M, mu)
             step = -_solve3(M, gr)[:, 0]
             if not (isfinite(step[0]) and isfinite(step[1]) and isfinite(step[2])):
                 step[:] = 0.0  # a singular system: no step (the start stops below)
