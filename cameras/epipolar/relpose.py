@@ -971,7 +971,7 @@ def estimate_relative_pose(cam0_local: LinearCamera, cam1_local: LinearCamera, p
                                      symmetric=sym, gauge=gauge)
             return Model(R, t, P0, P1)
 
-        excluded = np.zeros(len(p0), bool)  # left out for their leverage (step 3): never fitted again
+        excluded = np.zeros(len(p0), bool)  # left out for their leverage (steps 3 and 4): never fitted again
 
         def msac(model: GeneralizedEpipolarModel, level: float | None = None) -> tuple[np.ndarray, float]:
             """Inlier mask (Sampson below ``level``, default the threshold, in front) and the truncated cost
